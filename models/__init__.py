@@ -1,0 +1,1 @@
+"""Scene files shipped with shellbody (installed as package data)."""

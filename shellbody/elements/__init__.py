@@ -1,0 +1,16 @@
+"""Shell elements behind one interface (:class:`ShellElement`)."""
+from ..errors import SceneError
+from .base import ShellElement
+from .dsg3 import DSG3
+from .ecss_mitc3 import ECSS_MITC3
+from .mitc3 import MITC3
+from .nsfem import NS_FEM
+
+ELEMENTS: dict[str, ShellElement] = {e.name: e for e in (MITC3, ECSS_MITC3, DSG3, NS_FEM)}
+
+
+def get_element(name: str) -> ShellElement:
+    try:
+        return ELEMENTS[name.lower()]
+    except KeyError:
+        raise SceneError(f"unknown element '{name}', expected one of {sorted(ELEMENTS)}") from None

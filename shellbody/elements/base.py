@@ -1,0 +1,62 @@
+"""The one interface every shell element implements.
+
+An element is described by how it smooths the constant membrane and bending
+strains of each facet (its :class:`Smoothing`) and by its transverse-shear
+operator.  The assembler (``shellbody.assembly``) turns these into sparse
+matrices; nothing here loops over elements.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..mesh.trimesh import TriMesh
+from .geometry import ElementGeometry
+from .operators import EDGE_CENTRES, mitc3_shear_local
+
+# A symmetry plane as (point, unit normal); ECSS mirrors strains across it.
+Plane = tuple[np.ndarray, np.ndarray]
+
+
+@dataclass(frozen=True)
+class Smoothing:
+    """Sample points of the smoothed membrane/bending strain and how to reach them.
+
+    ``S`` maps the stacked constant element strains (3E, each in its element
+    frame) to strains at P sample points (3P); ``weights`` is the area each
+    sample point integrates, so K = B^T S^T diag(weights * D) S B is exact.
+    ``corners`` maps the sample-point strains to the strains at the three
+    corners of every element, in that element's frame (9E), which defines the
+    element's strain field for stress recovery.
+    """
+
+    S: sp.csr_matrix
+    weights: np.ndarray
+    corners: sp.csr_matrix
+
+
+@dataclass(frozen=True)
+class ShellElement:
+    name: str
+    description: str
+    smoothing: Callable[[TriMesh, ElementGeometry, Sequence[Plane]], Smoothing]
+    shear: Callable[[ElementGeometry], tuple[np.ndarray, np.ndarray]]
+
+
+def element_constant(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane] = ()) -> Smoothing:
+    """No smoothing: one sample point per element at its own constant strain."""
+    n_el = mesh.n_elements
+    return Smoothing(
+        S=sp.identity(3 * n_el, format="csr"),
+        weights=geom.area.copy(),
+        corners=sp.kron(sp.identity(n_el), sp.kron(np.ones((3, 1)), np.eye(3)), format="csr"),
+    )
+
+
+def mitc3_shear(geom: ElementGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """MITC3 shear at the edge centres, which integrates its (linear)^2 energy exactly."""
+    ops = mitc3_shear_local(geom, EDGE_CENTRES)
+    return ops, np.repeat(geom.area[:, None] / 3.0, 3, axis=1)

@@ -1,0 +1,70 @@
+"""NS-FEM (node-based smoothed FEM, Liu and co-authors) for shells, with MITC3 shear.
+
+Each node's smoothing domain takes a third of every element around it.  The
+membrane and bending strains are smoothed over that domain in a node frame
+(normal = area-weighted mean of the facet normals); facet strains are rotated
+into it by the smallest rotation between the normals.  Transverse shear is
+not smoothed: NS-FEM uses the MITC3 shear of each element, so the comparison
+with MITC3 isolates the effect of the node-based smoothing.  For stress
+recovery an element takes the mean of its three nodes' smoothed strains.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..mesh.trimesh import TriMesh
+from .base import Plane, ShellElement, Smoothing, mitc3_shear
+from .facet_rotation import in_plane_map, rotation_between_normals, unit
+from .geometry import ElementGeometry
+from .operators import voigt_rotation
+
+
+def node_frames(mesh: TriMesh, geom: ElementGeometry) -> np.ndarray:
+    """(n, 3, 3) frames whose z axis is the area-weighted mean facet normal."""
+    acc = np.zeros((mesh.n_nodes, 3))
+    np.add.at(acc, mesh.triangles.ravel(), np.repeat(geom.area[:, None] * geom.normals, 3, axis=0))
+    z = unit(acc)
+    ref = np.eye(3)[np.argmin(np.abs(z), axis=1)]
+    x = unit(ref - np.sum(ref * z, axis=1, keepdims=True) * z)
+    return np.stack([x, np.cross(z, x), z], axis=2)
+
+
+def node_smoothing(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane] = ()) -> Smoothing:
+    n_el, n_nodes = mesh.n_elements, mesh.n_nodes
+    tris = mesh.triangles
+    node_area = np.bincount(tris.ravel(), np.repeat(geom.area / 3.0, 3), minlength=n_nodes)
+    frames = node_frames(mesh, geom)
+    el = np.repeat(np.arange(n_el), 3)
+    nd = tris.ravel()
+    axis, cos, sin = rotation_between_normals(geom.normals[el], frames[nd, :, 2])
+    q = in_plane_map(frames[nd], geom.frames[el], axis, cos, sin)
+    to_node = voigt_rotation(q)                        # element frame -> node frame
+    to_elem = voigt_rotation(np.swapaxes(q, 1, 2))     # node frame -> element frame
+    w = (geom.area[el] / 3.0) / node_area[nd]
+
+    a = np.arange(3)
+    rows = (3 * nd)[:, None, None] + a[None, :, None]
+    cols = (3 * el)[:, None, None] + a[None, None, :]
+    shape = to_node.shape
+    S = sp.csr_matrix(((w[:, None, None] * to_node).ravel(),
+                       (np.broadcast_to(rows, shape).ravel(), np.broadcast_to(cols, shape).ravel())),
+                      shape=(3 * n_nodes, 3 * n_el))
+    # Corner c of element e gets the mean over e's nodes of their strains in e's frame.
+    corner_rows = (9 * el)[:, None, None, None] + 3 * np.arange(3)[None, :, None, None] + a[None, None, :, None]
+    corner_cols = (3 * nd)[:, None, None, None] + a[None, None, None, :]
+    blocks = np.broadcast_to((to_elem / 3.0)[:, None], (len(el), 3, 3, 3))
+    corners = sp.csr_matrix((blocks.ravel(), (np.broadcast_to(corner_rows, blocks.shape).ravel(),
+                                              np.broadcast_to(corner_cols, blocks.shape).ravel())),
+                            shape=(9 * n_el, 3 * n_nodes))
+    return Smoothing(S=S, weights=node_area, corners=corners)
+
+
+NS_FEM = ShellElement(
+    name="ns-fem",
+    description="NS-FEM: node-based smoothed membrane and bending, MITC3 shear",
+    smoothing=node_smoothing,
+    shear=mitc3_shear,
+)

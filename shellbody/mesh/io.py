@@ -1,0 +1,60 @@
+"""Mesh import through meshio (Gmsh .msh, VTU, Abaqus .inp and the rest)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import MeshError
+from .trimesh import TriMesh
+
+
+def read_mesh(path: str | Path) -> TriMesh:
+    """Read the triangles of a mesh file; physical groups and sets become named sets.
+
+    Gmsh physical groups on triangles become element sets (and the node set of
+    their nodes); groups on lines or points become node sets.  Abaqus and VTU
+    point and cell sets are kept under their own names.
+    """
+    import meshio
+
+    path = Path(path)
+    try:
+        m = meshio.read(path)
+    except Exception as exc:  # meshio raises many types for unreadable files
+        raise MeshError(f"cannot read mesh file '{path}': {exc}") from None
+    blocks = [(i, c) for i, c in enumerate(m.cells) if c.type == "triangle"]
+    if not blocks:
+        kinds = sorted({c.type for c in m.cells})
+        raise MeshError(f"mesh file '{path}' has no linear triangles (cell types: {kinds})")
+    offsets = np.cumsum([0] + [len(c.data) for _, c in blocks])
+    tris = np.concatenate([c.data for _, c in blocks])
+    node_sets: dict[str, np.ndarray] = {k: np.asarray(v) for k, v in m.point_sets.items()}
+    element_sets: dict[str, list[np.ndarray]] = {}
+
+    def add_cells(name: str, block: int, idx: np.ndarray) -> None:
+        cell = m.cells[block]
+        if cell.type == "triangle":
+            k = [b for b, _ in blocks].index(block)
+            element_sets.setdefault(name, []).append(offsets[k] + idx)
+        node_sets[name] = np.union1d(node_sets.get(name, []), cell.data[idx].ravel()).astype(int)
+
+    for name, per_block in m.cell_sets.items():
+        if name.startswith("gmsh:"):
+            continue
+        for block, idx in enumerate(per_block):
+            if idx is not None and len(idx):
+                add_cells(name, block, np.asarray(idx))
+    phys = m.cell_data.get("gmsh:physical")
+    if phys is not None:
+        names = {int(tag): name for name, (tag, _dim) in m.field_data.items()}
+        for block, tags in enumerate(phys):
+            for tag in np.unique(tags):
+                add_cells(names.get(int(tag), f"physical_{int(tag)}"), block, np.flatnonzero(tags == tag))
+    return TriMesh(
+        nodes=m.points,
+        triangles=tris,
+        node_sets=node_sets,
+        element_sets={k: np.concatenate(v) for k, v in element_sets.items()},
+        name=path.name,
+    )

@@ -1,0 +1,103 @@
+"""The triangle-mesh type: nodes, connectivity, named sets and edge topology."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+# Local edge m of triangle (i, j, k) joins these local nodes: E1 = ij, E2 = jk,
+# E3 = ki, the order of the edge centres in the paper's Eq. 55-56.
+LOCAL_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
+
+
+@dataclass
+class TriMesh:
+    """A triangulated mid-surface.
+
+    ``nodes`` is (n, 3) float, ``triangles`` is (e, 3) int with node indices.
+    ``node_sets`` and ``element_sets`` map names to sorted index arrays.
+    """
+
+    nodes: np.ndarray
+    triangles: np.ndarray
+    node_sets: dict[str, np.ndarray] = field(default_factory=dict)
+    element_sets: dict[str, np.ndarray] = field(default_factory=dict)
+    name: str = "mesh"
+
+    def __post_init__(self) -> None:
+        self.nodes = np.ascontiguousarray(self.nodes, dtype=float)
+        if self.nodes.ndim == 2 and self.nodes.shape[1] == 2:
+            self.nodes = np.column_stack([self.nodes, np.zeros(len(self.nodes))])
+        self.triangles = np.ascontiguousarray(self.triangles, dtype=np.int64)
+        self.node_sets = {k: np.unique(np.asarray(v, dtype=np.int64)) for k, v in self.node_sets.items()}
+        self.element_sets = {k: np.unique(np.asarray(v, dtype=np.int64)) for k, v in self.element_sets.items()}
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.nodes)
+
+    @property
+    def n_elements(self) -> int:
+        return len(self.triangles)
+
+    @cached_property
+    def edges(self) -> "EdgeTopology":
+        return EdgeTopology.build(self.triangles, self.n_nodes)
+
+
+@dataclass(frozen=True)
+class EdgeTopology:
+    """Unique edges and the elements on each side.
+
+    ``element_edges[e, m]`` is the edge id of local edge m of element e;
+    ``edge_nodes[g]`` its two nodes (sorted); ``edge_elements`` lists, in CSR
+    form (``edge_ptr``), the elements that share edge g.  ``neighbour[e, m]``
+    is the one element across a manifold edge, or -1 on a boundary or a
+    junction edge (more than two elements).
+    """
+
+    element_edges: np.ndarray
+    edge_nodes: np.ndarray
+    edge_count: np.ndarray
+    edge_ptr: np.ndarray
+    edge_elements: np.ndarray
+    neighbour: np.ndarray
+    same_direction: np.ndarray
+
+    @staticmethod
+    def build(triangles: np.ndarray, n_nodes: int) -> "EdgeTopology":
+        n_el = len(triangles)
+        a = triangles[:, LOCAL_EDGES[:, 0]].ravel()
+        b = triangles[:, LOCAL_EDGES[:, 1]].ravel()
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        key = lo * np.int64(n_nodes) + hi
+        uniq, inverse, count = np.unique(key, return_inverse=True, return_counts=True)
+        edge_nodes = np.column_stack([uniq // n_nodes, uniq % n_nodes])
+        order = np.argsort(inverse, kind="stable")
+        ptr = np.concatenate([[0], np.cumsum(count)])
+        half_elem = np.repeat(np.arange(n_el), 3)
+        edge_elements = half_elem[order]
+
+        # For a manifold edge the neighbour of one half-edge is the other one.
+        neighbour = np.full(3 * n_el, -1, dtype=np.int64)
+        same_dir = np.zeros(3 * n_el, dtype=bool)
+        two = np.flatnonzero(count == 2)
+        h0, h1 = order[ptr[two]], order[ptr[two] + 1]
+        neighbour[h0], neighbour[h1] = half_elem[h1], half_elem[h0]
+        # Consistently oriented neighbours traverse a shared edge in opposite senses.
+        same = a[h0] == a[h1]
+        same_dir[h0], same_dir[h1] = same, same
+        return EdgeTopology(
+            element_edges=inverse.reshape(n_el, 3),
+            edge_nodes=edge_nodes,
+            edge_count=count,
+            edge_ptr=ptr,
+            edge_elements=edge_elements,
+            neighbour=neighbour.reshape(n_el, 3),
+            same_direction=same_dir.reshape(n_el, 3),
+        )
+
+    def boundary_nodes(self) -> np.ndarray:
+        """Nodes on edges used by exactly one element."""
+        return np.unique(self.edge_nodes[self.edge_count == 1])

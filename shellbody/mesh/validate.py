@@ -1,0 +1,71 @@
+"""Mesh checks that fail with a message naming the offending node or element."""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..errors import MeshError
+from .trimesh import TriMesh
+
+
+def triangle_areas(nodes: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Area of each triangle (half the norm of the edge cross product)."""
+    p = nodes[triangles]
+    return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+
+
+def validate_mesh(mesh: TriMesh, allow_junctions: bool = False, area_tol: float = 1e-10) -> None:
+    """Raise :class:`MeshError` for the first defect found.
+
+    Checks, in order: shape of the arrays, node indices in range, NaN or Inf
+    coordinates, unused nodes, duplicate nodes, zero-area triangles, edges
+    shared by more than two triangles (unless ``allow_junctions``), and
+    inconsistent orientation (an inverted triangle) across a manifold edge.
+    """
+    where = f"mesh '{mesh.name}'"
+    nodes, tris = mesh.nodes, mesh.triangles
+    if nodes.ndim != 2 or nodes.shape[1] != 3:
+        raise MeshError(f"{where}: node coordinates must have shape (n, 3), got {nodes.shape}")
+    if tris.ndim != 2 or tris.shape[1] != 3 or len(tris) == 0:
+        raise MeshError(f"{where}: connectivity must have shape (e, 3) with e > 0, got {tris.shape}")
+    bad = np.flatnonzero((tris < 0).any(1) | (tris >= len(nodes)).any(1))
+    if bad.size:
+        raise MeshError(f"{where}: element {bad[0]} refers to a node index outside 0..{len(nodes) - 1}: {tris[bad[0]].tolist()}")
+    bad = np.flatnonzero(~np.isfinite(nodes).all(1))
+    if bad.size:
+        raise MeshError(f"{where}: node {bad[0]} has a non-finite coordinate {nodes[bad[0]].tolist()}")
+    used = np.zeros(len(nodes), bool)
+    used[tris.ravel()] = True
+    if not used.all():
+        n = int(np.flatnonzero(~used)[0])
+        raise MeshError(f"{where}: node {n} is used by no element ({int((~used).sum())} unused nodes)")
+
+    size = float(np.ptp(nodes, axis=0).max()) or 1.0
+    pairs = cKDTree(nodes).query_pairs(1e-9 * size, output_type="ndarray")
+    if len(pairs):
+        a, b = sorted(pairs[0])
+        raise MeshError(f"{where}: nodes {a} and {b} coincide at {nodes[a].tolist()} (duplicate node)")
+
+    areas = triangle_areas(nodes, tris)
+    p = nodes[tris]
+    longest = np.max(np.linalg.norm(p - np.roll(p, 1, axis=1), axis=2), axis=1)
+    bad = np.flatnonzero(areas <= area_tol * longest**2)
+    if bad.size:
+        e = int(bad[0])
+        raise MeshError(f"{where}: element {e} (nodes {tris[e].tolist()}) has zero area")
+
+    topo = mesh.edges
+    if not allow_junctions and (topo.edge_count > 2).any():
+        g = int(np.flatnonzero(topo.edge_count > 2)[0])
+        els = topo.edge_elements[topo.edge_ptr[g]:topo.edge_ptr[g + 1]]
+        raise MeshError(
+            f"{where}: edge {topo.edge_nodes[g].tolist()} is shared by {len(els)} elements {els.tolist()}; "
+            "set allow_junctions = true for a junction"
+        )
+    flipped = np.argwhere(topo.same_direction)
+    if len(flipped):
+        e, m = flipped[0]
+        raise MeshError(
+            f"{where}: element {e} is inverted relative to its neighbour {topo.neighbour[e, m]} "
+            "(inconsistent node order across their shared edge)"
+        )
