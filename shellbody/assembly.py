@@ -21,7 +21,20 @@ from .elements.operators import (EDGE_CENTRES, bending_local, drilling_local, me
 from .material import Section
 from .mesh.trimesh import TriMesh
 
-DEFAULT_DRILLING = 1e-3
+DEFAULT_DRILLING = 1e-2
+DEFAULT_SHEAR_STABILIZATION = 0.1
+
+
+def shear_factor(mesh: TriMesh, thickness: float, alpha: float) -> np.ndarray:
+    """Per-element factor t^2 / (t^2 + alpha h_e^2) on the shear stiffness, h_e the longest edge.
+
+    The stabilisation of Lyly, Stenberg & Vihinen (1993), used for DSG3 and
+    NS-FEM by Liu, Nguyen-Thoi and co-authors: without it (alpha = 0) the
+    three-node elements lock in shear as t/h shrinks (docs/elements.md).
+    """
+    p = mesh.nodes[mesh.triangles]
+    h = np.linalg.norm(p - np.roll(p, 1, axis=1), axis=2).max(axis=1)
+    return thickness**2 / (thickness**2 + alpha * h**2)
 
 
 @dataclass
@@ -37,6 +50,7 @@ class ShellOperators:
     bending: sp.csr_matrix    # (3E, ndof) facet curvatures
     shear: sp.csr_matrix      # (E*2P, ndof) shear strains at the element's shear points
     drilling: float
+    shear_factor: np.ndarray  # (E,) stabilisation factor on the shear stiffness
 
     @property
     def n_dof(self) -> int:
@@ -44,7 +58,8 @@ class ShellOperators:
 
     @staticmethod
     def build(mesh: TriMesh, section: Section, element: ShellElement, drilling: float = DEFAULT_DRILLING,
-              symmetry_planes: Sequence[Plane] = ()) -> "ShellOperators":
+              symmetry_planes: Sequence[Plane] = (),
+              shear_stabilization: float = DEFAULT_SHEAR_STABILIZATION) -> "ShellOperators":
         geom = ElementGeometry.of(mesh)
         scatter = lambda local: operator_matrix(to_global(local, geom), mesh.triangles, mesh.n_nodes)
         shear_local, _ = element.shear(geom)
@@ -55,6 +70,7 @@ class ShellOperators:
             bending=scatter(bending_local(geom)),
             shear=scatter(shear_local),
             drilling=drilling,
+            shear_factor=shear_factor(mesh, section.thickness, shear_stabilization),
         )
 
     def stiffness(self) -> sp.csr_matrix:
@@ -68,6 +84,7 @@ class ShellOperators:
         _, shear_w = self.element.shear(geom)
         K = weighted(self.membrane, sm.S, sm.weights, sec.D_membrane)
         K += weighted(self.bending, sm.S, sm.weights, sec.D_bending)
+        shear_w = shear_w * self.shear_factor[:, None]
         K += weighted(self.shear, sp.identity(self.shear.shape[0], format="csr"), shear_w.ravel(), sec.D_shear)
         K += self.drilling_stiffness()
         return ((K + K.T) * 0.5).tocsr()

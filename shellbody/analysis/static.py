@@ -1,0 +1,68 @@
+"""Linear static analysis of every shell body of a scene."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..assembly import ShellOperators, mass_matrix
+from .discretize import body_operators
+from ..scene.model import Scene, ShellBody
+from .constraints import check_supported, prescribed_dofs
+from .linear_solve import solve_symmetric
+from .loads import load_vector
+from .probes import evaluate_probe
+from .stress import SurfaceStress, recover_stress
+
+
+@dataclass
+class BodySolution:
+    body: ShellBody
+    operators: ShellOperators
+    displacement: np.ndarray   # (6n,) u, v, w, theta_x, theta_y, theta_z per node, global frame
+    strain_energy: float
+    stress: SurfaceStress
+
+
+@dataclass
+class StaticResult:
+    bodies: dict[str, BodySolution]
+    probes: dict[str, float]
+    seconds: float
+    dofs: int = field(default=0)
+
+    @property
+    def strain_energy(self) -> float:
+        return float(sum(b.strain_energy for b in self.bodies.values()))
+
+
+def needs_mass(scene: Scene, body: ShellBody) -> bool:
+    return any(l.body == body.name and l.kind == "gravity" for l in scene.loads)
+
+
+def solve_body(scene: Scene, body: ShellBody) -> BodySolution:
+    ops = body_operators(body)
+    K = ops.stiffness()
+    mass = mass_matrix(body.mesh, body.section) if needs_mass(scene, body) else None
+    f = load_vector(body, scene.loads, mass)
+    fixed = prescribed_dofs(body, scene.supports)
+    check_supported(body, fixed)
+    free = fixed.free(ops.n_dof)
+    u = np.zeros(ops.n_dof)
+    u[fixed.dofs] = fixed.values
+    rhs = f[free] - K[free][:, fixed.dofs] @ fixed.values
+    u[free] = solve_symmetric(K[free][:, free], rhs, f"static solve of body '{body.name}'")
+    energy = 0.5 * float(u @ (K @ u))
+    return BodySolution(body, ops, u, energy, recover_stress(ops, u))
+
+
+def solve_static(scene: Scene) -> StaticResult:
+    start = time.perf_counter()
+    solutions = {name: solve_body(scene, body) for name, body in scene.bodies.items()}
+    probes = {}
+    for p in scene.probes:
+        s = solutions[p.body]
+        probes[p.name] = evaluate_probe(p, s.displacement, s.strain_energy, s.stress, s.body.mesh.triangles)
+    dofs = sum(s.operators.n_dof for s in solutions.values())
+    return StaticResult(solutions, probes, time.perf_counter() - start, dofs)

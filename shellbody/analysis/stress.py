@@ -1,0 +1,62 @@
+"""Stress recovery from a displacement vector: strains and von Mises stress at the
+top (z = +t/2, on the side the facet normal points to), middle and bottom surfaces.
+
+Each element's membrane strain and curvature come from its own strain field
+(constant for MITC3 and DSG3, linear for ECSS-MITC3, the mean of its nodes'
+smoothed strains for NS-FEM), evaluated at its corners.  The middle surface
+adds the transverse shear stress, taken at its parabolic peak 1.5 Q / t with
+Q = kappa G t gamma times the element's shear stabilisation factor.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..assembly import ShellOperators
+from ..material import SHEAR_CORRECTION
+
+SURFACES = {"top": 0.5, "middle": 0.0, "bottom": -0.5}
+
+
+@dataclass
+class SurfaceStress:
+    corner_von_mises: dict[str, np.ndarray]  # surface -> (E, 3) at element corners
+
+    def element(self, surface: str) -> np.ndarray:
+        """Element-centroid value (the mean of a linear field's corner values)."""
+        return self.corner_von_mises[surface].mean(axis=1)
+
+    def nodal(self, surface: str, triangles: np.ndarray, n_nodes: int) -> np.ndarray:
+        """Unweighted mean over the elements around each node."""
+        vals = self.corner_von_mises[surface]
+        total = np.bincount(triangles.ravel(), vals.ravel(), minlength=n_nodes)
+        count = np.bincount(triangles.ravel(), minlength=n_nodes)
+        return total / np.maximum(count, 1)
+
+
+def von_mises(sx, sy, txy, txz=0.0, tyz=0.0):
+    return np.sqrt(np.maximum(sx * sx - sx * sy + sy * sy + 3.0 * (txy * txy + txz * txz + tyz * tyz), 0.0))
+
+
+def corner_strains(ops: ShellOperators, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(E, 3, 3) membrane strains and curvatures at element corners, in element frames."""
+    sm = ops.smoothing
+    n_el = ops.mesh.n_elements
+    eps = sm.corners @ (sm.S @ (ops.membrane @ u))
+    kap = sm.corners @ (sm.S @ (ops.bending @ u))
+    return eps.reshape(n_el, 3, 3), kap.reshape(n_el, 3, 3)
+
+
+def recover_stress(ops: ShellOperators, u: np.ndarray) -> SurfaceStress:
+    eps, kap = corner_strains(ops, u)
+    sec = ops.section
+    D0, t = sec.material.plane_stress(), sec.thickness
+    gamma = (ops.shear @ u).reshape(ops.mesh.n_elements, -1, 2).mean(axis=1)
+    tau = 1.5 * SHEAR_CORRECTION * sec.material.G * ops.shear_factor[:, None] * gamma
+    out = {}
+    for name, zeta in SURFACES.items():
+        s = (eps + zeta * t * kap) @ D0.T
+        shear = (tau[:, None, 0], tau[:, None, 1]) if name == "middle" else (0.0, 0.0)
+        out[name] = von_mises(s[..., 0], s[..., 1], s[..., 2], *shear)
+    return SurfaceStress(out)

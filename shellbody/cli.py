@@ -1,0 +1,119 @@
+"""The ``shellbody`` command line: a thin layer over the library."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .errors import ShellbodyError
+
+DEFAULT_SCENE = "scordelis_lo"
+COMMANDS = ("static", "modes")
+
+
+def _scene_path(arg: str | None) -> Path:
+    from .scene.loader import shipped_scene
+
+    if arg is None:
+        return shipped_scene(DEFAULT_SCENE)
+    p = Path(arg)
+    if p.exists() or p.suffix == ".toml" or "/" in arg:
+        return p
+    return shipped_scene(arg)
+
+
+def _out_dir(args, scene) -> Path:
+    return Path(args.out) if args.out else Path("shellbody_results") / scene.path.stem
+
+
+def cmd_static(args) -> int:
+    from .analysis.static import solve_static
+    from .output.vtu import write_static
+    from .scene.loader import load_scene
+
+    scene = load_scene(_scene_path(args.scene), element=args.element, mesh_density=args.mesh)
+    result = solve_static(scene)
+    out = _out_dir(args, scene)
+    files = [str(write_static(out / f"{name}_static.vtu", s.body.mesh, s.displacement, s.stress))
+             for name, s in result.bodies.items()]
+    summary = {"strain_energy": result.strain_energy, "probes": result.probes, "dofs": result.dofs,
+               "seconds": result.seconds}
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    elements = ", ".join(f"{b.name}: {b.element.name}, {b.mesh.n_elements} triangles" for b in scene.bodies.values())
+    print(f"{scene.name} -- static, {elements}, {result.dofs} DOFs, {result.seconds:.2f} s")
+    print(f"  strain energy  {result.strain_energy:.6e}")
+    for k, v in result.probes.items():
+        print(f"  {k:<24s} {v: .6e}")
+    print(f"  wrote {', '.join(files)}")
+    return 0
+
+
+def cmd_modes(args) -> int:
+    from .analysis.modes import solve_modes
+    from .output.vtu import write_modes
+    from .scene.loader import load_scene
+
+    scene = load_scene(_scene_path(args.scene), element=args.element, mesh_density=args.mesh)
+    out = _out_dir(args, scene)
+    report = {}
+    for name, body in scene.bodies.items():
+        r = solve_modes(scene, body, args.count, lumped=args.lumped)
+        path = write_modes(out / f"{name}_modes.vtu", body.mesh, r.shapes, r.frequencies)
+        report[name] = {"frequencies_hz": r.frequencies.tolist(), "rigid_modes": r.rigid_modes,
+                        "elastic_frequencies_hz": r.frequencies[r.rigid_modes:].tolist(),
+                        "dofs": r.operators.n_dof, "seconds": r.seconds, "vtu": str(path)}
+    if args.json:
+        print(json.dumps(report if len(report) > 1 else next(iter(report.values()))))
+        return 0
+    for name, r in report.items():
+        print(f"{scene.name} -- body '{name}': {r['rigid_modes']} rigid modes, {r['dofs']} DOFs, {r['seconds']:.2f} s")
+        for k, f in enumerate(r["frequencies_hz"], 1):
+            tag = "  (rigid)" if k <= r["rigid_modes"] else ""
+            print(f"  mode {k:3d}  {f:12.6g} Hz{tag}")
+        print(f"  wrote {r['vtu']}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="shellbody", description=__doc__)
+    sub = parser.add_subparsers(dest="command")
+
+    def common(p):
+        p.add_argument("scene", nargs="?", help=f"scene file or shipped scene name (default {DEFAULT_SCENE})")
+        p.add_argument("--element", help="override every body's element: mitc3, ecss-mitc3, dsg3, ns-fem")
+        p.add_argument("--mesh", type=int, help="override the mesh density N of generated meshes")
+        p.add_argument("--json", action="store_true", help="print a JSON summary only")
+        p.add_argument("--out", help="output folder (default shellbody_results/<scene>)")
+
+    s = sub.add_parser("static", help="linear static analysis")
+    common(s)
+    s.set_defaults(func=cmd_static)
+    m = sub.add_parser("modes", help="natural frequencies and mode shapes")
+    common(m)
+    m.add_argument("--count", type=int, default=10, help="number of modes, rigid modes included")
+    m.add_argument("--lumped", action="store_true", help="use the lumped mass matrix")
+    m.set_defaults(func=cmd_modes)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or (argv[0] not in COMMANDS and argv[0] not in ("-h", "--help")):
+        argv.insert(0, "static")  # the main job: a static analysis, of the default scene if none is named
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ShellbodyError as exc:
+        print(f"shellbody: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("shellbody: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,38 @@
+"""VTU files for ParaView (through meshio): deformed shells with stress fields, mode shapes."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.stress import SURFACES, SurfaceStress
+from ..mesh.trimesh import TriMesh
+
+
+def _write(path: Path, mesh: TriMesh, point_data: dict, cell_data: dict | None = None) -> Path:
+    import meshio
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cells = [("triangle", mesh.triangles.astype(np.int32))]
+    meshio.Mesh(mesh.nodes, cells, point_data=point_data,
+                cell_data={k: [v] for k, v in (cell_data or {}).items()}).write(path)
+    return path
+
+
+def write_static(path: Path, mesh: TriMesh, u: np.ndarray, stress: SurfaceStress) -> Path:
+    """Displacement, rotation and von Mises stress (nodal means and element centroids)."""
+    nodal = u.reshape(-1, 6)
+    point = {"displacement": nodal[:, :3], "rotation": nodal[:, 3:]}
+    cell = {}
+    for s in SURFACES:
+        point[f"von_mises_{s}"] = stress.nodal(s, mesh.triangles, mesh.n_nodes)
+        cell[f"von_mises_{s}"] = stress.element(s)
+    return _write(path, mesh, point, cell)
+
+
+def write_modes(path: Path, mesh: TriMesh, shapes: np.ndarray, frequencies: np.ndarray) -> Path:
+    """One point array of translations per mode, named with its frequency."""
+    point = {}
+    for k, f in enumerate(frequencies):
+        point[f"mode_{k + 1:02d}_{f:.6g}Hz"] = shapes[:, k].reshape(-1, 6)[:, :3]
+    return _write(path, mesh, point)

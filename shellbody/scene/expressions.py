@@ -1,0 +1,61 @@
+"""Safe arithmetic expressions of position or time, such as ``p0*cos(2*atan2(z, x))``.
+
+Only numbers, the named variables, + - * / ** and a fixed set of numpy
+functions are allowed; anything else is rejected before evaluation.
+"""
+from __future__ import annotations
+
+import ast
+from typing import Iterable
+
+import numpy as np
+
+from ..errors import SceneError
+
+FUNCTIONS = {
+    "sin": np.sin, "cos": np.cos, "tan": np.tan, "exp": np.exp, "log": np.log, "sqrt": np.sqrt,
+    "abs": np.abs, "atan2": np.arctan2, "asin": np.arcsin, "acos": np.arccos, "atan": np.arctan,
+    "sinh": np.sinh, "cosh": np.cosh, "tanh": np.tanh, "min": np.minimum, "max": np.maximum,
+}
+CONSTANTS = {"pi": np.pi, "e": np.e}
+_NODES = (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Call, ast.Name, ast.Load, ast.Constant,
+          ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.USub, ast.UAdd, ast.Mod)
+
+
+class Expression:
+    """A compiled expression of the given variable names."""
+
+    def __init__(self, text: str, variables: Iterable[str], where: str):
+        self.text, self.variables = text, tuple(variables)
+        try:
+            tree = ast.parse(text, mode="eval")
+        except SyntaxError as exc:
+            raise SceneError(f"{where}: cannot parse expression {text!r}: {exc.msg}") from None
+        allowed = set(self.variables) | set(FUNCTIONS) | set(CONSTANTS)
+        for node in ast.walk(tree):
+            if not isinstance(node, _NODES):
+                raise SceneError(f"{where}: expression {text!r} uses a construct that is not allowed ({type(node).__name__})")
+            if isinstance(node, ast.Name) and node.id not in allowed:
+                raise SceneError(f"{where}: expression {text!r} uses unknown name '{node.id}' "
+                                 f"(variables: {', '.join(self.variables)})")
+            if isinstance(node, ast.Call) and not (isinstance(node.func, ast.Name) and node.func.id in FUNCTIONS):
+                raise SceneError(f"{where}: expression {text!r} calls an unknown function")
+            if isinstance(node, ast.Constant) and not isinstance(node.value, (int, float)):
+                raise SceneError(f"{where}: expression {text!r} has a non-numeric constant")
+        self._code = compile(tree, where, "eval")
+        self.where = where
+
+    def __call__(self, **values) -> np.ndarray:
+        scope = {"__builtins__": {}, **FUNCTIONS, **CONSTANTS, **values}
+        with np.errstate(all="ignore"):
+            out = eval(self._code, scope)  # noqa: S307 - the tree was checked above
+        return np.asarray(out, dtype=float)
+
+
+def number_or_expression(value, variables: Iterable[str], where: str):
+    """A float stays a float; a string becomes an :class:`Expression`."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(value, str):
+        return Expression(value, variables, where)
+    raise SceneError(f"{where}: must be a number or an expression string, got {value!r}")

@@ -1,0 +1,238 @@
+"""Read a TOML scene file into a :class:`Scene` (format: docs/scene-format.md)."""
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ..assembly import DEFAULT_DRILLING, DEFAULT_SHEAR_STABILIZATION
+from ..elements import get_element
+from ..errors import MeshError, SceneError
+from ..material import Material, Section
+from ..mesh import generators
+from ..mesh.io import read_mesh
+from ..mesh.trimesh import TriMesh
+from ..mesh.validate import validate_mesh
+from .expressions import number_or_expression
+from .model import DOF_NAMES, Load, Probe, Scene, ShellBody, Support
+from .selections import select_nodes
+from .table import Table, non_negative, one_of, positive
+
+TOP_LEVEL = ("scene", "materials", "bodies", "supports", "loads", "probes")
+REDUCTIONS = ("mean", "max", "min", "maxabs")
+
+
+def shipped_scene(name: str) -> Path:
+    """Path of a scene shipped as package data, such as ``scordelis_lo``."""
+    path = resources.files("shellbody.models").joinpath(f"{name}.toml")
+    if not path.is_file():
+        raise SceneError(f"no shipped scene named '{name}'")
+    return Path(str(path))
+
+
+def load_scene(path: str | Path, element: str | None = None, mesh_density: int | None = None) -> Scene:
+    """Parse and check a scene; ``element`` and ``mesh_density`` override every body's."""
+    path = Path(path)
+    source = str(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise SceneError(f"scene file '{path}' does not exist") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{source}: not valid TOML: {exc}") from None
+    root = Table(data, "", source)
+    head = root.table("scene", None) or Table({}, "scene", source)
+    name = head.get("name", str, path.stem)
+    description = head.get("description", str, "")
+    units = head.get("units", str, "SI", one_of("SI", "consistent"))
+    head.finish()
+
+    materials = {}
+    mats = root.table("materials")
+    for mname in mats.keys():
+        m = mats.table(mname)
+        nu = m.get("nu", float, check=lambda v: None if 0 <= v < 0.5 else f"must be in [0, 0.5), got {v}")
+        materials[mname] = Material(E=m.get("E", float, check=positive), nu=nu,
+                                    rho=m.get("rho", float, 0.0, non_negative), name=mname)
+        m.finish()
+    mats.finish()
+
+    bodies = {}
+    tb = root.table("bodies")
+    for bname in tb.keys():
+        bodies[bname] = _body(tb.table(bname), bname, materials, path.parent, element, mesh_density)
+    tb.finish()
+    if not bodies:
+        raise SceneError(f"{source}: [bodies] defines no body")
+
+    supports = [_support(t, bodies) for t in root.tables("supports")]
+    loads = [_load(t, bodies) for t in root.tables("loads")]
+    probes = []
+    tp = root.table("probes", None)
+    if tp is not None:
+        probes = [_probe(tp.table(pname), pname, bodies) for pname in tp.keys()]
+        tp.finish()
+    root.finish()
+    for s in supports:
+        if s.symmetry_plane is not None:
+            bodies[s.body].symmetry_planes.append(s.symmetry_plane)
+    return Scene(path, name, description, units, materials, bodies, supports, loads, probes)
+
+
+def _mesh(t: Table, base: Path, density: int | None) -> TriMesh:
+    if "file" in t:
+        file = base / t.get("file", str)
+        t.finish()
+        return read_mesh(file)
+    gen_name = t.get("generator", str, check=one_of(*generators.GENERATORS))
+    kwargs = {k: t.get(k, (int, float, str, bool)) for k in t.keys() if k != "generator"}
+    if density is not None:
+        kwargs["N"] = density
+    t.finish()
+    try:
+        return generators.GENERATORS[gen_name](**kwargs)
+    except TypeError as exc:
+        raise SceneError(f"{t.source}: [{t.path}] bad arguments for generator '{gen_name}': {exc}") from None
+
+
+def _body(t: Table, name: str, materials, base: Path, element: str | None, density: int | None) -> ShellBody:
+    mat = t.get("material", str)
+    if mat not in materials:
+        raise t.error("material", f"names an undefined material '{mat}' (defined: {sorted(materials)})")
+    thickness = t.get("thickness", float, check=positive)
+    el_name = t.get("element", str, "ecss-mitc3")
+    try:
+        el = get_element(element or el_name)
+    except SceneError as exc:
+        raise t.error("element", str(exc)) from None
+    drilling = t.get("drilling", float, DEFAULT_DRILLING, positive)
+    stabilization = t.get("shear_stabilization", float, DEFAULT_SHEAR_STABILIZATION, non_negative)
+    junctions = t.get("allow_junctions", bool, False)
+    mesh_t = t.table("mesh")
+    try:
+        mesh = _mesh(mesh_t, base, density)
+        mesh.name = f"{name}"
+        validate_mesh(mesh, allow_junctions=junctions)
+    except MeshError as exc:
+        raise SceneError(f"{t.source}: [{mesh_t.path}] {exc}") from None
+    selections: dict[str, np.ndarray] = {}
+    sets = t.table("sets", None)
+    if sets is not None:
+        for sname in sets.keys():
+            selections[sname] = select_nodes(mesh, sets.table(sname), selections)
+        sets.finish()
+    t.finish()
+    return ShellBody(name, mesh, Section(materials[mat], thickness), el, drilling, stabilization, selections)
+
+
+def _pick_body(t: Table, bodies: dict) -> ShellBody:
+    if "body" in t:
+        b = t.get("body", str)
+        if b not in bodies:
+            raise t.error("body", f"names an undefined body '{b}' (defined: {sorted(bodies)})")
+        return bodies[b]
+    t.get("body", str, None)
+    if len(bodies) != 1:
+        raise t.error("body", "is required when the scene has more than one body")
+    return next(iter(bodies.values()))
+
+
+def _nodes(t: Table, body: ShellBody, required: bool = True) -> np.ndarray | None:
+    """Nodes named by 'set' (a selection or mesh set) or nearest to the point 'at'."""
+    if "at" in t:
+        point = np.asarray(t.vector("at"))
+        return np.array([int(np.argmin(np.linalg.norm(body.mesh.nodes - point, axis=1)))])
+    if "set" not in t:
+        if required:
+            raise SceneError(f"{t.source}: [{t.path}] needs 'set' (a selection) or 'at' (a point)")
+        return None
+    sname = t.get("set", str)
+    if sname in body.selections:
+        return body.selections[sname]
+    if sname in body.mesh.node_sets:
+        return body.mesh.node_sets[sname]
+    raise t.error("set", f"names no selection of body '{body.name}' "
+                         f"(defined: {sorted(body.selections) + sorted(body.mesh.node_sets)})")
+
+
+def _support(t: Table, bodies) -> Support:
+    body = _pick_body(t, bodies)
+    nodes = _nodes(t, body)
+    plane = None
+    if "symmetry" in t:
+        n = np.asarray(t.vector("symmetry"))
+        if np.linalg.norm(n) == 0:
+            raise t.error("symmetry", "must not be the zero vector")
+        n = n / np.linalg.norm(n)
+        axis = int(np.argmax(np.abs(n)))
+        if not np.isclose(abs(n[axis]), 1.0):
+            raise t.error("symmetry", "must be a coordinate axis direction such as [1, 0, 0]")
+        # Symmetry about a plane of normal e_a: u_a = 0 and the two rotations about in-plane axes vanish.
+        dofs = [axis] + [3 + b for b in range(3) if b != axis]
+        plane = (body.mesh.nodes[nodes].mean(axis=0), n)
+        values = [0.0] * 3
+    else:
+        fix = t.get("fix", (list, str))
+        if fix == "all":
+            fix = list(DOF_NAMES)
+        if isinstance(fix, str) or not fix or any(f not in DOF_NAMES for f in fix):
+            raise t.error("fix", f"must be 'all' or a list of DOF names from {list(DOF_NAMES)}, got {fix!r}")
+        dofs = [DOF_NAMES.index(f) for f in fix]
+        values = t.get("value", list, [0.0] * len(dofs))
+        if len(values) != len(dofs):
+            raise t.error("value", f"must list one value per fixed DOF ({len(dofs)}), got {values!r}")
+        values = [float(v) for v in values]
+    t.finish()
+    return Support(body.name, t.path, nodes, dofs, values, plane)
+
+
+def _load(t: Table, bodies) -> Load:
+    body = _pick_body(t, bodies)
+    kind = t.get("type", str, check=one_of("surface", "pressure", "gravity", "point"))
+    where = f"{t.source}: '{t.key_path('value')}'"
+    if kind == "point":
+        nodes = _nodes(t, body)
+        load = Load(body.name, kind, t.path, value=t.vector("force", default=[0.0] * 3),
+                    moment=t.vector("moment", default=[0.0] * 3), nodes=nodes)
+    elif kind == "gravity":
+        if body.section.material.rho <= 0:
+            raise t.error("type", f"'gravity' needs a density rho > 0 in material '{body.section.material.name}'")
+        load = Load(body.name, kind, t.path, value=t.vector("value"))
+    elif kind == "surface":
+        load = Load(body.name, kind, t.path, value=t.vector("value"))
+    else:
+        load = Load(body.name, kind, t.path,
+                    value=number_or_expression(t.get("value", (float, str)), ("x", "y", "z"), where))
+    if kind != "point":
+        eset = t.get("elements", str, None)
+        if eset is not None:
+            if eset not in body.mesh.element_sets:
+                raise t.error("elements", f"names no element set of body '{body.name}' "
+                                          f"(defined: {sorted(body.mesh.element_sets)})")
+            load.elements = body.mesh.element_sets[eset]
+    t.finish()
+    return load
+
+
+def _probe(t: Table, name: str, bodies) -> Probe:
+    body = _pick_body(t, bodies)
+    kind = t.get("type", str, check=one_of("displacement", "strain_energy", "von_mises"))
+    probe = Probe(name, body.name, kind)
+    if kind == "displacement":
+        probe.nodes = _nodes(t, body)
+        if "component" in t:
+            comp = t.get("component", str, check=one_of(*DOF_NAMES))
+            idx = DOF_NAMES.index(comp)
+            probe.direction, probe.rotation = np.eye(3)[idx % 3], idx >= 3
+        else:
+            d = np.asarray(t.vector("direction"))
+            probe.direction = d / np.linalg.norm(d)
+        probe.reduce = t.get("reduce", str, "mean", one_of(*REDUCTIONS))
+    elif kind == "von_mises":
+        probe.nodes = _nodes(t, body, required=False)
+        probe.surface = t.get("surface", str, "top", one_of("top", "middle", "bottom"))
+        probe.reduce = t.get("reduce", str, "max", one_of(*REDUCTIONS))
+    t.finish()
+    return probe
