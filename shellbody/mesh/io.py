@@ -19,10 +19,12 @@ def read_mesh(path: str | Path) -> TriMesh:
     import meshio
 
     path = Path(path)
+    if not path.is_file():
+        raise MeshError(f"mesh file '{path}' does not exist")
     try:
         m = meshio.read(path)
-    except Exception as exc:  # meshio raises many types for unreadable files
-        raise MeshError(f"cannot read mesh file '{path}': {exc}") from None
+    except (Exception, SystemExit) as exc:  # meshio raises many types, and exits on unknown formats
+        raise MeshError(f"cannot read mesh file '{path}': {exc or 'unknown or corrupt format'}") from None
     blocks = [(i, c) for i, c in enumerate(m.cells) if c.type == "triangle"]
     if not blocks:
         kinds = sorted({c.type for c in m.cells})

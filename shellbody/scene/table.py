@@ -1,6 +1,7 @@
 """Strict reading of TOML tables: every key is either used or reported as unknown."""
 from __future__ import annotations
 
+import difflib
 from typing import Any, Callable
 
 from ..errors import SceneError
@@ -35,7 +36,9 @@ class Table:
         self._used.add(key)
         if key not in self.data:
             if default is _REQUIRED:
-                raise SceneError(f"{self.source}: missing key '{self.key_path(key)}'")
+                close = difflib.get_close_matches(key, [k for k in self.data if k != key], n=1)
+                hint = f" (is '{self.key_path(close[0])}' a misspelling of it?)" if close else ""
+                raise SceneError(f"{self.source}: missing key '{self.key_path(key)}'{hint}")
             return default
         value = self.data[key]
         kinds = kind if isinstance(kind, tuple) else (kind,)

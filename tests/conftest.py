@@ -1,0 +1,18 @@
+import numpy as np
+import pytest
+
+from shellbody.material import Material, Section
+
+
+@pytest.fixture
+def section() -> Section:
+    return Section(Material(E=1.0e6, nu=0.3, rho=1.0), thickness=0.05)
+
+
+def distorted_patch_nodes(rng: np.random.Generator, n: int = 5) -> np.ndarray:
+    """Interior nodes of an n x n unit-square grid moved at random by up to 0.3 cells."""
+    x, y = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n), indexing="ij")
+    pts = np.column_stack([x.ravel(), y.ravel()])
+    interior = (pts > 0).all(1) & (pts < 1).all(1)
+    pts[interior] += rng.uniform(-0.3, 0.3, (interior.sum(), 2)) / (n - 1)
+    return pts

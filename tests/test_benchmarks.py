@@ -1,0 +1,76 @@
+"""The shipped benchmark scenes against published values (../shared/REFERENCES.md).
+
+ECSS-MITC3 must reach the targets of the issue; MITC3, DSG3 and NS-FEM are
+printed beside it (run pytest -s to see them) and not forced to pass.
+"""
+import numpy as np
+import pytest
+
+from shellbody.analysis.modes import solve_modes
+from shellbody.analysis.static import solve_static
+from shellbody.material import Section
+from shellbody.scene.loader import load_scene, shipped_scene
+
+BASELINES = ("mitc3", "dsg3", "ns-fem")
+
+
+def static_probe(scene: str, probe: str, element: str, N: int, thickness: float | None = None):
+    sc = load_scene(shipped_scene(scene), element=element, mesh_density=N)
+    body = next(iter(sc.bodies.values()))
+    if thickness is not None:
+        body.section = Section(body.section.material, thickness)
+    return solve_static(sc).probes[probe], body.section
+
+
+def report(label: str, values: dict) -> None:
+    print(f"\n{label}: " + ", ".join(f"{k} {v:.4f}" for k, v in values.items()))
+
+
+@pytest.mark.parametrize("N,tol", [(16, 0.03), (32, 0.015)])
+def test_scordelis_lo_roof(N, tol):
+    # MacNeal & Harder 1985: 0.3024 at the middle of the free edge.
+    ratio = {el: -static_probe("scordelis_lo", "deflection", el, N)[0] / 0.3024 for el in ("ecss-mitc3",) + BASELINES}
+    report(f"Scordelis-Lo N={N}, w / 0.3024", ratio)
+    assert abs(ratio["ecss-mitc3"] - 1) <= tol
+
+
+def test_pinched_cylinder():
+    # Ko, Lee, Lee & Bathe 2017: 1.8248e-5 under the load.
+    ratio = {el: -static_probe("pinched_cylinder", "radial_displacement", el, 32)[0] / 1.8248e-5
+             for el in ("ecss-mitc3",) + BASELINES}
+    report("Pinched cylinder N=32, w / 1.8248e-5", ratio)
+    assert abs(ratio["ecss-mitc3"] - 1) <= 0.05
+
+
+@pytest.mark.parametrize("scene,coefficient", [("plate_simply_supported", 4.062e-3), ("plate_clamped", 1.267e-3)])
+@pytest.mark.parametrize("t,tol", [(1e-3, 0.01), (1e-4, 0.02)])
+def test_thin_plates_do_not_lock(scene, coefficient, t, tol):
+    # Kirchhoff centre deflection coefficient * q a^4 / D (Timoshenko), a = q = 1.
+    ratio = {}
+    for el in ("ecss-mitc3",) + BASELINES:
+        w, sec = static_probe(scene, "centre_deflection", el, 16, thickness=t)
+        ratio[el] = w * sec.flexural_rigidity / coefficient
+    report(f"{scene} t/a={t} N=16, w / Kirchhoff", ratio)
+    assert abs(ratio["ecss-mitc3"] - 1) <= tol
+
+
+FV12 = np.array([1.622, 2.360, 2.922, 4.190, 4.190, 7.356, 7.356, 7.668])  # NAFEMS FV12, Hz
+
+
+@pytest.mark.parametrize("N", [16, 32])
+def test_fv12_free_plate_frequencies(N):
+    ratios = {}
+    for el in ("ecss-mitc3",) + BASELINES:
+        sc = load_scene(shipped_scene("fv12_free_plate"), element=el, mesh_density=N)
+        r = solve_modes(sc, sc.bodies["plate"], 14)
+        assert r.rigid_modes == 6
+        assert np.all(np.abs(r.eigenvalues[:6]) < 1e-6 * r.eigenvalues[6])
+        ratios[el] = r.frequencies[6:] / FV12
+    print(f"\nFV12 N={N}, f / f_ref:")
+    for el, v in ratios.items():
+        print(f"  {el:<11s}", np.array2string(v, precision=4))
+    err = np.abs(ratios["ecss-mitc3"] - 1)
+    if N == 16:
+        assert err[:5].max() <= 0.01   # the first four distinct frequencies (4.190 is double)
+    else:
+        assert err.max() <= 0.01

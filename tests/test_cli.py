@@ -1,0 +1,94 @@
+"""The command line: outputs, and one-line errors that name the key (no traceback)."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import meshio
+import numpy as np
+import pytest
+
+from shellbody.cli import main
+from shellbody.scene.loader import shipped_scene
+
+SCORDELIS = shipped_scene("scordelis_lo").read_text()
+
+
+def run(capsys, *args):
+    code = main(list(args))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_static_json_and_vtu(capsys, tmp_path):
+    code, out, _ = run(capsys, "static", "scordelis_lo", "--mesh", "8", "--element", "mitc3", "--json",
+                       "--out", str(tmp_path))
+    assert code == 0
+    res = json.loads(out)
+    assert set(res) == {"strain_energy", "probes", "dofs", "seconds"}
+    assert res["dofs"] == 6 * 81
+    assert res["probes"]["energy"] == pytest.approx(res["strain_energy"])
+    vtu = meshio.read(tmp_path / "roof_static.vtu")
+    assert vtu.point_data["displacement"].shape == (81, 3)
+    for s in ("top", "middle", "bottom"):
+        assert np.all(np.isfinite(vtu.cell_data[f"von_mises_{s}"][0]))
+    w = vtu.point_data["displacement"][:, 2].min()
+    assert w == pytest.approx(min(res["probes"]["deflection"], w))
+
+
+def test_default_job_is_a_static_analysis_of_the_default_scene(capsys, tmp_path):
+    code, out, _ = run(capsys, "--out", str(tmp_path))
+    assert code == 0 and "Scordelis-Lo roof" in out and "deflection" in out
+
+
+def test_modes_json_counts_rigid_modes(capsys, tmp_path):
+    code, out, _ = run(capsys, "modes", "fv12_free_plate", "--count", "8", "--mesh", "8", "--json",
+                       "--out", str(tmp_path))
+    res = json.loads(out)
+    assert code == 0 and res["rigid_modes"] == 6 and len(res["frequencies_hz"]) == 8
+    assert res["frequencies_hz"][:6] == [0.0] * 6 and 1.5 < res["elastic_frequencies_hz"][0] < 1.8
+    assert len(meshio.read(tmp_path / "plate_modes.vtu").point_data) == 8
+
+
+def write_scene(tmp_path: Path, text: str) -> str:
+    path = tmp_path / "scene.toml"
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.mark.parametrize("edit,message", [
+    (lambda s: s.replace("thickness = 0.25", "thikness = 0.25"), "'bodies.roof.thikness' a misspelling"),
+    (lambda s: s.replace('element = "ecss-mitc3"', 'element = "ecss-mitc3"\ncolour = "red"'),
+     "'bodies.roof.colour' is not a known key"),
+    (lambda s: s.replace('material = "roof"', 'material = "steel"'), "undefined material 'steel'"),
+    (lambda s: s.replace("thickness = 0.25", "thickness = -0.25"), "'bodies.roof.thickness' must be > 0"),
+    (lambda s: s.replace("nu = 0.0", "nu = 0.5"), "'materials.roof.nu' must be in [0, 0.5)"),
+    (lambda s: s.replace('crown = { set = "v0" }', 'crown = { box = { min = [90, 90, 90], max = [99, 99, 99] } }'),
+     "selection 'bodies.roof.sets.crown' selects no node"),
+    (lambda s: s.replace('fix = ["uy", "uz"]', 'fix = ["uy"]'), "rigid-body motion"),
+    (lambda s: s.replace('type = "surface"', 'type = "pressure"').replace("value = [0.0, 0.0, -90.0]",
+                                                                          'value = "90*cos(2*theta)"'),
+     "unknown name 'theta'"),
+    (lambda s: s.replace('set = "diaphragm"', 'set = "nowhere"'), "'supports[0].set' names no selection"),
+    (lambda s: s.replace('generator = "cylindrical_panel"', 'generator = "sphere"'), "'bodies.roof.mesh.generator'"),
+    (lambda s: s + "\n[joints]\n", "'joints' is not a known key"),
+    (lambda s: s.replace("[materials.roof]", "[materials.roof\n"), "not valid TOML"),
+])
+def test_bad_scenes_fail_with_a_message_naming_the_key(capsys, tmp_path, edit, message):
+    code, out, err = run(capsys, "static", write_scene(tmp_path, edit(SCORDELIS)), "--out", str(tmp_path))
+    assert code == 2 and out == ""
+    assert err.startswith("shellbody: error:") and message in err and len(err.strip().splitlines()) == 1
+
+
+def test_bad_mesh_file_is_named(capsys, tmp_path):
+    scene = SCORDELIS.replace('generator = "cylindrical_panel"\nradius = 25.0\nlength = 25.0\nangle = 40.0\nN = 16',
+                              'file = "missing.msh"')
+    code, _, err = run(capsys, "static", write_scene(tmp_path, scene))
+    assert code == 2 and "missing.msh" in err and "does not exist" in err
+
+
+def test_cli_error_exits_non_zero_without_traceback(tmp_path):
+    bad = write_scene(tmp_path, SCORDELIS.replace("E = 4.32e8", "E = -1.0"))
+    proc = subprocess.run([sys.executable, "-m", "shellbody.cli", "static", bad], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr and "'materials.roof.E' must be > 0" in proc.stderr

@@ -1,0 +1,137 @@
+import meshio
+import numpy as np
+import pytest
+
+from shellbody.errors import MeshError
+from shellbody.mesh import generators
+from shellbody.mesh.io import read_mesh
+from shellbody.mesh.trimesh import TriMesh
+from shellbody.mesh.validate import triangle_areas, validate_mesh
+
+
+@pytest.mark.parametrize("name,kwargs", [
+    ("rectangular_plate", {"a": 2.0, "N": 6}),
+    ("cylindrical_panel", {"radius": 25.0, "length": 25.0, "angle": 40.0, "N": 6}),
+    ("cylinder_sector", {"radius": 1.0, "length": 1.0, "N": 6}),
+    ("hyperboloid_octant", {"N": 6}),
+    ("hyperboloid_octant", {"N": 6, "boundary_layer": 0.6}),
+])
+@pytest.mark.parametrize("distortion", [0.0, 0.3])
+def test_generators_make_valid_meshes(name, kwargs, distortion):
+    mesh = generators.GENERATORS[name](distortion=distortion, seed=4, **kwargs)
+    validate_mesh(mesh)
+    assert mesh.n_elements == 2 * 6 * 6 and mesh.n_nodes == 49
+    assert {"u0", "u1", "v0", "v1"} <= set(mesh.node_sets)
+    assert all(len(v) == 7 for v in mesh.node_sets.values())
+
+
+def test_curved_generators_lie_on_their_surfaces_with_outward_normals():
+    hyp = generators.hyperboloid_octant(N=8, distortion=0.3, seed=1)
+    x, y, z = hyp.nodes.T
+    np.testing.assert_allclose(x**2 + z**2, 1 + y**2, atol=1e-12)
+    cyl = generators.cylinder_sector(2.0, 1.0, N=8)
+    np.testing.assert_allclose(np.hypot(cyl.nodes[:, 0], cyl.nodes[:, 1]), 2.0)
+    for mesh, radial in ((hyp, lambda p: p * [1, 0, 1]), (cyl, lambda p: p * [1, 1, 0])):
+        p = mesh.nodes[mesh.triangles]
+        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        assert (np.sum(n * radial(p.mean(axis=1)), axis=1) > 0).all()
+
+
+def test_boundary_layer_packs_half_the_divisions_near_the_clamped_end():
+    mesh = generators.hyperboloid_octant(N=8, boundary_layer=0.2)
+    ys = np.unique(np.round(mesh.nodes[:, 1], 12))
+    assert np.sum(ys >= 0.8 - 1e-12) == 5  # 4 divisions plus the knee
+
+
+def test_double_pendulum_mesh_has_the_papers_size():
+    mesh = generators.cylinder_sector(0.5, 0.2, 90.0, N=39, M=10)
+    assert (mesh.n_elements, mesh.n_nodes) == (780, 440)
+
+
+def _square() -> TriMesh:
+    return generators.rectangular_plate(1.0, N=2)
+
+
+@pytest.mark.parametrize("corrupt,match", [
+    (lambda m: m.nodes.__setitem__((3, 0), np.nan), "node 3 has a non-finite"),
+    (lambda m: m.nodes.__setitem__(4, m.nodes[0]), "coincide"),
+    (lambda m: m.triangles.__setitem__((0, 2), m.triangles[0, 1]), "element 0 .* zero area"),
+    (lambda m: m.triangles.__setitem__((5, 2), 99), "element 5 refers to a node index"),
+])
+def test_validation_names_the_defect(corrupt, match):
+    mesh = _square()
+    corrupt(mesh)
+    with pytest.raises(MeshError, match=match):
+        validate_mesh(mesh)
+
+
+def test_validation_rejects_unused_nodes_inverted_elements_and_junctions():
+    m = _square()
+    with pytest.raises(MeshError, match="node 9 is used by no element"):
+        validate_mesh(TriMesh(np.vstack([m.nodes, [5.0, 5.0, 0.0]]), m.triangles))
+    flipped = m.triangles.copy()
+    flipped[3] = flipped[3, ::-1]
+    with pytest.raises(MeshError, match="element .* is inverted"):
+        validate_mesh(TriMesh(m.nodes, flipped))
+    # a T-junction: three triangles on one edge
+    nodes = np.array([[0, 0, 0], [1, 0, 0], [0.5, 1, 0], [0.5, -1, 0], [0.5, 0, 1.0]])
+    tris = np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4]])
+    with pytest.raises(MeshError, match=r"edge \[0, 1\] is shared by 3 elements"):
+        validate_mesh(TriMesh(nodes, tris))
+    junction = TriMesh(nodes, tris)
+    topo = junction.edges
+    assert (topo.neighbour[:, 0] == -1).all()  # a junction edge has no single neighbour
+
+
+def test_edge_topology_pairs_neighbours():
+    mesh = generators.rectangular_plate(1.0, N=3, distortion=0.2, seed=2)
+    topo = mesh.edges
+    assert topo.edge_count.max() == 2 and (topo.edge_count == 1).sum() == 12
+    e, m = np.nonzero(topo.neighbour >= 0)
+    k = topo.neighbour[e, m]
+    # the neighbour's neighbour across the same edge is the element itself
+    back = np.array([topo.neighbour[kk, np.flatnonzero(topo.element_edges[kk] == topo.element_edges[ee, mm])[0]]
+                     for ee, mm, kk in zip(e, m, k)])
+    np.testing.assert_array_equal(back, e)
+    assert np.isclose(triangle_areas(mesh.nodes, mesh.triangles).sum(), 1.0)
+
+
+@pytest.mark.parametrize("fmt,ext", [("gmsh22", ".msh"), ("vtu", ".vtu"), ("abaqus", ".inp")])
+def test_meshio_import_keeps_triangles_and_named_sets(tmp_path, fmt, ext):
+    mesh = generators.cylinder_sector(1.0, 1.0, N=4)
+    path = tmp_path / f"shell{ext}"
+    cells = [("triangle", mesh.triangles)]
+    if fmt == "gmsh22":
+        left = np.flatnonzero(mesh.nodes[mesh.triangles].mean(axis=1)[:, 2] < 0.5)
+        tags = np.full(mesh.n_elements, 2)
+        tags[left] = 1
+        edge = mesh.node_sets["v0"]
+        lines = np.column_stack([edge[:-1], edge[1:]])
+        out = meshio.Mesh(mesh.nodes, [("line", lines)] + cells,
+                          cell_data={"gmsh:physical": [np.full(len(lines), 3), tags],
+                                     "gmsh:geometrical": [np.full(len(lines), 3), tags]},
+                          field_data={"lower": np.array([1, 2]), "upper": np.array([2, 2]),
+                                      "bottom_edge": np.array([3, 1])})
+        meshio.write(path, out, file_format=fmt, binary=False)
+    else:
+        out = meshio.Mesh(mesh.nodes, cells, point_sets={"bottom_edge": mesh.node_sets["v0"]})
+        meshio.write(path, out, file_format=fmt) if fmt == "abaqus" else meshio.write(path, out)
+    back = read_mesh(path)
+    validate_mesh(back)
+    np.testing.assert_allclose(back.nodes, mesh.nodes)
+    np.testing.assert_array_equal(back.triangles, mesh.triangles)
+    if fmt != "vtu":  # VTU has no named point sets in meshio
+        np.testing.assert_array_equal(back.node_sets["bottom_edge"], mesh.node_sets["v0"])
+    if fmt == "gmsh22":
+        assert len(back.element_sets["lower"]) + len(back.element_sets["upper"]) == mesh.n_elements
+
+
+def test_unreadable_and_triangle_free_files_are_named(tmp_path):
+    bad = tmp_path / "broken.msh"
+    bad.write_text("not a mesh")
+    with pytest.raises(MeshError, match="broken.msh"):
+        read_mesh(bad)
+    lines = tmp_path / "lines.vtu"
+    meshio.write(lines, meshio.Mesh(np.zeros((2, 3)) + [[0, 0, 0], [1, 0, 0]], [("line", np.array([[0, 1]]))]))
+    with pytest.raises(MeshError, match="no linear triangles"):
+        read_mesh(lines)
