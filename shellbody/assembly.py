@@ -37,6 +37,12 @@ def shear_factor(mesh: TriMesh, thickness: float, alpha: float) -> np.ndarray:
     return thickness**2 / (thickness**2 + alpha * h**2)
 
 
+def _root_weighted(B: sp.csr_matrix, weights: np.ndarray, D: np.ndarray) -> sp.csr_matrix:
+    """L B with L = blockdiag(sqrt(w_p) C^T), D = C C^T, so (L B)^T (L B) = B^T diag(w_p D) B."""
+    root = np.linalg.cholesky(D).T
+    return sp.kron(sp.diags(np.sqrt(weights)), root, format="csr") @ B
+
+
 @dataclass
 class ShellOperators:
     """The sparse pieces of a shell model, kept for stress recovery."""
@@ -49,6 +55,8 @@ class ShellOperators:
     membrane: sp.csr_matrix   # (3E, ndof) facet membrane strains
     bending: sp.csr_matrix    # (3E, ndof) facet curvatures
     shear: sp.csr_matrix      # (E*2P, ndof) shear strains at the element's shear points
+    shear_weights: np.ndarray  # (E, P) area of each shear point times the stabilisation factor
+    drilling_strain: sp.csr_matrix  # (3E, ndof) drilling strain at the edge centres
     drilling: float
     shear_factor: np.ndarray  # (E,) stabilisation factor on the shear stiffness
 
@@ -62,43 +70,43 @@ class ShellOperators:
               shear_stabilization: float = DEFAULT_SHEAR_STABILIZATION) -> "ShellOperators":
         geom = ElementGeometry.of(mesh)
         scatter = lambda local: operator_matrix(to_global(local, geom), mesh.triangles, mesh.n_nodes)
-        shear_local, _ = element.shear(geom)
+        shear_local, shear_w = element.shear(geom)
+        factor = shear_factor(mesh, section.thickness, shear_stabilization)
         return ShellOperators(
             mesh=mesh, geometry=geom, element=element, section=section,
             smoothing=element.smoothing(mesh, geom, symmetry_planes),
             membrane=scatter(membrane_local(geom)),
             bending=scatter(bending_local(geom)),
             shear=scatter(shear_local),
+            shear_weights=shear_w * factor[:, None],
+            drilling_strain=scatter(drilling_local(geom, EDGE_CENTRES)),
             drilling=drilling,
-            shear_factor=shear_factor(mesh, section.thickness, shear_stabilization),
+            shear_factor=factor,
         )
+
+    def energy_operator(self) -> sp.csr_matrix:
+        """G with K = G^T G, so K is symmetric to the last bit and positive semi-definite.
+
+        Rows: smoothed membrane and bending strains at the element's sample
+        points, shear strains at its shear points and drilling strains at the
+        edge centres, each scaled by the square root of its weighted section.
+        """
+        sm, sec = self.smoothing, self.section
+        # Drilling penalty gamma_d * int (theta_z - (v_x - u_y)/2)^2 dA with gamma_d = eps_d D / A_e,
+        # D = E t^3 / (12 (1 - nu^2)): the element's drilling diagonal is about eps_d D / 6,
+        # a fraction eps_d of its bending-rotation diagonal.
+        drill_w = np.full(self.drilling_strain.shape[0], self.drilling * sec.flexural_rigidity / 3.0)
+        return sp.vstack([
+            _root_weighted(sm.S @ self.membrane, sm.weights, sec.D_membrane),
+            _root_weighted(sm.S @ self.bending, sm.weights, sec.D_bending),
+            _root_weighted(self.shear, self.shear_weights.ravel(), sec.D_shear),
+            sp.diags(np.sqrt(drill_w)) @ self.drilling_strain,
+        ], format="csr")
 
     def stiffness(self) -> sp.csr_matrix:
         """The free (unsupported) stiffness matrix."""
-        sm, sec, geom = self.smoothing, self.section, self.geometry
-
-        def weighted(B: sp.csr_matrix, S: sp.csr_matrix, w: np.ndarray, D: np.ndarray) -> sp.csr_matrix:
-            SB = S @ B
-            return SB.T @ (sp.kron(sp.diags(w), D, format="csr") @ SB)
-
-        _, shear_w = self.element.shear(geom)
-        K = weighted(self.membrane, sm.S, sm.weights, sec.D_membrane)
-        K += weighted(self.bending, sm.S, sm.weights, sec.D_bending)
-        shear_w = shear_w * self.shear_factor[:, None]
-        K += weighted(self.shear, sp.identity(self.shear.shape[0], format="csr"), shear_w.ravel(), sec.D_shear)
-        K += self.drilling_stiffness()
-        return ((K + K.T) * 0.5).tocsr()
-
-    def drilling_stiffness(self) -> sp.csr_matrix:
-        """Penalty gamma_d * int (theta_z - (v_x - u_y)/2)^2 dA, gamma_d = eps_d * D / A_e.
-
-        D = E t^3 / (12 (1 - nu^2)); the element's drilling diagonal is then
-        about eps_d * D / 6, a fraction eps_d of its bending-rotation diagonal.
-        """
-        geom, mesh = self.geometry, self.mesh
-        B = operator_matrix(to_global(drilling_local(geom, EDGE_CENTRES), geom), mesh.triangles, mesh.n_nodes)
-        w = np.full(B.shape[0], self.drilling * self.section.flexural_rigidity / 3.0)
-        return B.T @ (sp.diags(w) @ B)
+        G = self.energy_operator()
+        return (G.T @ G).tocsr()
 
 
 def mass_matrix(mesh: TriMesh, section: Section, lumped: bool = False) -> sp.csr_matrix:
@@ -113,13 +121,16 @@ def mass_matrix(mesh: TriMesh, section: Section, lumped: bool = False) -> sp.csr
     rho, t = section.material.rho, section.thickness
     pair = np.eye(3) / 3.0 if lumped else (np.ones((3, 3)) + np.eye(3)) / 12.0
     a = geom.area[:, None, None] * pair                       # (E, 3, 3) int N_l N_m dA
+    tris, n_nodes = mesh.triangles, mesh.n_nodes
+    rows = np.broadcast_to(tris[:, :, None], a.shape).ravel()
+    cols = np.broadcast_to(tris[:, None, :], a.shape).ravel()
+    scalar = sp.csr_matrix((rho * t * a.ravel(), (rows, cols)), shape=(n_nodes, n_nodes))
+    translation = sp.kron(scalar, sp.diags([1.0, 1, 1, 0, 0, 0]), format="csr")
     n = geom.normals
-    proj = np.eye(3) - n[:, :, None] * n[:, None, :]         # (E, 3, 3)
-    blocks = np.zeros((mesh.n_elements, 3, 3, 6, 6))
-    blocks[..., :3, :3] = rho * t * a[..., None, None] * np.eye(3)
-    blocks[..., 3:, 3:] = rho * t**3 / 12.0 * a[..., None, None] * proj[:, None, None]
-    dof = 6 * mesh.triangles[:, :, None] + np.arange(6)       # (E, 3, 6)
-    rows = np.broadcast_to(dof[:, :, None, :, None], blocks.shape)
-    cols = np.broadcast_to(dof[:, None, :, None, :], blocks.shape)
-    ndof = 6 * mesh.n_nodes
-    return sp.csr_matrix((blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(ndof, ndof))
+    proj = np.eye(3) - n[:, :, None] * n[:, None, :]          # (E, 3, 3)
+    blocks = rho * t**3 / 12.0 * a[:, :, :, None, None] * proj[:, None, None]
+    rdof = 6 * tris[:, :, None] + 3 + np.arange(3)            # (E, 3, 3) rotation DOFs
+    r = np.broadcast_to(rdof[:, :, None, :, None], blocks.shape).ravel()
+    c = np.broadcast_to(rdof[:, None, :, None, :], blocks.shape).ravel()
+    rotary = sp.csr_matrix((blocks.ravel(), (r, c)), shape=(6 * n_nodes, 6 * n_nodes))
+    return (translation + rotary).tocsr()

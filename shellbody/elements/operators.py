@@ -31,9 +31,10 @@ def shape_values(rs: np.ndarray) -> np.ndarray:
 
 def to_global(local: np.ndarray, geom: ElementGeometry) -> np.ndarray:
     """Map an operator on local DOFs to global DOFs: coefficient c_loc -> lambda^e c_loc."""
+    frames_t = np.swapaxes(geom.frames, 1, 2)[:, None]  # (E, 1, 3, 3): row d holds axis d
     out = np.empty_like(local)
-    out[..., :3] = np.einsum("egd,erld->erlg", geom.frames, local[..., :3])
-    out[..., 3:] = np.einsum("egd,erld->erlg", geom.frames, local[..., 3:])
+    out[..., :3] = local[..., :3] @ frames_t
+    out[..., 3:] = local[..., 3:] @ frames_t
     return out
 
 
