@@ -198,3 +198,18 @@ def test_consistent_and_lumped_mass_give_the_plate_inertia():
             assert np.isclose(trans @ M @ trans, m, rtol=1e-12)
             if not lumped:  # a lumped mass drops the second moment of each element's area
                 assert np.isclose(r @ M @ r, J[axis, axis], rtol=1e-12)
+
+
+@pytest.mark.skipif(__import__("importlib").util.find_spec("pypardiso") is None, reason="the 'fast' extra is not installed")
+def test_pardiso_and_superlu_backends_agree(section, monkeypatch):
+    from shellbody.assembly import ShellOperators
+    mesh = generators.cylindrical_panel(1.0, 1.0, 60.0, N=8)
+    K = ShellOperators.build(mesh, section, ELEMENTS["ecss-mitc3"]).stiffness()
+    fixed = np.arange(6 * 9)  # clamp the first generator line
+    free = np.setdiff1d(np.arange(K.shape[0]), fixed)
+    b = np.random.default_rng(0).standard_normal(len(free))
+    x = {}
+    for backend in ("superlu", "pardiso"):
+        monkeypatch.setenv("SHELLBODY_SOLVER", backend)
+        x[backend] = solve_symmetric(K[free][:, free], b, backend)
+    np.testing.assert_allclose(x["pardiso"], x["superlu"], rtol=1e-8, atol=1e-12 * np.abs(x["superlu"]).max())

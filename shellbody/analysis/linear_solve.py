@@ -1,5 +1,15 @@
-"""Sparse symmetric solves with SuperLU in symmetric mode, with clear failures."""
+"""Sparse symmetric factorisations with clear failures.
+
+Two backends: Intel MKL PARDISO through ``pypardiso`` (the ``fast`` extra;
+about 15x faster on 3e5 DOFs, docs/performance.md) when it is installed, and
+SciPy's SuperLU in symmetric mode otherwise.  ``SHELLBODY_SOLVER=superlu``
+or ``=pardiso`` forces one; otherwise PARDISO is used from 20 000 DOFs up.  PARDISO is used for positive-definite matrices
+only (supported stiffness, or K - sigma M with sigma < 0).
+"""
 from __future__ import annotations
+
+import importlib.util
+import os
 
 import numpy as np
 import scipy.sparse as sp
@@ -8,25 +18,54 @@ import scipy.sparse.linalg as sla
 from ..errors import SolveError
 
 
+# Below this size SuperLU wins: PARDISO's set-up and threads cost more than they save.
+PARDISO_MIN_SIZE = 20_000
+
+
+def solver_backend(size: int) -> str:
+    choice = os.environ.get("SHELLBODY_SOLVER", "").lower()
+    if choice in ("superlu", "pardiso"):
+        return choice
+    return "pardiso" if size >= PARDISO_MIN_SIZE and importlib.util.find_spec("pypardiso") else "superlu"
+
+
+class _PardisoFactor:
+    def __init__(self, A: sp.spmatrix):
+        import pypardiso
+
+        self._upper = sp.triu(A, format="csr")
+        self._upper.sort_indices()
+        self._solver = pypardiso.PyPardisoSolver(mtype=2)  # real symmetric positive definite
+        self._solver.factorize(self._upper)
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return self._solver.solve(self._upper, b)
+
+
 def factorize_symmetric(A: sp.spmatrix, what: str):
-    """LU of a symmetric matrix with a symmetric ordering (fast for SPD stiffness)."""
+    """A factorisation of a symmetric positive-definite matrix, with a ``solve(b)`` method."""
+    backend = solver_backend(A.shape[0])
     try:
+        if backend == "pardiso":
+            return _PardisoFactor(sp.csr_matrix(A))
         return sla.splu(sp.csc_matrix(A), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                         options={"SymmetricMode": True})
-    except RuntimeError as exc:
-        raise SolveError(f"{what}: the matrix is singular ({exc}); check supports and mesh") from None
+    except Exception as exc:  # SuperLU raises RuntimeError, PARDISO its own error type
+        raise SolveError(f"{what}: the matrix is singular or not positive definite ({exc}); "
+                         "check supports and mesh") from None
 
 
 def solve_symmetric(A: sp.spmatrix, b: np.ndarray, what: str) -> np.ndarray:
-    """Solve A x = b, with one step of iterative refinement.
+    """Solve A x = b, with two steps of iterative refinement.
 
     Shell stiffness mixes membrane (E t), bending (E t^3) and drilling terms;
-    the refinement step removes the factorisation's round-off on the softest
+    refinement removes the factorisation's round-off on the softest
     (rotational) DOFs, typically from 1e-10 to 1e-15 relative.
     """
     lu = factorize_symmetric(A, what)
     x = lu.solve(b)
-    x += lu.solve(b - A @ x)
+    for _ in range(2):
+        x += lu.solve(b - A @ x)
     if not np.all(np.isfinite(x)):
         raise SolveError(f"{what}: the solve produced non-finite values; the matrix is singular or ill-posed")
     res = np.linalg.norm(A @ x - b)

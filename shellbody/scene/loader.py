@@ -36,8 +36,17 @@ def shipped_scene(name: str) -> Path:
     return Path(str(path))
 
 
-def load_scene(path: str | Path, element: str | None = None, mesh_density: int | None = None) -> Scene:
-    """Parse and check a scene; ``element`` and ``mesh_density`` override every body's."""
+def load_scene(path: str | Path, element: str | None = None, mesh_density: int | None = None,
+               mesh_options: dict | None = None) -> Scene:
+    """Parse and check a scene.
+
+    ``element``, ``mesh_density`` (the generator's N) and ``mesh_options``
+    (other generator arguments, such as ``distortion`` and ``seed``) override
+    those of every body with a generated mesh.
+    """
+    overrides = dict(mesh_options or {})
+    if mesh_density is not None:
+        overrides["N"] = mesh_density
     path = Path(path)
     source = str(path)
     try:
@@ -66,7 +75,7 @@ def load_scene(path: str | Path, element: str | None = None, mesh_density: int |
     bodies = {}
     tb = root.table("bodies")
     for bname in tb.keys():
-        bodies[bname] = _body(tb.table(bname), bname, materials, path.parent, element, mesh_density)
+        bodies[bname] = _body(tb.table(bname), bname, materials, path.parent, element, overrides)
     tb.finish()
     if not bodies:
         raise SceneError(f"{source}: [bodies] defines no body")
@@ -85,15 +94,14 @@ def load_scene(path: str | Path, element: str | None = None, mesh_density: int |
     return Scene(path, name, description, units, materials, bodies, supports, loads, probes)
 
 
-def _mesh(t: Table, base: Path, density: int | None) -> TriMesh:
+def _mesh(t: Table, base: Path, overrides: dict) -> TriMesh:
     if "file" in t:
         file = base / t.get("file", str)
         t.finish()
         return read_mesh(file)
     gen_name = t.get("generator", str, check=one_of(*generators.GENERATORS))
     kwargs = {k: t.get(k, (int, float, str, bool)) for k in t.keys() if k != "generator"}
-    if density is not None:
-        kwargs["N"] = density
+    kwargs.update(overrides)
     t.finish()
     try:
         return generators.GENERATORS[gen_name](**kwargs)
@@ -101,7 +109,7 @@ def _mesh(t: Table, base: Path, density: int | None) -> TriMesh:
         raise SceneError(f"{t.source}: [{t.path}] bad arguments for generator '{gen_name}': {exc}") from None
 
 
-def _body(t: Table, name: str, materials, base: Path, element: str | None, density: int | None) -> ShellBody:
+def _body(t: Table, name: str, materials, base: Path, element: str | None, overrides: dict) -> ShellBody:
     mat = t.get("material", str)
     if mat not in materials:
         raise t.error("material", f"names an undefined material '{mat}' (defined: {sorted(materials)})")
@@ -116,7 +124,7 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, densi
     junctions = t.get("allow_junctions", bool, False)
     mesh_t = t.table("mesh")
     try:
-        mesh = _mesh(mesh_t, base, density)
+        mesh = _mesh(mesh_t, base, overrides)
         mesh.name = f"{name}"
         validate_mesh(mesh, allow_junctions=junctions)
     except MeshError as exc:

@@ -1,0 +1,93 @@
+"""Stress smoothness on the clamped hyperboloid (paper Figs. 8-9).
+
+For each element, solves the hyperboloid at N = 16 and measures how much the
+top-surface von Mises stress jumps across interior edges: each element's own
+field is evaluated at the edge centre from both sides.  Reports the mean jump
+over the mean stress, and the 95th percentile of the local relative jump, and
+draws each element's raw (not averaged) field.
+Usage:  python benchmarks/stress_smoothness.py [--out docs]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+import numpy as np
+
+from shellbody.analysis.static import solve_static
+from shellbody.material import Section
+from shellbody.mesh.trimesh import LOCAL_EDGES
+from shellbody.scene.loader import load_scene, shipped_scene
+
+ELEMENTS = ("ecss-mitc3", "mitc3", "dsg3", "ns-fem")
+
+
+def edge_jumps(triangles: np.ndarray, topo, corner: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Jump and mean of the two one-sided edge-centre values over interior edges."""
+    mid = corner[:, LOCAL_EDGES].mean(axis=2)            # (E, 3) value at each edge centre
+    e, m = np.nonzero(topo.neighbour >= 0)
+    keep = e < topo.neighbour[e, m]                       # each interior edge once
+    e, m = e[keep], m[keep]
+    k = topo.neighbour[e, m]
+    mk = np.argmax(topo.element_edges[k] == topo.element_edges[e, m][:, None], axis=1)
+    a, b = mid[e, m], mid[k, mk]
+    return np.abs(a - b), 0.5 * (a + b)
+
+
+def solve(element: str, t: float, N: int):
+    sc = load_scene(shipped_scene("hyperboloid_clamped"), element=element, mesh_density=N)
+    body = sc.bodies["shell"]
+    body.section = Section(body.section.material, t)
+    sol = solve_static(sc).bodies["shell"]
+    return body.mesh, sol.stress.corner_von_mises["top"]
+
+
+def figure(fields: dict, t: float, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.tri as mtri
+
+    vmax = max(np.percentile(c, 99) for _, c in fields.values())
+    fig, axes = plt.subplots(1, len(fields), figsize=(4 * len(fields), 3.8), sharey=True)
+    for ax, (el, (mesh, corner)) in zip(axes, fields.items()):
+        p = mesh.nodes[mesh.triangles].reshape(-1, 3)
+        theta = np.degrees(np.arctan2(p[:, 2], p[:, 0]))
+        tri = mtri.Triangulation(theta, p[:, 1], np.arange(len(p)).reshape(-1, 3))
+        im = ax.tripcolor(tri, corner.ravel(), shading="gouraud", vmin=0, vmax=vmax, cmap="jet")
+        ax.set_title(el)
+        ax.set_xlabel("theta (deg)")
+    axes[0].set_ylabel("y")
+    fig.colorbar(im, ax=axes, label="top-surface von Mises (Pa), raw element fields")
+    fig.suptitle(f"Clamped hyperboloid, t = {t:g}, N = 16")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--out", default="docs")
+    ap.add_argument("--N", type=int, default=16)
+    args = ap.parse_args()
+    out = Path(args.out)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    lines = [f"Machine: {os.cpu_count()} cores. Regenerate with `python benchmarks/stress_smoothness.py`.", "",
+             "| t | element | mean jump / mean stress | 95th percentile of local relative jump |",
+             "|---:|---|---:|---:|"]
+    for t in (1e-2, 1e-3):
+        fields = {el: solve(el, t, args.N) for el in ELEMENTS}
+        for el, (mesh, corner) in fields.items():
+            jump, mean = edge_jumps(mesh.triangles, mesh.edges, corner)
+            rel = jump / np.maximum(mean, 1e-12 * mean.max())
+            lines.append(f"| {t:g} | {el} | {jump.mean() / mean.mean():.4f} | {np.percentile(rel, 95):.4f} |")
+        figure(fields, t, out / "figures" / f"stress_hyperboloid_t{t:g}.png")
+    lines += ["", "![t = 0.01](figures/stress_hyperboloid_t0.01.png)", "",
+              "![t = 0.001](figures/stress_hyperboloid_t0.001.png)"]
+    text = "\n".join(lines)
+    (out / "stress_smoothness_results.md").write_text("# Stress smoothness: results\n\n" + text + "\n")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
