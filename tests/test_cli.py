@@ -80,6 +80,11 @@ def test_bad_scenes_fail_with_a_message_naming_the_key(capsys, tmp_path, edit, m
     assert err.startswith("shellbody: error:") and message in err and len(err.strip().splitlines()) == 1
 
 
+def test_unknown_element_override_is_named(capsys):
+    code, _, err = run(capsys, "static", "scordelis_lo", "--element", "quad4")
+    assert code == 2 and "unknown element 'quad4'" in err
+
+
 def test_bad_mesh_file_is_named(capsys, tmp_path):
     scene = SCORDELIS.replace('generator = "cylindrical_panel"\nradius = 25.0\nlength = 25.0\nangle = 40.0\nN = 16',
                               'file = "missing.msh"')
@@ -92,3 +97,43 @@ def test_cli_error_exits_non_zero_without_traceback(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "shellbody.cli", "static", bad], capture_output=True, text=True)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and "'materials.roof.E' must be > 0" in proc.stderr
+
+
+def test_scene_with_a_gmsh_mesh_and_its_physical_groups(capsys, tmp_path):
+    from shellbody.mesh.generators import rectangular_plate
+
+    plate = rectangular_plate(1.0, 0.2, N=10, M=2)
+    edge = plate.node_sets["u0"]
+    meshio.write(tmp_path / "strip.msh", meshio.Mesh(
+        plate.nodes, [("line", np.column_stack([edge[:-1], edge[1:]])), ("triangle", plate.triangles)],
+        cell_data={"gmsh:physical": [np.full(len(edge) - 1, 1), np.full(plate.n_elements, 2)],
+                   "gmsh:geometrical": [np.full(len(edge) - 1, 1), np.full(plate.n_elements, 2)]},
+        field_data={"root": np.array([1, 1]), "strip": np.array([2, 2])}), file_format="gmsh22", binary=False)
+    scene = tmp_path / "strip.toml"
+    scene.write_text("""
+[materials.steel]
+E = 2.0e11
+nu = 0.0
+[bodies.strip]
+material = "steel"
+thickness = 0.01
+element = "mitc3"
+mesh = { file = "strip.msh" }
+[[supports]]
+set = "root"
+fix = "all"
+[[loads]]
+type = "surface"
+value = [0.0, 0.0, -100.0]
+elements = "strip"
+[probes.tip]
+type = "displacement"
+at = [1.0, 0.1, 0.0]
+component = "uz"
+""")
+    code, out, err = run(capsys, "static", str(scene), "--json", "--out", str(tmp_path))
+    assert code == 0, err
+    tip = json.loads(out)["probes"]["tip"]
+    # cantilever under uniform load q b: w = q b L^4 / (8 E I) plus shear, I = b t^3 / 12
+    w_beam = 100.0 * 0.2 / (8 * 2.0e11 * 0.2 * 0.01**3 / 12)
+    assert tip == pytest.approx(-w_beam, rel=0.02)

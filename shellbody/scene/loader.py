@@ -115,17 +115,19 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
         raise t.error("material", f"names an undefined material '{mat}' (defined: {sorted(materials)})")
     thickness = t.get("thickness", float, check=positive)
     el_name = t.get("element", str, "ecss-mitc3")
-    try:
-        el = get_element(element or el_name)
-    except SceneError as exc:
-        raise t.error("element", str(exc)) from None
+    if element is not None:
+        el = get_element(element)  # a command-line override: its error names no scene key
+    else:
+        try:
+            el = get_element(el_name)
+        except SceneError as exc:
+            raise t.error("element", str(exc)) from None
     drilling = t.get("drilling", float, DEFAULT_DRILLING, positive)
     stabilization = t.get("shear_stabilization", float, DEFAULT_SHEAR_STABILIZATION, non_negative)
     junctions = t.get("allow_junctions", bool, False)
     mesh_t = t.table("mesh")
     try:
         mesh = _mesh(mesh_t, base, overrides)
-        mesh.name = f"{name}"
         validate_mesh(mesh, allow_junctions=junctions)
     except MeshError as exc:
         raise SceneError(f"{t.source}: [{mesh_t.path}] {exc}") from None
