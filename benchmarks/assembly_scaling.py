@@ -36,7 +36,7 @@ out = {"elements": mesh.n_elements, "dofs": K.shape[0], "stiffness_s": t1 - t0, 
        "nnz": int(K.nnz)}
 if modes:
     import scipy.sparse.linalg as sla
-    from shellbody.analysis.linear_solve import factorize_symmetric, solver_backend
+    from shellbody.linalg import factorize_symmetric, solver_backend
     out["solver"] = solver_backend(K.shape[0])
     # free-free shell: shift below zero so K - sigma M is definite
     sigma = -1.0
@@ -62,14 +62,14 @@ def run(n: int, modes: int, solver: str | None = None) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 25_000, 50_000, 100_000, 200_000, 400_000])
-    ap.add_argument("--solvers", nargs="+", default=["pardiso", "superlu"],
-                    help="backends for the modal run (pardiso needs the 'fast' extra)")
+    ap.add_argument("--modal", nargs="+", default=["pardiso:100000", "pardiso:25000", "superlu:25000"],
+                    help="solver:elements of the modal runs (pardiso needs the 'fast' extra)")
     ap.add_argument("--out")
     args = ap.parse_args()
     from tqdm import tqdm
 
     rows = [run(n, 0) for n in tqdm(args.sizes, desc="assembly")]
-    modal = [run(100_000, 20, solver) for solver in tqdm(args.solvers, desc="modes")]
+    modal = [run(int(size), 20, solver) for solver, size in (m.split(":") for m in tqdm(args.modal, desc="modes"))]
     e = np.log([r["elements"] for r in rows])
     slope = np.polyfit(e, np.log([r["stiffness_s"] for r in rows]), 1)[0]
     mem_slope = np.polyfit(e, np.log([r["peak_rss_gb"] for r in rows]), 1)[0]
@@ -86,13 +86,12 @@ def main() -> None:
         "",
         f"Log-log slope of K assembly time against elements: {slope:.2f}; of peak memory: {mem_slope:.2f}.",
         "",
-        f"20 lowest modes (6 rigid) of the {modal[0]['elements']}-element free shell ({modal[0]['dofs']} DOFs), "
-        "shift-invert Lanczos (scipy eigsh):",
+        "20 lowest modes (6 rigid) of the free shell, shift-invert Lanczos (scipy eigsh):",
         "",
-        "| solver | K + M assembly (s) | factorisation + Lanczos (s) | peak RSS (GB) | first elastic f (Hz) |",
-        "|---|---:|---:|---:|---:|",
-    ] + [f"| {m['solver']} | {m['stiffness_s'] + m['mass_s']:.1f} | {m['modes_s']:.1f} | {m['peak_rss_gb']:.2f} | "
-         f"{m['first_elastic_hz']:.5g} |" for m in modal]
+        "| elements | DOFs | solver | K + M assembly (s) | factorisation + Lanczos (s) | peak RSS (GB) | first elastic f (Hz) |",
+        "|---:|---:|---|---:|---:|---:|---:|",
+    ] + [f"| {m['elements']} | {m['dofs']} | {m['solver']} | {m['stiffness_s'] + m['mass_s']:.1f} | "
+         f"{m['modes_s']:.1f} | {m['peak_rss_gb']:.2f} | {m['first_elastic_hz']:.5g} |" for m in modal]
     text = "\n".join(lines)
     print(text)
     if args.out:

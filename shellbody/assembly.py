@@ -110,7 +110,16 @@ class ShellOperators:
 
 
 def mass_matrix(mesh: TriMesh, section: Section, lumped: bool = False) -> sp.csr_matrix:
+    """The shell mass matrix: the sum of :func:`mass_parts`."""
+    translation, rotary = mass_parts(mesh, section, lumped)
+    return (translation + rotary).tocsr()
+
+
+def mass_parts(mesh: TriMesh, section: Section, lumped: bool = False) -> tuple[sp.csr_matrix, sp.csr_matrix]:
     """Consistent (or nodal-lumped) mass: rho t N_i N_j on translations, rho t^3/12 on theta_x, theta_y.
+
+    Returned as the translational (membrane, rho t) and rotary (bending,
+    rho t^3/12) parts, which the flexible-body inertia keeps apart.
 
     The rotary term acts on the two in-plane rotations of each facet (Eq. 8-10:
     the through-thickness motion z S_b q), i.e. on (I - n n^T) of the global
@@ -133,4 +142,4 @@ def mass_matrix(mesh: TriMesh, section: Section, lumped: bool = False) -> sp.csr
     r = np.broadcast_to(rdof[:, :, None, :, None], blocks.shape).ravel()
     c = np.broadcast_to(rdof[:, None, :, None, :], blocks.shape).ravel()
     rotary = sp.csr_matrix((blocks.ravel(), (r, c)), shape=(6 * n_nodes, 6 * n_nodes))
-    return (translation + rotary).tocsr()
+    return translation, rotary

@@ -4,7 +4,7 @@ import pytest
 import scipy.linalg as sl
 
 from conftest import distorted_patch_nodes
-from shellbody.analysis.linear_solve import solve_symmetric
+from shellbody.linalg import solve_symmetric
 from shellbody.analysis.stress import corner_strains
 from shellbody.assembly import ShellOperators, mass_matrix
 from shellbody.elements import ELEMENTS

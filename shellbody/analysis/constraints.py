@@ -7,22 +7,11 @@ import numpy as np
 
 from ..errors import SolveError
 from ..mesh.trimesh import TriMesh
+from ..rigid_motion import rigid_body_modes
 from ..scene.model import ShellBody, Support
 
 RIGID_NAMES = ("translation x", "translation y", "translation z", "rotation about x",
                "rotation about y", "rotation about z")
-
-
-def rigid_body_modes(mesh: TriMesh) -> np.ndarray:
-    """(6n, 6) rigid motions: unit translations, then unit rotations about the centroid."""
-    x = mesh.nodes - mesh.nodes.mean(axis=0)
-    modes = np.zeros((mesh.n_nodes, 6, 6))
-    for a in range(3):
-        modes[:, a, a] = 1.0
-        omega = np.eye(3)[a]
-        modes[:, :3, 3 + a] = np.cross(omega, x)
-        modes[:, 3 + a, 3 + a] = 1.0
-    return modes.reshape(-1, 6)
 
 
 @dataclass
@@ -51,8 +40,8 @@ def prescribed_dofs(body: ShellBody, supports: list[Support]) -> Prescribed:
 
 def unrestrained_rigid_modes(mesh: TriMesh, fixed: np.ndarray) -> np.ndarray:
     """Basis (6, k) of rigid motions the fixed DOFs leave free (k = 0 when fully supported)."""
-    R = rigid_body_modes(mesh)[fixed]
-    scale = np.abs(rigid_body_modes(mesh)).max()
+    modes = rigid_body_modes(mesh.nodes)
+    R, scale = modes[fixed], np.abs(modes).max()
     if len(fixed) == 0:
         return np.eye(6)
     _, s, vt = np.linalg.svd(R, full_matrices=True)

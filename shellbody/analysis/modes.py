@@ -12,7 +12,7 @@ from .discretize import body_operators
 from ..errors import SolveError
 from ..scene.model import Scene, ShellBody
 from .constraints import prescribed_dofs, unrestrained_rigid_modes
-from .linear_solve import factorize_symmetric
+from ..linalg import factorize_symmetric
 
 
 @dataclass

@@ -10,7 +10,7 @@ from ..assembly import ShellOperators, mass_matrix
 from .discretize import body_operators
 from ..scene.model import Scene, ShellBody
 from .constraints import check_supported, prescribed_dofs
-from .linear_solve import solve_symmetric
+from ..linalg import solve_symmetric
 from .loads import load_vector
 from .probes import evaluate_probe
 from .stress import SurfaceStress, recover_stress

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
-from ..errors import SolveError
+from .errors import SolveError
 
 
 # Below this size SuperLU wins: PARDISO's set-up and threads cost more than they save.
@@ -68,8 +68,11 @@ def solve_symmetric(A: sp.spmatrix, b: np.ndarray, what: str) -> np.ndarray:
         x += lu.solve(b - A @ x)
     if not np.all(np.isfinite(x)):
         raise SolveError(f"{what}: the solve produced non-finite values; the matrix is singular or ill-posed")
-    res = np.linalg.norm(A @ x - b)
-    if res > 1e-6 * max(np.linalg.norm(b), 1e-300):
-        raise SolveError(f"{what}: the solve did not converge (relative residual {res / np.linalg.norm(b):.1e}); "
+    # Normwise backward error: thin bending-dominated shells are so ill-conditioned that the
+    # residual relative to b alone says nothing; the backward error is what a stable solve bounds.
+    res = np.abs(A @ x - b).max()
+    scale = abs(A).sum(axis=1).max() * np.abs(x).max() + np.abs(b).max()
+    if res > 1e-9 * scale:
+        raise SolveError(f"{what}: the solve is inaccurate (backward error {res / scale:.1e}); "
                          "the problem is nearly singular")
     return x

@@ -1,0 +1,91 @@
+"""Interface frames of a flexible body: where joints and loads act.
+
+An interface is a node selection tied to a frame at a point p:
+
+- ``rigid`` (RBE2-like): the selected nodes move with the frame,
+  u_n = u_f + theta_f x (x_n - p), theta_n = theta_f.  The tie is built into
+  the FE model before the reduction (it stiffens the selection).
+- ``average`` (RBE3-like): the frame moves with the weighted least-squares
+  average of the nodes' translations; forces on it are spread over the nodes.
+  The FE model is unchanged.
+
+Both give a (6, 6n) operator ``W`` from nodal DOFs to the frame's
+(translation, rotation), which the reduction uses to express the frame's
+modal motion.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..errors import SceneError
+from ..rigid_motion import rigid_link
+
+
+@dataclass(frozen=True)
+class Interface:
+    name: str
+    nodes: np.ndarray
+    point: np.ndarray
+    kind: str  # "rigid" or "average"
+
+
+def average_operator(nodes_xyz: np.ndarray, point: np.ndarray, index: np.ndarray, n_nodes: int,
+                     name: str) -> sp.csr_matrix:
+    """(6, 6n) frame motion as the least-squares rigid fit to the nodes' translations.
+
+    Solves min sum_n |u_n - (u_f + theta_f x d_n)|^2 over (u_f, theta_f); a
+    selection on one line cannot define the rotation about that line, so
+    that case is an error naming the interface.
+    """
+    L = rigid_link(nodes_xyz, point).reshape(len(index), 6, 6)[:, :3, :]   # (k, 3, 6)
+    A = L.reshape(-1, 6)
+    gram = A.T @ A
+    if np.linalg.matrix_rank(gram, tol=1e-10 * np.abs(gram).max()) < 6:
+        raise SceneError(f"interface '{name}': an 'average' interface needs nodes that are not all on one "
+                         "line; use kind = 'rigid' or select more nodes")
+    fit = np.linalg.solve(gram, A.T)                                          # (6, 3k)
+    cols = (6 * index[:, None] + np.arange(3)).ravel()
+    rows = np.repeat(np.arange(6)[:, None], len(cols), axis=1)
+    return sp.csr_matrix((fit.ravel(), (rows.ravel(), np.tile(cols, 6))), shape=(6, 6 * n_nodes))
+
+
+def rigid_tie(nodes: np.ndarray, interfaces: list[Interface]) -> tuple[sp.csr_matrix, list[np.ndarray]]:
+    """Transformation u = G u_red eliminating the DOFs of nodes tied to rigid interfaces.
+
+    u_red holds the DOFs of the untied nodes, then 6 DOFs per rigid interface.
+    Returns G and, per rigid interface, the indices of its 6 DOFs in u_red.
+    """
+    n = len(nodes)
+    tied = np.zeros(n, bool)
+    for f in interfaces:
+        if f.kind == "rigid":
+            if tied[f.nodes].any():
+                raise SceneError(f"interface '{f.name}': a node is tied to two rigid interfaces")
+            tied[f.nodes] = True
+    free_nodes = np.flatnonzero(~tied)
+    n_free = 6 * len(free_nodes)
+    rows, cols, vals = [], [], []
+    free_dofs = (6 * free_nodes[:, None] + np.arange(6)).ravel()
+    rows.append(free_dofs)
+    cols.append(np.arange(n_free))
+    vals.append(np.ones(n_free))
+    frame_dofs = []
+    next_col = n_free
+    for f in interfaces:
+        if f.kind != "rigid":
+            continue
+        link = rigid_link(nodes[f.nodes], f.point)                            # (6k, 6)
+        r = np.repeat((6 * f.nodes[:, None] + np.arange(6)).ravel(), 6)
+        c = np.tile(next_col + np.arange(6), 6 * len(f.nodes))
+        rows.append(r)
+        cols.append(c)
+        vals.append(link.ravel())
+        frame_dofs.append(next_col + np.arange(6))
+        next_col += 6
+    G = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(6 * n, next_col))
+    G.eliminate_zeros()
+    return G, frame_dofs

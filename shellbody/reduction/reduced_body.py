@@ -1,0 +1,175 @@
+"""A shell reduced to a few modes for the floating frame of reference, with a disk cache.
+
+``reduce_shell`` assembles K and M once, ties rigid interfaces into the model,
+computes the modal basis (``free`` or ``craig-bampton``, see
+:mod:`.modal_basis` for the reference conditions) and the inertia invariants.
+The result is stored under a hash of every input, so a repeated run skips the
+assembly and the eigen-solve.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import spsolve
+
+from ..assembly import DEFAULT_DRILLING, DEFAULT_SHEAR_STABILIZATION, ShellOperators, mass_parts
+from ..elements import get_element
+from ..errors import SceneError
+from ..material import Material, Section
+from ..mesh.trimesh import TriMesh
+from ..rigid_motion import rigid_link
+from .interfaces import Interface, average_operator, rigid_tie
+from .invariants import InertiaInvariants, inertia_invariants
+from .modal_basis import craig_bampton_basis, free_basis
+
+CACHE_VERSION = "reduced-body-1"
+BASES = ("free", "craig-bampton")
+
+
+@dataclass(frozen=True)
+class InterfaceFrame:
+    """An interface frame in the floating frame: undeformed position and its modal motion."""
+
+    position: np.ndarray   # (3,) relative to the frame origin
+    modal: np.ndarray      # (6, M): translation and rotation of the frame per unit modal coordinate
+
+
+@dataclass
+class ReducedBody:
+    basis: str
+    origin: np.ndarray          # undeformed centre of mass, in global coordinates (the frame origin)
+    mesh: TriMesh
+    section: Section
+    element: str
+    drilling: float
+    shear_stabilization: float
+    phi: np.ndarray             # (6n, M) mode shapes on the nodal DOFs, M-orthonormal
+    omega2: np.ndarray          # (M,) squared circular frequencies (K_qq = diag(omega2))
+    invariants: InertiaInvariants
+    interfaces: dict[str, InterfaceFrame]
+    key: str = ""
+    _operators: ShellOperators | None = field(default=None, repr=False)
+
+    @property
+    def n_modes(self) -> int:
+        return self.phi.shape[1]
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        return np.sqrt(np.maximum(self.omega2, 0.0)) / (2 * np.pi)
+
+    def operators(self) -> ShellOperators:
+        """The shell's strain operators, rebuilt on demand for stress recovery."""
+        if self._operators is None:
+            self._operators = ShellOperators.build(self.mesh, self.section, get_element(self.element),
+                                                   self.drilling, (), self.shear_stabilization)
+        return self._operators
+
+    def nodal_displacement(self, q: np.ndarray) -> np.ndarray:
+        """(6n,) elastic DOFs in the floating frame."""
+        return self.phi @ q
+
+    def strain_energy(self, q: np.ndarray) -> float:
+        return 0.5 * float(np.sum(self.omega2 * q * q))
+
+    def save(self, path: Path) -> None:
+        inv = {f"inv_{k}": v for k, v in self.invariants.arrays().items()}
+        ifc = {}
+        for name, f in self.interfaces.items():
+            ifc[f"ifpos_{name}"], ifc[f"ifmod_{name}"] = f.position, f.modal
+        m = self.section.material
+        np.savez(path, basis=self.basis, origin=self.origin, nodes=self.mesh.nodes, triangles=self.mesh.triangles,
+                 material=np.array([m.E, m.nu, m.rho]), thickness=self.section.thickness, element=self.element,
+                 drilling=self.drilling, shear_stabilization=self.shear_stabilization, phi=self.phi,
+                 omega2=self.omega2, key=self.key, **inv, **ifc)
+
+    @staticmethod
+    def load(path: Path) -> "ReducedBody":
+        d = np.load(path, allow_pickle=False)
+        inv = InertiaInvariants(**{k[4:]: (float(d[k]) if k == "inv_mass" else d[k]) for k in d.files
+                                   if k.startswith("inv_")})
+        interfaces = {k[6:]: InterfaceFrame(d[k], d["ifmod_" + k[6:]]) for k in d.files if k.startswith("ifpos_")}
+        E, nu, rho = d["material"]
+        return ReducedBody(basis=str(d["basis"]), origin=d["origin"], mesh=TriMesh(d["nodes"], d["triangles"]),
+                           section=Section(Material(float(E), float(nu), float(rho)), float(d["thickness"])),
+                           element=str(d["element"]), drilling=float(d["drilling"]),
+                           shear_stabilization=float(d["shear_stabilization"]), phi=d["phi"], omega2=d["omega2"],
+                           invariants=inv, interfaces=interfaces, key=str(d["key"]))
+
+
+def cache_dir() -> Path:
+    return Path(os.environ.get("SHELLBODY_CACHE", Path.home() / ".cache" / "shellbody")) / "reduced"
+
+
+def input_key(mesh: TriMesh, section: Section, element: str, n_modes: int, basis: str,
+              interfaces: list[Interface], drilling: float, stabilization: float) -> str:
+    h = hashlib.sha256(CACHE_VERSION.encode())
+    for a in (mesh.nodes, mesh.triangles):
+        h.update(np.ascontiguousarray(a).tobytes())
+    m = section.material
+    h.update(repr((m.E, m.nu, m.rho, section.thickness, element, n_modes, basis, drilling, stabilization)).encode())
+    for f in interfaces:
+        h.update(repr((f.name, f.kind, np.asarray(f.point, float).tolist())).encode())
+        h.update(np.ascontiguousarray(f.nodes, dtype=np.int64).tobytes())
+    return h.hexdigest()[:32]
+
+
+def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, basis: str = "free",
+                 interfaces: list[Interface] = (), drilling: float = DEFAULT_DRILLING,
+                 shear_stabilization: float = DEFAULT_SHEAR_STABILIZATION, use_cache: bool = True) -> ReducedBody:
+    """Reduce a shell to ``n_modes`` modes (see :mod:`.modal_basis` for what M means per basis)."""
+    if basis not in BASES:
+        raise SceneError(f"unknown modal basis '{basis}', expected one of {list(BASES)}")
+    if section.material.rho <= 0:
+        raise SceneError(f"a flexible body needs a density rho > 0 (material '{section.material.name}')")
+    interfaces = list(interfaces)
+    rigid_ifc = [f for f in interfaces if f.kind == "rigid"]
+    if basis == "craig-bampton" and (not rigid_ifc or len(rigid_ifc) != len(interfaces)):
+        raise SceneError("the craig-bampton basis needs at least one interface, all of kind 'rigid'")
+    key = input_key(mesh, section, element, n_modes, basis, interfaces, drilling, shear_stabilization)
+    path = cache_dir() / f"{key}.npz"
+    if use_cache and path.exists():
+        return ReducedBody.load(path)
+
+    n_dof = 6 * mesh.n_nodes
+    max_modes = n_dof // 6 - 7
+    if n_modes < 0 or n_modes > max_modes:
+        raise SceneError(f"modes must be between 0 and {max_modes} for this mesh ({n_dof} DOFs), got {n_modes}")
+    ops = ShellOperators.build(mesh, section, get_element(element), drilling, (), shear_stabilization)
+    K = ops.stiffness()
+    M_t, M_r = mass_parts(mesh, section)
+    M = (M_t + M_r).tocsr()
+    # The frame origin is the centre of mass of the translational (all of the) mass.
+    weights = np.asarray(M_t.sum(axis=1)).ravel().reshape(-1, 6)[:, 0]
+    origin = weights @ mesh.nodes / weights.sum()
+
+    G, frame_dofs = rigid_tie(mesh.nodes, interfaces)
+    Kr, Mr = (G.T @ K @ G).tocsr(), (G.T @ M @ G).tocsr()
+    rigid = rigid_link(mesh.nodes, origin)
+    rigid_r = spsolve(sp.csc_matrix(G.T @ G), sp.csc_matrix(G.T @ rigid)).toarray()
+    if basis == "free":
+        phi_r, omega2 = free_basis(Kr, Mr, rigid_r, n_modes)
+    else:
+        phi_r, omega2 = craig_bampton_basis(Kr, Mr, rigid_r, np.concatenate(frame_dofs), n_modes)
+    phi = G @ phi_r
+    frames = {}
+    rigid_iter = iter(frame_dofs)
+    for f in interfaces:
+        modal = phi_r[next(rigid_iter)] if f.kind == "rigid" else \
+            average_operator(mesh.nodes[f.nodes], f.point, f.nodes, mesh.n_nodes, f.name) @ phi
+        frames[f.name] = InterfaceFrame(np.asarray(f.point, float) - origin, np.asarray(modal))
+    body = ReducedBody(basis=basis, origin=origin, mesh=mesh, section=section, element=element, drilling=drilling,
+                       shear_stabilization=shear_stabilization, phi=phi, omega2=omega2,
+                       invariants=inertia_invariants(M_t, M_r, mesh.nodes, origin, phi),
+                       interfaces=frames, key=key, _operators=ops)
+    if use_cache:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp.npz")
+        body.save(tmp)
+        tmp.replace(path)
+    return body

@@ -1,0 +1,125 @@
+"""The reduced flexible body: inertia, modal bases without rigid motion, invariants, cache."""
+import numpy as np
+import pytest
+
+from shellbody.assembly import ShellOperators, mass_matrix
+from shellbody.elements import ELEMENTS
+from shellbody.material import Material, Section
+from shellbody.mesh.generators import cylinder_sector
+from shellbody.reduction.interfaces import Interface
+from shellbody.reduction.reduced_body import reduce_shell
+from shellbody.rigid_motion import rigid_link, skew
+
+R, W, T, RHO = 0.5, 0.2, 0.01, 7850.0
+SECTION = Section(Material(2.1e11, 0.3, RHO), T)
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
+
+
+def quarter_cylinder(n_arc=39, n_width=10):
+    return cylinder_sector(R, W, 90.0, N=n_arc, M=n_width)
+
+
+def polygonal_shell_inertia(n_arc):
+    """Closed form for the faceted quarter cylinder: n_arc flat strips, each a plate c x W x t."""
+    dth = 0.5 * np.pi / n_arc
+    chord = 2 * R * np.sin(dth / 2)
+    mass, first, J_own, centres = 0.0, np.zeros(3), np.zeros((3, 3)), []
+    for i in range(n_arc):
+        th = (i + 0.5) * dth
+        m = RHO * T * chord * W
+        centre = np.array([R * np.cos(dth / 2) * np.cos(th), R * np.cos(dth / 2) * np.sin(th), W / 2])
+        Q = np.column_stack([[-np.sin(th), np.cos(th), 0], [0, 0, 1], [np.cos(th), np.sin(th), 0]])
+        J_local = m / 12 * np.diag([W**2 + T**2, chord**2 + T**2, chord**2 + W**2])
+        J_own += Q @ J_local @ Q.T
+        mass += m
+        first += m * centre
+        centres.append((m, centre))
+    com = first / mass
+    J = J_own + sum(m * (np.dot(d, d) * np.eye(3) - np.outer(d, d)) for m, d in ((m, c - com) for m, c in centres))
+    return mass, com, J
+
+
+def test_inertia_of_the_quarter_cylinder_matches_the_closed_form():
+    mesh = quarter_cylinder()
+    assert (mesh.n_elements, mesh.n_nodes) == (780, 440)
+    body = reduce_shell(mesh, SECTION, "ecss-mitc3", n_modes=0)
+    mass, com, J = polygonal_shell_inertia(39)
+    inv = body.invariants
+    assert inv.mass == pytest.approx(mass, rel=1e-12)
+    np.testing.assert_allclose(body.origin, com, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(inv.J0, J, rtol=1e-8, atol=1e-10 * np.abs(J).max())
+    np.testing.assert_allclose(inv.S0, 0.0, atol=1e-12 * mass * R)
+    # the rotary (bending) part is the t^2 share: m t^2/12 on axes in the shell's tangent plane
+    assert 0 < np.trace(inv.J0_bending) < 1e-3 * np.trace(inv.J0_membrane)
+    np.testing.assert_allclose(inv.J0_membrane + inv.J0_bending, inv.J0, rtol=1e-14)
+
+
+@pytest.mark.parametrize("basis,n_modes,expected", [("free", 6, 6), ("craig-bampton", 4, 10)])
+def test_modal_basis_has_no_rigid_motion(basis, n_modes, expected):
+    mesh = quarter_cylinder(16, 4)
+    ends = [Interface("hinge", mesh.node_sets["u0"], np.array([R, 0.0, W / 2]), "rigid"),
+            Interface("tip", mesh.node_sets["u1"], np.array([0.0, R, W / 2]), "rigid")]
+    body = reduce_shell(mesh, SECTION, "mitc3", n_modes, basis, ends)
+    phi = body.phi
+    assert phi.shape[1] == expected
+    M = mass_matrix(mesh, SECTION)
+    K = ShellOperators.build(mesh, SECTION, ELEMENTS["mitc3"]).stiffness()
+    rigid = rigid_link(mesh.nodes, body.origin)
+    assert np.abs(rigid.T @ (M @ phi)).max() < 1e-10 * np.sqrt(body.invariants.mass)
+    assert np.linalg.matrix_rank(np.hstack([rigid, phi]), tol=1e-8) == 6 + expected
+    np.testing.assert_allclose(phi.T @ (M @ phi), np.eye(expected), atol=1e-9)
+    if basis == "free":  # an RBE2 tie stiffens the edges, so compare K in the tied model through phi
+        np.testing.assert_allclose(phi.T @ (K @ phi), np.diag(body.omega2), atol=1e-7 * body.omega2.max())
+    assert np.all(body.omega2 > 0)
+    assert set(body.interfaces) == {"hinge", "tip"}
+    # the rigid interface moves with its edge nodes
+    tip = body.interfaces["tip"]
+    node = mesh.node_sets["u1"][0]
+    arm = mesh.nodes[node] - body.origin - tip.position
+    np.testing.assert_allclose(phi[6 * node:6 * node + 3], tip.modal[:3] - skew(arm) @ tip.modal[3:], atol=1e-10)
+
+
+def test_free_basis_frequencies_are_the_free_free_elastic_frequencies():
+    from shellbody.analysis.modes import solve_modes
+    from shellbody.scene.loader import load_scene, shipped_scene
+
+    sc = load_scene(shipped_scene("fv12_free_plate"), mesh_density=8)
+    plate = sc.bodies["plate"]
+    modes = solve_modes(sc, plate, 12)
+    body = reduce_shell(plate.mesh, plate.section, "ecss-mitc3", 6)
+    np.testing.assert_allclose(body.frequencies_hz, modes.frequencies[6:], rtol=1e-8)
+
+
+def test_invariants_reproduce_the_kinetic_energy_of_the_deformed_shell():
+    mesh = quarter_cylinder(8, 3)
+    body = reduce_shell(mesh, SECTION, "ecss-mitc3", 5)
+    inv, phi = body.invariants, body.phi
+    M = mass_matrix(mesh, SECTION)
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        q, qd = 1e-3 * rng.standard_normal(5), rng.standard_normal(5)
+        vb, om = rng.standard_normal(3), rng.standard_normal(3)
+        x = mesh.nodes - body.origin + (phi @ q).reshape(-1, 6)[:, :3]
+        V = rigid_link(x, np.zeros(3)) @ np.concatenate([vb, om]) + phi @ qd
+        T_direct = 0.5 * V @ (M @ V)
+        S, J, Ib = inv.S(q), inv.J(q), inv.Ib(q)
+        T_inv = 0.5 * (inv.mass * vb @ vb + om @ J @ om + qd @ inv.Mqq @ qd) + vb @ S @ om + vb @ inv.Et @ qd \
+            + om @ Ib @ qd
+        assert T_inv == pytest.approx(T_direct, rel=1e-12)
+
+
+def test_reduced_body_is_cached_on_disk(tmp_path):
+    mesh = quarter_cylinder(8, 3)
+    first = reduce_shell(mesh, SECTION, "mitc3", 3)
+    files = list((tmp_path / "cache" / "reduced").glob("*.npz"))
+    assert len(files) == 1 and first.key in files[0].name
+    again = reduce_shell(mesh, SECTION, "mitc3", 3)
+    assert again._operators is None  # loaded, not rebuilt
+    np.testing.assert_array_equal(again.phi, first.phi)
+    np.testing.assert_array_equal(again.invariants.J2, first.invariants.J2)
+    other = reduce_shell(mesh, SECTION, "mitc3", 4)
+    assert other.key != first.key
