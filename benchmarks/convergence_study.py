@@ -31,6 +31,9 @@ ELEMENTS = ("ecss-mitc3", "mitc3", "dsg3", "ns-fem")
 DENSITIES = (4, 8, 16, 32, 64)
 MESHES = {"regular": 0.0, "distorted": 0.25}
 REFERENCE_DENSITIES = (64, 128, 256)
+# Killed by the out-of-memory killer on the 24 GB benchmark machine (PARDISO grew past 24 GB
+# on this, the worst-conditioned case); its reference then rests on MITC3 alone.
+TOO_LARGE = {"cylinder_free|ecss-mitc3|256|0.0001|regular"}
 
 
 def strain_energy(problem: str, element: str, N: int, t: float, distortion: float, seed: int = 7) -> float:
@@ -57,7 +60,7 @@ def compute(cache: Path, densities, ref_densities) -> dict:
              product(PROBLEMS, THICKNESSES, ("mitc3", "ecss-mitc3"), ref_densities)]
     for kind, p, el, N, t, m in tqdm(jobs, desc="solves"):
         key = f"{p}|{el}|{N}|{t:g}|{m}"
-        if key not in data:
+        if key not in data and key not in TOO_LARGE:
             data[key] = strain_energy(p, el, N, t, MESHES[m])
             cache.write_text(json.dumps(data))
     return data
@@ -66,11 +69,11 @@ def compute(cache: Path, densities, ref_densities) -> dict:
 def analyse(data: dict, densities, ref_densities) -> dict:
     out = {}
     for p, t in product(PROBLEMS, THICKNESSES):
-        refs = {el: richardson([data[f"{p}|{el}|{N}|{t:g}|regular"] for N in ref_densities])
-                for el in ("mitc3", "ecss-mitc3")}
+        keys = {el: [f"{p}|{el}|{N}|{t:g}|regular" for N in ref_densities] for el in ("mitc3", "ecss-mitc3")}
+        refs = {el: richardson([data[k] for k in ks]) for el, ks in keys.items() if all(k in data for k in ks)}
         e_ref = float(np.mean([v[0] for v in refs.values()]))
-        entry = {"reference": e_ref, "extrapolations": refs,
-                 "spread": abs(refs["mitc3"][0] - refs["ecss-mitc3"][0]) / e_ref, "errors": {}, "slopes": {}}
+        spread = abs(refs["mitc3"][0] - refs["ecss-mitc3"][0]) / e_ref if len(refs) == 2 else float("nan")
+        entry = {"reference": e_ref, "extrapolations": refs, "spread": spread, "errors": {}, "slopes": {}}
         h = 1.0 / np.array(densities)
         for el, m in product(ELEMENTS, MESHES):
             e = np.array([data[f"{p}|{el}|{N}|{t:g}|{m}"] for N in densities])
@@ -96,8 +99,12 @@ def plot(results: dict, densities, folder: Path) -> list[Path]:
             for el, m in product(ELEMENTS, MESHES):
                 ax.loglog(h, r["errors"][f"{el}|{m}"], "-o" if m == "regular" else "--s", color=colours[el], ms=4,
                           label=f"{el} {m} (R={r['slopes'][f'{el}|{m}']:.2f})")
+            if np.isfinite(r["spread"]):
+                ax.axhline(np.sqrt(r["spread"]), color="0.5", lw=0.8, ls=":", label="reference uncertainty")
             ax.set_title(f"{p}, t/L = {t:g}")
-            ax.set_xlabel("h = 1/N")
+            ax.set_xticks(h, [f"1/{N}" for N in densities])
+            ax.minorticks_off()
+            ax.set_xlabel("h")
             ax.grid(True, which="both", alpha=0.3)
             ax.legend(fontsize=6.5)
         axes[0].set_ylabel("e_e = sqrt(|E - E_ref| / E_ref)")
@@ -113,15 +120,19 @@ def report(results: dict, densities, ref_densities, figures: list[Path]) -> str:
     lines = [f"Machine: {os.cpu_count()} cores. Regenerate with `python benchmarks/convergence_study.py`.", ""]
     lines += ["## Reference energies", "",
               f"Richardson extrapolation of regular meshes at N = {', '.join(map(str, ref_densities))}; "
-              "p is the observed order of the energy error.", "",
-              "| problem | t/L | E_ref | MITC3 extrapolation (p) | ECSS extrapolation (p) | spread | scaled t^k E_ref |",
-              "|---|---:|---:|---:|---:|---:|---:|"]
+              "p is the observed order of the energy error. E_ref is the mean of the two extrapolations; "
+              "their relative spread bounds how well E_ref is known, so an error e_e below sqrt(spread) "
+              "(the last column but one) is not resolved by this reference.", "",
+              "| problem | t/L | E_ref | MITC3 extrapolation (p) | ECSS extrapolation (p) | spread | "
+              "e_e floor | scaled t^k E_ref |",
+              "|---|---:|---:|---:|---:|---:|---:|---:|"]
     for key, r in results.items():
         p, t = key.split("|")
         k = 1 if PROBLEMS[p] == "membrane" else 3
-        (em, pm), (ee, pe) = r["extrapolations"]["mitc3"], r["extrapolations"]["ecss-mitc3"]
-        lines.append(f"| {p} | {t} | {r['reference']:.6e} | {em:.6e} ({pm:.2f}) | {ee:.6e} ({pe:.2f}) | "
-                     f"{r['spread']:.1e} | t^{k} E = {float(t) ** k * r['reference']:.5e} |")
+        ext = [f"{r['extrapolations'][el][0]:.6e} ({r['extrapolations'][el][1]:.2f})"
+               if el in r["extrapolations"] else "not run (memory)" for el in ("mitc3", "ecss-mitc3")]
+        lines.append(f"| {p} | {t} | {r['reference']:.6e} | {ext[0]} | {ext[1]} | "
+                     f"{r['spread']:.1e} | {np.sqrt(r['spread']):.3f} | t^{k} E = {float(t) ** k * r['reference']:.5e} |")
     lines += ["", "## Error e_e and fitted slope R", ""]
     for key, r in results.items():
         p, t = key.split("|")

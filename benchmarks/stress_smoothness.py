@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from shellbody.analysis.static import solve_static
+from shellbody.analysis.stress import corner_strains, surface_von_mises
 from shellbody.material import Section
 from shellbody.mesh.trimesh import LOCAL_EDGES
 from shellbody.scene.loader import load_scene, shipped_scene
@@ -23,9 +24,8 @@ from shellbody.scene.loader import load_scene, shipped_scene
 ELEMENTS = ("ecss-mitc3", "mitc3", "dsg3", "ns-fem")
 
 
-def edge_jumps(triangles: np.ndarray, topo, corner: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Jump and mean of the two one-sided edge-centre values over interior edges."""
-    mid = corner[:, LOCAL_EDGES].mean(axis=2)            # (E, 3) value at each edge centre
+def edge_jumps(topo, mid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Jump and mean of the two one-sided edge-centre values ``mid`` (E, 3) over interior edges."""
     e, m = np.nonzero(topo.neighbour >= 0)
     keep = e < topo.neighbour[e, m]                       # each interior edge once
     e, m = e[keep], m[keep]
@@ -36,11 +36,15 @@ def edge_jumps(triangles: np.ndarray, topo, corner: np.ndarray) -> tuple[np.ndar
 
 
 def solve(element: str, t: float, N: int):
+    """Mesh, top-surface von Mises at element corners, and at edge centres from each element's own field."""
     sc = load_scene(shipped_scene("hyperboloid_clamped"), element=element, mesh_density=N)
     body = sc.bodies["shell"]
     body.section = Section(body.section.material, t)
     sol = solve_static(sc).bodies["shell"]
-    return body.mesh, sol.stress.corner_von_mises["top"]
+    eps, kap = corner_strains(sol.operators, sol.displacement)
+    mid = surface_von_mises(sol.operators, sol.displacement, eps[:, LOCAL_EDGES].mean(axis=2),
+                            kap[:, LOCAL_EDGES].mean(axis=2))["top"]
+    return body.mesh, sol.stress.corner_von_mises["top"], mid
 
 
 def figure(fields: dict, t: float, path: Path) -> None:
@@ -49,9 +53,10 @@ def figure(fields: dict, t: float, path: Path) -> None:
     import matplotlib.pyplot as plt
     import matplotlib.tri as mtri
 
-    vmax = max(np.percentile(c, 99) for _, c in fields.values())
-    fig, axes = plt.subplots(1, len(fields), figsize=(4 * len(fields), 3.8), sharey=True)
-    for ax, (el, (mesh, corner)) in zip(axes, fields.items()):
+    vmax = max(np.percentile(c, 99) for _, c, _ in fields.values())
+    fig, axes = plt.subplots(1, len(fields), figsize=(3.6 * len(fields) + 1.5, 3.8), sharey=True,
+                             layout="constrained")
+    for ax, (el, (mesh, corner, _)) in zip(axes, fields.items()):
         p = mesh.nodes[mesh.triangles].reshape(-1, 3)
         theta = np.degrees(np.arctan2(p[:, 2], p[:, 0]))
         tri = mtri.Triangulation(theta, p[:, 1], np.arange(len(p)).reshape(-1, 3))
@@ -77,8 +82,8 @@ def main() -> None:
              "|---:|---|---:|---:|"]
     for t in (1e-2, 1e-3):
         fields = {el: solve(el, t, args.N) for el in ELEMENTS}
-        for el, (mesh, corner) in fields.items():
-            jump, mean = edge_jumps(mesh.triangles, mesh.edges, corner)
+        for el, (mesh, _, mid) in fields.items():
+            jump, mean = edge_jumps(mesh.edges, mid)
             rel = jump / np.maximum(mean, 1e-12 * mean.max())
             lines.append(f"| {t:g} | {el} | {jump.mean() / mean.mean():.4f} | {np.percentile(rel, 95):.4f} |")
         figure(fields, t, out / "figures" / f"stress_hyperboloid_t{t:g}.png")

@@ -48,8 +48,8 @@ def corner_strains(ops: ShellOperators, u: np.ndarray) -> tuple[np.ndarray, np.n
     return eps.reshape(n_el, 3, 3), kap.reshape(n_el, 3, 3)
 
 
-def recover_stress(ops: ShellOperators, u: np.ndarray) -> SurfaceStress:
-    eps, kap = corner_strains(ops, u)
+def surface_von_mises(ops: ShellOperators, u: np.ndarray, eps: np.ndarray, kap: np.ndarray) -> dict[str, np.ndarray]:
+    """Von Mises stress per surface from strains eps, kap of shape (E, P, 3) at P points per element."""
     sec = ops.section
     D0, t = sec.material.plane_stress(), sec.thickness
     gamma = (ops.shear @ u).reshape(ops.mesh.n_elements, -1, 2).mean(axis=1)
@@ -59,4 +59,9 @@ def recover_stress(ops: ShellOperators, u: np.ndarray) -> SurfaceStress:
         s = (eps + zeta * t * kap) @ D0.T
         shear = (tau[:, None, 0], tau[:, None, 1]) if name == "middle" else (0.0, 0.0)
         out[name] = von_mises(s[..., 0], s[..., 1], s[..., 2], *shear)
-    return SurfaceStress(out)
+    return out
+
+
+def recover_stress(ops: ShellOperators, u: np.ndarray) -> SurfaceStress:
+    eps, kap = corner_strains(ops, u)
+    return SurfaceStress(surface_von_mises(ops, u, eps, kap))

@@ -1,0 +1,150 @@
+"""Equations of motion of a floating-frame body (paper Eq. 87), rigid or flexible.
+
+Configuration: frame origin R (global), orientation A (body to global), modal
+coordinates q (M).  Velocities v = (Rdot global, Omega in the body frame,
+qdot).  With the kinetic energy T = v^T M(q) v / 2 from the inertia
+invariants (:mod:`shellbody.reduction.invariants`), Lagrange's equations in
+these quasi-velocities (Kirchhoff's form: d/dt dT/dOmega + Omega x dT/dOmega
++ V_b x dT/dV_b = torque, V_b = A^T Rdot) give
+
+    M(q) vdot + h(A, q, v) + [0; 0; K q + C qdot] = Q
+
+    M(q) = [[m I,    A S,   A Et ],
+            [S^T A^T, J,    Ib   ],
+            [Et^T A^T, Ib^T, Mqq ]]
+
+and the quadratic velocity vector h (Q_v of Eq. 87) below, which includes the
+gyroscopic terms of both the membrane (rho t) and the bending (rho t^3/12)
+inertia.  Everything costs O(M^2) per evaluation.  The orientation is kept as a
+rotation matrix and updated on SO(3) (no Euler angles, so no singularity).
+A rigid body is the case M = 0.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..reduction.invariants import InertiaInvariants
+from ..rigid_motion import skew
+
+
+@dataclass(frozen=True)
+class BodyFrame:
+    """A frame on a body: undeformed position in the floating frame and its modal motion (6, M)."""
+
+    position: np.ndarray
+    modal: np.ndarray
+
+
+@dataclass
+class FloatingBody:
+    name: str
+    invariants: InertiaInvariants
+    omega2: np.ndarray                       # (M,) modal stiffness K_qq = diag(omega2)
+    damping: np.ndarray                      # (M,) modal damping C_qq = diag(damping)
+    frames: dict[str, BodyFrame] = field(default_factory=dict)
+
+    @property
+    def n_modes(self) -> int:
+        return len(self.omega2)
+
+    @property
+    def n_vel(self) -> int:
+        return 6 + self.n_modes
+
+    @staticmethod
+    def rigid(name: str, mass: float, inertia: np.ndarray, frames: dict[str, np.ndarray]) -> "FloatingBody":
+        """A rigid body with its frame origin at the centre of mass; ``inertia`` about it, body axes."""
+        z3, e = np.zeros((0, 3, 3)), np.zeros((3, 0))
+        inv = InertiaInvariants(mass=float(mass), S0=np.zeros((3, 3)), S1=z3, Et=e, J0=np.asarray(inertia, float),
+                                J1=z3, J2=np.zeros((0, 0, 3, 3)), Ib0=e, Ib1=np.zeros((0, 3, 0)),
+                                Mqq=np.zeros((0, 0)), J0_membrane=np.asarray(inertia, float),
+                                J0_bending=np.zeros((3, 3)))
+        return FloatingBody(name, inv, np.zeros(0), np.zeros(0),
+                            {k: BodyFrame(np.asarray(p, float), np.zeros((6, 0))) for k, p in frames.items()})
+
+    def mass_matrix(self, A: np.ndarray, q: np.ndarray) -> np.ndarray:
+        inv, m = self.invariants, self.n_modes
+        M = np.zeros((6 + m, 6 + m))
+        M[:3, :3] = inv.mass * np.eye(3)
+        M[:3, 3:6] = A @ inv.S(q)
+        M[:3, 6:] = A @ inv.Et
+        M[3:6, 3:6] = inv.J(q)
+        M[3:6, 6:] = inv.Ib(q)
+        M[6:, 6:] = inv.Mqq
+        lower = np.tril_indices(6 + m, -1)
+        M[lower] = M.T[lower]
+        return M
+
+    def quadratic_forces(self, A: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """h(A, q, v), the velocity-dependent inertia forces, plus the elastic and damping forces."""
+        inv = self.invariants
+        Rd, Om, qd = v[:3], v[3:6], v[6:]
+        Vb = A.T @ Rd
+        S, J, Ib = inv.S(q), inv.J(q), inv.Ib(q)
+        Sd = np.tensordot(qd, inv.S1, 1)
+        Ibd = np.tensordot(qd, inv.Ib1, 1)
+        J2s = inv.J2 + inv.J2.transpose(1, 0, 2, 3)
+        J_k = inv.J1 + np.tensordot(q, J2s, (0, 1))                 # (M, 3, 3): dJ/dq_k
+        Jd = np.tensordot(qd, J_k, 1)
+        Wo, Wv = skew(Om), skew(Vb)
+        h = np.empty(self.n_vel)
+        h[:3] = A @ (Sd @ Om + Wo @ S @ Om + Wo @ inv.Et @ qd)
+        h[3:6] = Sd.T @ Vb - S.T @ (Wo @ Vb) + Jd @ Om + Ibd @ qd + Wo @ (S.T @ Vb + J @ Om + Ib @ qd) \
+            + Wv @ (S @ Om + inv.Et @ qd)
+        dT_dq = np.einsum("a,kab,b->k", Vb, inv.S1, Om) + 0.5 * np.einsum("a,kab,b->k", Om, J_k, Om) \
+            + np.einsum("a,kab,b->k", Om, inv.Ib1, qd)
+        h[6:] = -inv.Et.T @ (Wo @ Vb) + Ibd.T @ Om - dT_dq + self.omega2 * q + self.damping * qd
+        return h
+
+    def frame_kinematics(self, name: str, R: np.ndarray, A: np.ndarray, q: np.ndarray):
+        """Global position, orientation and the (6, n_vel) velocity Jacobian of a body frame.
+
+        The frame's point moves with R + A (x_f + Phi_t q); its orientation is
+        A exp(skew(Phi_r q)).  The Jacobian maps v to the
+        frame's global (velocity, angular velocity), and its transpose maps a
+        global (force, torque) on the frame to generalised forces.
+        """
+        f = self.frames[name]
+        x = f.position + f.modal[:3] @ q
+        theta = f.modal[3:] @ q
+        p = R + A @ x
+        Af = A @ rotation_matrix(theta)
+        G = np.zeros((6, self.n_vel))
+        G[:3, :3] = np.eye(3)
+        G[:3, 3:6] = -A @ skew(x)
+        G[:3, 6:] = A @ f.modal[:3]
+        G[3:, 3:6] = A
+        G[3:, 6:] = A @ f.modal[3:]
+        return p, Af, G
+
+    def gravity_forces(self, A: np.ndarray, q: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """Generalised gravity: the first block column of M(q) applied to g (a uniform acceleration field)."""
+        inv = self.invariants
+        ga = A.T @ g
+        return np.concatenate([inv.mass * g, inv.S(q).T @ ga, inv.Et.T @ ga])
+
+    def kinetic_energy(self, A: np.ndarray, q: np.ndarray, v: np.ndarray) -> float:
+        return 0.5 * float(v @ self.mass_matrix(A, q) @ v)
+
+    def strain_energy(self, q: np.ndarray) -> float:
+        return 0.5 * float(np.sum(self.omega2 * q * q))
+
+    def momenta(self, R: np.ndarray, A: np.ndarray, q: np.ndarray, v: np.ndarray):
+        """Linear momentum and angular momentum about the global origin, both global."""
+        inv = self.invariants
+        Vb, Om, qd = A.T @ v[:3], v[3:6], v[6:]
+        pV = inv.mass * Vb + inv.S(q) @ Om + inv.Et @ qd
+        pO = inv.S(q).T @ Vb + inv.J(q) @ Om + inv.Ib(q) @ qd
+        P = A @ pV
+        return P, np.cross(R, P) + A @ pO
+
+
+def rotation_matrix(theta: np.ndarray) -> np.ndarray:
+    """exp(skew(theta)) by Rodrigues' formula."""
+    angle = float(np.linalg.norm(theta))
+    W = skew(theta)
+    if angle < 1e-8:
+        return np.eye(3) + W + 0.5 * W @ W
+    return np.eye(3) + np.sin(angle) / angle * W + (1 - np.cos(angle)) / angle**2 * W @ W

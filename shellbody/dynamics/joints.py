@@ -1,0 +1,101 @@
+"""Joints as constraint equations g(x, t) = 0 between two body frames (paper Eq. 89-91).
+
+Each joint connects frame ``a`` on one body to frame ``b`` on another body or
+on the ground (``body_b = None``: a fixed global frame).  The joint's axes are
+the local axes of frame a; at assembly both frames coincide, and frame b's
+local axes are taken equal to frame a's in the reference configuration.
+
+- ``spherical``: p_a = p_b (3 equations)
+- ``revolute``: spherical, and the z axes stay parallel: x_a . z_b = y_a . z_b = 0 (5)
+- ``fixed``: spherical, and x_a . y_b = y_a . z_b = z_a . x_b = 0 (6)
+- ``prismatic``: the z axes parallel, no relative rotation about them, and
+  the offset stays on z_a: x_a . d = y_a . d = 0 with d = p_b - p_a (5)
+- ``driven``: a revolute joint whose angle about z_a is prescribed:
+  cos(f) x_a . y_b + sin(f) x_a . x_b = sin(f - phi) = 0, phi the angle of
+  frame b about z_a relative to frame a, f = f(t) (6)
+
+``jacobian`` gives dg/dv as rows over the two bodies' velocity vectors,
+built from the frames' velocity Jacobians (velocity, angular velocity),
+so every joint works for rigid and flexible bodies alike.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ..errors import SceneError
+
+KINDS = {"spherical": 3, "revolute": 5, "fixed": 6, "prismatic": 5, "driven": 6}
+
+
+@dataclass
+class FramePose:
+    """A frame's global position p, orientation A (columns: axes) and (6, n) velocity Jacobian."""
+
+    p: np.ndarray
+    A: np.ndarray
+    G: np.ndarray
+
+
+@dataclass
+class Joint:
+    name: str
+    kind: str
+    body_a: str
+    frame_a: str
+    body_b: str | None
+    frame_b: str
+    angle: Callable[[float], tuple[float, float, float]] | None = None  # f, f', f'' for 'driven'
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise SceneError(f"joint '{self.name}': unknown kind '{self.kind}', expected one of {sorted(KINDS)}")
+        if self.kind == "driven" and self.angle is None:
+            raise SceneError(f"joint '{self.name}': a driven joint needs an angle function of t")
+
+    @property
+    def size(self) -> int:
+        return KINDS[self.kind]
+
+    def _dot_rows(self, a: FramePose, b: FramePose, pairs) -> tuple[list[float], list[np.ndarray], list[np.ndarray]]:
+        """g = (A_a e_i) . (A_b e_j) and its derivative rows over (v_a, v_b)."""
+        g, ra, rb = [], [], []
+        for i, j in pairs:
+            u, w = a.A[:, i], b.A[:, j]
+            c = np.cross(u, w)
+            g.append(float(u @ w))
+            ra.append(c @ a.G[3:])       # d/dt (u . w) = omega_a . (u x w) - omega_b . (u x w)
+            rb.append(-c @ b.G[3:])
+        return g, ra, rb
+
+    def evaluate(self, a: FramePose, b: FramePose, t: float):
+        """Residual g (k,), Jacobians (k, n_a), (k, n_b), and the part of g's time derivative not due to v."""
+        g, ra, rb = [], [], []
+        gt = np.zeros(self.size)
+        if self.kind in ("spherical", "revolute", "fixed", "driven"):
+            g += list(a.p - b.p)
+            ra += list(a.G[:3])
+            rb += list(-b.G[:3])
+        if self.kind == "prismatic":
+            d = b.p - a.p
+            for i in (0, 1):
+                u = a.A[:, i]
+                g.append(float(u @ d))
+                ra.append(np.cross(u, d) @ a.G[3:] - u @ a.G[:3])
+                rb.append(u @ b.G[:3])
+        pairs = {"spherical": [], "revolute": [(0, 2), (1, 2)], "fixed": [(0, 1), (1, 2), (2, 0)],
+                 "prismatic": [(0, 2), (1, 2), (0, 1)], "driven": [(0, 2), (1, 2)]}[self.kind]
+        dg, dra, drb = self._dot_rows(a, b, pairs)
+        g, ra, rb = g + dg, ra + dra, rb + drb
+        if self.kind == "driven":
+            f, fd, _ = self.angle(t)
+            c, s = np.cos(f), np.sin(f)
+            (gy,), (ray,), (rby,) = self._dot_rows(a, b, [(0, 1)])
+            (gx,), (rax,), (rbx,) = self._dot_rows(a, b, [(0, 0)])
+            g.append(c * gy + s * gx)
+            ra.append(c * ray + s * rax)
+            rb.append(c * rby + s * rbx)
+            gt[-1] = fd * (c * gx - s * gy)
+        return np.array(g), np.array(ra), np.array(rb), gt

@@ -1,0 +1,152 @@
+"""A multibody system: floating bodies, ground frames, joints and loads (paper Eq. 88-92).
+
+The state holds, per body, the frame origin R, the orientation A, the modal
+coordinates q and the velocities v = (Rdot, Omega_body, qdot).  The system
+supplies the block-diagonal mass M, the force vector Q - h (applied,
+gravity, quadratic-velocity, elastic and damping forces), and the stacked
+constraint residual g with its Jacobian C_v = dg/dv.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..errors import SceneError
+from .flexible_body import FloatingBody, rotation_matrix
+from .joints import FramePose, Joint
+
+
+@dataclass
+class BodyState:
+    R: np.ndarray
+    A: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+
+    def copy(self) -> "BodyState":
+        return BodyState(self.R.copy(), self.A.copy(), self.q.copy(), self.v.copy())
+
+    def moved(self, dx: np.ndarray) -> "BodyState":
+        """x o exp(dx): R + dR, A exp(skew(dtheta_body)), q + dq; velocities unchanged."""
+        return BodyState(self.R + dx[:3], self.A @ rotation_matrix(dx[3:6]), self.q + dx[6:], self.v.copy())
+
+
+@dataclass
+class FrameLoad:
+    """A global force and torque, functions of t, on a body frame."""
+
+    body: str
+    frame: str
+    force: Callable[[float], np.ndarray]
+    torque: Callable[[float], np.ndarray]
+
+
+@dataclass
+class MultibodySystem:
+    bodies: list[FloatingBody]
+    joints: list[Joint]
+    ground: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)   # name -> (p, A)
+    loads: list[FrameLoad] = field(default_factory=list)
+    gravity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self):
+        self.index = {b.name: i for i, b in enumerate(self.bodies)}
+        sizes = [b.n_vel for b in self.bodies]
+        self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+        self.n_vel = int(self.offsets[-1])
+        self.n_constraints = sum(j.size for j in self.joints)
+        for j in self.joints:
+            self._check_frame(j.name, j.body_a, j.frame_a)
+            if j.body_b is None:
+                if j.frame_b not in self.ground:
+                    raise SceneError(f"joint '{j.name}': no ground frame named '{j.frame_b}'")
+            else:
+                self._check_frame(j.name, j.body_b, j.frame_b)
+        for load in self.loads:
+            self._check_frame("load", load.body, load.frame)
+
+    def _check_frame(self, where: str, body: str, frame: str) -> None:
+        if body not in self.index:
+            raise SceneError(f"{where}: no body named '{body}' (bodies: {sorted(self.index)})")
+        if frame not in self.bodies[self.index[body]].frames:
+            raise SceneError(f"{where}: body '{body}' has no frame '{frame}' "
+                             f"(frames: {sorted(self.bodies[self.index[body]].frames)})")
+
+    def block(self, name: str) -> slice:
+        i = self.index[name]
+        return slice(self.offsets[i], self.offsets[i + 1])
+
+    def velocities(self, states: list[BodyState]) -> np.ndarray:
+        return np.concatenate([s.v for s in states])
+
+    def pose(self, states: list[BodyState], body: str | None, frame: str) -> FramePose:
+        if body is None:
+            p, A = self.ground[frame]
+            return FramePose(p, A, np.zeros((6, 0)))
+        i = self.index[body]
+        s = states[i]
+        p, A, G = self.bodies[i].frame_kinematics(frame, s.R, s.A, s.q)
+        return FramePose(p, A, G)
+
+    def mass(self, states: list[BodyState]) -> np.ndarray:
+        M = np.zeros((self.n_vel, self.n_vel))
+        for i, (b, s) in enumerate(zip(self.bodies, states)):
+            sl = slice(self.offsets[i], self.offsets[i + 1])
+            M[sl, sl] = b.mass_matrix(s.A, s.q)
+        return M
+
+    def forces(self, states: list[BodyState], t: float) -> np.ndarray:
+        """Q - h: applied and gravity forces minus quadratic-velocity, elastic and damping forces."""
+        f = np.zeros(self.n_vel)
+        for i, (b, s) in enumerate(zip(self.bodies, states)):
+            sl = slice(self.offsets[i], self.offsets[i + 1])
+            f[sl] = b.gravity_forces(s.A, s.q, self.gravity) - b.quadratic_forces(s.A, s.q, s.v)
+        for load in self.loads:
+            pose = self.pose(states, load.body, load.frame)
+            f[self.block(load.body)] += pose.G.T @ np.concatenate([load.force(t), load.torque(t)])
+        return f
+
+    def constraints(self, states: list[BodyState], t: float):
+        """g (m,), C_v (m, n) and g_t (m,), the explicit time derivative of g."""
+        g = np.zeros(self.n_constraints)
+        C = np.zeros((self.n_constraints, self.n_vel))
+        gt = np.zeros(self.n_constraints)
+        row = 0
+        for j in self.joints:
+            a = self.pose(states, j.body_a, j.frame_a)
+            b = self.pose(states, j.body_b, j.frame_b)
+            gj, ra, rb, gtj = j.evaluate(a, b, t)
+            rows = slice(row, row + j.size)
+            g[rows], gt[rows] = gj, gtj
+            C[rows, self.block(j.body_a)] += ra
+            if j.body_b is not None:
+                C[rows, self.block(j.body_b)] += rb
+            row += j.size
+        return g, C, gt
+
+    def stiffness_damping(self) -> tuple[np.ndarray, np.ndarray]:
+        """Diagonal modal stiffness and damping on the velocity vector (zeros on rigid DOFs)."""
+        k, c = np.zeros(self.n_vel), np.zeros(self.n_vel)
+        for i, b in enumerate(self.bodies):
+            start = self.offsets[i] + 6
+            k[start:start + b.n_modes] = b.omega2
+            c[start:start + b.n_modes] = b.damping
+        return k, c
+
+    def energies(self, states: list[BodyState]) -> tuple[float, float, float]:
+        """Kinetic, strain and gravitational potential energy."""
+        kin = sum(b.kinetic_energy(s.A, s.q, s.v) for b, s in zip(self.bodies, states))
+        strain = sum(b.strain_energy(s.q) for b, s in zip(self.bodies, states))
+        pot = 0.0
+        for b, s in zip(self.bodies, states):
+            com = s.R + s.A @ centre_of_mass_offset(b, s.q)
+            pot -= b.invariants.mass * float(self.gravity @ com)
+        return kin, strain, pot
+
+
+def centre_of_mass_offset(body: FloatingBody, q: np.ndarray) -> np.ndarray:
+    """Centre of mass in the floating frame: S(q) = -skew(sum m x) over the deformed nodes."""
+    S = body.invariants.S(q)
+    return -np.array([S[2, 1], S[0, 2], S[1, 0]]) / body.invariants.mass
