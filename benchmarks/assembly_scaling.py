@@ -35,15 +35,11 @@ t2 = time.perf_counter()
 out = {"elements": mesh.n_elements, "dofs": K.shape[0], "stiffness_s": t1 - t0, "mass_s": t2 - t1,
        "nnz": int(K.nnz)}
 if modes:
-    import scipy.sparse.linalg as sla
-    from shellbody.linalg import factorize_symmetric, solver_backend
+    from shellbody.eigen import lowest_modes
+    from shellbody.linalg import solver_backend
     out["solver"] = solver_backend(K.shape[0])
-    # free-free shell: shift below zero so K - sigma M is definite
-    sigma = -1.0
     t3 = time.perf_counter()
-    lu = factorize_symmetric(K - sigma * M, "modes")
-    op = sla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
-    vals = sla.eigsh(K, k=modes, M=M, sigma=sigma, OPinv=op, return_eigenvectors=False)
+    vals, _ = lowest_modes(K, M, modes, "free shell")
     out["modes_s"] = time.perf_counter() - t3
     out["first_elastic_hz"] = float(np.sqrt(np.sort(vals)[6]) / (2 * np.pi))
 out["peak_rss_gb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2

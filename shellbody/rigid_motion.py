@@ -6,10 +6,18 @@ import numpy as np
 
 def skew(v: np.ndarray) -> np.ndarray:
     """(..., 3, 3) cross-product matrices: skew(a) @ b = a x b."""
+    if v.ndim == 1:  # the hot path of the time integrators
+        x, y, w = v
+        return np.array([[0.0, -w, y], [w, 0.0, -x], [-y, x, 0.0]])
     z = np.zeros(v.shape[:-1])
     return np.stack([np.stack([z, -v[..., 2], v[..., 1]], -1),
                      np.stack([v[..., 2], z, -v[..., 0]], -1),
                      np.stack([-v[..., 1], v[..., 0], z], -1)], -2)
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for two 3-vectors, without np.cross's broadcasting overhead."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def rigid_link(points: np.ndarray, origin: np.ndarray) -> np.ndarray:

@@ -5,14 +5,13 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse.linalg as sla
 
 from ..assembly import ShellOperators, mass_matrix
 from .discretize import body_operators
 from ..errors import SolveError
 from ..scene.model import Scene, ShellBody
 from .constraints import prescribed_dofs, unrestrained_rigid_modes
-from ..linalg import factorize_symmetric
+from ..eigen import lowest_modes
 
 
 @dataclass
@@ -45,19 +44,7 @@ def solve_modes(scene: Scene, body: ShellBody, count: int, lumped: bool = False)
     if count < 1 or count >= len(free) // 2:
         raise SolveError(f"body '{body.name}': --count must be between 1 and {len(free) // 2 - 1}, got {count}")
     n_rigid = unrestrained_rigid_modes(body.mesh, fixed.dofs).shape[1]
-    Kf, Mf = K[free][:, free], M[free][:, free]
-    # A negative shift keeps K - sigma M definite even with rigid modes; its size
-    # is a small fraction of the stiffest translational ratio, so it sits below omega_1^2.
-    trans = free[free % 6 < 3]
-    ratio = float(np.median(K.diagonal()[trans] / np.maximum(M.diagonal()[trans], 1e-300)))
-    sigma = -1e-6 * ratio
-    lu = factorize_symmetric(Kf - sigma * Mf, f"modes of body '{body.name}'")
-    op = sla.LinearOperator(Kf.shape, matvec=lu.solve, dtype=float)
-    try:
-        vals, vecs = sla.eigsh(Kf, k=count, M=Mf, sigma=sigma, which="LM", OPinv=op)
-    except sla.ArpackNoConvergence as exc:
-        raise SolveError(f"body '{body.name}': the eigen-solver did not converge ({exc})") from None
-    order = np.argsort(vals)
+    vals, vecs = lowest_modes(K[free][:, free], M[free][:, free], count, f"modes of body '{body.name}'")
     shapes = np.zeros((ops.n_dof, count))
-    shapes[free] = vecs[:, order]
-    return ModesResult(body, ops, vals[order], shapes, min(n_rigid, count), time.perf_counter() - start)
+    shapes[free] = vecs
+    return ModesResult(body, ops, vals, shapes, min(n_rigid, count), time.perf_counter() - start)

@@ -28,6 +28,8 @@ import numpy as np
 from ..reduction.invariants import InertiaInvariants
 from ..rigid_motion import skew
 
+_I3 = np.eye(3)
+
 
 @dataclass(frozen=True)
 class BodyFrame:
@@ -67,7 +69,7 @@ class FloatingBody:
     def mass_matrix(self, A: np.ndarray, q: np.ndarray) -> np.ndarray:
         inv, m = self.invariants, self.n_modes
         M = np.zeros((6 + m, 6 + m))
-        M[:3, :3] = inv.mass * np.eye(3)
+        M[:3, :3] = inv.mass * _I3
         M[:3, 3:6] = A @ inv.S(q)
         M[:3, 6:] = A @ inv.Et
         M[3:6, 3:6] = inv.J(q)
@@ -79,22 +81,26 @@ class FloatingBody:
 
     def quadratic_forces(self, A: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """h(A, q, v), the velocity-dependent inertia forces, plus the elastic and damping forces."""
-        inv = self.invariants
+        inv, m = self.invariants, self.n_modes
         Rd, Om, qd = v[:3], v[3:6], v[6:]
         Vb = A.T @ Rd
         S, J, Ib = inv.S(q), inv.J(q), inv.Ib(q)
-        Sd = np.tensordot(qd, inv.S1, 1)
-        Ibd = np.tensordot(qd, inv.Ib1, 1)
-        J2s = inv.J2 + inv.J2.transpose(1, 0, 2, 3)
-        J_k = inv.J1 + np.tensordot(q, J2s, (0, 1))                 # (M, 3, 3): dJ/dq_k
-        Jd = np.tensordot(qd, J_k, 1)
         Wo, Wv = skew(Om), skew(Vb)
         h = np.empty(self.n_vel)
+        if m == 0:  # rigid: Newton-Euler about the frame origin
+            h[:3] = A @ (Wo @ S @ Om)
+            h[3:6] = -S.T @ (Wo @ Vb) + Wo @ (S.T @ Vb + J @ Om) + Wv @ (S @ Om)
+            return h
+        Sd = (qd @ inv.S1.reshape(m, 9)).reshape(3, 3)
+        Ibd = (qd @ inv.Ib1.reshape(m, 3 * m)).reshape(3, m)
+        J2 = inv.J2.reshape(m, m, 9)
+        J_k = inv.J1.reshape(m, 9) + np.einsum("l,klc->kc", q, J2 + J2.transpose(1, 0, 2))  # dJ/dq_k
+        Jd = (qd @ J_k).reshape(3, 3)
         h[:3] = A @ (Sd @ Om + Wo @ S @ Om + Wo @ inv.Et @ qd)
         h[3:6] = Sd.T @ Vb - S.T @ (Wo @ Vb) + Jd @ Om + Ibd @ qd + Wo @ (S.T @ Vb + J @ Om + Ib @ qd) \
             + Wv @ (S @ Om + inv.Et @ qd)
-        dT_dq = np.einsum("a,kab,b->k", Vb, inv.S1, Om) + 0.5 * np.einsum("a,kab,b->k", Om, J_k, Om) \
-            + np.einsum("a,kab,b->k", Om, inv.Ib1, qd)
+        dT_dq = inv.S1.reshape(m, 9) @ np.outer(Vb, Om).ravel() + 0.5 * J_k @ np.outer(Om, Om).ravel() \
+            + inv.Ib1.reshape(m, 3 * m) @ np.outer(Om, qd).ravel()
         h[6:] = -inv.Et.T @ (Wo @ Vb) + Ibd.T @ Om - dT_dq + self.omega2 * q + self.damping * qd
         return h
 
@@ -112,7 +118,7 @@ class FloatingBody:
         p = R + A @ x
         Af = A @ rotation_matrix(theta)
         G = np.zeros((6, self.n_vel))
-        G[:3, :3] = np.eye(3)
+        G[:3, :3] = _I3
         G[:3, 3:6] = -A @ skew(x)
         G[:3, 6:] = A @ f.modal[:3]
         G[3:, 3:6] = A
@@ -146,5 +152,5 @@ def rotation_matrix(theta: np.ndarray) -> np.ndarray:
     angle = float(np.linalg.norm(theta))
     W = skew(theta)
     if angle < 1e-8:
-        return np.eye(3) + W + 0.5 * W @ W
-    return np.eye(3) + np.sin(angle) / angle * W + (1 - np.cos(angle)) / angle**2 * W @ W
+        return _I3 + W + 0.5 * W @ W
+    return _I3 + np.sin(angle) / angle * W + (1 - np.cos(angle)) / angle**2 * W @ W

@@ -26,6 +26,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import SceneError
+from ..rigid_motion import cross3
 
 KINDS = {"spherical": 3, "revolute": 5, "fixed": 6, "prismatic": 5, "driven": 6}
 
@@ -64,7 +65,7 @@ class Joint:
         g, ra, rb = [], [], []
         for i, j in pairs:
             u, w = a.A[:, i], b.A[:, j]
-            c = np.cross(u, w)
+            c = cross3(u, w)
             g.append(float(u @ w))
             ra.append(c @ a.G[3:])       # d/dt (u . w) = omega_a . (u x w) - omega_b . (u x w)
             rb.append(-c @ b.G[3:])
@@ -83,7 +84,7 @@ class Joint:
             for i in (0, 1):
                 u = a.A[:, i]
                 g.append(float(u @ d))
-                ra.append(np.cross(u, d) @ a.G[3:] - u @ a.G[:3])
+                ra.append(cross3(u, d) @ a.G[3:] - u @ a.G[:3])
                 rb.append(u @ b.G[:3])
         pairs = {"spherical": [], "revolute": [(0, 2), (1, 2)], "fixed": [(0, 1), (1, 2), (2, 0)],
                  "prismatic": [(0, 2), (1, 2), (0, 1)], "driven": [(0, 2), (1, 2)]}[self.kind]

@@ -49,13 +49,15 @@ class InertiaInvariants:
         return self.Mqq.shape[0]
 
     def S(self, q: np.ndarray) -> np.ndarray:
-        return self.S0 + np.tensordot(q, self.S1, 1)
+        return self.S0 + (q @ self.S1.reshape(len(q), 9)).reshape(3, 3)
 
     def J(self, q: np.ndarray) -> np.ndarray:
-        return self.J0 + np.tensordot(q, self.J1, 1) + np.einsum("k,l,klab->ab", q, q, self.J2)
+        m = len(q)
+        return self.J0 + ((q @ self.J1.reshape(m, 9)) + q @ (q @ self.J2.reshape(m, m * 9)).reshape(m, 9)).reshape(3, 3)
 
     def Ib(self, q: np.ndarray) -> np.ndarray:
-        return self.Ib0 + np.tensordot(q, self.Ib1, 1)
+        m = len(q)
+        return self.Ib0 + (q @ self.Ib1.reshape(m, 3 * m)).reshape(3, m)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.asarray(v) for k, v in self.__dict__.items()}

@@ -16,27 +16,11 @@ undeformed centre of mass, its axes the global axes at t = 0.
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg as sl
 import scipy.sparse as sp
-import scipy.sparse.linalg as sla
 
+from ..eigen import lowest_modes
 from ..errors import SolveError
 from ..linalg import factorize_symmetric
-
-
-def _lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str) -> tuple[np.ndarray, np.ndarray]:
-    """The ``count`` lowest eigenpairs of K x = w2 M x by shift-invert below zero."""
-    diag_k, diag_m = K.diagonal(), M.diagonal()
-    heavy = diag_m > 0
-    sigma = -1e-6 * float(np.median(diag_k[heavy] / diag_m[heavy]))
-    lu = factorize_symmetric(sp.csr_matrix(K - sigma * M), what)
-    op = sla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
-    try:
-        vals, vecs = sla.eigsh(K, k=count, M=M, sigma=sigma, which="LM", OPinv=op)
-    except sla.ArpackNoConvergence as exc:
-        raise SolveError(f"{what}: the eigen-solver did not converge ({exc})") from None
-    order = np.argsort(vals)
-    return vals[order], vecs[:, order]
 
 
 def remove_rigid(basis: np.ndarray, rigid: np.ndarray, K: sp.spmatrix, M: sp.spmatrix,
@@ -63,7 +47,7 @@ def free_basis(K: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, n_modes: int) 
     """The lowest ``n_modes`` elastic free-free modes (6 rigid ones computed and dropped)."""
     if n_modes == 0:
         return np.zeros((K.shape[0], 0)), np.zeros(0)
-    vals, vecs = _lowest_modes(K, M, n_modes + 6, "free-free modes")
+    vals, vecs = lowest_modes(K, M, n_modes + 6, "free-free modes")
     return remove_rigid(vecs[:, 6:], rigid, K, M, n_modes)
 
 
@@ -78,7 +62,7 @@ def craig_bampton_basis(K: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, bound
     psi = -lu.solve(Kib.toarray())
     basis = np.zeros((n, n_modes + len(boundary)))
     if n_modes:
-        _, fixed = _lowest_modes(Kii, sp.csr_matrix(M)[interior][:, interior], n_modes, "fixed-interface modes")
+        _, fixed = lowest_modes(Kii, sp.csr_matrix(M)[interior][:, interior], n_modes, "fixed-interface modes")
         basis[interior, :n_modes] = fixed
     basis[interior, n_modes:] = psi
     basis[boundary, n_modes:] = np.eye(len(boundary))

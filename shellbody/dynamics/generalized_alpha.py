@@ -1,0 +1,140 @@
+"""Generalized-alpha for constrained systems on R^3 x SO(3) x R^M (index 3).
+
+The method of Arnold & Bruls (2007, Multibody Syst. Dyn. 18:185) in the Lie
+group form of Bruls, Cardona & Arnold (2012, Mech. Mach. Theory 48:121):
+
+    (1 - a_m) a_{n+1} + a_m a_n = (1 - a_f) vdot_{n+1} + a_f vdot_n
+    dx      = h v_n + h^2 (1/2 - beta) a_n + h^2 beta a_{n+1}
+    x_{n+1} = x_n o exp(dx),   v_{n+1} = v_n + h (1 - gamma) a_n + h gamma a_{n+1}
+
+with M vdot_{n+1} + C_v^T lambda = Q - h and g(x_{n+1}, t_{n+1}) = 0 solved by
+Newton's method, so the position constraints hold to the Newton tolerance at
+every step (no drift).  rho_inf = 1 gives the non-dissipative (trapezoidal)
+scheme; rho_inf < 1 damps frequencies beyond the step's resolution.  The
+iteration matrix is M + (gamma' C + K)/beta' on the modal DOFs with the
+constraint Jacobian, which is what stiff modal coordinates need; the
+remaining geometric terms are left out (a modified Newton).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import SolveError
+from .system import BodyState, MultibodySystem
+
+
+@dataclass(frozen=True)
+class AlphaParameters:
+    alpha_m: float
+    alpha_f: float
+    gamma: float
+    beta: float
+
+    @staticmethod
+    def from_rho(rho_inf: float) -> "AlphaParameters":
+        if not 0.0 <= rho_inf <= 1.0:
+            raise SolveError(f"rho_inf must be in [0, 1], got {rho_inf}")
+        am = (2 * rho_inf - 1) / (rho_inf + 1)
+        af = rho_inf / (rho_inf + 1)
+        gamma = 0.5 + af - am
+        return AlphaParameters(am, af, gamma, 0.25 * (gamma + 0.5) ** 2)
+
+
+@dataclass
+class StepState:
+    t: float
+    bodies: list[BodyState]
+    vdot: np.ndarray     # accelerations at t
+    a: np.ndarray        # the algorithmic acceleration
+    lam: np.ndarray      # Lagrange multipliers at t
+
+    def copy(self) -> "StepState":
+        return StepState(self.t, [b.copy() for b in self.bodies], self.vdot.copy(), self.a.copy(), self.lam.copy())
+
+
+def _split(system: MultibodySystem, vec: np.ndarray) -> list[np.ndarray]:
+    return [vec[system.offsets[i]:system.offsets[i + 1]] for i in range(len(system.bodies))]
+
+
+def _with_velocities(system, bodies, v):
+    out = [b.copy() for b in bodies]
+    for b, vi in zip(out, _split(system, v)):
+        b.v = vi.copy()
+    return out
+
+
+def consistent_accelerations(system: MultibodySystem, t: float, bodies: list[BodyState], eps: float = 1e-7):
+    """vdot and lambda at t from M vdot + C^T lam = Q - h and the acceleration-level constraints (Eq. 92).
+
+    The constraint term Q_c = -d/dt (C v + g_t) at fixed velocity is taken by a
+    central difference along the motion.
+    """
+    v = system.velocities(bodies)
+
+    def gdot(step: float) -> np.ndarray:
+        moved = [b.moved(step * vi) for b, vi in zip(bodies, _split(system, v))]
+        _, C, gt = system.constraints(moved, t + step)
+        return C @ v + gt
+
+    qc = -(gdot(eps) - gdot(-eps)) / (2 * eps)
+    M = system.mass(bodies)
+    _, C, _ = system.constraints(bodies, t)
+    n, m = system.n_vel, system.n_constraints
+    A = np.block([[M, C.T], [C, np.zeros((m, m))]])
+    sol = np.linalg.solve(A, np.concatenate([system.forces(bodies, t), qc]))
+    return sol[:n], sol[n:]
+
+
+class GeneralizedAlpha:
+    def __init__(self, system: MultibodySystem, rho_inf: float = 0.9, tol: float = 1e-10, max_iter: int = 25):
+        self.system = system
+        self.p = AlphaParameters.from_rho(rho_inf)
+        self.tol, self.max_iter = tol, max_iter
+        self.k, self.c = system.stiffness_damping()
+
+    def start(self, t0: float, bodies: list[BodyState]) -> StepState:
+        vdot, lam = consistent_accelerations(self.system, t0, bodies)
+        return StepState(t0, [b.copy() for b in bodies], vdot, vdot.copy(), lam)
+
+    def step(self, s: StepState, h: float) -> tuple[StepState, int]:
+        """One step of size h; returns the new state and the Newton iterations it took."""
+        if not (h > 0 and np.isfinite(h)):
+            raise SolveError(f"step size must be a positive number, got {h}")
+        p, sys_ = self.p, self.system
+        beta_p = (1 - p.alpha_m) / (h * h * p.beta * (1 - p.alpha_f))
+        gamma_p = p.gamma / (h * p.beta)
+        n, m = sys_.n_vel, sys_.n_constraints
+        v_n = sys_.velocities(s.bodies)
+        vdot = s.vdot.copy()
+        lam = s.lam.copy()
+        t1 = s.t + h
+        scale = 1.0
+        for it in range(1, self.max_iter + 1):
+            a1 = (p.alpha_f * s.vdot - p.alpha_m * s.a + (1 - p.alpha_f) * vdot) / (1 - p.alpha_m)
+            dx = h * v_n + h * h * ((0.5 - p.beta) * s.a + p.beta * a1)
+            v1 = v_n + h * ((1 - p.gamma) * s.a + p.gamma * a1)
+            bodies = [b.moved(d) for b, d in zip(s.bodies, _split(sys_, dx))]
+            for b, vi in zip(bodies, _split(sys_, v1)):
+                b.v = vi.copy()
+            M = sys_.mass(bodies)
+            g, C, _ = sys_.constraints(bodies, t1)
+            r = M @ vdot + C.T @ lam - sys_.forces(bodies, t1)
+            if it == 1:
+                scale = max(np.abs(M @ vdot).max(), np.abs(r).max(), 1.0)
+            if it > 1 and np.abs(r).max() <= self.tol * scale and np.abs(g).max() <= self.tol:
+                return StepState(t1, bodies, vdot, a1, lam), it - 1
+            S = M + np.diag((gamma_p * self.c + self.k) / beta_p)
+            A = np.block([[S, C.T], [C, np.zeros((m, m))]])
+            try:
+                delta = np.linalg.solve(A, -np.concatenate([r, beta_p * g]))
+            except np.linalg.LinAlgError:
+                raise SolveError(f"t = {t1:.6g}: the iteration matrix is singular (redundant or "
+                                 "conflicting joints?)") from None
+            vdot += delta[:n]
+            lam += delta[n:]
+            if not np.all(np.isfinite(vdot)):
+                break
+        raise SolveError(f"t = {t1:.6g}: Newton did not converge in {self.max_iter} iterations with h = {h:g}; "
+                         "take a smaller step")

@@ -1,0 +1,125 @@
+"""Monolithic multibody solver: the paper's double pendulum (Sect. 6.2) in its rigid limit against
+an independent minimal-coordinate solution, and energy conservation of the flexible one."""
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from shellbody.dynamics.flexible_body import BodyFrame, FloatingBody
+from shellbody.dynamics.generalized_alpha import GeneralizedAlpha
+from shellbody.dynamics.joints import Joint
+from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
+from shellbody.material import Material, Section
+from shellbody.mesh.generators import cylinder_sector
+from shellbody.reduction.interfaces import Interface
+from shellbody.reduction.reduced_body import reduce_shell
+
+R, W1, T1 = 0.5, 0.2, 0.01          # quarter-cylinder shell (m)
+W2, L2, T2 = 0.2, 0.5, 0.01         # rigid plate (m)
+STEEL = Material(2.1e11, 0.3, 7850.0)
+M0 = -200.0                          # N m, M = M0 sin(8 pi t) about z on the shell
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
+
+
+def double_pendulum(n_modes: int, drive: bool = True, gravity=(0.0, 0.0, 0.0), n_arc=39, n_width=10):
+    mesh = cylinder_sector(R, W1, 90.0, N=n_arc, M=n_width)
+    hinge_p, tip_p = np.array([R, 0.0, W1 / 2]), np.array([0.0, R, W1 / 2])
+    reduced = reduce_shell(mesh, Section(STEEL, T1), "ecss-mitc3", n_modes,
+                           interfaces=[Interface("hinge", mesh.node_sets["u0"], hinge_p, "rigid"),
+                                       Interface("tip", mesh.node_sets["u1"], tip_p, "rigid")])
+    shell = FloatingBody("shell", reduced.invariants, reduced.omega2, np.zeros(n_modes),
+                         {k: BodyFrame(f.position, f.modal) for k, f in reduced.interfaces.items()})
+    m2 = STEEL.rho * W2 * L2 * T2
+    J2 = m2 / 12 * np.diag([W2**2 + T2**2, L2**2 + W2**2, L2**2 + T2**2])
+    plate_com = np.array([-L2 / 2, R, W1 / 2])
+    plate = FloatingBody.rigid("plate", m2, J2, {"hinge": tip_p - plate_com})
+    torque = (lambda t: np.array([0.0, 0.0, M0 * np.sin(8 * np.pi * t)])) if drive else (lambda t: np.zeros(3))
+    system = MultibodySystem(
+        bodies=[shell, plate],
+        joints=[Joint("ground_hinge", "revolute", "shell", "hinge", None, "hinge"),
+                Joint("plate_hinge", "revolute", "shell", "tip", "plate", "hinge")],
+        ground={"hinge": (hinge_p, np.eye(3))},
+        loads=[FrameLoad("shell", "hinge", lambda t: np.zeros(3), torque)],
+        gravity=np.asarray(gravity, float))
+    states = [BodyState(reduced.origin.copy(), np.eye(3), np.zeros(n_modes), np.zeros(6 + n_modes)),
+              BodyState(plate_com, np.eye(3), np.zeros(0), np.zeros(6))]
+    return system, states, reduced, (m2, J2[2, 2], plate_com)
+
+
+def angle_z(A):
+    return np.arctan2(A[1, 0], A[0, 0])
+
+
+def minimal_coordinates(reduced, plate, t_eval):
+    """Planar double pendulum in (theta1, theta2), both about z: Lagrange's equations by hand."""
+    m1, J1 = reduced.invariants.mass, reduced.invariants.J0[2, 2]
+    m2, J2, plate_com = plate
+    o1, o2 = np.array([R, 0.0]), np.array([0.0, R])
+    r1, d12, r2 = reduced.origin[:2] - o1, o2 - o1, plate_com[:2] - o2
+    M11 = J1 + m1 * r1 @ r1 + m2 * d12 @ d12
+    M22 = J2 + m2 * r2 @ r2
+    k = m2 * np.linalg.norm(d12) * np.linalg.norm(r2)
+    delta0 = np.arctan2(r2[1], r2[0]) - np.arctan2(d12[1], d12[0])
+
+    def rhs(t, y):
+        th1, th2, w1, w2 = y
+        c, s = np.cos(th2 - th1 + delta0), np.sin(th2 - th1 + delta0)
+        A = np.array([[M11, k * c], [k * c, M22]])
+        b = np.array([M0 * np.sin(8 * np.pi * t) + k * s * w2**2, -k * s * w1**2])
+        return [w1, w2, *np.linalg.solve(A, b)]
+
+    return solve_ivp(rhs, (0, t_eval[-1]), [0, 0, 0, 0], t_eval=t_eval, rtol=1e-10, atol=1e-12, method="DOP853")
+
+
+def run(system, states, h, t_end, rho_inf):
+    solver = GeneralizedAlpha(system, rho_inf=rho_inf)
+    s = solver.start(0.0, states)
+    history = [s]
+    for _ in range(int(round(t_end / h))):
+        s, _ = solver.step(s, h)
+        history.append(s)
+    return history
+
+
+def test_rigid_limit_matches_minimal_coordinates():
+    """Generalized-alpha is second order; at h = 1 ms its error is about 1e-4 rad, so the
+    comparison is made on the Richardson extrapolation of h = 1 ms and 0.5 ms, after checking
+    that the observed order is 2."""
+    system, states, reduced, plate = double_pendulum(n_modes=0)
+    angles = {}
+    for h in (1e-3, 5e-4):
+        history = run(system, states, h, 1.0, rho_inf=1.0)
+        every = int(round(1e-3 / h))
+        th = np.array([np.unwrap([angle_z(s.bodies[i].A) for s in history]) for i in (0, 1)])[:, ::every]
+        angles[h] = th
+        drift = max(np.abs(system.constraints(s.bodies, s.t)[0]).max() for s in history)
+        assert drift <= 1e-8
+    times = np.linspace(0.0, 1.0, 1001)
+    ref = minimal_coordinates(reduced, plate, times).y[:2]
+    assert np.ptp(ref[0]) > 0.3  # the drive really swings the system
+    e_coarse, e_fine = (np.abs(angles[h] - ref).max() for h in (1e-3, 5e-4))
+    order = np.log2(e_coarse / e_fine)
+    extrapolated = (4 * angles[5e-4] - angles[1e-3]) / 3
+    err = np.abs(extrapolated - ref).max()
+    print(f"\nrigid limit: max angle error {e_coarse:.2e} (h = 1 ms), {e_fine:.2e} (0.5 ms), "
+          f"order {order:.2f}, extrapolated {err:.2e} rad")
+    assert 1.9 < order < 2.1
+    assert err <= 1e-6
+
+
+def test_undriven_flexible_double_pendulum_conserves_energy_under_gravity():
+    system, states, reduced, _ = double_pendulum(n_modes=5, drive=False, gravity=(0.0, -9.81, 0.0),
+                                                 n_arc=20, n_width=5)
+    history = run(system, states, 5e-4, 2.0, rho_inf=1.0)
+    energy = np.array([sum(system.energies(s.bodies)) for s in history])
+    kinetic = np.array([system.energies(s.bodies)[0] for s in history])
+    strain = np.array([system.energies(s.bodies)[1] for s in history])
+    scale = kinetic.max()
+    drift = np.abs(energy - energy[0]).max() / scale
+    print(f"\nflexible double pendulum, h = 5e-4, rho_inf = 1: energy drift {drift:.2e} of the peak kinetic energy")
+    assert strain.max() > 0
+    assert drift <= 1e-4
+    assert max(np.abs(system.constraints(s.bodies, s.t)[0]).max() for s in history) <= 1e-8
