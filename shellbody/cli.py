@@ -9,14 +9,14 @@ from pathlib import Path
 from .errors import ShellbodyError
 
 DEFAULT_SCENE = "scordelis_lo"
-COMMANDS = ("static", "modes")
+COMMANDS = ("static", "modes", "run")
 
 
-def _scene_path(arg: str | None) -> Path:
+def _scene_path(arg: str | None, default: str = DEFAULT_SCENE) -> Path:
     from .scene.loader import shipped_scene
 
     if arg is None:
-        return shipped_scene(DEFAULT_SCENE)
+        return shipped_scene(default)
     p = Path(arg)
     if p.exists() or p.suffix == ".toml" or "/" in arg:
         return p
@@ -77,6 +77,69 @@ def cmd_modes(args) -> int:
     return 0
 
 
+def cmd_run(args) -> int:
+    import time
+
+    import numpy as np
+    from tqdm import tqdm
+
+    from .analysis.stress import recover_stress
+    from .analysis.transient import Transient
+    from .output.timeseries import TimeSeriesWriter, plot_timeseries
+    from .output.vtu import write_deformed
+    from .scene.loader import load_scene
+
+    scene = load_scene(_scene_path(args.scene, "double_pendulum"))
+    out = _out_dir(args, scene)
+    run = Transient(scene, end=args.end, step=args.step, modes=args.modes, basis=args.basis)
+    system = run.built.system
+    snapshots = sorted(scene.simulation.snapshots if scene.simulation else [])
+    start = time.perf_counter()
+    final, drift, e_err, e_scale, steps = {}, 0.0, 0.0, 0.0, 0
+    every = scene.simulation.output_every if scene.simulation else 1
+    n_steps = int(np.ceil(run.end / run.h - 1e-9))
+    with TimeSeriesWriter(out / "timeseries.csv", run.columns) as csv_out, \
+            tqdm(total=n_steps, desc=scene.name, unit="step", disable=args.json or None) as bar:
+        for rec in run.steps():
+            v = rec.values
+            if steps % every == 0 or steps == n_steps:
+                csv_out.write(v)
+            drift = max(drift, v["constraint_residual"])
+            e_err = max(e_err, abs(v["energy_error"]))
+            e_scale = max(e_scale, v["kinetic_energy"] + v["strain_energy"])
+            while snapshots and rec.t >= snapshots[0] - 1e-12:
+                snap_t = snapshots.pop(0)
+                for name, red in run.built.reduced.items():
+                    b = rec.state.bodies[system.index[name]]
+                    u = red.nodal_displacement(b.q)
+                    ut = u.reshape(-1, 6)[:, :3]
+                    positions = b.R + (red.mesh.nodes - red.origin + ut) @ b.A.T
+                    stress = recover_stress(red.operators(), u)
+                    vm = {k: stress.nodal(k, red.mesh.triangles, red.mesh.n_nodes) for k in ("top", "middle", "bottom")}
+                    write_deformed(out / f"{name}_t{snap_t:.4f}.vtu", red.mesh, positions, ut @ b.A.T, vm)
+            final = {p.name: v[p.name] for p in run.probes}
+            if steps:
+                bar.update(1)
+            steps += 1
+    seconds = time.perf_counter() - start
+    plot = plot_timeseries(out / "timeseries.csv", [p.name for p in run.probes] + ["energy_error", "constraint_residual"],
+                           out / "timeseries.png", scene.name)
+    summary = {"probes_final": final, "energy_drift": e_err / e_scale if e_scale > 0 else 0.0,
+               "constraint_drift": drift, "steps": steps - 1, "seconds": seconds,
+               "reduction_seconds": run.built.reduction_seconds}
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    print(f"{scene.name} -- {steps - 1} steps of {run.h:g} s in {seconds:.2f} s "
+          f"(reduction {run.built.reduction_seconds:.2f} s)")
+    for k, val in final.items():
+        print(f"  {k:<24s} {val: .6e}")
+    print(f"  energy balance error  {summary['energy_drift']:.2e} of the peak kinetic + strain energy")
+    print(f"  constraint drift      {drift:.2e}")
+    print(f"  wrote {out / 'timeseries.csv'}, {plot}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="shellbody", description=__doc__)
     sub = parser.add_subparsers(dest="command")
@@ -96,6 +159,15 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--count", type=int, default=10, help="number of modes, rigid modes included")
     m.add_argument("--lumped", action="store_true", help="use the lumped mass matrix")
     m.set_defaults(func=cmd_modes)
+    r = sub.add_parser("run", help="monolithic multibody simulation (floating frame of reference)")
+    r.add_argument("scene", nargs="?", help="scene file or shipped scene name (default double_pendulum)")
+    r.add_argument("--end", type=float, help="end time (s), overriding [simulation] end")
+    r.add_argument("--step", type=float, help="time step (s), overriding [simulation] step")
+    r.add_argument("--modes", type=int, help="modes per flexible body, overriding the scene")
+    r.add_argument("--basis", choices=["free", "craig-bampton"], help="modal basis, overriding the scene")
+    r.add_argument("--json", action="store_true", help="print a JSON summary only")
+    r.add_argument("--out", help="output folder (default shellbody_results/<scene>)")
+    r.set_defaults(func=cmd_run)
     return parser
 
 

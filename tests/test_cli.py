@@ -71,7 +71,7 @@ def write_scene(tmp_path: Path, text: str) -> str:
      "unknown name 'theta'"),
     (lambda s: s.replace('set = "diaphragm"', 'set = "nowhere"'), "'supports[0].set' names no selection"),
     (lambda s: s.replace('generator = "cylindrical_panel"', 'generator = "sphere"'), "'bodies.roof.mesh.generator'"),
-    (lambda s: s + "\n[joints]\n", "'joints' is not a known key"),
+    (lambda s: s + "\n[solver]\n", "'solver' is not a known key"),
     (lambda s: s.replace("[materials.roof]", "[materials.roof\n"), "not valid TOML"),
 ])
 def test_bad_scenes_fail_with_a_message_naming_the_key(capsys, tmp_path, edit, message):

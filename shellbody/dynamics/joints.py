@@ -10,9 +10,12 @@ local axes are taken equal to frame a's in the reference configuration.
 - ``fixed``: spherical, and x_a . y_b = y_a . z_b = z_a . x_b = 0 (6)
 - ``prismatic``: the z axes parallel, no relative rotation about them, and
   the offset stays on z_a: x_a . d = y_a . d = 0 with d = p_b - p_a (5)
-- ``driven``: a revolute joint whose angle about z_a is prescribed:
-  cos(f) x_a . y_b + sin(f) x_a . x_b = sin(f - phi) = 0, phi the angle of
-  frame b about z_a relative to frame a, f = f(t) (6)
+- ``driven``: a revolute joint whose angle is prescribed, phi = f(t):
+  cos(f) x_a . y_b - sin(f) x_a . x_b = sin(phi - f) = 0 (6)
+
+The joint angle phi is the rotation of frame a about z relative to frame b:
+phi = atan2(x_a . y_b, x_a . x_b).  ``axes`` (columns x, y, z) orients the
+joint in the frames' local coordinates, so z is the joint axis.
 
 ``jacobian`` gives dg/dv as rows over the two bodies' velocity vectors,
 built from the frames' velocity Jacobians (velocity, angular velocity),
@@ -20,7 +23,7 @@ so every joint works for rigid and flexible bodies alike.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -49,6 +52,7 @@ class Joint:
     body_b: str | None
     frame_b: str
     angle: Callable[[float], tuple[float, float, float]] | None = None  # f, f', f'' for 'driven'
+    axes: np.ndarray = field(default_factory=lambda: np.eye(3))
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -71,8 +75,19 @@ class Joint:
             rb.append(-c @ b.G[3:])
         return g, ra, rb
 
+    def oriented(self, pose: FramePose) -> FramePose:
+        return FramePose(pose.p, pose.A @ self.axes, pose.G)
+
+    def angle_and_rate(self, a: FramePose, b: FramePose, va: np.ndarray, vb: np.ndarray) -> tuple[float, float]:
+        """phi = atan2(x_a . y_b, x_a . x_b) and its rate (omega_a - omega_b) . z_b."""
+        a, b = self.oriented(a), self.oriented(b)
+        phi = float(np.arctan2(a.A[:, 0] @ b.A[:, 1], a.A[:, 0] @ b.A[:, 0]))
+        rate = float((a.G[3:] @ va - (b.G[3:] @ vb if len(vb) else 0.0)) @ b.A[:, 2])
+        return phi, rate
+
     def evaluate(self, a: FramePose, b: FramePose, t: float):
         """Residual g (k,), Jacobians (k, n_a), (k, n_b), and the part of g's time derivative not due to v."""
+        a, b = self.oriented(a), self.oriented(b)
         g, ra, rb = [], [], []
         gt = np.zeros(self.size)
         if self.kind in ("spherical", "revolute", "fixed", "driven"):
@@ -95,8 +110,8 @@ class Joint:
             c, s = np.cos(f), np.sin(f)
             (gy,), (ray,), (rby,) = self._dot_rows(a, b, [(0, 1)])
             (gx,), (rax,), (rbx,) = self._dot_rows(a, b, [(0, 0)])
-            g.append(c * gy + s * gx)
-            ra.append(c * ray + s * rax)
-            rb.append(c * rby + s * rbx)
-            gt[-1] = fd * (c * gx - s * gy)
+            g.append(c * gy - s * gx)
+            ra.append(c * ray - s * rax)
+            rb.append(c * rby - s * rbx)
+            gt[-1] = -fd * (s * gy + c * gx)
         return np.array(g), np.array(ra), np.array(rb), gt

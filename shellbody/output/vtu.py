@@ -36,3 +36,12 @@ def write_modes(path: Path, mesh: TriMesh, shapes: np.ndarray, frequencies: np.n
     for k, f in enumerate(frequencies):
         point[f"mode_{k + 1:02d}_{f:.6g}Hz"] = shapes[:, k].reshape(-1, 6)[:, :3]
     return _write(path, mesh, point)
+
+
+def write_deformed(path: Path, mesh: TriMesh, positions: np.ndarray, elastic: np.ndarray,
+                   von_mises: dict[str, np.ndarray]) -> Path:
+    """A snapshot of a moving shell: current node positions, elastic displacement, von Mises fields."""
+    deformed = TriMesh(positions, mesh.triangles)
+    point = {"elastic_displacement": elastic}
+    point.update({f"von_mises_{k}": v for k, v in von_mises.items()})
+    return _write(path, deformed, point)

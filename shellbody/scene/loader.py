@@ -16,11 +16,12 @@ from ..mesh.io import read_mesh
 from ..mesh.trimesh import TriMesh
 from ..mesh.validate import validate_mesh
 from .expressions import number_or_expression
-from .model import DOF_NAMES, Load, Probe, Scene, ShellBody, Support
+from .expressions import Expression
+from .model import (DOF_NAMES, FrameLoad, InterfaceSpec, JointSpec, Load, Probe, RigidBody, Scene, ShellBody,
+                    Simulation, Support)
 from .selections import select_nodes
 from .table import Table, non_negative, one_of, positive
 
-TOP_LEVEL = ("scene", "materials", "bodies", "supports", "loads", "probes")
 REDUCTIONS = ("mean", "max", "min", "maxabs")
 
 
@@ -72,26 +73,42 @@ def load_scene(path: str | Path, element: str | None = None, mesh_density: int |
         m.finish()
     mats.finish()
 
-    bodies = {}
+    bodies, rigid = {}, {}
     tb = root.table("bodies")
     for bname in tb.keys():
-        bodies[bname] = _body(tb.table(bname), bname, materials, path.parent, element, overrides)
+        t = tb.table(bname)
+        if t.get("kind", str, "shell", one_of("shell", "rigid")) == "rigid":
+            rigid[bname] = _rigid_body(t, bname, materials)
+        else:
+            bodies[bname] = _body(t, bname, materials, path.parent, element, overrides)
     tb.finish()
-    if not bodies:
+    if not bodies and not rigid:
         raise SceneError(f"{source}: [bodies] defines no body")
+    frames = {**{b: set(v.interfaces) for b, v in bodies.items()}, **{b: set(v.frames) for b, v in rigid.items()}}
 
     supports = [_support(t, bodies) for t in root.tables("supports")]
-    loads = [_load(t, bodies) for t in root.tables("loads")]
+    loads, frame_loads = [], []
+    for t in root.tables("loads"):
+        if t.get("type", str, "") in ("force", "torque"):
+            frame_loads.append(_frame_load(t, frames))
+        else:
+            loads.append(_load(t, bodies))
+    joints = [_joint(t, i, frames) for i, t in enumerate(root.tables("joints"))]
+    names = [j.name for j in joints]
+    if len(set(names)) != len(names):
+        raise SceneError(f"{source}: two joints share the name '{next(n for n in names if names.count(n) > 1)}'")
     probes = []
     tp = root.table("probes", None)
     if tp is not None:
-        probes = [_probe(tp.table(pname), pname, bodies) for pname in tp.keys()]
+        probes = [_probe(tp.table(pname), pname, bodies, frames, names) for pname in tp.keys()]
         tp.finish()
+    simulation = _simulation(root.table("simulation", None))
     root.finish()
     for s in supports:
         if s.symmetry_plane is not None:
             bodies[s.body].symmetry_planes.append(s.symmetry_plane)
-    return Scene(path, name, description, units, materials, bodies, supports, loads, probes)
+    return Scene(path, name, description, units, materials, bodies, supports, loads, probes,
+                 rigid_bodies=rigid, joints=joints, frame_loads=frame_loads, simulation=simulation)
 
 
 def _mesh(t: Table, base: Path, overrides: dict) -> TriMesh:
@@ -137,8 +154,123 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
         for sname in sets.keys():
             selections[sname] = select_nodes(mesh, sets.table(sname), selections)
         sets.finish()
+    modes = t.get("modes", int, 5, lambda v: None if v >= 0 else f"must be >= 0, got {v}")
+    max_modes = mesh.n_nodes - 7
+    if modes > max_modes:
+        raise t.error("modes", f"asks for {modes} modes but the mesh has only {6 * mesh.n_nodes} DOFs "
+                               f"(at most {max_modes} modes)")
+    basis = t.get("basis", str, "free", one_of("free", "craig-bampton"))
+    damping = t.get("damping", (float, list), 0.0)
+    damping = [float(d) for d in (damping if isinstance(damping, list) else [damping])]
+    if any(d < 0 for d in damping) or len(damping) not in (1, max(modes, 1)):
+        raise t.error("damping", f"must be one ratio >= 0 or one per mode ({modes}), got {damping}")
+    interfaces = {}
+    ti = t.table("interfaces", None)
+    if ti is not None:
+        for iname in ti.keys():
+            it = ti.table(iname)
+            nodes = _nodes(it, _Selections(mesh, selections))
+            interfaces[iname] = InterfaceSpec(iname, nodes, np.asarray(it.vector("point")),
+                                              it.get("kind", str, "rigid", one_of("rigid", "average")))
+            it.finish()
+        ti.finish()
     t.finish()
-    return ShellBody(name, mesh, Section(materials[mat], thickness), el, drilling, stabilization, selections)
+    return ShellBody(name, mesh, Section(materials[mat], thickness), el, drilling, stabilization, selections,
+                     modes=modes, basis=basis, damping=damping, interfaces=interfaces)
+
+
+class _Selections:
+    """The mesh and named selections of a body under construction, for :func:`_nodes`."""
+
+    def __init__(self, mesh, selections):
+        self.mesh, self.selections, self.name = mesh, selections, "body"
+
+
+def _rigid_body(t: Table, name: str, materials) -> RigidBody:
+    """A rigid body given by mass and inertia, or by a box of a material (axes along x, y, z)."""
+    if "box" in t:
+        b = t.table("box")
+        mat = b.get("material", str)
+        if mat not in materials:
+            raise b.error("material", f"names an undefined material '{mat}' (defined: {sorted(materials)})")
+        size = np.asarray(b.vector("size"))
+        if (size <= 0).any():
+            raise b.error("size", f"must be three lengths > 0, got {size.tolist()}")
+        centre = np.asarray(b.vector("centre"))
+        b.finish()
+        mass = materials[mat].rho * float(np.prod(size))
+        if mass <= 0:
+            raise b.error("material", f"material '{mat}' needs a density rho > 0 for a rigid box")
+        sq = size**2
+        inertia = mass / 12.0 * np.diag([sq[1] + sq[2], sq[0] + sq[2], sq[0] + sq[1]])
+    else:
+        mass = t.get("mass", float, check=positive)
+        inertia = np.asarray(t.get("inertia", list), float)
+        if inertia.shape == (3,):
+            inertia = np.diag(inertia)
+        if inertia.shape != (3, 3) or not np.allclose(inertia, inertia.T) or np.linalg.eigvalsh(inertia).min() <= 0:
+            raise t.error("inertia", "must be three positive principal moments or a symmetric positive 3x3 matrix")
+        centre = np.asarray(t.vector("centre"))
+    frames = {"centre": centre}
+    tf = t.table("frames", None)
+    if tf is not None:
+        for fname in tf.keys():
+            frames[fname] = np.asarray(tf.vector(fname))
+        tf.finish()
+    t.finish()
+    return RigidBody(name, mass, inertia, centre, frames)
+
+
+def _frame_ref(t: Table, key: str, frames: dict[str, set], ground_ok: bool):
+    ref = t.get(key, str)
+    if ground_ok and ref == "ground":
+        return None, None
+    body, _, frame = ref.partition(".")
+    if body not in frames:
+        raise t.error(key, f"names an undefined body '{body}' (bodies: {sorted(frames)})")
+    if frame not in frames[body]:
+        raise t.error(key, f"names a missing frame '{frame}' of body '{body}' (frames: {sorted(frames[body])})")
+    return body, frame
+
+
+def _joint(t: Table, index: int, frames) -> JointSpec:
+    name = t.get("name", str, f"joint{index}")
+    kind = t.get("type", str, check=one_of("revolute", "spherical", "fixed", "prismatic", "driven"))
+    body_a, frame_a = _frame_ref(t, "a", frames, ground_ok=False)
+    body_b, frame_b = _frame_ref(t, "b", frames, ground_ok=True)
+    axis = np.asarray(t.vector("axis", default=[0.0, 0.0, 1.0]))
+    if np.linalg.norm(axis) == 0:
+        raise t.error("axis", "must not be the zero vector")
+    angle = None
+    if kind == "driven":
+        angle = Expression(t.get("angle", str), ("t",), f"{t.source}: '{t.key_path('angle')}'")
+    t.finish()
+    return JointSpec(name, kind, body_a, frame_a, body_b, frame_b, axis / np.linalg.norm(axis), angle)
+
+
+def _frame_load(t: Table, frames) -> FrameLoad:
+    kind = t.get("type", str)
+    body, frame = _frame_ref(t, "frame", frames, ground_ok=False)
+    raw = t.get("value", list)
+    if len(raw) != 3:
+        raise t.error("value", f"must list 3 components (numbers or expressions of t), got {raw!r}")
+    value = [number_or_expression(v, ("t",), f"{t.source}: '{t.key_path('value')}[{i}]'") for i, v in enumerate(raw)]
+    t.finish()
+    return FrameLoad(t.path, body, frame, kind, value)
+
+
+def _simulation(t: Table | None) -> Simulation | None:
+    if t is None:
+        return None
+    end = t.get("end", float, check=positive)
+    step = t.get("step", float, check=lambda v: None if 0 < v <= end else f"must be in (0, end = {end}], got {v}")
+    sim = Simulation(end=end, step=step,
+                     rho_inf=t.get("rho_inf", float, 0.9, lambda v: None if 0 <= v <= 1 else f"must be in [0, 1], got {v}"),
+                     gravity=t.vector("gravity", default=[0.0, 0.0, 0.0]),
+                     snapshots=[float(v) for v in t.get("snapshots", list, [])],
+                     output_every=t.get("output_every", int, 1, lambda v: None if v >= 1 else f"must be >= 1, got {v}"))
+    t.finish()
+    return sim
 
 
 def _pick_body(t: Table, bodies: dict) -> ShellBody:
@@ -153,7 +285,7 @@ def _pick_body(t: Table, bodies: dict) -> ShellBody:
     return next(iter(bodies.values()))
 
 
-def _nodes(t: Table, body: ShellBody, required: bool = True) -> np.ndarray | None:
+def _nodes(t: Table, body, required: bool = True) -> np.ndarray | None:
     """Nodes named by 'set' (a selection or mesh set) or nearest to the point 'at'."""
     if "at" in t:
         point = np.asarray(t.vector("at"))
@@ -230,9 +362,25 @@ def _load(t: Table, bodies) -> Load:
     return load
 
 
-def _probe(t: Table, name: str, bodies) -> Probe:
+DYNAMIC_PROBES = ("joint_angle", "joint_rate", "frame_position", "kinetic_energy", "potential_energy",
+                  "constraint_residual")
+
+
+def _probe(t: Table, name: str, bodies, frames, joints) -> Probe:
+    kind = t.get("type", str, check=one_of("displacement", "strain_energy", "von_mises", *DYNAMIC_PROBES))
+    if kind in ("joint_angle", "joint_rate"):
+        joint = t.get("joint", str, check=lambda v: None if v in joints else f"names no joint (joints: {joints})")
+        t.finish()
+        return Probe(name, None, kind, joint=joint)
+    if kind == "frame_position":
+        body, frame = _frame_ref(t, "frame", frames, ground_ok=False)
+        comp = "xyz".index(t.get("component", str, check=one_of("x", "y", "z")))
+        t.finish()
+        return Probe(name, body, kind, frame=frame, component=comp)
+    if kind in ("kinetic_energy", "potential_energy", "constraint_residual"):
+        t.finish()
+        return Probe(name, None, kind)
     body = _pick_body(t, bodies)
-    kind = t.get("type", str, check=one_of("displacement", "strain_energy", "von_mises"))
     probe = Probe(name, body.name, kind)
     if kind == "displacement":
         probe.nodes = _nodes(t, body)

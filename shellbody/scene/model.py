@@ -15,6 +15,16 @@ DOF_NAMES = ("ux", "uy", "uz", "rx", "ry", "rz")
 
 
 @dataclass
+class InterfaceSpec:
+    """A node selection tied to a frame at ``point`` (global, t = 0): 'rigid' or 'average'."""
+
+    name: str
+    nodes: np.ndarray
+    point: np.ndarray
+    kind: str
+
+
+@dataclass
 class ShellBody:
     name: str
     mesh: TriMesh
@@ -24,6 +34,53 @@ class ShellBody:
     shear_stabilization: float
     selections: dict[str, np.ndarray]
     symmetry_planes: list[Plane] = field(default_factory=list)
+    # used when the shell is a flexible body of a multibody scene
+    modes: int = 5
+    basis: str = "free"
+    damping: list[float] = field(default_factory=list)   # modal damping ratios, one per mode or one for all
+    interfaces: dict[str, InterfaceSpec] = field(default_factory=dict)
+
+
+@dataclass
+class RigidBody:
+    name: str
+    mass: float
+    inertia: np.ndarray        # (3, 3) about the centre of mass, global axes at t = 0
+    centre: np.ndarray         # centre of mass at t = 0
+    frames: dict[str, np.ndarray]   # frame points at t = 0
+
+
+@dataclass
+class JointSpec:
+    name: str
+    kind: str
+    body_a: str
+    frame_a: str
+    body_b: str | None         # None: the ground
+    frame_b: str | None
+    axis: np.ndarray
+    angle: Expression | None = None
+
+
+@dataclass
+class FrameLoad:
+    """A force or torque (global components, numbers or expressions of t) on a body frame."""
+
+    name: str
+    body: str
+    frame: str
+    kind: str
+    value: list
+
+
+@dataclass
+class Simulation:
+    end: float
+    step: float
+    rho_inf: float = 0.9
+    gravity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    snapshots: list[float] = field(default_factory=list)
+    output_every: int = 1
 
 
 @dataclass
@@ -52,16 +109,22 @@ class Load:
 
 @dataclass
 class Probe:
-    """kind: 'displacement' (a DOF or a direction), 'strain_energy' or 'von_mises'."""
+    """Static kinds: 'displacement' (a DOF or a direction), 'strain_energy', 'von_mises'.
+    Dynamic kinds: 'joint_angle', 'joint_rate' (of ``joint``), 'frame_position' (of ``frame``,
+    a global ``component``), 'strain_energy' of a body, 'kinetic_energy', 'potential_energy',
+    'constraint_residual'."""
 
     name: str
-    body: str
+    body: str | None
     kind: str
     nodes: np.ndarray | None = None
     direction: np.ndarray | None = None
     rotation: bool = False
     reduce: str = "mean"
     surface: str = "top"
+    joint: str | None = None
+    frame: str | None = None
+    component: int = 0
 
 
 @dataclass
@@ -75,3 +138,7 @@ class Scene:
     supports: list[Support]
     loads: list[Load]
     probes: list[Probe]
+    rigid_bodies: dict[str, RigidBody] = field(default_factory=dict)
+    joints: list[JointSpec] = field(default_factory=list)
+    frame_loads: list[FrameLoad] = field(default_factory=list)
+    simulation: Simulation | None = None

@@ -1,0 +1,118 @@
+"""Time integration of a multibody scene: probes, energy balance and constraint residual per step.
+
+``Transient.steps()`` yields one :class:`StepRecord` per step, so callers can
+write results as the run goes.  The energy balance error is
+E(t) - E(0) - W_applied + W_damping - W_driven, with E = kinetic + strain +
+gravity potential and the works integrated by the trapezoidal rule; it is
+zero for an exact solution, driven or not.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..dynamics.build import BuiltSystem, build_system, joint_by_name
+from ..dynamics.generalized_alpha import GeneralizedAlpha, StepState
+from ..errors import SceneError
+from ..scene.model import Probe, Scene
+
+
+def net(power: tuple[float, float, float]) -> float:
+    applied, damping, driven = power
+    return applied - damping + driven
+
+
+@dataclass
+class StepRecord:
+    t: float
+    state: StepState
+    iterations: int
+    values: dict[str, float]
+
+
+class Transient:
+    def __init__(self, scene: Scene, end: float | None = None, step: float | None = None,
+                 modes: int | None = None, basis: str | None = None):
+        if scene.simulation is None and (end is None or step is None):
+            raise SceneError(f"{scene.path}: a run needs a [simulation] table (end, step) or --end and --step")
+        sim = scene.simulation
+        self.end = end if end is not None else sim.end
+        self.h = step if step is not None else sim.step
+        if not (self.h > 0 and self.end > 0 and self.h <= self.end):
+            raise SceneError(f"step {self.h} and end {self.end} must satisfy 0 < step <= end")
+        self.rho_inf = sim.rho_inf if sim else 0.9
+        self.scene = scene
+        self.built: BuiltSystem = build_system(scene, modes, basis)
+        self.solver = GeneralizedAlpha(self.built.system, rho_inf=self.rho_inf)
+        self.probes = [p for p in scene.probes if p.kind not in ("displacement", "von_mises")]
+        self.columns = ["t"] + [p.name for p in self.probes] + \
+            ["kinetic_energy", "strain_energy", "potential_energy", "energy_error", "constraint_residual",
+             "newton_iterations"]
+
+    def _power(self, s: StepState) -> tuple[float, float, float]:
+        """Power of the applied loads, of the modal damping, and of driven joints (lambda . g_t)."""
+        system = self.built.system
+        applied = 0.0
+        for load in system.loads:
+            pose = system.pose(s.bodies, load.body, load.frame)
+            v = s.bodies[system.index[load.body]].v
+            applied += float(np.concatenate([load.force(s.t), load.torque(s.t)]) @ (pose.G @ v))
+        _, c = system.stiffness_damping()
+        v_all = system.velocities(s.bodies)
+        _, _, gt = system.constraints(s.bodies, s.t)
+        return applied, float(c @ (v_all * v_all)), float(s.lam @ gt)
+
+    def _probe(self, p: Probe, s: StepState) -> float:
+        system = self.built.system
+        if p.kind in ("joint_angle", "joint_rate"):
+            j = joint_by_name(system, p.joint)
+            a = system.pose(s.bodies, j.body_a, j.frame_a)
+            b = system.pose(s.bodies, j.body_b, j.frame_b)
+            vb = s.bodies[system.index[j.body_b]].v if j.body_b is not None else np.zeros(0)
+            phi, rate = j.angle_and_rate(a, b, s.bodies[system.index[j.body_a]].v, vb)
+            return phi if p.kind == "joint_angle" else rate
+        if p.kind == "frame_position":
+            return float(system.pose(s.bodies, p.body, p.frame).p[p.component])
+        if p.kind == "strain_energy":
+            i = system.index[p.body]
+            return system.bodies[i].strain_energy(s.bodies[i].q)
+        kin, strain, pot = system.energies(s.bodies)
+        if p.kind == "kinetic_energy":
+            return kin
+        if p.kind == "potential_energy":
+            return pot
+        return float(np.abs(system.constraints(s.bodies, s.t)[0]).max(initial=0.0))
+
+    def steps(self):
+        system = self.built.system
+        s = self.solver.start(0.0, self.built.states)
+        n_steps = int(np.ceil(self.end / self.h - 1e-9))
+        e0 = sum(system.energies(s.bodies))
+        work, power = 0.0, self._power(s)
+        phase = np.zeros(len(self.probes))  # unwrap joint angles across +-pi
+        last = {}
+        for n in range(n_steps + 1):
+            if n:
+                h = min(self.h, self.end - s.t)
+                s, its = self.solver.step(s, h)
+                new_power = self._power(s)
+                work += 0.5 * h * (net(power) + net(new_power))
+                power = new_power
+            else:
+                its = 0
+            kin, strain, pot = system.energies(s.bodies)
+            values = {}
+            for k, p in enumerate(self.probes):
+                v = self._probe(p, s)
+                if p.kind == "joint_angle":
+                    if p.name in last:
+                        phase[k] += 2 * np.pi * np.round((last[p.name] - v) / (2 * np.pi))
+                    last[p.name] = v
+                    v = v + phase[k]
+                values[p.name] = v
+            values.update(kinetic_energy=kin, strain_energy=strain, potential_energy=pot,
+                          energy_error=kin + strain + pot - e0 - work,
+                          constraint_residual=float(np.abs(system.constraints(s.bodies, s.t)[0]).max(initial=0.0)),
+                          newton_iterations=float(its), t=s.t)
+            yield StepRecord(s.t, s, its, values)

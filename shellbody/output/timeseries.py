@@ -1,0 +1,58 @@
+"""Time series written as the run goes (CSV, flushed every row), and their PNG plots."""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+
+class TimeSeriesWriter:
+    """A CSV file whose rows are flushed as they come, so an interrupted run keeps its history."""
+
+    def __init__(self, path: Path, columns: list[str]):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.path, self.columns = path, columns
+        self._file = open(path, "w", newline="")
+        self._writer = csv.writer(self._file)
+        self._writer.writerow(columns)
+        self._file.flush()
+
+    def write(self, row: dict[str, float]) -> None:
+        self._writer.writerow([f"{row[c]:.12g}" for c in self.columns])
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def read_timeseries(path: Path) -> dict[str, np.ndarray]:
+    data = np.genfromtxt(path, delimiter=",", names=True)
+    return {name: np.atleast_1d(data[name]) for name in data.dtype.names}
+
+
+def plot_timeseries(path: Path, columns: list[str], out: Path, title: str) -> Path:
+    """One panel per column against t."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    data = read_timeseries(path)
+    n = len(columns)
+    fig, axes = plt.subplots(n, 1, figsize=(7, 1.9 * n + 0.6), sharex=True, squeeze=False)
+    for ax, c in zip(axes[:, 0], columns):
+        ax.plot(data["t"], data[c], lw=1.2)
+        ax.set_ylabel(c, fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("t (s)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
