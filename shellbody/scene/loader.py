@@ -169,21 +169,13 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
     if ti is not None:
         for iname in ti.keys():
             it = ti.table(iname)
-            nodes = _nodes(it, _Selections(mesh, selections))
-            interfaces[iname] = InterfaceSpec(iname, nodes, np.asarray(it.vector("point")),
-                                              it.get("kind", str, "rigid", one_of("rigid", "average")))
-            it.finish()
+            point = np.asarray(it.vector("point"))
+            kind = it.get("kind", str, "rigid", one_of("rigid", "average"))
+            interfaces[iname] = InterfaceSpec(iname, select_nodes(mesh, it, selections), point, kind)
         ti.finish()
     t.finish()
     return ShellBody(name, mesh, Section(materials[mat], thickness), el, drilling, stabilization, selections,
                      modes=modes, basis=basis, damping=damping, interfaces=interfaces)
-
-
-class _Selections:
-    """The mesh and named selections of a body under construction, for :func:`_nodes`."""
-
-    def __init__(self, mesh, selections):
-        self.mesh, self.selections, self.name = mesh, selections, "body"
 
 
 def _rigid_body(t: Table, name: str, materials) -> RigidBody:
@@ -285,7 +277,7 @@ def _pick_body(t: Table, bodies: dict) -> ShellBody:
     return next(iter(bodies.values()))
 
 
-def _nodes(t: Table, body, required: bool = True) -> np.ndarray | None:
+def _nodes(t: Table, body: ShellBody, required: bool = True) -> np.ndarray | None:
     """Nodes named by 'set' (a selection or mesh set) or nearest to the point 'at'."""
     if "at" in t:
         point = np.asarray(t.vector("at"))
