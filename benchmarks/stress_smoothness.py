@@ -24,15 +24,32 @@ from shellbody.scene.loader import load_scene, shipped_scene
 ELEMENTS = ("ecss-mitc3", "mitc3", "dsg3", "ns-fem")
 
 
-def edge_jumps(topo, mid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Jump and mean of the two one-sided edge-centre values ``mid`` (E, 3) over interior edges."""
+def interior_edges(topo):
+    """(e, m, k, mk): each interior edge once, as local edge m of e and local edge mk of k."""
     e, m = np.nonzero(topo.neighbour >= 0)
     keep = e < topo.neighbour[e, m]                       # each interior edge once
     e, m = e[keep], m[keep]
     k = topo.neighbour[e, m]
     mk = np.argmax(topo.element_edges[k] == topo.element_edges[e, m][:, None], axis=1)
+    return e, m, k, mk
+
+
+def centre_jumps(topo, mid: np.ndarray):
+    """Jump and mean of the one-sided edge-centre values ``mid`` (E, 3)."""
+    e, m, k, mk = interior_edges(topo)
     a, b = mid[e, m], mid[k, mk]
     return np.abs(a - b), 0.5 * (a + b)
+
+
+def corner_jumps(triangles: np.ndarray, topo, corner: np.ndarray):
+    """Jump and mean of the one-sided values at both end nodes of every interior edge."""
+    e, m, k, _ = interior_edges(topo)
+    ends = triangles[e][:, LOCAL_EDGES].reshape(len(e), 3, 2)[np.arange(len(e)), m]      # (n, 2) global nodes
+    local_e = LOCAL_EDGES[m]                                                             # (n, 2) local in e
+    local_k = np.argmax(triangles[k][:, None, :] == ends[:, :, None], axis=2)            # (n, 2) local in k
+    a = corner[e[:, None], local_e]
+    b = corner[k[:, None], local_k]
+    return np.abs(a - b).ravel(), 0.5 * (a + b).ravel()
 
 
 def solve(element: str, t: float, N: int):
@@ -78,14 +95,20 @@ def main() -> None:
     out = Path(args.out)
     (out / "figures").mkdir(parents=True, exist_ok=True)
     lines = [f"Machine: {os.cpu_count()} cores. Regenerate with `python benchmarks/stress_smoothness.py`.", "",
-             "| t | element | mean jump / mean stress | 95th percentile of local relative jump |",
-             "|---:|---|---:|---:|"]
+             "Jumps of the top-surface von Mises stress across interior edges, each side evaluated from its own "
+             "element field, relative to the mean stress: at the edge centres (where ECSS-MITC3 is continuous "
+             "by construction, Eq. 75-77) and at the edges' end nodes (where no element is).", "",
+             "| t | element | edge centres: mean jump / mean | 95th pct local | end nodes: mean jump / mean "
+             "| 95th pct local |",
+             "|---:|---|---:|---:|---:|---:|"]
     for t in (1e-2, 1e-3):
         fields = {el: solve(el, t, args.N) for el in ELEMENTS}
-        for el, (mesh, _, mid) in fields.items():
-            jump, mean = edge_jumps(mesh.edges, mid)
-            rel = jump / np.maximum(mean, 1e-12 * mean.max())
-            lines.append(f"| {t:g} | {el} | {jump.mean() / mean.mean():.4f} | {np.percentile(rel, 95):.4f} |")
+        for el, (mesh, corner, mid) in fields.items():
+            cells = []
+            for jump, mean in (centre_jumps(mesh.edges, mid), corner_jumps(mesh.triangles, mesh.edges, corner)):
+                rel = jump / np.maximum(mean, 1e-12 * mean.max())
+                cells += [f"{jump.mean() / mean.mean():.4f}", f"{np.percentile(rel, 95):.4f}"]
+            lines.append(f"| {t:g} | {el} | " + " | ".join(cells) + " |")
         figure(fields, t, out / "figures" / f"stress_hyperboloid_t{t:g}.png")
     lines += ["", "![t = 0.01](figures/stress_hyperboloid_t0.01.png)", "",
               "![t = 0.001](figures/stress_hyperboloid_t0.001.png)"]
