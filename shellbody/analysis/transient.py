@@ -74,6 +74,10 @@ class Transient:
             return phi if p.kind == "joint_angle" else rate
         if p.kind == "frame_position":
             return float(system.pose(s.bodies, p.body, p.frame).p[p.component])
+        if p.kind == "frame_deflection":  # the elastic part of the frame's displacement, global axes
+            i = system.index[p.body]
+            frame = system.bodies[i].frames[p.frame]
+            return float((s.bodies[i].A @ (frame.modal[:3] @ s.bodies[i].q))[p.component])
         if p.kind == "strain_energy":
             i = system.index[p.body]
             return system.bodies[i].strain_energy(s.bodies[i].q)

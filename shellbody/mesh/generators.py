@@ -136,9 +136,51 @@ def hyperboloid_octant(N: int = 8, M: int | None = None, boundary_layer: float |
     return TriMesh(nodes, tris, sets, name="hyperboloid_octant")
 
 
+def box_beam(width: float, height: float, length: float, N: int = 40, M: int = 8,
+             distortion: float = 0.0, seed: int = 0) -> TriMesh:
+    """A closed rectangular tube of four welded plates along x: x in [0, length].
+
+    The cross-section is width (y) by height (z), centred on the x axis; each
+    side has M cells around and N along.  u0/u1 are the end sections x = 0 and
+    x = length; ``top``, ``bottom``, ``left``, ``right`` are element sets of
+    the four plates.  Normals point outwards.
+    """
+    if distortion:
+        raise MeshError("box_beam does not support distortion")
+    uv, tris = parameter_grid(N, 4 * M, "right")
+    around = uv[:, 1] * 4.0                                 # 0..4, one unit per side
+    side = np.minimum(np.floor(around), 3).astype(int)
+    f = around - side
+    w, h = width / 2, height / 2
+    # counter-clockwise seen from +x: bottom (-z), right (+y), top (+z), left (-y)
+    y = np.choose(side, [-w + 2 * w * f, np.full_like(f, w), w - 2 * w * f, np.full_like(f, -w)])
+    z = np.choose(side, [np.full_like(f, -h), -h + 2 * h * f, np.full_like(f, h), h - 2 * h * f])
+    y = np.where(np.isclose(around, 4.0), -w, y)
+    z = np.where(np.isclose(around, 4.0), -h, z)
+    nodes = np.column_stack([length * uv[:, 0], y, z])
+    # close the tube: the seam nodes at around = 4 are those at around = 0
+    ring = 4 * M + 1
+    index = np.arange(len(uv))
+    seam = np.isclose(uv[:, 1], 1.0)
+    index[seam] = index[seam] - (ring - 1)
+    keep = ~seam
+    renumber = -np.ones(len(uv), int)
+    renumber[keep] = np.arange(keep.sum())
+    tris = renumber[index[tris]][:, ::-1]  # x-hat x (the ccw tangent) points inwards; flip to outwards
+    nodes = nodes[keep]
+    sets = {"u0": np.flatnonzero(np.isclose(nodes[:, 0], 0)), "u1": np.flatnonzero(np.isclose(nodes[:, 0], length))}
+    p = nodes[tris].mean(axis=1)
+    element_sets = {
+        "bottom": np.flatnonzero(np.isclose(p[:, 2], -h)), "top": np.flatnonzero(np.isclose(p[:, 2], h)),
+        "right": np.flatnonzero(np.isclose(p[:, 1], w)), "left": np.flatnonzero(np.isclose(p[:, 1], -w)),
+    }
+    return TriMesh(nodes, tris, sets, element_sets, name="box_beam")
+
+
 GENERATORS = {
     "rectangular_plate": rectangular_plate,
     "cylindrical_panel": cylindrical_panel,
     "cylinder_sector": cylinder_sector,
     "hyperboloid_octant": hyperboloid_octant,
+    "box_beam": box_beam,
 }

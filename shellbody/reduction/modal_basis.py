@@ -37,7 +37,9 @@ def remove_rigid(basis: np.ndarray, rigid: np.ndarray, K: sp.spmatrix, M: sp.spm
     s, v = np.linalg.eigh(0.5 * (m_hat + m_hat.T))
     keep = s > 1e-10 * s.max()
     if keep.sum() != expected_rank:
-        raise SolveError(f"modal basis has rank {keep.sum()} after removing rigid motion, expected {expected_rank}")
+        raise SolveError(f"modal basis has rank {keep.sum()} after removing rigid motion, expected {expected_rank}; "
+                         "a vector without mass (such as a constraint mode of an interface on one node) "
+                         "cannot be kept: tie each interface to several nodes")
     z = v[:, keep] / np.sqrt(s[keep])
     w2, q = np.linalg.eigh(z.T @ k_hat @ z)
     return projected @ (z @ q), w2

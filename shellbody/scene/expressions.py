@@ -1,7 +1,9 @@
 """Safe arithmetic expressions of position or time, such as ``p0*cos(2*atan2(z, x))``.
 
-Only numbers, the named variables, + - * / ** and a fixed set of numpy
-functions are allowed; anything else is rejected before evaluation.
+Only numbers, the named variables, + - * / ** %, comparisons (< <= > >=,
+which give 1.0 or 0.0, for piecewise curves such as ``1500*sin(2*pi*t)*(t < 1)``)
+and a fixed set of numpy functions are allowed; anything else is rejected
+before evaluation.
 """
 from __future__ import annotations
 
@@ -19,7 +21,8 @@ FUNCTIONS = {
 }
 CONSTANTS = {"pi": np.pi, "e": np.e}
 _NODES = (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Call, ast.Name, ast.Load, ast.Constant,
-          ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.USub, ast.UAdd, ast.Mod)
+          ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.USub, ast.UAdd, ast.Mod,
+          ast.Compare, ast.Lt, ast.LtE, ast.Gt, ast.GtE)
 
 
 class Expression:
@@ -49,7 +52,7 @@ class Expression:
         scope = {"__builtins__": {}, **FUNCTIONS, **CONSTANTS, **values}
         with np.errstate(all="ignore"):
             out = eval(self._code, scope)  # noqa: S307 - the tree was checked above
-        return np.asarray(out, dtype=float)
+        return np.asarray(out, dtype=float)  # comparisons give booleans, read as 1.0 and 0.0
 
 
 def number_or_expression(value, variables: Iterable[str], where: str):

@@ -354,8 +354,8 @@ def _load(t: Table, bodies) -> Load:
     return load
 
 
-DYNAMIC_PROBES = ("joint_angle", "joint_rate", "frame_position", "kinetic_energy", "potential_energy",
-                  "constraint_residual")
+DYNAMIC_PROBES = ("joint_angle", "joint_rate", "frame_position", "frame_deflection", "kinetic_energy",
+                  "potential_energy", "constraint_residual")
 
 
 def _probe(t: Table, name: str, bodies, frames, joints) -> Probe:
@@ -364,7 +364,7 @@ def _probe(t: Table, name: str, bodies, frames, joints) -> Probe:
         joint = t.get("joint", str, check=lambda v: None if v in joints else f"names no joint (joints: {joints})")
         t.finish()
         return Probe(name, None, kind, joint=joint)
-    if kind == "frame_position":
+    if kind in ("frame_position", "frame_deflection"):
         body, frame = _frame_ref(t, "frame", frames, ground_ok=False)
         comp = "xyz".index(t.get("component", str, check=one_of("x", "y", "z")))
         t.finish()

@@ -110,8 +110,8 @@ class Load:
 @dataclass
 class Probe:
     """Static kinds: 'displacement' (a DOF or a direction), 'strain_energy', 'von_mises'.
-    Dynamic kinds: 'joint_angle', 'joint_rate' (of ``joint``), 'frame_position' (of ``frame``,
-    a global ``component``), 'strain_energy' of a body, 'kinetic_energy', 'potential_energy',
+    Dynamic kinds: 'joint_angle', 'joint_rate' (of ``joint``), 'frame_position' and
+    'frame_deflection' (the elastic part) of ``frame``, a global ``component``, 'strain_energy' of a body, 'kinetic_energy', 'potential_energy',
     'constraint_residual'."""
 
     name: str
