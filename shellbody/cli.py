@@ -97,12 +97,12 @@ def cmd_run(args) -> int:
     start = time.perf_counter()
     final, drift, e_err, e_scale, steps = {}, 0.0, 0.0, 0.0, 0
     every = scene.simulation.output_every if scene.simulation else 1
-    n_steps = int(np.ceil(run.end / run.h - 1e-9))
     with TimeSeriesWriter(out / "timeseries.csv", run.columns) as csv_out, \
-            tqdm(total=n_steps, desc=scene.name, unit="step", disable=args.json or None) as bar:
+            tqdm(total=run.end, desc=scene.name, unit="s", unit_scale=False, disable=args.json or None,
+                 bar_format="{l_bar}{bar}| t = {n:.4g} of {total:.4g} s [{elapsed}<{remaining}]") as bar:
         for rec in run.steps():
             v = rec.values
-            if steps % every == 0 or steps == n_steps:
+            if steps % every == 0 or rec.t >= run.end - 1e-12 * run.end:
                 csv_out.write(v)
             drift = max(drift, v["constraint_residual"])
             e_err = max(e_err, abs(v["energy_error"]))
@@ -118,8 +118,7 @@ def cmd_run(args) -> int:
                     vm = {k: stress.nodal(k, red.mesh.triangles, red.mesh.n_nodes) for k in ("top", "middle", "bottom")}
                     write_deformed(out / f"{name}_t{snap_t:.4f}.vtu", red.mesh, positions, ut @ b.A.T, vm)
             final = {p.name: v[p.name] for p in run.probes}
-            if steps:
-                bar.update(1)
+            bar.update(rec.t - bar.n)
             steps += 1
     seconds = time.perf_counter() - start
     plot = plot_timeseries(out / "timeseries.csv", [p.name for p in run.probes] + ["energy_error", "constraint_residual"],

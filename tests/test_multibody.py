@@ -123,3 +123,22 @@ def test_undriven_flexible_double_pendulum_conserves_energy_under_gravity():
     assert strain.max() > 0
     assert drift <= 1e-4
     assert max(np.abs(system.constraints(s.bodies, s.t)[0]).max() for s in history) <= 1e-8
+
+
+def test_adaptive_steps_track_the_minimal_coordinate_solution():
+    from shellbody.dynamics.generalized_alpha import adaptive_step
+
+    system, states, reduced, plate = double_pendulum(n_modes=0)
+    solver = GeneralizedAlpha(system, rho_inf=0.9)
+    s = solver.start(0.0, states)
+    times, th1, h_next, steps = [0.0], [0.0], 1e-3, 0
+    while s.t < 0.5 - 1e-12:
+        s, _, h, h_next = adaptive_step(solver, s, min(h_next, 0.5 - s.t), 1e-8, 1e-7, 1e-2)
+        times.append(s.t)
+        th1.append(angle_z(s.bodies[0].A))
+        steps += 1
+    ref = minimal_coordinates(reduced, plate, np.array(times))
+    err = np.abs(np.unwrap(th1) - ref.y[0]).max()
+    print(f"\nadaptive, tolerance 1e-8: {steps} steps, max angle error {err:.1e} rad")
+    assert err < 1e-5
+    assert 50 < steps < 2000

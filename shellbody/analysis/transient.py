@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..dynamics.build import BuiltSystem, build_system, joint_by_name
-from ..dynamics.generalized_alpha import GeneralizedAlpha, StepState
+from ..dynamics.generalized_alpha import GeneralizedAlpha, StepState, adaptive_step
 from ..errors import SceneError
 from ..scene.model import Probe, Scene
 
@@ -42,6 +42,9 @@ class Transient:
         if not (self.h > 0 and self.end > 0 and self.h <= self.end):
             raise SceneError(f"step {self.h} and end {self.end} must satisfy 0 < step <= end")
         self.rho_inf = sim.rho_inf if sim else 0.9
+        self.adaptive = bool(sim and sim.adaptive)
+        self.tolerance = sim.tolerance if sim else 1e-6
+        self.min_step = sim.min_step if sim else 1e-9
         self.scene = scene
         self.built: BuiltSystem = build_system(scene, modes, basis)
         self.solver = GeneralizedAlpha(self.built.system, rho_inf=self.rho_inf)
@@ -91,15 +94,22 @@ class Transient:
     def steps(self):
         system = self.built.system
         s = self.solver.start(0.0, self.built.states)
-        n_steps = int(np.ceil(self.end / self.h - 1e-9))
         e0 = sum(system.energies(s.bodies))
         work, power = 0.0, self._power(s)
         phase = np.zeros(len(self.probes))  # unwrap joint angles across +-pi
         last = {}
-        for n in range(n_steps + 1):
+        n, h_next = 0, self.h
+        while True:
             if n:
-                h = min(self.h, self.end - s.t)
-                s, its = self.solver.step(s, h)
+                remaining = self.end - s.t
+                if remaining <= 1e-12 * self.end:
+                    return
+                if self.adaptive:
+                    s, its, h, h_next = adaptive_step(self.solver, s, min(h_next, remaining), self.tolerance,
+                                                      self.min_step, self.h)
+                else:
+                    h = min(self.h, remaining)
+                    s, its = self.solver.step(s, h)
                 new_power = self._power(s)
                 work += 0.5 * h * (net(power) + net(new_power))
                 power = new_power
@@ -120,3 +130,4 @@ class Transient:
                           constraint_residual=float(np.abs(system.constraints(s.bodies, s.t)[0]).max(initial=0.0)),
                           newton_iterations=float(its), t=s.t)
             yield StepRecord(s.t, s, its, values)
+            n += 1

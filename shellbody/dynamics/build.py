@@ -53,7 +53,9 @@ def build_system(scene: Scene, modes: int | None = None, basis: str | None = Non
                            [Interface(i.name, i.nodes, i.point, i.kind) for i in b.interfaces.values()],
                            b.drilling, b.shear_stabilization)
         ratios = np.resize(np.asarray(b.damping or [0.0]), red.n_modes)
-        bodies.append(FloatingBody(b.name, red.invariants, red.omega2, 2 * ratios * np.sqrt(red.omega2),
+        a, c = b.rayleigh
+        damping = 2 * ratios * np.sqrt(red.omega2) + a + c * red.omega2
+        bodies.append(FloatingBody(b.name, red.invariants, red.omega2, damping,
                                    {k: BodyFrame(f.position, f.modal) for k, f in red.interfaces.items()}))
         states.append(BodyState(red.origin.copy(), np.eye(3), np.zeros(red.n_modes), np.zeros(6 + red.n_modes)))
         reduced[b.name] = red

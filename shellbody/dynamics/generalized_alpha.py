@@ -14,6 +14,10 @@ scheme; rho_inf < 1 damps frequencies beyond the step's resolution.  The
 iteration matrix is M + (gamma' C + K)/beta' on the modal DOFs with the
 constraint Jacobian, which is what stiff modal coordinates need; the
 remaining geometric terms are left out (a modified Newton).
+
+``adaptive_step`` controls h with the local error estimate of Zienkiewicz &
+Xie (1991) for Newmark-type schemes, e ~ h^2 |beta - 1/6| |vdot_{n+1} - vdot_n|,
+and halves the step when Newton fails.
 """
 from __future__ import annotations
 
@@ -65,6 +69,18 @@ def _with_velocities(system, bodies, v):
     return out
 
 
+def project_velocities(system: MultibodySystem, t: float, bodies: list[BodyState]) -> list[BodyState]:
+    """v - M^-1 C^T (C M^-1 C^T)^-1 (C v + g_t): the nearest velocities satisfying the joints."""
+    if system.n_constraints == 0:
+        return [b.copy() for b in bodies]
+    v = system.velocities(bodies)
+    M = system.mass(bodies)
+    _, C, gt = system.constraints(bodies, t)
+    MiCt = np.linalg.solve(M, C.T)
+    v = v - MiCt @ np.linalg.lstsq(C @ MiCt, C @ v + gt, rcond=None)[0]
+    return _with_velocities(system, bodies, v)
+
+
 def consistent_accelerations(system: MultibodySystem, t: float, bodies: list[BodyState], eps: float = 1e-7):
     """vdot and lambda at t from M vdot + C^T lam = Q - h and the acceleration-level constraints (Eq. 92).
 
@@ -95,8 +111,16 @@ class GeneralizedAlpha:
         self.k, self.c = system.stiffness_damping()
 
     def start(self, t0: float, bodies: list[BodyState]) -> StepState:
+        """The initial state with velocities made consistent with the joints, then its accelerations.
+
+        The velocities are projected (in the M metric) onto C v + g_t = 0, so a
+        driven joint whose angle starts moving, or a user's initial velocity
+        that violates a joint, does not start the index-3 scheme from an
+        inconsistent state.
+        """
+        bodies = project_velocities(self.system, t0, bodies)
         vdot, lam = consistent_accelerations(self.system, t0, bodies)
-        return StepState(t0, [b.copy() for b in bodies], vdot, vdot.copy(), lam)
+        return StepState(t0, bodies, vdot, vdot.copy(), lam)
 
     def step(self, s: StepState, h: float) -> tuple[StepState, int]:
         """One step of size h; returns the new state and the Newton iterations it took."""
@@ -138,3 +162,29 @@ class GeneralizedAlpha:
                 break
         raise SolveError(f"t = {t1:.6g}: Newton did not converge in {self.max_iter} iterations with h = {h:g}; "
                          "take a smaller step")
+
+
+def local_error(p: AlphaParameters, h: float, old: StepState, new: StepState) -> float:
+    """Zienkiewicz-Xie estimate of the step's local position error (max norm)."""
+    return h * h * abs(p.beta - 1.0 / 6.0) * float(np.abs(new.vdot - old.vdot).max(initial=0.0))
+
+
+def adaptive_step(solver: GeneralizedAlpha, s: StepState, h: float, tol: float, h_min: float,
+                  h_max: float) -> tuple[StepState, int, float, float]:
+    """One accepted step; returns the state, Newton iterations, the step taken and the next step."""
+    while True:
+        h = min(h, h_max)
+        try:
+            new, its = solver.step(s, h)
+        except SolveError:
+            if h / 2 < h_min:
+                raise
+            h /= 2
+            continue
+        err = local_error(solver.p, h, s, new)
+        factor = 0.9 * (tol / err) ** (1.0 / 3.0) if err > 0 else 2.0
+        if err <= tol:
+            return new, its, h, min(h_max, h * min(2.0, max(0.2, factor)))
+        if h * max(0.2, factor) < h_min:
+            raise SolveError(f"t = {s.t:.6g}: the step needed for tolerance {tol:g} is below min_step {h_min:g}")
+        h *= max(0.2, factor)

@@ -164,6 +164,9 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
     damping = [float(d) for d in (damping if isinstance(damping, list) else [damping])]
     if any(d < 0 for d in damping) or len(damping) not in (1, max(modes, 1)):
         raise t.error("damping", f"must be one ratio >= 0 or one per mode ({modes}), got {damping}")
+    rayleigh = t.vector("rayleigh", 2, [0.0, 0.0])
+    if min(rayleigh) < 0:
+        raise t.error("rayleigh", f"must be two coefficients [a, b] >= 0 of C = a M + b K, got {rayleigh}")
     interfaces = {}
     ti = t.table("interfaces", None)
     if ti is not None:
@@ -175,7 +178,7 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
         ti.finish()
     t.finish()
     return ShellBody(name, mesh, Section(materials[mat], thickness), el, drilling, stabilization, selections,
-                     modes=modes, basis=basis, damping=damping, interfaces=interfaces)
+                     modes=modes, basis=basis, damping=damping, rayleigh=tuple(rayleigh), interfaces=interfaces)
 
 
 def _rigid_body(t: Table, name: str, materials) -> RigidBody:
@@ -260,7 +263,10 @@ def _simulation(t: Table | None) -> Simulation | None:
                      rho_inf=t.get("rho_inf", float, 0.9, lambda v: None if 0 <= v <= 1 else f"must be in [0, 1], got {v}"),
                      gravity=t.vector("gravity", default=[0.0, 0.0, 0.0]),
                      snapshots=[float(v) for v in t.get("snapshots", list, [])],
-                     output_every=t.get("output_every", int, 1, lambda v: None if v >= 1 else f"must be >= 1, got {v}"))
+                     output_every=t.get("output_every", int, 1, lambda v: None if v >= 1 else f"must be >= 1, got {v}"),
+                     adaptive=t.get("adaptive", bool, False),
+                     tolerance=t.get("tolerance", float, 1e-6, positive),
+                     min_step=t.get("min_step", float, 1e-9, positive))
     t.finish()
     return sim
 

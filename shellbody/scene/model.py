@@ -38,6 +38,7 @@ class ShellBody:
     modes: int = 5
     basis: str = "free"
     damping: list[float] = field(default_factory=list)   # modal damping ratios, one per mode or one for all
+    rayleigh: tuple[float, float] = (0.0, 0.0)           # C = a M + b K, i.e. c_k = a + b omega_k^2
     interfaces: dict[str, InterfaceSpec] = field(default_factory=dict)
 
 
@@ -81,6 +82,9 @@ class Simulation:
     gravity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     snapshots: list[float] = field(default_factory=list)
     output_every: int = 1
+    adaptive: bool = False
+    tolerance: float = 1e-6      # local error per step, in the units of the coordinates
+    min_step: float = 1e-9
 
 
 @dataclass
