@@ -135,13 +135,17 @@ class GeneralizedAlpha:
         lam = s.lam.copy()
         t1 = s.t + h
         scale = 1.0
-        for it in range(1, self.max_iter + 1):
+        def iterate(vdot):
             a1 = (p.alpha_f * s.vdot - p.alpha_m * s.a + (1 - p.alpha_f) * vdot) / (1 - p.alpha_m)
             dx = h * v_n + h * h * ((0.5 - p.beta) * s.a + p.beta * a1)
             v1 = v_n + h * ((1 - p.gamma) * s.a + p.gamma * a1)
             bodies = [b.moved(d) for b, d in zip(s.bodies, _split(sys_, dx))]
             for b, vi in zip(bodies, _split(sys_, v1)):
                 b.v = vi.copy()
+            return a1, bodies
+
+        for it in range(1, self.max_iter + 1):
+            a1, bodies = iterate(vdot)
             M = sys_.mass(bodies)
             g, C, _ = sys_.constraints(bodies, t1)
             r = M @ vdot + C.T @ lam - sys_.forces(bodies, t1)
@@ -160,6 +164,11 @@ class GeneralizedAlpha:
             lam += delta[n:]
             if not np.all(np.isfinite(vdot)):
                 break
+            # A correction far below the tolerance ends the iteration without another evaluation.
+            if it > 1 and np.abs(delta[:n]).max() <= self.tol * max(np.abs(vdot).max(), 1.0) \
+                    and np.abs(g).max() <= self.tol:
+                a1, bodies = iterate(vdot)
+                return StepState(t1, bodies, vdot, a1, lam), it
         raise SolveError(f"t = {t1:.6g}: Newton did not converge in {self.max_iter} iterations with h = {h:g}; "
                          "take a smaller step")
 
