@@ -16,3 +16,12 @@ def distorted_patch_nodes(rng: np.random.Generator, n: int = 5) -> np.ndarray:
     interior = (pts > 0).all(1) & (pts < 1).all(1)
     pts[interior] += rng.uniform(-0.3, 0.3, (interior.sum(), 2)) / (n - 1)
     return pts
+
+
+def run_cli(capsys, *args):
+    """Run the CLI in-process; returns (exit code, stdout, stderr)."""
+    from shellbody.cli import main
+
+    code = main(list(args))
+    out = capsys.readouterr()
+    return code, out.out, out.err

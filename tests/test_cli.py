@@ -8,16 +8,10 @@ import meshio
 import numpy as np
 import pytest
 
-from shellbody.cli import main
+from conftest import run_cli as run
 from shellbody.scene.loader import shipped_scene
 
 SCORDELIS = shipped_scene("scordelis_lo").read_text()
-
-
-def run(capsys, *args):
-    code = main(list(args))
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def test_static_json_and_vtu(capsys, tmp_path):

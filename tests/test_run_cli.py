@@ -5,7 +5,7 @@ import meshio
 import numpy as np
 import pytest
 
-from shellbody.cli import main
+from conftest import run_cli as run
 from shellbody.output.timeseries import read_timeseries
 from shellbody.scene.loader import shipped_scene
 
@@ -15,12 +15,6 @@ PENDULUM = shipped_scene("double_pendulum").read_text()
 @pytest.fixture(autouse=True)
 def private_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
-
-
-def run(capsys, *args):
-    code = main(list(args))
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def test_run_writes_timeseries_snapshots_plot_and_json(capsys, tmp_path):
