@@ -9,7 +9,7 @@ from pathlib import Path
 from .errors import ShellbodyError
 
 DEFAULT_SCENE = "scordelis_lo"
-COMMANDS = ("static", "modes", "run")
+COMMANDS = ("static", "modes", "run", "build-fmu")
 
 
 def _scene_path(arg: str | None, default: str = DEFAULT_SCENE) -> Path:
@@ -139,6 +139,17 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_build_fmu(args) -> int:
+    from .fmu.builder import build_fmu
+
+    path = build_fmu(_scene_path(args.scene, "double_pendulum"), args.body, args.output, args.modal_outputs)
+    if args.json:
+        print(json.dumps({"fmu": str(path)}))
+    else:
+        print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="shellbody", description=__doc__)
     sub = parser.add_subparsers(dest="command")
@@ -167,6 +178,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--json", action="store_true", help="print a JSON summary only")
     r.add_argument("--out", help="output folder (default shellbody_results/<scene>)")
     r.set_defaults(func=cmd_run)
+    f = sub.add_parser("build-fmu", help="an FMI 2.0 Co-Simulation FMU of one flexible body")
+    f.add_argument("scene", help="scene file or shipped scene name")
+    f.add_argument("--body", required=True, help="the flexible body to package")
+    f.add_argument("-o", "--output", help="FMU file (default <body>.fmu)")
+    f.add_argument("--modal-outputs", action="store_true", help="also expose the modal coordinates")
+    f.add_argument("--json", action="store_true", help="print a JSON summary only")
+    f.set_defaults(func=cmd_build_fmu)
     return parser
 
 

@@ -151,7 +151,7 @@ class GeneralizedAlpha:
             r = M @ vdot + C.T @ lam - sys_.forces(bodies, t1)
             if it == 1:
                 scale = max(np.abs(M @ vdot).max(), np.abs(r).max(), 1.0)
-            if it > 1 and np.abs(r).max() <= self.tol * scale and np.abs(g).max() <= self.tol:
+            if it > 1 and np.abs(r).max() <= self.tol * scale and np.abs(g).max(initial=0.0) <= self.tol:
                 return StepState(t1, bodies, vdot, a1, lam), it - 1
             S = M + np.diag((gamma_p * self.c + self.k) / beta_p)
             A = np.block([[S, C.T], [C, np.zeros((m, m))]])
@@ -166,7 +166,7 @@ class GeneralizedAlpha:
                 break
             # A correction far below the tolerance ends the iteration without another evaluation.
             if it > 1 and np.abs(delta[:n]).max() <= self.tol * max(np.abs(vdot).max(), 1.0) \
-                    and np.abs(g).max() <= self.tol:
+                    and np.abs(g).max(initial=0.0) <= self.tol:
                 a1, bodies = iterate(vdot)
                 return StepState(t1, bodies, vdot, a1, lam), it
         raise SolveError(f"t = {t1:.6g}: Newton did not converge in {self.max_iter} iterations with h = {h:g}; "

@@ -27,11 +27,7 @@ REDUCTIONS = ("mean", "max", "min", "maxabs")
 
 def shipped_scene(name: str) -> Path:
     """Path of a scene shipped as package data, such as ``scordelis_lo``."""
-    try:
-        folder = resources.files("shellbody.models")
-    except ModuleNotFoundError:  # imported from a source checkout, where models/ sits beside shellbody/
-        folder = Path(__file__).resolve().parents[2] / "models"
-    path = folder.joinpath(f"{name}.toml")
+    path = resources.files("shellbody.models").joinpath(f"{name}.toml")
     if not path.is_file():
         raise SceneError(f"no shipped scene named '{name}'")
     return Path(str(path))

@@ -1,0 +1,267 @@
+"""The FMI 2.0 Co-Simulation slave of one reduced flexible shell body (pythonfmu).
+
+The builder copies this file into each FMU under a unique module name, beside
+``body.npz`` (the reduced body).  The slave integrates the free body's
+floating-frame equations over each communication step with the interface
+forces and torques held constant (generalized-alpha, ``substeps`` steps per
+communication step), and reports every interface frame's kinematics.
+
+Variables (global frame, SI): inputs ``<iface>.Fx/Fy/Fz`` (N) and
+``<iface>.Mx/My/Mz`` (N m); outputs ``<iface>.x/y/z`` (m), the orientation as
+a unit quaternion ``<iface>.qw/qx/qy/qz``, ``<iface>.vx/vy/vz`` (m/s),
+``<iface>.wx/wy/wz`` (rad/s), ``<iface>.ax/ay/az`` (m/s2) and
+``<iface>.alphax/alphay/alphaz`` (rad/s2) at the end of the step, and
+``strain_energy`` (J); optionally the modal coordinates ``q1..qM``.
+Parameters: the initial pose and velocity of the floating frame, gravity,
+the modal damping ratio, ``substeps`` and ``rho_inf``.
+
+Bad calls never raise into the host: NaN or Inf inputs, h <= 0, a
+communication point that is not the FMU's time, and a step whose Newton
+iteration fails make doStep return fmi2Discard with a logged reason.
+pythonfmu cannot return a status from setReal or setFMUstate, so a parameter
+set after initialisation and a state from another FMU are refused (the value
+or state is left unchanged), logged as errors, and make the next doStep
+return fmi2Discard.
+"""
+import os
+
+if "numpy" not in __import__("sys").modules:
+    # A C host that finalises Python with OpenBLAS threads alive aborts at exit (FMI-NOTES.md).
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import pickle
+from pathlib import Path
+
+import numpy as np
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
+
+from shellbody.dynamics.flexible_body import BodyFrame, FloatingBody, rotation_matrix
+from shellbody.dynamics.generalized_alpha import GeneralizedAlpha
+from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
+from shellbody.errors import ShellbodyError
+from shellbody.reduction.invariants import InertiaInvariants
+
+AXES = "xyz"
+
+
+def quaternion(A: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of a rotation matrix, w >= 0."""
+    w = np.sqrt(max(0.0, 1.0 + np.trace(A))) / 2
+    if w > 1e-6:
+        q = np.array([w, (A[2, 1] - A[1, 2]) / (4 * w), (A[0, 2] - A[2, 0]) / (4 * w), (A[1, 0] - A[0, 1]) / (4 * w)])
+    else:
+        i = int(np.argmax(np.diag(A)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = np.sqrt(max(0.0, 1.0 + A[i, i] - A[j, j] - A[k, k])) * 2
+        q = np.zeros(4)
+        q[0] = (A[k, j] - A[j, k]) / s
+        q[1 + i], q[1 + j], q[1 + k] = s / 4, (A[j, i] + A[i, j]) / s, (A[k, i] + A[i, k]) / s
+    return q / np.linalg.norm(q) * (1 if q[0] >= 0 else -1)
+
+
+class ShellBodySlave(Fmi2Slave):
+    author = "shellbody"
+    description = "A flexible Reissner-Mindlin shell in the floating frame of reference"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        data = np.load(Path(self.resources) / "body.npz", allow_pickle=False)
+        self.key = str(data["key"])
+        self.modelName = str(data["model_name"])
+        inv = InertiaInvariants(**{k[4:]: (float(data[k]) if k == "inv_mass" else data[k])
+                                   for k in data.files if k.startswith("inv_")})
+        self.iface = [str(n) for n in data["interfaces"]]
+        frames = {n: BodyFrame(data[f"ifpos_{n}"], data[f"ifmod_{n}"]) for n in self.iface}
+        self.omega2 = data["omega2"]
+        self.body = FloatingBody("shell", inv, self.omega2, np.zeros(len(self.omega2)), frames)
+        self.origin = data["origin"]
+        self.modal_outputs = bool(data["modal_outputs"])
+        self.inputs = {f"{n}.{c}": 0.0 for n in self.iface for c in ("Fx", "Fy", "Fz", "Mx", "My", "Mz")}
+        self.params = {"x0": float(self.origin[0]), "y0": float(self.origin[1]), "z0": float(self.origin[2]),
+                       "rx0": 0.0, "ry0": 0.0, "rz0": 0.0, "vx0": 0.0, "vy0": 0.0, "vz0": 0.0,
+                       "wx0": 0.0, "wy0": 0.0, "wz0": 0.0, "gx": 0.0, "gy": 0.0, "gz": 0.0,
+                       "damping_ratio": 0.0, "rho_inf": 0.9}
+        self.substeps = 10
+        self.initialized = False
+        self.pending_error = ""
+        self.t = 0.0
+        self._register()
+        self._reset()
+
+    # --- variables -----------------------------------------------------------------------------
+    def _register(self):
+        for name in self.inputs:
+            unit = "N" if name.split(".")[-1].startswith("F") else "N.m"
+            self.register_variable(Real(
+                name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous, start=0.0,
+                description=f"joint {'force' if unit == 'N' else 'torque'} on the body, global frame ({unit})",
+                getter=lambda n=name: self.inputs[n], setter=lambda v, n=name: self._set_input(n, v)),
+                nested=False)
+        descriptions = {"x0": "initial frame origin x (m)", "y0": "initial frame origin y (m)",
+                        "z0": "initial frame origin z (m)", "rx0": "initial rotation vector x (rad)",
+                        "ry0": "initial rotation vector y (rad)", "rz0": "initial rotation vector z (rad)",
+                        "vx0": "initial origin velocity x (m/s)", "vy0": "initial origin velocity y (m/s)",
+                        "vz0": "initial origin velocity z (m/s)", "wx0": "initial angular velocity x, global (rad/s)",
+                        "wy0": "initial angular velocity y, global (rad/s)",
+                        "wz0": "initial angular velocity z, global (rad/s)", "gx": "gravity x (m/s2)",
+                        "gy": "gravity y (m/s2)", "gz": "gravity z (m/s2)",
+                        "damping_ratio": "modal damping ratio of every mode (1)",
+                        "rho_inf": "generalized-alpha spectral radius at infinity (1)"}
+        for name, text in descriptions.items():
+            self.register_variable(Real(
+                name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable, start=self.params[name],
+                description=text, getter=lambda n=name: self.params[n],
+                setter=lambda v, n=name: self._set_param(n, v)), nested=False)
+        self.register_variable(Integer(
+            "substeps", causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable, start=10,
+            description="integration steps per communication step (1)", getter=lambda: self.substeps,
+            setter=self._set_substeps), nested=False)
+        self.out = {}
+        units = {"x": "m", "v": "m/s", "w": "rad/s", "a": "m/s2", "alpha": "rad/s2"}
+        for n in self.iface:
+            for kind, comps in (("x", AXES), ("q", "wxyz"), ("v", AXES), ("w", AXES), ("a", AXES),
+                                ("alpha", AXES)):
+                for c in comps:
+                    name = f"{n}.{c}" if kind == "x" else f"{n}.{kind}{c}"
+                    self.out[name] = 0.0
+                    unit = units.get(kind, "1")
+                    what = {"x": "position", "q": "orientation quaternion", "v": "velocity", "w": "angular velocity",
+                            "a": "acceleration", "alpha": "angular acceleration"}[kind]
+                    self._output(name, f"interface '{n}' {what} ({c}), global frame ({unit})")
+        self.out["strain_energy"] = 0.0
+        self._output("strain_energy", "elastic strain energy (J)")
+        if self.modal_outputs:
+            for k in range(len(self.omega2)):
+                self.out[f"q{k + 1}"] = 0.0
+                self._output(f"q{k + 1}", f"modal coordinate {k + 1} (kg^0.5 m)")
+
+    def _output(self, name, description):
+        self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                                    initial=Fmi2Initial.exact, start=0.0, description=description,
+                                    getter=lambda n=name: self.out[n]), nested=False)
+
+    def _set_input(self, name, value):
+        self.inputs[name] = float(value)
+
+    def _set_param(self, name, value):
+        if self.initialized:
+            self.pending_error = f"parameter '{name}' cannot be set after initialization; the value is ignored"
+            self.log(self.pending_error, Fmi2Status.error)
+            return
+        self.params[name] = float(value)
+        self._reset()
+
+    def _set_substeps(self, value):
+        if int(value) < 1:
+            self.pending_error = f"substeps must be >= 1, got {value}"
+            self.log(self.pending_error, Fmi2Status.error)
+            return
+        self.substeps = int(value)
+
+    # --- dynamics ------------------------------------------------------------------------------
+    def _system(self):
+        p = self.params
+        omega = np.sqrt(self.omega2)
+        self.body.damping = 2 * p["damping_ratio"] * omega
+        loads = [FrameLoad("shell", n, lambda t, n=n: np.array([self.inputs[f"{n}.F{c}"] for c in AXES]),
+                           lambda t, n=n: np.array([self.inputs[f"{n}.M{c}"] for c in AXES])) for n in self.iface]
+        system = MultibodySystem([self.body], [], {}, loads, np.array([p["gx"], p["gy"], p["gz"]]))
+        return system, GeneralizedAlpha(system, rho_inf=min(max(p["rho_inf"], 0.0), 1.0))
+
+    def _reset(self):
+        p = self.params
+        A = rotation_matrix(np.array([p["rx0"], p["ry0"], p["rz0"]]))
+        m = len(self.omega2)
+        v = np.zeros(6 + m)
+        v[:3] = [p["vx0"], p["vy0"], p["vz0"]]
+        v[3:6] = A.T @ np.array([p["wx0"], p["wy0"], p["wz0"]])   # body-frame angular velocity
+        self.system, self.solver = self._system()
+        self.state = self.solver.start(0.0, [BodyState(np.array([p["x0"], p["y0"], p["z0"]]), A, np.zeros(m), v)])
+        self.t = 0.0
+        self._outputs()
+
+    def _outputs(self):
+        b = self.state.bodies[0]
+        vdot = self.state.vdot
+        m = len(self.omega2)
+        for n in self.iface:
+            p, Af, G = self.body.frame_kinematics(n, b.R, b.A, b.q)
+            vel = G @ b.v
+            f = self.body.frames[n]
+            x = f.position + f.modal[:3] @ b.q
+            Om, qd = b.v[3:6], b.v[6:]
+            acc = vdot[:3] + b.A @ (np.cross(vdot[3:6], x) + np.cross(Om, np.cross(Om, x))
+                                    + 2 * np.cross(Om, f.modal[:3] @ qd) + f.modal[:3] @ vdot[6:])
+            alpha = b.A @ (vdot[3:6] + np.cross(Om, f.modal[3:] @ qd) + f.modal[3:] @ vdot[6:])
+            quat = quaternion(Af)
+            for i, c in enumerate(AXES):
+                self.out[f"{n}.{c}"] = float(p[i])
+                self.out[f"{n}.v{c}"] = float(vel[i])
+                self.out[f"{n}.w{c}"] = float(vel[3 + i])
+                self.out[f"{n}.a{c}"] = float(acc[i])
+                self.out[f"{n}.alpha{c}"] = float(alpha[i])
+            for i, c in enumerate("wxyz"):
+                self.out[f"{n}.q{c}"] = float(quat[i])
+        self.out["strain_energy"] = self.body.strain_energy(b.q)
+        if self.modal_outputs:
+            for k in range(m):
+                self.out[f"q{k + 1}"] = float(b.q[k])
+
+    # --- FMI calls -----------------------------------------------------------------------------
+    def exit_initialization_mode(self):
+        self._reset()
+        self.initialized = True
+
+    def do_step(self, current_time, step_size):
+        problem = self.pending_error
+        if not problem and not (np.isfinite(step_size) and step_size > 0):
+            problem = f"step size must be > 0, got {step_size}"
+        if not problem and abs(current_time - self.t) > 1e-9 * max(1.0, abs(self.t)):
+            problem = f"currentCommunicationPoint {current_time!r} is not the FMU's time {self.t!r}"
+        bad = [n for n, v in self.inputs.items() if not np.isfinite(v)]
+        if not problem and bad:
+            problem = f"input '{bad[0]}' is {self.inputs[bad[0]]}"
+        if problem:
+            self.pending_error = ""
+            self.log(f"doStep refused: {problem}", Fmi2Status.discard)
+            return False
+        h = step_size / self.substeps
+        s = self.state
+        try:
+            with np.errstate(all="ignore"):  # a diverging step ends in a SolveError, not in warnings
+                for _ in range(self.substeps):
+                    s, _ = self.solver.step(s, h)
+                if not all(np.all(np.isfinite(b.v)) for b in s.bodies):
+                    raise FloatingPointError("non-finite velocities")
+        except (ShellbodyError, np.linalg.LinAlgError, FloatingPointError) as exc:
+            self.log(f"doStep from t = {self.t} with h = {step_size} failed: {exc}", Fmi2Status.discard)
+            return False
+        self.state, self.t = s, self.t + step_size
+        self._outputs()
+        return True
+
+    # --- FMU state: the whole internal state, not only the registered variables ----------------
+    def _get_fmu_state(self):
+        return {"key": self.key, "t": self.t, "state": self.state.copy(), "inputs": dict(self.inputs),
+                "params": dict(self.params), "substeps": self.substeps, "initialized": self.initialized,
+                "out": dict(self.out)}
+
+    def _set_fmu_state(self, state):
+        if not isinstance(state, dict) or state.get("key") != self.key:
+            self.pending_error = "setFMUstate: the state belongs to another FMU; it is ignored"
+            self.log(self.pending_error, Fmi2Status.error)
+            return
+        self.params = dict(state["params"])
+        self.system, self.solver = self._system()
+        self.t, self.state = state["t"], state["state"].copy()
+        self.inputs, self.substeps = dict(state["inputs"]), state["substeps"]
+        self.initialized, self.out = state["initialized"], dict(state["out"])
+
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+
+    @staticmethod
+    def _fmu_state_from_bytes(data):
+        return pickle.loads(data)

@@ -1,0 +1,187 @@
+"""The shell FMU: standard conformance, agreement with the in-process solver, state, bad calls."""
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi1 import FMICallException
+from fmpy.validation import validate_fmu
+
+from shellbody.dynamics.flexible_body import BodyFrame, FloatingBody
+from shellbody.dynamics.generalized_alpha import GeneralizedAlpha
+from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
+from shellbody.fmu.builder import build_fmu, reduce_scene_body
+from shellbody.scene.loader import load_scene, shipped_scene
+
+BODIES = [("double_pendulum", "shell"), ("single_pendulum", "beam"), ("manipulator", "arm")]
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("fmus")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("SHELLBODY_CACHE", str(folder / "cache"))
+    built = {scene: build_fmu(shipped_scene(scene), body, folder / f"{scene}_{body}.fmu") for scene, body in BODIES}
+    yield built
+    mp.undo()
+
+
+class Slave:
+    """An FMU instance through fmpy's FMU2Slave, initialised at t = 0."""
+
+    def __init__(self, path, name="a"):
+        self.md = read_model_description(path)
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.reals = [v.valueReference for v in self.md.modelVariables if v.type == "Real"]
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(path),
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate()
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+        self.t = 0.0
+
+    def set(self, **values):
+        self.fmu.setReal([self.vr[k.replace("__", ".")] for k in values], list(values.values()))
+
+    def step(self, h):
+        self.fmu.doStep(currentCommunicationPoint=self.t, communicationStepSize=h)
+        self.t += h
+
+    def outputs(self):
+        return self.fmu.getReal(self.reals)
+
+    def status_of(self, call):
+        try:
+            call()
+            return "ok"
+        except FMICallException as exc:
+            return {1: "warning", 2: "discard", 3: "error", 4: "fatal"}[exc.status]
+
+
+@pytest.mark.parametrize("scene,body", BODIES)
+def test_every_shipped_flexible_body_gives_a_valid_fmu(fmus, scene, body):
+    assert validate_fmu(str(fmus[scene])) == []
+    md = read_model_description(fmus[scene])
+    cs = md.coSimulation
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate and cs.canHandleVariableCommunicationStepSize
+    for v in md.modelVariables:
+        assert v.description
+        assert v.type != "Real" or v.unit, v.name
+    names = {v.name for v in md.modelVariables}
+    for iface in load_scene(shipped_scene(scene)).bodies[body].interfaces:
+        assert {f"{iface}.Fx", f"{iface}.Mz", f"{iface}.x", f"{iface}.qw", f"{iface}.vx", f"{iface}.wz",
+                f"{iface}.ax", f"{iface}.alphaz"} <= names
+
+
+def monolithic_free_body(scene, body, t_grid, torque, substeps, h):
+    """The same reduced body integrated in-process with the inputs held over each step."""
+    red = reduce_scene_body(load_scene(shipped_scene(scene)), body)
+    fb = FloatingBody(body, red.invariants, red.omega2, np.zeros(red.n_modes),
+                      {k: BodyFrame(f.position, f.modal) for k, f in red.interfaces.items()})
+    held = lambda t: torque[int(np.clip(np.searchsorted(t_grid, t - 1e-12) - 1, 0, len(torque) - 1))]
+    loads = [FrameLoad(body, "hinge", lambda t: np.array([0.0, held(t), 0.0]),
+                       lambda t: np.array([0.0, 0.0, held(t) * 2.0]))]
+    system = MultibodySystem([fb], [], {}, loads)
+    solver = GeneralizedAlpha(system, rho_inf=0.9)
+    s = solver.start(0.0, [BodyState(red.origin.copy(), np.eye(3), np.zeros(red.n_modes), np.zeros(6 + red.n_modes))])
+    out = [(fb.frame_kinematics("tip", s.bodies[0].R, s.bodies[0].A, s.bodies[0].q)[0], 0.0)]
+    for _ in range(len(t_grid) - 1):
+        for _ in range(substeps):
+            s, _ = solver.step(s, h / substeps)
+        b = s.bodies[0]
+        out.append((fb.frame_kinematics("tip", b.R, b.A, b.q)[0], fb.strain_energy(b.q)))
+    return out
+
+
+def test_simulate_fmu_reproduces_the_in_process_solver(fmus):
+    h, n = 1e-3, 200
+    t = np.arange(n + 1) * h
+    torque = -200.0 * np.sin(8 * np.pi * t)       # a recorded signal, held over each step
+    signal = np.array(list(zip(t, 0.5 * torque, torque)), dtype=[("time", float), ("hinge.Fy", float),
+                                                                 ("hinge.Mz", float)])
+    result = simulate_fmu(str(fmus["double_pendulum"]), start_time=0.0, stop_time=n * h, output_interval=h,
+                          input=signal, output=["tip.x", "tip.y", "tip.z", "strain_energy"])
+    reference = monolithic_free_body("double_pendulum", "shell", t, 0.5 * torque, 10, h)
+    assert len(result) == n + 1
+    pos = np.column_stack([result["tip.x"], result["tip.y"], result["tip.z"]])
+    ref_pos = np.array([p for p, _ in reference])
+    ref_u = np.array([u for _, u in reference])
+    assert np.abs(pos - ref_pos).max() <= 1e-6 * np.abs(ref_pos).max()
+    assert np.abs(result["strain_energy"] - ref_u).max() <= 1e-6 * ref_u.max()
+    assert ref_u.max() > 0
+
+
+def test_state_round_trips_bitwise_and_into_a_fresh_instance(fmus):
+    a = Slave(fmus["double_pendulum"], "a")
+    a.set(hinge__Mz=-200.0, tip__Fx=30.0)
+    for _ in range(5):
+        a.step(1e-3)
+    state = a.fmu.getFMUstate()
+    a.step(1e-3)
+    first = a.outputs()
+    a.fmu.setFMUstate(state)
+    a.t -= 1e-3
+    a.step(1e-3)
+    assert a.outputs() == first                   # bitwise
+    blob = a.fmu.serializeFMUstate(state)
+    b = Slave(fmus["double_pendulum"], "b")
+    b.fmu.setFMUstate(b.fmu.deSerializeFMUstate(blob))
+    b.t = a.t - 1e-3
+    b.step(1e-3)
+    assert b.outputs() == first
+    a.fmu.freeFMUstate(state)
+    for s in (a, b):
+        s.fmu.terminate()
+        s.fmu.freeInstance()
+
+
+def test_bad_calls_return_discard_and_never_crash(fmus):
+    s = Slave(fmus["double_pendulum"])
+    s.step(1e-3)
+    assert s.status_of(lambda: s.fmu.doStep(s.t, 0.0)) == "discard"
+    assert s.status_of(lambda: s.fmu.doStep(s.t, -1e-3)) == "discard"
+    assert s.status_of(lambda: s.fmu.doStep(s.t + 0.5, 1e-3)) == "discard"      # not the FMU's time
+    s.set(hinge__Fx=float("nan"))
+    assert s.status_of(lambda: s.fmu.doStep(s.t, 1e-3)) == "discard"
+    s.set(hinge__Fx=float("inf"))
+    assert s.status_of(lambda: s.fmu.doStep(s.t, 1e-3)) == "discard"
+    s.set(hinge__Fx=0.0)
+    # a parameter after initialisation is refused; the next doStep says so
+    s.set(damping_ratio=0.5)
+    assert s.status_of(lambda: s.fmu.doStep(s.t, 1e-3)) == "discard"
+    assert s.fmu.getReal([s.vr["damping_ratio"]]) == [0.0]
+    # a state of another FMU is refused
+    other = Slave(fmus["manipulator"], "other")
+    foreign = other.fmu.serializeFMUstate(other.fmu.getFMUstate())
+    before = s.outputs()
+    s.fmu.setFMUstate(s.fmu.deSerializeFMUstate(foreign))
+    assert s.outputs() == before
+    assert s.status_of(lambda: s.fmu.doStep(s.t, 1e-3)) == "discard"
+    # a step whose Newton iteration diverges
+    before = s.outputs()
+    s.fmu.setInteger([s.vr["substeps"]], [1])
+    s.set(hinge__Mz=1e9, tip__Fx=1e9)
+    assert s.status_of(lambda: s.fmu.doStep(s.t, 1.0)) == "discard"
+    assert s.outputs() == before
+    # after all that the FMU still steps normally
+    s.fmu.setInteger([s.vr["substeps"]], [10])
+    s.set(hinge__Mz=0.0, tip__Fx=0.0)
+    assert s.status_of(lambda: s.step(1e-3)) == "ok"
+
+
+def test_two_different_shell_fmus_in_one_process_are_independent(fmus):
+    alone = Slave(fmus["double_pendulum"], "alone")
+    alone.set(hinge__Mz=-100.0)
+    for _ in range(3):
+        alone.step(1e-3)
+    expected = alone.outputs()
+    p, q, r = (Slave(fmus["double_pendulum"], "p"), Slave(fmus["manipulator"], "q"),
+               Slave(fmus["double_pendulum"], "r"))
+    p.set(hinge__Mz=-100.0)
+    q.set(shaft__Mz=500.0)
+    r.set(hinge__Mz=50.0)
+    for _ in range(3):
+        for s in (p, q, r):
+            s.step(1e-3)
+    assert p.outputs() == expected
+    assert r.outputs() != expected and q.outputs() != expected
