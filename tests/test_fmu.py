@@ -31,7 +31,7 @@ class Slave:
     def __init__(self, path, name="a"):
         self.md = read_model_description(path)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.reals = [v.valueReference for v in self.md.modelVariables if v.type == "Real"]
+        self.reals = [v.valueReference for v in self.md.modelVariables if v.causality == "output"]
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(path),
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
         self.fmu.instantiate()
