@@ -23,7 +23,7 @@ def main() -> None:
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    from shellbody.dynamics.flexible_body import BodyFrame, FloatingBody
+    from shellbody.dynamics.flexible_body import FloatingBody
     from shellbody.dynamics.generalized_alpha import GeneralizedAlpha
     from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
     from shellbody.fmu.builder import build_fmu, reduce_scene_body
@@ -56,8 +56,7 @@ def main() -> None:
         fmu.freeInstance()
 
         red = reduce_scene_body(load_scene(shipped_scene("double_pendulum")), "shell")
-        body = FloatingBody("shell", red.invariants, red.omega2, np.zeros(red.n_modes),
-                            {k: BodyFrame(f.position, f.modal) for k, f in red.interfaces.items()})
+        body = FloatingBody.from_reduced("shell", red)
         torque = {"Mz": 0.0}
         system = MultibodySystem([body], [], {}, [FrameLoad("shell", "hinge", lambda t: np.zeros(3),
                                                             lambda t: np.array([0.0, 0.0, torque["Mz"]]))])

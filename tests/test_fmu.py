@@ -6,7 +6,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
-from shellbody.dynamics.flexible_body import BodyFrame, FloatingBody
+from shellbody.dynamics.flexible_body import FloatingBody
 from shellbody.dynamics.generalized_alpha import GeneralizedAlpha
 from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
 from shellbody.fmu.builder import build_fmu, reduce_scene_body
@@ -76,8 +76,7 @@ def test_every_shipped_flexible_body_gives_a_valid_fmu(fmus, scene, body):
 def monolithic_free_body(scene, body, t_grid, torque, substeps, h):
     """The same reduced body integrated in-process with the inputs held over each step."""
     red = reduce_scene_body(load_scene(shipped_scene(scene)), body)
-    fb = FloatingBody(body, red.invariants, red.omega2, np.zeros(red.n_modes),
-                      {k: BodyFrame(f.position, f.modal) for k, f in red.interfaces.items()})
+    fb = FloatingBody.from_reduced(body, red)
     held = lambda t: torque[int(np.clip(np.searchsorted(t_grid, t - 1e-12) - 1, 0, len(torque) - 1))]
     loads = [FrameLoad(body, "hinge", lambda t: np.array([0.0, held(t), 0.0]),
                        lambda t: np.array([0.0, 0.0, held(t) * 2.0]))]

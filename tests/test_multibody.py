@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from shellbody.dynamics.flexible_body import BodyFrame, FloatingBody
+from shellbody.dynamics.flexible_body import FloatingBody
 from shellbody.dynamics.generalized_alpha import GeneralizedAlpha
 from shellbody.dynamics.joints import Joint
 from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
@@ -30,8 +30,7 @@ def double_pendulum(n_modes: int, drive: bool = True, gravity=(0.0, 0.0, 0.0), n
     reduced = reduce_shell(mesh, Section(STEEL, T1), "ecss-mitc3", n_modes,
                            interfaces=[Interface("hinge", mesh.node_sets["u0"], hinge_p, "rigid"),
                                        Interface("tip", mesh.node_sets["u1"], tip_p, "rigid")])
-    shell = FloatingBody("shell", reduced.invariants, reduced.omega2, np.zeros(n_modes),
-                         {k: BodyFrame(f.position, f.modal) for k, f in reduced.interfaces.items()})
+    shell = FloatingBody.from_reduced("shell", reduced)
     m2 = STEEL.rho * W2 * L2 * T2
     J2 = m2 / 12 * np.diag([W2**2 + T2**2, L2**2 + W2**2, L2**2 + T2**2])
     plate_com = np.array([-L2 / 2, R, W1 / 2])

@@ -10,7 +10,7 @@ from ..reduction.interfaces import Interface
 from ..reduction.reduced_body import ReducedBody, reduce_shell
 from ..scene.expressions import Expression
 from ..scene.model import Scene
-from .flexible_body import BodyFrame, FloatingBody
+from .flexible_body import FloatingBody
 from .joints import Joint
 from .system import BodyState, FrameLoad, MultibodySystem
 
@@ -55,8 +55,7 @@ def build_system(scene: Scene, modes: int | None = None, basis: str | None = Non
         ratios = np.resize(np.asarray(b.damping or [0.0]), red.n_modes)
         a, c = b.rayleigh
         damping = 2 * ratios * np.sqrt(red.omega2) + a + c * red.omega2
-        bodies.append(FloatingBody(b.name, red.invariants, red.omega2, damping,
-                                   {k: BodyFrame(f.position, f.modal) for k, f in red.interfaces.items()}))
+        bodies.append(FloatingBody.from_reduced(b.name, red, damping))
         states.append(BodyState(red.origin.copy(), np.eye(3), np.zeros(red.n_modes), np.zeros(6 + red.n_modes)))
         reduced[b.name] = red
     reduction_seconds = time.perf_counter() - start

@@ -56,6 +56,13 @@ class FloatingBody:
         return 6 + self.n_modes
 
     @staticmethod
+    def from_reduced(name: str, reduced, damping: np.ndarray | None = None) -> "FloatingBody":
+        """The floating body of a :class:`~shellbody.reduction.reduced_body.ReducedBody`, frames = interfaces."""
+        return FloatingBody(name, reduced.invariants, reduced.omega2,
+                            np.zeros(reduced.n_modes) if damping is None else np.asarray(damping, float),
+                            {k: BodyFrame(f.position, f.modal) for k, f in reduced.interfaces.items()})
+
+    @staticmethod
     def rigid(name: str, mass: float, inertia: np.ndarray, frames: dict[str, np.ndarray]) -> "FloatingBody":
         """A rigid body with its frame origin at the centre of mass; ``inertia`` about it, body axes."""
         z3, e = np.zeros((0, 3, 3)), np.zeros((3, 0))
