@@ -13,7 +13,8 @@ a unit quaternion ``<iface>.qw/qx/qy/qz``, ``<iface>.vx/vy/vz`` (m/s),
 ``<iface>.alphax/alphay/alphaz`` (rad/s2) at the end of the step, and
 ``strain_energy`` (J); optionally the modal coordinates ``q1..qM``.
 Parameters: the initial pose and velocity of the floating frame, gravity,
-the modal damping ratio, ``substeps`` and ``rho_inf``.
+the modal damping ratio, ``substeps``, ``rho_inf`` and ``tolerance`` (0: fixed
+substeps; > 0: adaptive steps of at most step/substeps to that local error).
 
 Bad calls never raise into the host: NaN or Inf inputs, h <= 0, a
 communication point that is not the FMU's time, and a step whose Newton
@@ -37,7 +38,7 @@ from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, In
 from pythonfmu.enums import Fmi2Status
 
 from shellbody.dynamics.flexible_body import BodyFrame, FloatingBody, rotation_matrix
-from shellbody.dynamics.generalized_alpha import GeneralizedAlpha
+from shellbody.dynamics.generalized_alpha import GeneralizedAlpha, adaptive_step
 from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
 from shellbody.errors import ShellbodyError
 from shellbody.reduction.invariants import InertiaInvariants
@@ -81,7 +82,7 @@ class ShellBodySlave(Fmi2Slave):
         self.params = {"x0": float(self.origin[0]), "y0": float(self.origin[1]), "z0": float(self.origin[2]),
                        "rx0": 0.0, "ry0": 0.0, "rz0": 0.0, "vx0": 0.0, "vy0": 0.0, "vz0": 0.0,
                        "wx0": 0.0, "wy0": 0.0, "wz0": 0.0, "gx": 0.0, "gy": 0.0, "gz": 0.0,
-                       "damping_ratio": 0.0, "rho_inf": 0.9}
+                       "damping_ratio": 0.0, "rho_inf": 0.9, "tolerance": 0.0}
         self.substeps = 10
         self.initialized = False
         self.pending_error = ""
@@ -107,7 +108,8 @@ class ShellBodySlave(Fmi2Slave):
                         "wz0": "initial angular velocity z, global (rad/s)", "gx": "gravity x (m/s2)",
                         "gy": "gravity y (m/s2)", "gz": "gravity z (m/s2)",
                         "damping_ratio": "modal damping ratio of every mode (1)",
-                        "rho_inf": "generalized-alpha spectral radius at infinity (1)"}
+                        "rho_inf": "generalized-alpha spectral radius at infinity (1)",
+                        "tolerance": "local error tolerance per integration step; 0 = fixed substeps (1)"}
         for name, text in descriptions.items():
             self.register_variable(Real(
                 name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable, start=self.params[name],
@@ -227,11 +229,20 @@ class ShellBodySlave(Fmi2Slave):
             self.log(f"doStep refused: {problem}", Fmi2Status.discard)
             return False
         h = step_size / self.substeps
-        s = self.state
+        # Restart from accelerations consistent with the new inputs: an input that jumps at the
+        # communication point would otherwise cost the step its second order.
+        s = self.solver.start(self.t, self.state.bodies)
+        end = self.t + step_size
         try:
             with np.errstate(all="ignore"):  # a diverging step ends in a SolveError, not in warnings
-                for _ in range(self.substeps):
-                    s, _ = self.solver.step(s, h)
+                if self.params["tolerance"] > 0:   # adaptive, with steps of at most step_size / substeps
+                    h_next = h
+                    while end - s.t > 1e-12 * max(1.0, abs(end)):
+                        s, _, _, h_next = adaptive_step(self.solver, s, min(h_next, end - s.t),
+                                                        self.params["tolerance"], 1e-12 * max(1.0, step_size), h)
+                else:
+                    for _ in range(self.substeps):
+                        s, _ = self.solver.step(s, h)
                 if not all(np.all(np.isfinite(b.v)) for b in s.bodies):
                     raise FloatingPointError("non-finite velocities")
         except (ShellbodyError, np.linalg.LinAlgError, FloatingPointError) as exc:

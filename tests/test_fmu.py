@@ -28,7 +28,7 @@ def fmus(tmp_path_factory):
 class Slave:
     """An FMU instance through fmpy's FMU2Slave, initialised at t = 0."""
 
-    def __init__(self, path, name="a"):
+    def __init__(self, path, name="a", parameters=None):
         self.md = read_model_description(path)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.reals = [v.valueReference for v in self.md.modelVariables if v.causality == "output"]
@@ -36,6 +36,11 @@ class Slave:
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
         self.fmu.instantiate()
         self.fmu.setupExperiment(startTime=0.0)
+        for key, value in (parameters or {}).items():
+            if isinstance(value, int):
+                self.fmu.setInteger([self.vr[key]], [value])
+            else:
+                self.fmu.setReal([self.vr[key]], [value])
         self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
         self.t = 0.0
@@ -73,18 +78,20 @@ def test_every_shipped_flexible_body_gives_a_valid_fmu(fmus, scene, body):
                 f"{iface}.ax", f"{iface}.alphaz"} <= names
 
 
-def monolithic_free_body(scene, body, t_grid, torque, substeps, h):
-    """The same reduced body integrated in-process with the inputs held over each step."""
+def monolithic_free_body(scene, body, force, substeps, h):
+    """The same reduced body integrated in-process, the inputs held over each step and the
+    integrator restarted at each communication point, as the FMU does."""
     red = reduce_scene_body(load_scene(shipped_scene(scene)), body)
     fb = FloatingBody.from_reduced(body, red)
-    held = lambda t: torque[int(np.clip(np.searchsorted(t_grid, t - 1e-12) - 1, 0, len(torque) - 1))]
-    loads = [FrameLoad(body, "hinge", lambda t: np.array([0.0, held(t), 0.0]),
-                       lambda t: np.array([0.0, 0.0, held(t) * 2.0]))]
-    system = MultibodySystem([fb], [], {}, loads)
-    solver = GeneralizedAlpha(system, rho_inf=0.9)
+    current = {"F": 0.0}
+    loads = [FrameLoad(body, "hinge", lambda t: np.array([0.0, current["F"], 0.0]),
+                       lambda t: np.array([0.0, 0.0, current["F"] * 2.0]))]
+    solver = GeneralizedAlpha(MultibodySystem([fb], [], {}, loads), rho_inf=0.9)
     s = solver.start(0.0, [BodyState(red.origin.copy(), np.eye(3), np.zeros(red.n_modes), np.zeros(6 + red.n_modes))])
     out = [(fb.frame_kinematics("tip", s.bodies[0].R, s.bodies[0].A, s.bodies[0].q)[0], 0.0)]
-    for _ in range(len(t_grid) - 1):
+    for k in range(len(force) - 1):
+        current["F"] = force[k]
+        s = solver.start(s.t, s.bodies)
         for _ in range(substeps):
             s, _ = solver.step(s, h / substeps)
         b = s.bodies[0]
@@ -100,7 +107,7 @@ def test_simulate_fmu_reproduces_the_in_process_solver(fmus):
                                                                  ("hinge.Mz", float)])
     result = simulate_fmu(str(fmus["double_pendulum"]), start_time=0.0, stop_time=n * h, output_interval=h,
                           input=signal, output=["tip.x", "tip.y", "tip.z", "strain_energy"])
-    reference = monolithic_free_body("double_pendulum", "shell", t, 0.5 * torque, 10, h)
+    reference = monolithic_free_body("double_pendulum", "shell", 0.5 * torque, 10, h)
     assert len(result) == n + 1
     pos = np.column_stack([result["tip.x"], result["tip.y"], result["tip.z"]])
     ref_pos = np.array([p for p, _ in reference])
@@ -166,6 +173,17 @@ def test_bad_calls_return_discard_and_never_crash(fmus):
     s.fmu.setInteger([s.vr["substeps"]], [10])
     s.set(hinge__Mz=0.0, tip__Fx=0.0)
     assert s.status_of(lambda: s.step(1e-3)) == "ok"
+
+
+def test_adaptive_steps_inside_do_step_agree_with_fine_fixed_steps(fmus):
+    runs = {}
+    for label, params in (("fine", {"substeps": 200}), ("adaptive", {"tolerance": 1e-9})):
+        s = Slave(fmus["double_pendulum"], label, params)
+        s.set(hinge__Mz=-200.0)
+        for _ in range(10):
+            s.step(2e-3)
+        runs[label] = np.array(s.fmu.getReal([s.vr["tip.x"], s.vr["tip.y"]]))
+    assert np.abs(runs["adaptive"] - runs["fine"]).max() < 1e-6
 
 
 def test_two_different_shell_fmus_in_one_process_are_independent(fmus):
