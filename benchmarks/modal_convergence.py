@@ -52,7 +52,7 @@ def main() -> None:
     fig, axes = plt.subplots(1, 2, figsize=(12, 4), sharey=True)
     reach = {}
     for ax, basis in zip(axes, ("free", "craig-bampton")):
-        ax.plot(t, u_ref, "k", lw=2, label=f"40 Craig-Bampton modes (reference)")
+        ax.plot(t, u_ref, "k", lw=2, label="40 Craig-Bampton modes (reference)")
         for m in (2, 5, 10, 40):
             if basis == "craig-bampton" and m == 40:
                 continue

@@ -80,7 +80,6 @@ def cmd_modes(args) -> int:
 def cmd_run(args) -> int:
     import time
 
-    import numpy as np
     from tqdm import tqdm
 
     from .analysis.stress import recover_stress
