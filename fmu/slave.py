@@ -7,7 +7,9 @@ forces and torques held constant (generalized-alpha, ``substeps`` steps per
 communication step), and reports every interface frame's kinematics.
 
 Variables (global frame, SI): inputs ``<iface>.Fx/Fy/Fz`` (N) and
-``<iface>.Mx/My/Mz`` (N m); outputs ``<iface>.x/y/z`` (m), the orientation as
+``<iface>.Mx/My/Mz`` (N m), and their rates ``<iface>.dFx ... dMz`` (N/s,
+N m/s; default 0), so that a load may vary linearly over a step,
+F(t) = F + dF (t - t_step); outputs ``<iface>.x/y/z`` (m), the orientation as
 a unit quaternion ``<iface>.qw/qx/qy/qz``, ``<iface>.vx/vy/vz`` (m/s),
 ``<iface>.wx/wy/wz`` (rad/s), ``<iface>.ax/ay/az`` (m/s2) and
 ``<iface>.alphax/alphay/alphaz`` (rad/s2) at the end of the step, and
@@ -78,7 +80,8 @@ class ShellBodySlave(Fmi2Slave):
         self.body = FloatingBody("shell", inv, self.omega2, np.zeros(len(self.omega2)), frames)
         self.origin = data["origin"]
         self.modal_outputs = bool(data["modal_outputs"])
-        self.inputs = {f"{n}.{c}": 0.0 for n in self.iface for c in ("Fx", "Fy", "Fz", "Mx", "My", "Mz")}
+        self.inputs = {f"{n}.{c}": 0.0 for n in self.iface
+                       for c in ("Fx", "Fy", "Fz", "Mx", "My", "Mz", "dFx", "dFy", "dFz", "dMx", "dMy", "dMz")}
         self.params = {"x0": float(self.origin[0]), "y0": float(self.origin[1]), "z0": float(self.origin[2]),
                        "rx0": 0.0, "ry0": 0.0, "rz0": 0.0, "vx0": 0.0, "vy0": 0.0, "vz0": 0.0,
                        "wx0": 0.0, "wy0": 0.0, "wz0": 0.0, "gx": 0.0, "gy": 0.0, "gz": 0.0,
@@ -93,10 +96,14 @@ class ShellBodySlave(Fmi2Slave):
     # --- variables -----------------------------------------------------------------------------
     def _register(self):
         for name in self.inputs:
-            unit = "N" if name.split(".")[-1].startswith("F") else "N.m"
+            local = name.split(".")[-1]
+            slope = local.startswith("d")
+            force = local.lstrip("d").startswith("F")
+            unit = ("N" if force else "N.m") + ("/s" if slope else "")
+            what = ("rate of change over the step of the " if slope else "") + ("joint force" if force else "joint torque")
             self.register_variable(Real(
                 name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous, start=0.0,
-                description=f"joint {'force' if unit == 'N' else 'torque'} on the body, global frame ({unit})",
+                description=f"{what} on the body, global frame ({unit})",
                 getter=lambda n=name: self.inputs[n], setter=lambda v, n=name: self._set_input(n, v)),
                 nested=False)
         descriptions = {"x0": "initial frame origin x (m)", "y0": "initial frame origin y (m)",
@@ -166,10 +173,15 @@ class ShellBodySlave(Fmi2Slave):
         p = self.params
         omega = np.sqrt(self.omega2)
         self.body.damping = 2 * p["damping_ratio"] * omega
-        loads = [FrameLoad("shell", n, lambda t, n=n: np.array([self.inputs[f"{n}.F{c}"] for c in AXES]),
-                           lambda t, n=n: np.array([self.inputs[f"{n}.M{c}"] for c in AXES])) for n in self.iface]
+        # inputs hold over a step as F + dF (t - t_step): a constant force, or one linear in time
+        loads = [FrameLoad("shell", n, lambda t, n=n: self._load(n, "F", t), lambda t, n=n: self._load(n, "M", t))
+                 for n in self.iface]
         system = MultibodySystem([self.body], [], {}, loads, np.array([p["gx"], p["gy"], p["gz"]]))
         return system, GeneralizedAlpha(system, rho_inf=min(max(p["rho_inf"], 0.0), 1.0))
+
+    def _load(self, iface, kind, t):
+        dt = t - self.t
+        return np.array([self.inputs[f"{iface}.{kind}{c}"] + dt * self.inputs[f"{iface}.d{kind}{c}"] for c in AXES])
 
     def _reset(self):
         p = self.params

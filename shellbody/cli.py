@@ -6,10 +6,10 @@ import json
 import sys
 from pathlib import Path
 
-from .errors import ShellbodyError
+from .errors import SceneError, ShellbodyError
 
 DEFAULT_SCENE = "scordelis_lo"
-COMMANDS = ("static", "modes", "run", "build-fmu")
+COMMANDS = ("static", "modes", "run", "build-fmu", "cosim")
 
 
 def _scene_path(arg: str | None, default: str = DEFAULT_SCENE) -> Path:
@@ -149,6 +149,70 @@ def cmd_build_fmu(args) -> int:
     return 0
 
 
+def cmd_cosim(args) -> int:
+    import time
+
+    from tqdm import tqdm
+
+    from .fmu.orchestrator import ConstraintCoupling, CouplingError, advance
+    from .output.timeseries import TimeSeriesWriter, plot_timeseries
+    from .scene.loader import load_scene
+
+    scene = load_scene(_scene_path(args.scene, "double_pendulum"))
+    out = _out_dir(args, scene)
+    end = args.end if args.end is not None else (scene.simulation.end if scene.simulation else None)
+    H = args.macro_step if args.macro_step is not None else (scene.simulation.step if scene.simulation else None)
+    if end is None or H is None or not (0 < H <= end):
+        raise SceneError(f"{scene.path}: cosim needs 0 < macro step <= end (got {H}, {end}); "
+                         "give [simulation] or --end and --macro-step")
+    start = time.perf_counter()
+    co = ConstraintCoupling(scene, substeps=args.substeps)
+    probes = [p for p in scene.probes if p.kind in ("joint_angle", "frame_position", "strain_energy")]
+    columns = ["t"] + [p.name for p in probes] + ["constraint_residual", "velocity_residual", "iterations",
+                                                  "fmu_calls"]
+
+    def row(step):
+        values = {"t": co.t, "constraint_residual": step.position_residual if step else 0.0,
+                  "velocity_residual": step.residual if step else 0.0,
+                  "iterations": float(step.iterations if step else 0), "fmu_calls": float(co.fmu_calls())}
+        for p in probes:
+            values[p.name] = co.probe(p)
+        return values
+
+    drift, macro = 0.0, 0
+    final = {}
+    with TimeSeriesWriter(out / "cosim_timeseries.csv", columns) as csv_out, \
+            tqdm(total=end, desc=f"{scene.name} (cosim)", disable=args.json or None,
+                 bar_format="{l_bar}{bar}| t = {n:.4g} of {total:.4g} s [{elapsed}<{remaining}]") as bar:
+        csv_out.write(row(None))
+        try:
+            while co.t < end - 1e-12 * end:
+                for step in advance(co, min(H, end - co.t)):
+                    macro += 1
+                    drift = max(drift, step.position_residual)
+                    values = row(step)
+                    csv_out.write(values)
+                    final = {p.name: values[p.name] for p in probes}
+                bar.update(co.t - bar.n)
+        except CouplingError as exc:
+            raise SceneError(f"co-simulation stopped: {exc}; results up to t = {co.t:.6g} are in "
+                             f"{out / 'cosim_timeseries.csv'}") from None
+    seconds = time.perf_counter() - start
+    plot_timeseries(out / "cosim_timeseries.csv", [p.name for p in probes] + ["constraint_residual"],
+                    out / "cosim_timeseries.png", f"{scene.name} (co-simulation)")
+    summary = {"probes_final": final, "constraint_drift": drift, "energy_drift": None, "macro_steps": macro,
+               "fmu_calls": co.fmu_calls(), "seconds": seconds}
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    print(f"{scene.name} -- co-simulation, {macro} macro steps, {co.fmu_calls()} FMU doSteps, {seconds:.2f} s")
+    for k, val in final.items():
+        print(f"  {k:<24s} {val: .6e}")
+    print(f"  constraint drift      {drift:.2e}")
+    print(f"  wrote {out / 'cosim_timeseries.csv'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="shellbody", description=__doc__)
     sub = parser.add_subparsers(dest="command")
@@ -184,6 +248,16 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--modal-outputs", action="store_true", help="also expose the modal coordinates")
     f.add_argument("--json", action="store_true", help="print a JSON summary only")
     f.set_defaults(func=cmd_build_fmu)
+    c = sub.add_parser("cosim", help="co-simulation of shell FMUs and rigid bodies through the joint constraints")
+    c.add_argument("scene", nargs="?", help="scene file or shipped scene name (default double_pendulum)")
+    c.add_argument("--end", type=float, help="end time (s)")
+    c.add_argument("--macro-step", type=float, help="macro (communication) step H (s)")
+    c.add_argument("--coupling", choices=["constraint"], default="constraint",
+                   help="coupling scheme (penalty coupling is not implemented yet)")
+    c.add_argument("--substeps", type=int, default=1, help="integration steps per macro step inside each FMU")
+    c.add_argument("--json", action="store_true", help="print a JSON summary only")
+    c.add_argument("--out", help="output folder (default shellbody_results/<scene>)")
+    c.set_defaults(func=cmd_cosim)
     return parser
 
 

@@ -1,0 +1,326 @@
+"""Constraint-coupled co-simulation: shell FMUs (through fmpy) and master-side rigid bodies,
+joined by the joint constraint equations of the scene.
+
+Each macro step H solves for Lagrange multipliers lambda, linear over the
+step with both end values unknown, such that the joints hold at the step's
+end at position and velocity level, g(t+H) = 0 and gdot(t+H) = 0 (the
+variant that FMI-NOTES.md measured stable and fourth order; holding lambda
+constant with gdot + (2/H) g = 0 was measured here 1.5e-3 rad off after
+0.2 s on the double pendulum).  The FMUs take the force rates as the inputs
+<iface>.dFx ... dMz.  For a trial lambda every FMU is rolled back to the start of the
+step (getFMUstate / setFMUstate), given the joint forces -C^T lambda on its
+interface frames as inputs and stepped; the master steps the rigid bodies
+with the same forces.  The interface Jacobian d r / d lambda comes from
+rollback with perturbed steps (finite differences) on the first step, and is
+then updated by Broyden's rank-one formula; it is rebuilt by finite
+differences when Newton's residual fails to drop by a factor 10 in an
+iteration (documented in docs/cosim.md).
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+
+from ..dynamics.build import _axes, _angle_function
+from ..dynamics.flexible_body import FloatingBody
+from ..dynamics.generalized_alpha import GeneralizedAlpha
+from ..dynamics.joints import FramePose, Joint
+from ..dynamics.system import BodyState, FrameLoad, MultibodySystem
+from ..errors import ShellbodyError, SolveError
+from ..scene.model import Scene
+from .builder import build_fmu
+
+AXES = "xyz"
+I6 = np.eye(6)
+
+
+def fmu_cache() -> Path:
+    return Path(os.environ.get("SHELLBODY_CACHE", Path.home() / ".cache" / "shellbody")) / "fmu"
+
+
+def quaternion_matrix(q) -> np.ndarray:
+    w, x, y, z = np.asarray(q) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+class FmuBody:
+    """One shell FMU driven step by step through fmpy's FMU2Slave."""
+
+    def __init__(self, name: str, path: Path, substeps: int, interfaces: list[str]):
+        self.name, self.interfaces = name, interfaces
+        md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.inputs = [self.vr[f"{i}.{c}"] for i in interfaces
+                       for c in ("Fx", "Fy", "Fz", "Mx", "My", "Mz", "dFx", "dFy", "dFz", "dMx", "dMy", "dMz")]
+        self.kin = [self.vr[f"{i}.{k}"] for i in interfaces for k in
+                    ("x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz")]
+        self.energy = self.vr["strain_energy"]
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate()
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.setInteger([self.vr["substeps"]], [substeps])
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+        self.calls = 0
+
+    def set_loads(self, loads: dict[str, np.ndarray]) -> None:
+        self.fmu.setReal(self.inputs, [float(v) for i in self.interfaces for v in loads[i]])
+
+    def step(self, t: float, H: float) -> None:
+        self.calls += 1
+        try:
+            self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
+        except FMICallException as exc:
+            kind = "discard" if exc.status == 2 else "error"
+            raise CouplingError(kind, f"FMU '{self.name}' returned fmi2{kind.capitalize()} at t = {t:.6g} "
+                                      f"(H = {H:g})") from None
+
+    def poses(self) -> dict[str, tuple[FramePose, np.ndarray]]:
+        vals = np.array(self.fmu.getReal(self.kin)).reshape(len(self.interfaces), 13)
+        return {i: (FramePose(v[:3], quaternion_matrix(v[3:7]), I6), v[7:13]) for i, v in zip(self.interfaces, vals)}
+
+    def strain_energy(self) -> float:
+        return float(self.fmu.getReal([self.energy])[0])
+
+
+class CouplingError(ShellbodyError):
+    def __init__(self, kind: str, message: str):
+        super().__init__(message)
+        self.kind = kind
+
+
+@dataclass
+class CosimStep:
+    t: float
+    residual: float
+    position_residual: float
+    iterations: int
+    jacobian_rebuilt: bool
+
+
+class ConstraintCoupling:
+    """The co-simulation of a multibody scene whose flexible bodies are FMUs."""
+
+    def __init__(self, scene: Scene, substeps: int = 1, tol: float = 1e-9, max_iter: int = 12):
+        self.scene = scene
+        self.master_substeps = substeps
+        self.t = 0.0
+        self.fmus = {name: FmuBody(name, self._fmu_path(name), substeps, list(b.interfaces))
+                     for name, b in scene.bodies.items()}
+        rigid = [FloatingBody.rigid(r.name, r.mass, r.inertia, {k: p - r.centre for k, p in r.frames.items()})
+                 for r in scene.rigid_bodies.values()]
+        self.forces: dict[tuple[str, str], np.ndarray] = {}   # (force, torque, their rates) per frame
+        loads = []
+        for r in rigid:
+            for frame in r.frames:
+                self.forces[(r.name, frame)] = np.zeros(12)
+                loads.append(FrameLoad(r.name, frame, lambda t, k=(r.name, frame): self._master_load(k, t)[:3],
+                                       lambda t, k=(r.name, frame): self._master_load(k, t)[3:]))
+        self.applied = self._applied_loads()
+        g = np.asarray(scene.simulation.gravity if scene.simulation else [0, 0, 0], float)
+        self.master = MultibodySystem(rigid, [], {}, loads, g) if rigid else None
+        self.rigid_solver = GeneralizedAlpha(self.master, rho_inf=0.9) if rigid else None
+        self.rigid_state = self.rigid_solver.start(0.0, [BodyState(r.centre.copy(), np.eye(3), np.zeros(0),
+                                                                   np.zeros(6)) for r in scene.rigid_bodies.values()]) \
+            if rigid else None
+        self.joints, self.ground = [], {}
+        poses = self.frame_poses()
+        for j in scene.joints:
+            frame_b = j.frame_b
+            if j.body_b is None:
+                frame_b = f"{j.name}@ground"
+                self.ground[frame_b] = FramePose(poses[(j.body_a, j.frame_a)][0].p.copy(), np.eye(3), I6)
+            self.joints.append(Joint(j.name, j.kind, j.body_a, j.frame_a, j.body_b, frame_b,
+                                     angle=_angle_function(j.angle) if j.angle is not None else None,
+                                     axes=_axes(j.axis)))
+        self.m = sum(j.size for j in self.joints)
+        self.lam = np.zeros(self.m)
+        self.jacobian = None
+        self.tol, self.max_iter = tol, max_iter
+
+    def _master_load(self, key, t):
+        f = self.forces[key]
+        return f[:6] + (t - self.t) * f[6:]
+
+    # --- set-up ------------------------------------------------------------------------------
+    def _fmu_path(self, body: str) -> Path:
+        h = hashlib.sha256(Path(__file__).with_name("slave.py").read_bytes())
+        h.update(self.scene.path.read_bytes())
+        h.update(body.encode())
+        path = fmu_cache() / f"{body}_{h.hexdigest()[:16]}.fmu"
+        if not path.exists():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            build_fmu(self.scene.path, body, path)
+        return path
+
+    def _applied_loads(self):
+        from ..dynamics.build import _time_function
+        out = []
+        for load in self.scene.frame_loads:
+            fns = [_time_function(v) for v in load.value]
+            out.append((load.body, load.frame, load.kind, fns))
+        return out
+
+    # --- kinematics and forces -----------------------------------------------------------------
+    def frame_poses(self) -> dict[tuple[str, str], tuple[FramePose, np.ndarray]]:
+        poses = {}
+        for name, f in self.fmus.items():
+            for iface, value in f.poses().items():
+                poses[(name, iface)] = value
+        if self.master is not None:
+            for i, body in enumerate(self.master.bodies):
+                s = self.rigid_state.bodies[i]
+                for frame in body.frames:
+                    p, A, G = body.frame_kinematics(frame, s.R, s.A, s.q)
+                    poses[(body.name, frame)] = (FramePose(p, A, I6), G @ s.v)
+        return poses
+
+    def _pose(self, poses, body, frame):
+        if body is None:
+            return self.ground[frame], np.zeros(6)
+        return poses[(body, frame)]
+
+    def constraint_values(self, poses, t):
+        """g, gdot and the frame-level rows of every joint."""
+        g, gd, rows = [], [], []
+        for j in self.joints:
+            (a, va), (b, vb) = self._pose(poses, j.body_a, j.frame_a), self._pose(poses, j.body_b, j.frame_b)
+            gj, ra, rb, gt = j.evaluate(a, b, t)
+            g.append(gj)
+            gd.append(ra @ va + rb @ vb + gt)
+            rows.append((j, ra, rb))
+        return np.concatenate(g), np.concatenate(gd), rows
+
+    def _loads_for(self, lam0, lam1, rows, t, H):
+        """Force and torque at the step start and their rates, per frame, for lambda linear from lam0 to lam1.
+
+        Applied loads (functions of t) are linearised over the step the same way.
+        """
+        loads = {(n, i): np.zeros(12) for n, f in self.fmus.items() for i in f.interfaces}
+        loads.update({k: np.zeros(12) for k in self.forces})
+        start = 0
+        for j, ra, rb in rows:
+            l0, l1 = lam0[start:start + j.size], lam1[start:start + j.size]
+            start += j.size
+            for body, frame, r in ((j.body_a, j.frame_a, ra), (j.body_b, j.frame_b, rb)):
+                if body is not None:
+                    loads[(body, frame)][:6] -= r.T @ l0
+                    loads[(body, frame)][6:] -= r.T @ (l1 - l0) / H
+        for body, frame, kind, fns in self.applied:
+            part = np.arange(3) if kind == "force" else np.arange(3, 6)
+            v0, v1 = np.array([f(t) for f in fns]), np.array([f(t + H) for f in fns])
+            loads[(body, frame)][part] += v0
+            loads[(body, frame)][part + 6] += (v1 - v0) / H
+        return loads
+
+    # --- one macro step --------------------------------------------------------------------------
+    def _trial(self, x, rows0, saved, H):
+        """Residual [g / H; gdot] at t+H for lambda linear over the step, x = (lambda_start, lambda_end)."""
+        for f, state in saved["fmu"].items():
+            self.fmus[f].fmu.setFMUstate(state)
+        loads = self._loads_for(x[:self.m], x[self.m:], rows0, self.t, H)
+        for name, f in self.fmus.items():
+            f.set_loads({i: loads[(name, i)] for i in f.interfaces})
+            f.step(self.t, H)
+        if self.master is not None:
+            for k in self.forces:
+                self.forces[k] = loads[k]
+            s = self.rigid_solver.start(self.t, saved["rigid"].bodies)
+            for _ in range(self.master_substeps):
+                s = self.rigid_solver.step(s, H / self.master_substeps)[0]
+            self.rigid_state = s
+        g, gd, _ = self.constraint_values(self.frame_poses(), self.t + H)
+        return np.concatenate([g / H, gd]), g
+
+    def _finite_difference_jacobian(self, x, r0, rows0, saved, H):
+        n = len(x)
+        J = np.empty((n, n))
+        for i in range(n):
+            d = 1e-6 * max(1.0, abs(x[i]))
+            trial = x.copy()
+            trial[i] += d
+            J[:, i] = (self._trial(trial, rows0, saved, H)[0] - r0) / d
+        return J
+
+    def step(self, H: float) -> CosimStep:
+        poses0 = self.frame_poses()
+        _, _, rows0 = self.constraint_values(poses0, self.t)   # joint directions frozen over the step
+        saved = {"fmu": {n: f.fmu.getFMUstate() for n, f in self.fmus.items()},
+                 "rigid": self.rigid_state.copy() if self.master is not None else None}
+        try:
+            x, r, g, iterations, rebuilt = self._solve(H, rows0, saved)
+        except Exception:
+            # leave every body at the start of the step, so the caller can retry with a smaller H
+            for name, f in self.fmus.items():
+                f.fmu.setFMUstate(saved["fmu"][name])
+            if self.master is not None:
+                self.rigid_state = saved["rigid"]
+            raise
+        finally:
+            for name, f in self.fmus.items():
+                f.fmu.freeFMUstate(saved["fmu"][name])
+        self.lam = x[self.m:]
+        self.t += H
+        return CosimStep(self.t, float(np.abs(r).max()), float(np.abs(g).max(initial=0.0)), iterations, rebuilt)
+
+    def _solve(self, H, rows0, saved):
+        """Newton on (lambda_start, lambda_end) with a Broyden-updated Jacobian; the bodies end at the result."""
+        x = np.concatenate([self.lam, self.lam])
+        r, g = self._trial(x, rows0, saved, H)
+        rebuilt = False
+        if self.jacobian is None:
+            self.jacobian = self._finite_difference_jacobian(x, r, rows0, saved, H)
+            rebuilt = True
+            r, g = self._trial(x, rows0, saved, H)
+        for it in range(self.max_iter + 1):
+            if np.abs(r).max(initial=0.0) <= self.tol:
+                return x, r, g, it, rebuilt
+            dx = -np.linalg.solve(self.jacobian, r)
+            new_r, new_g = self._trial(x + dx, rows0, saved, H)
+            if np.abs(new_r).max() > 0.1 * np.abs(r).max() and not rebuilt:
+                self.jacobian = self._finite_difference_jacobian(x, r, rows0, saved, H)
+                rebuilt = True
+                r, g = self._trial(x, rows0, saved, H)
+                continue
+            # Broyden's rank-one update: the Jacobian is kept for the next steps
+            self.jacobian += np.outer(new_r - r - self.jacobian @ dx, dx) / (dx @ dx)
+            x, r, g = x + dx, new_r, new_g
+        raise SolveError(f"t = {self.t:.6g}: the coupling did not converge in {self.max_iter} iterations "
+                         f"(residual {np.abs(r).max():.1e}); take a smaller macro step")
+
+    def probe(self, p) -> float:
+        """A scene probe: joint_angle, frame_position or the strain energy of an FMU body."""
+        if p.kind == "joint_angle":
+            return self.joint_angle(p.joint)
+        if p.kind == "frame_position":
+            return float(self.frame_poses()[(p.body, p.frame)][0].p[p.component])
+        return self.fmus[p.body].strain_energy()
+
+    def fmu_calls(self) -> int:
+        return sum(f.calls for f in self.fmus.values())
+
+    def joint_angle(self, name: str) -> float:
+        j = next(j for j in self.joints if j.name == name)
+        poses = self.frame_poses()
+        (a, va), (b, vb) = self._pose(poses, j.body_a, j.frame_a), self._pose(poses, j.body_b, j.frame_b)
+        return j.angle_and_rate(a, b, va, vb)[0]
+
+
+def advance(coupling: ConstraintCoupling, H: float, depth: int = 0, max_depth: int = 4) -> list[CosimStep]:
+    """One macro step of H; when an FMU discards it (or Newton fails), retry as two halves, down to H/16."""
+    try:
+        return [coupling.step(H)]
+    except (CouplingError, SolveError) as exc:
+        if isinstance(exc, CouplingError) and exc.kind == "error" or depth >= max_depth:
+            raise
+        return advance(coupling, H / 2, depth + 1, max_depth) + advance(coupling, H / 2, depth + 1, max_depth)
