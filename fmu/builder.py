@@ -40,13 +40,17 @@ def module_name(body: str, key: str) -> str:
 
 
 def build_fmu(scene_path: str | Path, body: str, out: str | Path | None = None, modal_outputs: bool = False,
-              modes: int | None = None, basis: str | None = None) -> Path:
-    """Build ``<out>`` (default ``<body>.fmu`` in the working folder); returns its path."""
+              modes: int | None = None, basis: str | None = None, slave: Path = SLAVE) -> Path:
+    """Build ``<out>`` (default ``<body>.fmu`` in the working folder); returns its path.
+
+    ``slave`` replaces the slave script, e.g. by a subclass of ``ShellBodySlave`` that injects faults.
+    """
+    slave = Path(slave)
     from pythonfmu.builder import FmuBuilder
 
     scene = load_scene(scene_path)
     red = reduce_scene_body(scene, body, modes, basis)
-    key = hashlib.sha256(f"{red.key}|{modal_outputs}|{SLAVE.read_bytes().hex()}".encode()).hexdigest()
+    key = hashlib.sha256(f"{red.key}|{modal_outputs}|{slave.read_bytes().hex()}".encode()).hexdigest()
     name = module_name(body, key)
     out = Path(out) if out else Path(f"{body}.fmu")
     if out.suffix != ".fmu":
@@ -59,7 +63,7 @@ def build_fmu(scene_path: str | Path, body: str, out: str | Path | None = None, 
         np.savez(tmp / "body.npz", key=key, model_name=f"shell_{body}", origin=red.origin, omega2=red.omega2,
                  interfaces=np.array(list(red.interfaces)), modal_outputs=modal_outputs, **arrays)
         script = tmp / f"{name}.py"
-        shutil.copy2(SLAVE, script)
+        shutil.copy2(slave, script)
         built = FmuBuilder.build_FMU(script, dest=out.resolve(), project_files=[tmp / "body.npz"],
                                      canGetAndSetFMUstate=True, canSerializeFMUstate=True)
     add_units(Path(built))

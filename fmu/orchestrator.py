@@ -81,7 +81,7 @@ class FmuBody:
         try:
             self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
         except FMICallException as exc:
-            kind = "discard" if exc.status == 2 else "error"
+            kind = {2: "discard", 3: "error"}.get(exc.status, "fatal")
             raise CouplingError(kind, f"FMU '{self.name}' returned fmi2{kind.capitalize()} at t = {t:.6g} "
                                       f"(H = {H:g})") from None
 
@@ -154,6 +154,8 @@ class ConstraintCoupling:
 
     # --- set-up ------------------------------------------------------------------------------
     def _fmu_path(self, body: str) -> Path:
+        if self.scene.bodies[body].fmu is not None:   # a ready FMU named by the scene
+            return self.scene.bodies[body].fmu
         h = hashlib.sha256(Path(__file__).with_name("slave.py").read_bytes())
         h.update(self.scene.path.read_bytes())
         h.update(body.encode())
@@ -262,13 +264,19 @@ class ConstraintCoupling:
         except Exception:
             # leave every body at the start of the step, so the caller can retry with a smaller H
             for name, f in self.fmus.items():
-                f.fmu.setFMUstate(saved["fmu"][name])
+                try:
+                    f.fmu.setFMUstate(saved["fmu"][name])
+                except FMICallException:   # an FMU that failed fatally cannot be restored
+                    pass
             if self.master is not None:
                 self.rigid_state = saved["rigid"]
             raise
         finally:
             for name, f in self.fmus.items():
-                f.fmu.freeFMUstate(saved["fmu"][name])
+                try:
+                    f.fmu.freeFMUstate(saved["fmu"][name])
+                except FMICallException:
+                    pass
         self.lam = x[self.m:]
         self.t += H
         return CosimStep(self.t, float(np.abs(r).max()), float(np.abs(g).max(initial=0.0)), iterations, rebuilt)
@@ -321,6 +329,6 @@ def advance(coupling: ConstraintCoupling, H: float, depth: int = 0, max_depth: i
     try:
         return [coupling.step(H)]
     except (CouplingError, SolveError) as exc:
-        if isinstance(exc, CouplingError) and exc.kind == "error" or depth >= max_depth:
+        if isinstance(exc, CouplingError) and exc.kind != "discard" or depth >= max_depth:
             raise
         return advance(coupling, H / 2, depth + 1, max_depth) + advance(coupling, H / 2, depth + 1, max_depth)

@@ -45,3 +45,58 @@ def test_cosim_command_writes_results_and_a_summary(capsys, tmp_path):
     assert summary["fmu_calls"] >= 20
     lines = (tmp_path / "cosim_timeseries.csv").read_text().splitlines()
     assert len(lines) == 22 and "shell_angle" in lines[0]
+
+
+FAULTY = '''
+from pythonfmu.enums import Fmi2Status
+
+from shellbody.fmu.slave import ShellBodySlave
+
+FAULT_TIME, KIND = {fault_time!r}, {kind!r}
+
+
+class FaultySlave(ShellBodySlave):
+    """The shell slave, failing on purpose from FAULT_TIME on."""
+
+    def do_step(self, current_time, step_size):
+        if current_time >= FAULT_TIME - 1e-12:
+            if KIND == "error":
+                raise RuntimeError("injected failure")          # pythonfmu reports it as fmi2Fatal
+            if step_size > 2.6e-4 and current_time < FAULT_TIME + 2e-3:
+                self.log("injected discard: step too large", Fmi2Status.discard)
+                return False
+        return super().do_step(current_time, step_size)
+'''
+
+
+def scene_with_faulty_shell(tmp_path, kind):
+    from shellbody.fmu.builder import build_fmu
+
+    script = tmp_path / f"faulty_{kind}.py"
+    script.write_text(FAULTY.format(fault_time=0.005, kind=kind))
+    fmu = build_fmu(shipped_scene("double_pendulum"), "shell", tmp_path / f"faulty_{kind}.fmu", slave=script)
+    text = shipped_scene("double_pendulum").read_text().replace('basis = "free"', f'basis = "free"\nfmu = "{fmu.name}"')
+    path = tmp_path / f"faulty_{kind}.toml"
+    path.write_text(text)
+    return path
+
+
+def test_a_discarded_step_is_retried_with_smaller_steps(capsys, tmp_path):
+    path = scene_with_faulty_shell(tmp_path, "discard")
+    code, out, err = run(capsys, "cosim", str(path), "--end", "0.01", "--macro-step", "1e-3", "--json",
+                         "--out", str(tmp_path / "out"))
+    assert code == 0, err
+    summary = json.loads(out)
+    assert summary["macro_steps"] > 10      # the steps near the fault were split, down to H/4
+    rows = (tmp_path / "out" / "cosim_timeseries.csv").read_text().splitlines()
+    assert float(rows[-1].split(",")[0]) == pytest.approx(0.01)
+
+
+def test_an_fmu_error_stops_the_run_with_a_message_and_keeps_the_results(capsys, tmp_path):
+    path = scene_with_faulty_shell(tmp_path, "error")
+    code, out, err = run(capsys, "cosim", str(path), "--end", "0.01", "--macro-step", "1e-3",
+                         "--out", str(tmp_path / "out"))
+    assert code == 2
+    assert "FMU 'shell'" in err and "t = 0.005" in err and len(err.strip().splitlines()) == 1
+    rows = (tmp_path / "out" / "cosim_timeseries.csv").read_text().splitlines()
+    assert len(rows) == 1 + 6 and float(rows[-1].split(",")[0]) == pytest.approx(0.005)

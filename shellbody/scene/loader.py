@@ -160,6 +160,9 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
     damping = [float(d) for d in (damping if isinstance(damping, list) else [damping])]
     if any(d < 0 for d in damping) or len(damping) not in (1, max(modes, 1)):
         raise t.error("damping", f"must be one ratio >= 0 or one per mode ({modes}), got {damping}")
+    fmu = t.get("fmu", str, None)
+    if fmu is not None and not (base / fmu).is_file():
+        raise t.error("fmu", f"names a missing file '{base / fmu}'")
     rayleigh = t.vector("rayleigh", 2, [0.0, 0.0])
     if min(rayleigh) < 0:
         raise t.error("rayleigh", f"must be two coefficients [a, b] >= 0 of C = a M + b K, got {rayleigh}")
@@ -174,7 +177,8 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
         ti.finish()
     t.finish()
     return ShellBody(name, mesh, Section(materials[mat], thickness), el, drilling, stabilization, selections,
-                     modes=modes, basis=basis, damping=damping, rayleigh=tuple(rayleigh), interfaces=interfaces)
+                     modes=modes, basis=basis, damping=damping, rayleigh=tuple(rayleigh), interfaces=interfaces,
+                     fmu=(base / fmu) if fmu is not None else None)
 
 
 def _rigid_body(t: Table, name: str, materials) -> RigidBody:

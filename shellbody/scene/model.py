@@ -40,6 +40,7 @@ class ShellBody:
     damping: list[float] = field(default_factory=list)   # modal damping ratios, one per mode or one for all
     rayleigh: tuple[float, float] = (0.0, 0.0)           # C = a M + b K, i.e. c_k = a + b omega_k^2
     interfaces: dict[str, InterfaceSpec] = field(default_factory=dict)
+    fmu: Path | None = None      # a ready FMU that stands in for this body in co-simulation
 
 
 @dataclass
