@@ -33,7 +33,7 @@ from ..dynamics.flexible_body import FloatingBody
 from ..dynamics.generalized_alpha import GeneralizedAlpha
 from ..dynamics.joints import FramePose, Joint
 from ..dynamics.system import BodyState, FrameLoad, MultibodySystem
-from ..errors import ShellbodyError, SolveError
+from ..errors import SceneError, ShellbodyError, SolveError
 from ..scene.model import Scene
 from .builder import build_fmu
 
@@ -113,6 +113,8 @@ class ConstraintCoupling:
 
     def __init__(self, scene: Scene, substeps: int = 1, tol: float = 1e-9, max_iter: int = 12):
         self.scene = scene
+        if not scene.joints:
+            raise SceneError(f"{scene.path}: a co-simulation needs [[joints]] between its bodies")
         self.master_substeps = substeps
         self.t = 0.0
         self.fmus = {name: FmuBody(name, self._fmu_path(name), substeps, list(b.interfaces))
@@ -322,6 +324,49 @@ class ConstraintCoupling:
         poses = self.frame_poses()
         (a, va), (b, vb) = self._pose(poses, j.body_a, j.frame_a), self._pose(poses, j.body_b, j.frame_b)
         return j.angle_and_rate(a, b, va, vb)[0]
+
+
+class PenaltyCoupling(ConstraintCoupling):
+    """Joints as spring-dampers, forces exchanged explicitly once per macro step (the simple baseline).
+
+    The joint 'multipliers' are lambda = k g + c gdot, evaluated at the start of
+    the step and held over it, with k in N/m on position rows and k (0.1 m)^2 in
+    N m/rad on rotation rows (their residuals are dimensionless), and c = k times
+    a damping time.  No rollback and one doStep per FMU and macro step; the
+    constraints hold only to about F / k, and the scheme is stable only while
+    sqrt(k / m) H stays small (docs/cosim.md).
+    """
+
+    def __init__(self, scene: Scene, stiffness: float = 1e6, damping_time: float = 1e-3, substeps: int = 1):
+        super().__init__(scene, substeps=substeps)
+        self.k, self.c = stiffness, stiffness * damping_time
+
+    ROTATION_ARM = 0.1  # m: rotation rows get the stiffness of k at this lever arm
+
+    def step(self, H: float) -> CosimStep:
+        g, gd, rows = self.constraint_values(self.frame_poses(), self.t)
+        # rows with no translational part constrain orientations
+        rotational = np.concatenate([~np.any(np.abs(ra[:, :3]) > 0, axis=1) & ~np.any(np.abs(rb[:, :3]) > 0, axis=1)
+                                     for _, ra, rb in rows])
+        scale = np.where(rotational, self.ROTATION_ARM**2, 1.0)
+        lam = scale * (self.k * g + self.c * gd)
+        loads = self._loads_for(lam, lam, rows, self.t, H)
+        for name, f in self.fmus.items():
+            f.set_loads({i: loads[(name, i)] for i in f.interfaces})
+            f.step(self.t, H)
+        if self.master is not None:
+            for key in self.forces:
+                self.forces[key] = loads[key]
+            s = self.rigid_solver.start(self.t, self.rigid_state.bodies)
+            for _ in range(self.master_substeps):
+                s = self.rigid_solver.step(s, H / self.master_substeps)[0]
+            self.rigid_state = s
+        self.t += H
+        g, gd, _ = self.constraint_values(self.frame_poses(), self.t)
+        return CosimStep(self.t, float(np.abs(gd).max(initial=0.0)), float(np.abs(g).max(initial=0.0)), 0, False)
+
+
+COUPLINGS = {"constraint": ConstraintCoupling, "penalty": PenaltyCoupling}
 
 
 def advance(coupling: ConstraintCoupling, H: float, depth: int = 0, max_depth: int = 4) -> list[CosimStep]:

@@ -154,7 +154,7 @@ def cmd_cosim(args) -> int:
 
     from tqdm import tqdm
 
-    from .fmu.orchestrator import ConstraintCoupling, CouplingError, advance
+    from .fmu.orchestrator import ConstraintCoupling, CouplingError, PenaltyCoupling, advance
     from .output.timeseries import TimeSeriesWriter, plot_timeseries
     from .scene.loader import load_scene
 
@@ -166,7 +166,10 @@ def cmd_cosim(args) -> int:
         raise SceneError(f"{scene.path}: cosim needs 0 < macro step <= end (got {H}, {end}); "
                          "give [simulation] or --end and --macro-step")
     start = time.perf_counter()
-    co = ConstraintCoupling(scene, substeps=args.substeps)
+    if args.coupling == "penalty":
+        co = PenaltyCoupling(scene, stiffness=args.stiffness, damping_time=args.damping_time, substeps=args.substeps)
+    else:
+        co = ConstraintCoupling(scene, substeps=args.substeps)
     probes = [p for p in scene.probes if p.kind in ("joint_angle", "frame_position", "strain_energy")]
     columns = ["t"] + [p.name for p in probes] + ["constraint_residual", "velocity_residual", "iterations",
                                                   "fmu_calls"]
@@ -252,8 +255,10 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("scene", nargs="?", help="scene file or shipped scene name (default double_pendulum)")
     c.add_argument("--end", type=float, help="end time (s)")
     c.add_argument("--macro-step", type=float, help="macro (communication) step H (s)")
-    c.add_argument("--coupling", choices=["constraint"], default="constraint",
-                   help="coupling scheme (penalty coupling is not implemented yet)")
+    c.add_argument("--coupling", choices=["constraint", "penalty"], default="constraint",
+                   help="joint constraints solved each step, or explicit spring-dampers")
+    c.add_argument("--stiffness", type=float, default=1e6, help="penalty stiffness k (N/m, N m/rad)")
+    c.add_argument("--damping-time", type=float, default=1e-3, help="penalty damping c = k * this (s)")
     c.add_argument("--substeps", type=int, default=1, help="integration steps per macro step inside each FMU")
     c.add_argument("--json", action="store_true", help="print a JSON summary only")
     c.add_argument("--out", help="output folder (default shellbody_results/<scene>)")

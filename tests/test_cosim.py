@@ -100,3 +100,23 @@ def test_an_fmu_error_stops_the_run_with_a_message_and_keeps_the_results(capsys,
     assert "FMU 'shell'" in err and "t = 0.005" in err and len(err.strip().splitlines()) == 1
     rows = (tmp_path / "out" / "cosim_timeseries.csv").read_text().splitlines()
     assert len(rows) == 1 + 6 and float(rows[-1].split(",")[0]) == pytest.approx(0.005)
+
+
+def test_penalty_coupling_is_the_explicit_baseline():
+    from shellbody.fmu.orchestrator import PenaltyCoupling
+
+    scene = load_scene(shipped_scene("double_pendulum"))
+    end, H = 0.05, 2.5e-4
+    scene.simulation.end, scene.simulation.step = end, H
+    co = PenaltyCoupling(scene, stiffness=1e6, damping_time=1e-3)
+    angles, drift = [], 0.0
+    for _ in range(int(round(end / H))):
+        drift = max(drift, co.step(H).position_residual)
+        angles.append(co.joint_angle("ground_hinge"))
+    reference = [r.values["shell_angle"] for r in Transient(scene).steps()][1:]
+    err = np.abs(np.array(angles) - np.array(reference)).max()
+    print(f"\npenalty k = 1e6, H = 0.25 ms: angle error {err:.1e} rad, joint gap {drift:.1e} m")
+    # one doStep per macro step, no rollback; the joints open by about F / k
+    assert co.fmu_calls() == int(round(end / H))
+    assert 1e-6 < drift < 1e-2
+    assert err < 1e-2
