@@ -14,7 +14,9 @@ with the same forces.  The interface Jacobian d r / d lambda comes from
 rollback with perturbed steps (finite differences) on the first step, and is
 then updated by Broyden's rank-one formula; it is rebuilt by finite
 differences when Newton's residual fails to drop by a factor 10 in an
-iteration (documented in docs/cosim.md).
+iteration (documented in docs/cosim.md).  Newton stops when the residual
+[g/H; gdot] is below ``tol`` (default 1e-6, in m/s for position rows), so the
+joints hold to about tol * H per step without accumulating.
 """
 from __future__ import annotations
 
@@ -111,7 +113,7 @@ class CosimStep:
 class ConstraintCoupling:
     """The co-simulation of a multibody scene whose flexible bodies are FMUs."""
 
-    def __init__(self, scene: Scene, substeps: int = 1, tol: float = 1e-9, max_iter: int = 12):
+    def __init__(self, scene: Scene, substeps: int = 1, tol: float = 1e-6, max_iter: int = 12):
         self.scene = scene
         if not scene.joints:
             raise SceneError(f"{scene.path}: a co-simulation needs [[joints]] between its bodies")
@@ -147,6 +149,7 @@ class ConstraintCoupling:
                                      axes=_axes(j.axis)))
         self.m = sum(j.size for j in self.joints)
         self.lam = np.zeros(self.m)
+        self.lam_start = np.zeros(self.m)
         self.jacobian = None
         self.tol, self.max_iter = tol, max_iter
 
@@ -279,13 +282,14 @@ class ConstraintCoupling:
                     f.fmu.freeFMUstate(saved["fmu"][name])
                 except FMICallException:
                     pass
-        self.lam = x[self.m:]
+        self.lam_start, self.lam = x[:self.m], x[self.m:]
         self.t += H
         return CosimStep(self.t, float(np.abs(r).max()), float(np.abs(g).max(initial=0.0)), iterations, rebuilt)
 
     def _solve(self, H, rows0, saved):
         """Newton on (lambda_start, lambda_end) with a Broyden-updated Jacobian; the bodies end at the result."""
-        x = np.concatenate([self.lam, self.lam])
+        # predictor: continue the previous step's multiplier slope
+        x = np.concatenate([self.lam, 2 * self.lam - self.lam_start])
         r, g = self._trial(x, rows0, saved, H)
         rebuilt = False
         if self.jacobian is None:
