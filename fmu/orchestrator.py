@@ -235,19 +235,23 @@ class ConstraintCoupling:
         """Residual [g / H; gdot] at t+H for lambda linear over the step, x = (lambda_start, lambda_end)."""
         for f, state in saved["fmu"].items():
             self.fmus[f].fmu.setFMUstate(state)
-        loads = self._loads_for(x[:self.m], x[self.m:], rows0, self.t, H)
+        self._advance_bodies(self._loads_for(x[:self.m], x[self.m:], rows0, self.t, H), H,
+                             saved["rigid"].bodies if self.master is not None else None)
+        g, gd, _ = self.constraint_values(self.frame_poses(), self.t + H)
+        return np.concatenate([g / H, gd]), g
+
+    def _advance_bodies(self, loads, H, rigid_start):
+        """Step every FMU and the master's rigid bodies (from ``rigid_start``) over H under ``loads``."""
         for name, f in self.fmus.items():
             f.set_loads({i: loads[(name, i)] for i in f.interfaces})
             f.step(self.t, H)
         if self.master is not None:
-            for k in self.forces:
-                self.forces[k] = loads[k]
-            s = self.rigid_solver.start(self.t, saved["rigid"].bodies)
+            for key in self.forces:
+                self.forces[key] = loads[key]
+            s = self.rigid_solver.start(self.t, rigid_start)
             for _ in range(self.master_substeps):
                 s = self.rigid_solver.step(s, H / self.master_substeps)[0]
             self.rigid_state = s
-        g, gd, _ = self.constraint_values(self.frame_poses(), self.t + H)
-        return np.concatenate([g / H, gd]), g
 
     def _finite_difference_jacobian(self, x, r0, rows0, saved, H):
         n = len(x)
@@ -354,17 +358,8 @@ class PenaltyCoupling(ConstraintCoupling):
                                      for _, ra, rb in rows])
         scale = np.where(rotational, self.ROTATION_ARM**2, 1.0)
         lam = scale * (self.k * g + self.c * gd)
-        loads = self._loads_for(lam, lam, rows, self.t, H)
-        for name, f in self.fmus.items():
-            f.set_loads({i: loads[(name, i)] for i in f.interfaces})
-            f.step(self.t, H)
-        if self.master is not None:
-            for key in self.forces:
-                self.forces[key] = loads[key]
-            s = self.rigid_solver.start(self.t, self.rigid_state.bodies)
-            for _ in range(self.master_substeps):
-                s = self.rigid_solver.step(s, H / self.master_substeps)[0]
-            self.rigid_state = s
+        self._advance_bodies(self._loads_for(lam, lam, rows, self.t, H), H,
+                             self.rigid_state.bodies if self.master is not None else None)
         self.t += H
         g, gd, _ = self.constraint_values(self.frame_poses(), self.t)
         return CosimStep(self.t, float(np.abs(gd).max(initial=0.0)), float(np.abs(g).max(initial=0.0)), 0, False)
