@@ -95,6 +95,45 @@ class FmuBody:
         return float(self.fmu.getReal([self.energy])[0])
 
 
+class SignalFmu:
+    """An FMU that only exchanges signals (a controller, say), stepped by the master."""
+
+    def __init__(self, name: str, path: Path, parameters: dict[str, float]):
+        self.name = name
+        md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate()
+        self.fmu.setupExperiment(startTime=0.0)
+        for key, value in parameters.items():
+            self.fmu.setReal([self.ref(key, "parameter")], [value])
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+        self.calls = 0
+
+    def ref(self, var: str, role: str) -> int:
+        if var not in self.vr:
+            raise SceneError(f"FMU '{self.name}' has no variable '{var}' (used as {role}; "
+                             f"variables: {sorted(self.vr)})")
+        return self.vr[var]
+
+    def set(self, var: str, value: float) -> None:
+        self.fmu.setReal([self.ref(var, "input")], [float(value)])
+
+    def get(self, var: str) -> float:
+        return float(self.fmu.getReal([self.ref(var, "output")])[0])
+
+    def step(self, t: float, H: float) -> None:
+        self.calls += 1
+        try:
+            self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
+        except FMICallException as exc:
+            kind = {2: "discard", 3: "error"}.get(exc.status, "fatal")
+            raise CouplingError(kind, f"FMU '{self.name}' returned fmi2{kind.capitalize()} at t = {t:.6g} "
+                                      f"(H = {H:g})") from None
+
+
 class CouplingError(ShellbodyError):
     def __init__(self, kind: str, message: str):
         super().__init__(message)
@@ -148,6 +187,13 @@ class ConstraintCoupling:
                                      angle=_angle_function(j.angle) if j.angle is not None else None,
                                      axes=_axes(j.axis)))
         self.m = sum(j.size for j in self.joints)
+        self.signal_fmus = {n: SignalFmu(n, f.path, f.parameters) for n, f in scene.signal_fmus.items()}
+        self.signal_loads: dict[tuple[str, str], np.ndarray] = {}
+        for c in scene.connections:   # check every FMU variable named by a connection now, not mid-run
+            for end, role in ((c.source, "output"), (c.target, "input")):
+                head, _, var = end.partition(".")
+                if head in self.signal_fmus:
+                    self.signal_fmus[head].ref(var, role)
         self.lam = np.zeros(self.m)
         self.lam_start = np.zeros(self.m)
         self.jacobian = None
@@ -228,7 +274,37 @@ class ConstraintCoupling:
             v0, v1 = np.array([f(t) for f in fns]), np.array([f(t + H) for f in fns])
             loads[(body, frame)][part] += v0
             loads[(body, frame)][part + 6] += (v1 - v0) / H
+        for key, value in self.signal_loads.items():   # held over the step
+            loads[key][:6] += value
         return loads
+
+    def _source(self, source: str) -> float:
+        head, _, rest = source.partition(".")
+        if head == "joint":
+            name, _, what = rest.rpartition(".")
+            j = next(j for j in self.joints if j.name == name)
+            poses = self.frame_poses()
+            (a, va), (b, vb) = self._pose(poses, j.body_a, j.frame_a), self._pose(poses, j.body_b, j.frame_b)
+            phi, rate = j.angle_and_rate(a, b, va, vb)
+            return phi if what == "angle" else rate
+        return self.signal_fmus[head].get(rest)
+
+    def exchange_signals(self, H: float) -> None:
+        """Gauss-Seidel over the signal FMUs in scene order: each reads its inputs just before its step,
+        from the bodies at the step's start and from the signal FMUs stepped before it; their outputs
+        then load the bodies over this macro step."""
+        for name, f in self.signal_fmus.items():
+            for c in self.scene.connections:
+                if c.target.partition(".")[0] == name:
+                    f.set(c.target.partition(".")[2], self._source(c.source))
+            f.step(self.t, H)
+        self.signal_loads = {}
+        for c in self.scene.connections:
+            head, _, rest = c.target.partition(".")
+            if head == "load":
+                body, frame, comp = rest.split(".")
+                vec = self.signal_loads.setdefault((body, frame), np.zeros(6))
+                vec["FxFyFzMxMyMz".index(comp) // 2] += self._source(c.source)
 
     # --- one macro step --------------------------------------------------------------------------
     def _trial(self, x, rows0, saved, H):
@@ -264,6 +340,8 @@ class ConstraintCoupling:
         return J
 
     def step(self, H: float) -> CosimStep:
+        if self.signal_fmus:
+            self.exchange_signals(H)
         poses0 = self.frame_poses()
         _, _, rows0 = self.constraint_values(poses0, self.t)   # joint directions frozen over the step
         saved = {"fmu": {n: f.fmu.getFMUstate() for n, f in self.fmus.items()},
@@ -325,7 +403,7 @@ class ConstraintCoupling:
         return self.fmus[p.body].strain_energy()
 
     def fmu_calls(self) -> int:
-        return sum(f.calls for f in self.fmus.values())
+        return sum(f.calls for f in self.fmus.values()) + sum(f.calls for f in self.signal_fmus.values())
 
     def joint_angle(self, name: str) -> float:
         j = next(j for j in self.joints if j.name == name)
@@ -352,6 +430,8 @@ class PenaltyCoupling(ConstraintCoupling):
     ROTATION_ARM = 0.1  # m: rotation rows get the stiffness of k at this lever arm
 
     def step(self, H: float) -> CosimStep:
+        if self.signal_fmus:
+            self.exchange_signals(H)
         g, gd, rows = self.constraint_values(self.frame_poses(), self.t)
         # rows with no translational part constrain orientations
         rotational = np.concatenate([~np.any(np.abs(ra[:, :3]) > 0, axis=1) & ~np.any(np.abs(rb[:, :3]) > 0, axis=1)

@@ -120,3 +120,71 @@ def test_penalty_coupling_is_the_explicit_baseline():
     assert co.fmu_calls() == int(round(end / H))
     assert 1e-6 < drift < 1e-2
     assert err < 1e-2
+
+
+PD_CONTROLLER = '''
+import math
+
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
+
+
+class PdController(Fmi2Slave):
+    """torque = kp (amplitude sin(2 pi t) - theta) - kd omega, from the inputs at the step's start."""
+
+    description = "PD joint controller for tests"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.theta = self.omega = self.torque = 0.0
+        self.kp, self.kd, self.amplitude = 100.0, 10.0, 0.3
+        for name, unit in (("theta", "rad"), ("omega", "rad/s")):
+            self.register_variable(Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                                        start=0.0, description=f"joint {name} ({unit})"))
+        for name in ("kp", "kd", "amplitude"):
+            self.register_variable(Real(name, causality=Fmi2Causality.parameter,
+                                        variability=Fmi2Variability.tunable, description=name))
+        self.register_variable(Real("torque", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                                    initial=Fmi2Initial.exact, start=0.0, description="drive torque (N.m)"))
+
+    def do_step(self, current_time, step_size):
+        target = self.amplitude * math.sin(2 * math.pi * current_time)
+        self.torque = self.kp * (target - self.theta) - self.kd * self.omega
+        return True
+'''
+
+
+def test_mixed_scene_with_a_controller_fmu_matches_the_monolithic_controller(capsys, tmp_path):
+    from pythonfmu.builder import FmuBuilder
+
+    script = tmp_path / "pd_controller.py"
+    script.write_text(PD_CONTROLLER)
+    FmuBuilder.build_FMU(script, dest=tmp_path / "pd.fmu")
+    base = shipped_scene("double_pendulum").read_text()
+    drive = base[base.index("[[loads]]"):base.index("[simulation]")]
+    gains = "kp = 100.0\nkd = 10.0\n"
+    monolithic = base.replace(drive, '[[controllers]]\nname = "pd"\njoint = "ground_hinge"\nframe = "shell.hinge"\n'
+                                     + gains + 'target = "0.3*sin(2*pi*t)"\n\n')
+    cosim = base.replace(drive, '[[fmus]]\nname = "pd"\nfile = "pd.fmu"\nparameters = { kp = 100.0, kd = 10.0 }\n\n'
+                                '[[connections]]\nfrom = "joint.ground_hinge.angle"\nto = "pd.theta"\n\n'
+                                '[[connections]]\nfrom = "joint.ground_hinge.rate"\nto = "pd.omega"\n\n'
+                                '[[connections]]\nfrom = "pd.torque"\nto = "load.shell.hinge.Mz"\n\n')
+    (tmp_path / "mono.toml").write_text(monolithic)
+    (tmp_path / "cosim.toml").write_text(cosim)
+    end = 0.3
+    code, out, err = run(capsys, "run", str(tmp_path / "mono.toml"), "--end", str(end), "--json",
+                         "--out", str(tmp_path / "mono"))
+    assert code == 0, err
+    code, out, err = run(capsys, "cosim", str(tmp_path / "cosim.toml"), "--end", str(end), "--macro-step", "1e-3",
+                         "--json", "--out", str(tmp_path / "co"))
+    assert code == 0, err
+    import csv
+    read = lambda p: list(csv.DictReader(open(p)))
+    mono = read(tmp_path / "mono" / "timeseries.csv")
+    co = read(tmp_path / "co" / "cosim_timeseries.csv")
+    a = np.array([float(r["shell_angle"]) for r in mono])
+    b = np.array([float(r["shell_angle"]) for r in co])
+    assert len(a) == len(b)
+    err = np.abs(a - b).max()
+    print(f"\nPD controller: monolithic vs co-simulated (controller FMU, Gauss-Seidel, H = 1 ms): {err:.1e} rad")
+    assert np.abs(a).max() > 0.1     # the controller really drives the pendulum
+    assert err < 5e-3

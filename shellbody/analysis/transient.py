@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..dynamics.build import BuiltSystem, build_system, joint_by_name
+from ..dynamics.build import BuiltSystem, build_system
 from ..dynamics.generalized_alpha import GeneralizedAlpha, StepState, adaptive_step
 from ..errors import SceneError
 from ..scene.model import Probe, Scene
@@ -61,6 +61,10 @@ class Transient:
             pose = system.pose(s.bodies, load.body, load.frame)
             v = s.bodies[system.index[load.body]].v
             applied += float(np.concatenate([load.force(s.t), load.torque(s.t)]) @ (pose.G @ v))
+        for c in system.controllers:
+            pose = system.pose(s.bodies, c.body, c.frame)
+            omega = pose.G[3:] @ s.bodies[system.index[c.body]].v
+            applied += float(system.controller_torque(c, s.bodies, s.t) @ omega)
         _, c = system.stiffness_damping()
         v_all = system.velocities(s.bodies)
         _, _, gt = system.constraints(s.bodies, s.t)
@@ -69,11 +73,7 @@ class Transient:
     def _probe(self, p: Probe, s: StepState) -> float:
         system = self.built.system
         if p.kind in ("joint_angle", "joint_rate"):
-            j = joint_by_name(system, p.joint)
-            a = system.pose(s.bodies, j.body_a, j.frame_a)
-            b = system.pose(s.bodies, j.body_b, j.frame_b)
-            vb = s.bodies[system.index[j.body_b]].v if j.body_b is not None else np.zeros(0)
-            phi, rate = j.angle_and_rate(a, b, s.bodies[system.index[j.body_a]].v, vb)
+            phi, rate = system.joint_angle_and_rate(s.bodies, p.joint)
             return phi if p.kind == "joint_angle" else rate
         if p.kind == "frame_position":
             return float(system.pose(s.bodies, p.body, p.frame).p[p.component])

@@ -12,7 +12,7 @@ from ..scene.expressions import Expression
 from ..scene.model import Scene
 from .flexible_body import FloatingBody
 from .joints import Joint
-from .system import BodyState, FrameLoad, MultibodySystem
+from .system import BodyState, FrameLoad, JointController, MultibodySystem
 
 
 @dataclass
@@ -80,10 +80,8 @@ def build_system(scene: Scene, modes: int | None = None, basis: str | None = Non
         loads.append(FrameLoad(load.body, load.frame, vec if load.kind == "force" else zero,
                                vec if load.kind == "torque" else zero))
     gravity = np.asarray(scene.simulation.gravity if scene.simulation else [0.0, 0.0, 0.0], float)
-    system = MultibodySystem(bodies, joints, ground, loads, gravity)
+    controllers = [JointController(c.name, c.joint, c.body, c.frame, c.axis, c.kp, c.kd, _time_function(c.target))
+                   for c in scene.controllers]
+    system = MultibodySystem(bodies, joints, ground, loads, gravity, controllers)
     return BuiltSystem(system, states, reduced, reduction_seconds)
-
-
-def joint_by_name(system: MultibodySystem, name: str) -> Joint:
-    return next(j for j in system.joints if j.name == name)
 

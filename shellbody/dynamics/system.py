@@ -44,12 +44,28 @@ class FrameLoad:
 
 
 @dataclass
+class JointController:
+    """A PD controller on a joint angle: torque = kp (target(t) - phi) - kd phidot about the
+    global ``axis``, applied to a body frame (and, through the joint, reacted by the other side)."""
+
+    name: str
+    joint: str
+    body: str
+    frame: str
+    axis: np.ndarray
+    kp: float
+    kd: float
+    target: Callable[[float], float]
+
+
+@dataclass
 class MultibodySystem:
     bodies: list[FloatingBody]
     joints: list[Joint]
     ground: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)   # name -> (p, A)
     loads: list[FrameLoad] = field(default_factory=list)
     gravity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    controllers: list[JointController] = field(default_factory=list)
 
     def __post_init__(self):
         self.index = {b.name: i for i, b in enumerate(self.bodies)}
@@ -66,6 +82,10 @@ class MultibodySystem:
                 self._check_frame(j.name, j.body_b, j.frame_b)
         for load in self.loads:
             self._check_frame("load", load.body, load.frame)
+        for c in self.controllers:
+            self._check_frame(f"controller '{c.name}'", c.body, c.frame)
+            if not any(j.name == c.joint for j in self.joints):
+                raise SceneError(f"controller '{c.name}': no joint named '{c.joint}'")
 
     def _check_frame(self, where: str, body: str, frame: str) -> None:
         if body not in self.index:
@@ -106,7 +126,20 @@ class MultibodySystem:
         for load in self.loads:
             pose = self.pose(states, load.body, load.frame)
             f[self.block(load.body)] += pose.G.T @ np.concatenate([load.force(t), load.torque(t)])
+        for c in self.controllers:
+            pose = self.pose(states, c.body, c.frame)
+            f[self.block(c.body)] += pose.G.T @ np.concatenate([np.zeros(3), self.controller_torque(c, states, t)])
         return f
+
+    def joint_angle_and_rate(self, states: list[BodyState], name: str) -> tuple[float, float]:
+        j = next(j for j in self.joints if j.name == name)
+        a, b = self.pose(states, j.body_a, j.frame_a), self.pose(states, j.body_b, j.frame_b)
+        vb = states[self.index[j.body_b]].v if j.body_b is not None else np.zeros(0)
+        return j.angle_and_rate(a, b, states[self.index[j.body_a]].v, vb)
+
+    def controller_torque(self, c: JointController, states: list[BodyState], t: float) -> np.ndarray:
+        phi, rate = self.joint_angle_and_rate(states, c.joint)
+        return (c.kp * (c.target(t) - phi) - c.kd * rate) * c.axis
 
     def constraints(self, states: list[BodyState], t: float):
         """g (m,), C_v (m, n) and g_t (m,), the explicit time derivative of g."""

@@ -17,8 +17,8 @@ from ..mesh.trimesh import TriMesh
 from ..mesh.validate import validate_mesh
 from .expressions import number_or_expression
 from .expressions import Expression
-from .model import (DOF_NAMES, FrameLoad, InterfaceSpec, JointSpec, Load, Probe, RigidBody, Scene, ShellBody,
-                    Simulation, Support)
+from .model import (DOF_NAMES, Connection, ControllerSpec, FrameLoad, InterfaceSpec, JointSpec, Load, Probe,
+                    RigidBody, Scene, ShellBody, SignalFmu, Simulation, Support)
 from .selections import select_nodes
 from .table import Table, non_negative, one_of, positive
 
@@ -99,12 +99,26 @@ def load_scene(path: str | Path, element: str | None = None, mesh_density: int |
         probes = [_probe(tp.table(pname), pname, bodies, frames, names) for pname in tp.keys()]
         tp.finish()
     simulation = _simulation(root.table("simulation", None))
+    controllers = [_controller(t, frames, names) for t in root.tables("controllers")]
+    signal_fmus = {}
+    for t in root.tables("fmus"):
+        fname = t.get("name", str)
+        file = path.parent / t.get("file", str)
+        if not file.is_file():
+            raise t.error("file", f"names a missing file '{file}'")
+        params = t.get("parameters", dict, {})
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in params.values()):
+            raise t.error("parameters", "must map parameter names to numbers")
+        t.finish()
+        signal_fmus[fname] = SignalFmu(fname, file, {k: float(v) for k, v in params.items()})
+    connections = [_connection(t, frames, names, signal_fmus) for t in root.tables("connections")]
     root.finish()
     for s in supports:
         if s.symmetry_plane is not None:
             bodies[s.body].symmetry_planes.append(s.symmetry_plane)
     return Scene(path, name, description, units, materials, bodies, supports, loads, probes,
-                 rigid_bodies=rigid, joints=joints, frame_loads=frame_loads, simulation=simulation)
+                 rigid_bodies=rigid, joints=joints, frame_loads=frame_loads, simulation=simulation,
+                 controllers=controllers, signal_fmus=signal_fmus, connections=connections)
 
 
 def _mesh(t: Table, base: Path, overrides: dict) -> TriMesh:
@@ -241,6 +255,44 @@ def _joint(t: Table, index: int, frames) -> JointSpec:
         angle = Expression(t.get("angle", str), ("t",), f"{t.source}: '{t.key_path('angle')}'")
     t.finish()
     return JointSpec(name, kind, body_a, frame_a, body_b, frame_b, axis / np.linalg.norm(axis), angle)
+
+
+def _controller(t: Table, frames, joints) -> ControllerSpec:
+    name = t.get("name", str, t.path)
+    t.get("type", str, "pd", one_of("pd"))
+    joint = t.get("joint", str, check=lambda v: None if v in joints else f"names no joint (joints: {joints})")
+    body, frame = _frame_ref(t, "frame", frames, ground_ok=False)
+    axis = np.asarray(t.vector("axis", default=[0.0, 0.0, 1.0]))
+    spec = ControllerSpec(name, joint, body, frame, axis / np.linalg.norm(axis),
+                          t.get("kp", float, check=non_negative), t.get("kd", float, 0.0, non_negative),
+                          number_or_expression(t.get("target", (float, str), 0.0), ("t",),
+                                               f"{t.source}: '{t.key_path('target')}'"))
+    t.finish()
+    return spec
+
+
+LOAD_COMPONENTS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
+
+
+def _connection(t: Table, frames, joints, fmus) -> Connection:
+    source, target = t.get("from", str), t.get("to", str)
+    parts = source.split(".")
+    if parts[0] == "joint":
+        if len(parts) != 3 or parts[1] not in joints or parts[2] not in ("angle", "rate"):
+            raise t.error("from", f"must be 'joint.<name>.angle' or '.rate' with a joint of {joints}, got {source!r}")
+    elif parts[0] not in fmus or len(parts) < 2:
+        raise t.error("from", f"must start with 'joint.' or the name of an FMU in [[fmus]] {sorted(fmus)}, "
+                              f"got {source!r}")
+    parts = target.split(".")
+    if parts[0] == "load":
+        if len(parts) != 4 or parts[1] not in frames or parts[2] not in frames[parts[1]] or \
+                parts[3] not in LOAD_COMPONENTS:
+            raise t.error("to", f"must be 'load.<body>.<frame>.<{'|'.join(LOAD_COMPONENTS)}>', got {target!r}")
+    elif parts[0] not in fmus or len(parts) < 2:
+        raise t.error("to", f"must start with 'load.' or the name of an FMU in [[fmus]] {sorted(fmus)}, "
+                            f"got {target!r}")
+    t.finish()
+    return Connection(source, target)
 
 
 def _frame_load(t: Table, frames) -> FrameLoad:

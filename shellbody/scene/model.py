@@ -76,6 +76,41 @@ class FrameLoad:
 
 
 @dataclass
+class ControllerSpec:
+    """A PD controller on a joint angle, done monolithically (``shellbody run``)."""
+
+    name: str
+    joint: str
+    body: str
+    frame: str
+    axis: np.ndarray
+    kp: float
+    kd: float
+    target: float | Expression
+
+
+@dataclass
+class SignalFmu:
+    """An FMU that exchanges signals only (a controller, say) in a co-simulation."""
+
+    name: str
+    path: Path
+    parameters: dict[str, float]
+
+
+@dataclass
+class Connection:
+    """A signal connection for co-simulation: ``source`` to ``target``.
+
+    Sources: 'joint.<name>.angle', 'joint.<name>.rate' or '<fmu>.<output>'.
+    Targets: '<fmu>.<input>' or 'load.<body>.<frame>.<Fx|Fy|Fz|Mx|My|Mz>' (added to that frame's load).
+    """
+
+    source: str
+    target: str
+
+
+@dataclass
 class Simulation:
     end: float
     step: float
@@ -147,3 +182,6 @@ class Scene:
     joints: list[JointSpec] = field(default_factory=list)
     frame_loads: list[FrameLoad] = field(default_factory=list)
     simulation: Simulation | None = None
+    controllers: list[ControllerSpec] = field(default_factory=list)
+    signal_fmus: dict[str, SignalFmu] = field(default_factory=dict)
+    connections: list[Connection] = field(default_factory=list)
