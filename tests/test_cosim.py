@@ -188,3 +188,19 @@ def test_mixed_scene_with_a_controller_fmu_matches_the_monolithic_controller(cap
     print(f"\nPD controller: monolithic vs co-simulated (controller FMU, Gauss-Seidel, H = 1 ms): {err:.1e} rad")
     assert np.abs(a).max() > 0.1     # the controller really drives the pendulum
     assert err < 5e-3
+
+
+def test_the_manipulator_co_simulates_like_the_monolithic_run():
+    scene = load_scene(shipped_scene("manipulator"))
+    end, H = 0.2, 1e-3
+    scene.simulation.end = end
+    co = ConstraintCoupling(scene)
+    angles, drift = [], 0.0
+    for _ in range(int(round(end / H))):
+        drift = max(drift, co.step(H).position_residual)
+        angles.append(co.joint_angle("shaft"))
+    reference = [r.values["shaft_angle"] for r in Transient(scene).steps()][1:]
+    err = np.abs(np.array(angles) - np.array(reference)).max()
+    print(f"\nmanipulator cosim vs monolithic, H = 1 ms, {end} s: {err:.1e} rad, drift {drift:.1e} m")
+    assert np.ptp(reference) > 0.01
+    assert err <= 1e-3 and drift <= 1e-6
