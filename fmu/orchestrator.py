@@ -57,7 +57,7 @@ def quaternion_matrix(q) -> np.ndarray:
 class FmuBody:
     """One shell FMU driven step by step through fmpy's FMU2Slave."""
 
-    def __init__(self, name: str, path: Path, substeps: int, interfaces: list[str]):
+    def __init__(self, name: str, path: Path, substeps: int, interfaces: list[str], gravity=(0.0, 0.0, 0.0)):
         self.name, self.interfaces = name, interfaces
         md = read_model_description(str(path))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -66,11 +66,13 @@ class FmuBody:
         self.kin = [self.vr[f"{i}.{k}"] for i in interfaces for k in
                     ("x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz")]
         self.energy = self.vr["strain_energy"]
+        self.kinetic = self.vr["kinetic_energy"]
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
         self.fmu.instantiate()
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.setInteger([self.vr["substeps"]], [substeps])
+        self.fmu.setReal([self.vr["gx"], self.vr["gy"], self.vr["gz"]], [float(v) for v in gravity])
         self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
         self.calls = 0
@@ -93,6 +95,9 @@ class FmuBody:
 
     def strain_energy(self) -> float:
         return float(self.fmu.getReal([self.energy])[0])
+
+    def kinetic_energy(self) -> float:
+        return float(self.fmu.getReal([self.kinetic])[0])
 
 
 class SignalFmu:
@@ -158,7 +163,8 @@ class ConstraintCoupling:
             raise SceneError(f"{scene.path}: a co-simulation needs [[joints]] between its bodies")
         self.master_substeps = substeps
         self.t = 0.0
-        self.fmus = {name: FmuBody(name, self._fmu_path(name), substeps, list(b.interfaces))
+        gravity = scene.simulation.gravity if scene.simulation else [0.0, 0.0, 0.0]
+        self.fmus = {name: FmuBody(name, self._fmu_path(name), substeps, list(b.interfaces), gravity)
                      for name, b in scene.bodies.items()}
         rigid = [FloatingBody.rigid(r.name, r.mass, r.inertia, {k: p - r.centre for k, p in r.frames.items()})
                  for r in scene.rigid_bodies.values()]
@@ -401,6 +407,27 @@ class ConstraintCoupling:
         if p.kind == "frame_position":
             return float(self.frame_poses()[(p.body, p.frame)][0].p[p.component])
         return self.fmus[p.body].strain_energy()
+
+    def mechanical_energy(self) -> float | None:
+        """Kinetic + strain energy of all bodies; None under gravity (the FMUs report no potential)."""
+        if self.scene.simulation is not None and any(self.scene.simulation.gravity):
+            return None
+        energy = sum(f.kinetic_energy() + f.strain_energy() for f in self.fmus.values())
+        if self.master is not None:
+            energy += sum(self.master.energies(self.rigid_state.bodies)[:2])
+        return energy
+
+    def applied_power(self) -> float:
+        """Power of the applied and signal loads at the current state (joint forces do no work)."""
+        poses = self.frame_poses()
+        power = 0.0
+        for body, frame, kind, fns in self.applied:
+            vel = poses[(body, frame)][1]
+            part = vel[:3] if kind == "force" else vel[3:]
+            power += float(np.array([f(self.t) for f in fns]) @ part)
+        for key, value in self.signal_loads.items():
+            power += float(value @ poses[key][1])
+        return power
 
     def fmu_calls(self) -> int:
         return sum(f.calls for f in self.fmus.values()) + sum(f.calls for f in self.signal_fmus.values())

@@ -13,7 +13,7 @@ F(t) = F + dF (t - t_step); outputs ``<iface>.x/y/z`` (m), the orientation as
 a unit quaternion ``<iface>.qw/qx/qy/qz``, ``<iface>.vx/vy/vz`` (m/s),
 ``<iface>.wx/wy/wz`` (rad/s), ``<iface>.ax/ay/az`` (m/s2) and
 ``<iface>.alphax/alphay/alphaz`` (rad/s2) at the end of the step, and
-``strain_energy`` (J); optionally the modal coordinates ``q1..qM``.
+``strain_energy`` and ``kinetic_energy`` (J); optionally the modal coordinates ``q1..qM``.
 Parameters: the initial pose and velocity of the floating frame, gravity,
 the modal damping ratio, ``substeps``, ``rho_inf`` and ``tolerance`` (0: fixed
 substeps; > 0: adaptive steps of at most step/substeps to that local error).
@@ -140,6 +140,8 @@ class ShellBodySlave(Fmi2Slave):
                     self._output(name, f"interface '{n}' {what} ({c}), global frame ({unit})")
         self.out["strain_energy"] = 0.0
         self._output("strain_energy", "elastic strain energy (J)")
+        self.out["kinetic_energy"] = 0.0
+        self._output("kinetic_energy", "kinetic energy of the body (J)")
         if self.modal_outputs:
             for k in range(len(self.omega2)):
                 self.out[f"q{k + 1}"] = 0.0
@@ -218,6 +220,7 @@ class ShellBodySlave(Fmi2Slave):
             for i, c in enumerate("wxyz"):
                 self.out[f"{n}.q{c}"] = float(quat[i])
         self.out["strain_energy"] = self.body.strain_energy(b.q)
+        self.out["kinetic_energy"] = self.body.kinetic_energy(b.A, b.q, b.v)
         if self.modal_outputs:
             for k in range(m):
                 self.out[f"q{k + 1}"] = float(b.q[k])

@@ -184,15 +184,23 @@ def cmd_cosim(args) -> int:
 
     drift, macro = 0.0, 0
     final = {}
+    e0, work, power, e_err, e_scale = co.mechanical_energy(), 0.0, co.applied_power(), 0.0, 0.0
     with TimeSeriesWriter(out / "cosim_timeseries.csv", columns) as csv_out, \
             tqdm(total=end, desc=f"{scene.name} (cosim)", disable=args.json or None,
                  bar_format="{l_bar}{bar}| t = {n:.4g} of {total:.4g} s [{elapsed}<{remaining}]") as bar:
         csv_out.write(row(None))
         try:
             while co.t < end - 1e-12 * end:
+                t_before = co.t
                 for step in advance(co, min(H, end - co.t)):
                     macro += 1
                     drift = max(drift, step.position_residual)
+                if e0 is not None:   # energy balance: E - E0 - work of the applied loads (trapezoidal)
+                    new_power = co.applied_power()
+                    work += 0.5 * (co.t - t_before) * (power + new_power)
+                    power = new_power
+                    energy = co.mechanical_energy()
+                    e_err, e_scale = max(e_err, abs(energy - e0 - work)), max(e_scale, energy)
                     values = row(step)
                     csv_out.write(values)
                     final = {p.name: values[p.name] for p in probes}
@@ -203,7 +211,8 @@ def cmd_cosim(args) -> int:
     seconds = time.perf_counter() - start
     plot_timeseries(out / "cosim_timeseries.csv", [p.name for p in probes] + ["constraint_residual"],
                     out / "cosim_timeseries.png", f"{scene.name} (co-simulation)")
-    summary = {"probes_final": final, "constraint_drift": drift, "energy_drift": None, "macro_steps": macro,
+    energy_drift = e_err / e_scale if e0 is not None and e_scale > 0 else None
+    summary = {"probes_final": final, "constraint_drift": drift, "energy_drift": energy_drift, "macro_steps": macro,
                "fmu_calls": co.fmu_calls(), "seconds": seconds}
     if args.json:
         print(json.dumps(summary))
@@ -212,6 +221,8 @@ def cmd_cosim(args) -> int:
     for k, val in final.items():
         print(f"  {k:<24s} {val: .6e}")
     print(f"  constraint drift      {drift:.2e}")
+    if energy_drift is not None:
+        print(f"  energy balance error  {energy_drift:.2e} of the peak kinetic + strain energy")
     print(f"  wrote {out / 'cosim_timeseries.csv'}")
     return 0
 

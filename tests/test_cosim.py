@@ -42,6 +42,7 @@ def test_cosim_command_writes_results_and_a_summary(capsys, tmp_path):
     assert set(summary) == {"probes_final", "constraint_drift", "energy_drift", "macro_steps", "fmu_calls",
                             "seconds"}
     assert summary["macro_steps"] == 20 and summary["constraint_drift"] <= 1e-6
+    assert summary["energy_drift"] is not None and summary["energy_drift"] < 1e-2
     assert summary["fmu_calls"] >= 20
     lines = (tmp_path / "cosim_timeseries.csv").read_text().splitlines()
     assert len(lines) == 22 and "shell_angle" in lines[0]
