@@ -14,7 +14,8 @@ with the same forces.  The interface Jacobian d r / d lambda comes from
 rollback with perturbed steps (finite differences) on the first step, and is
 then updated by Broyden's rank-one formula; it is rebuilt by finite
 differences when Newton's residual fails to drop by a factor 10 in an
-iteration (documented in docs/cosim.md).  Newton stops when the residual
+iteration, and when the macro step changes (the residual's Jacobian scales
+with H), as after a discarded step (documented in docs/cosim.md).  Newton stops when the residual
 [g/H; gdot] is below ``tol`` (default 1e-6, in m/s for position rows), so the
 joints hold to about tol * H per step without accumulating.
 """
@@ -202,7 +203,7 @@ class ConstraintCoupling:
                     self.signal_fmus[head].ref(var, role)
         self.lam = np.zeros(self.m)
         self.lam_start = np.zeros(self.m)
-        self.jacobian = None
+        self.jacobian, self.jacobian_step = None, None
         self.tol, self.max_iter = tol, max_iter
 
     def _master_load(self, key, t):
@@ -380,8 +381,9 @@ class ConstraintCoupling:
         x = np.concatenate([self.lam, 2 * self.lam - self.lam_start])
         r, g = self._trial(x, rows0, saved, H)
         rebuilt = False
-        if self.jacobian is None:
+        if self.jacobian is None or H != self.jacobian_step:   # the residual's Jacobian scales with H
             self.jacobian = self._finite_difference_jacobian(x, r, rows0, saved, H)
+            self.jacobian_step = H
             rebuilt = True
             r, g = self._trial(x, rows0, saved, H)
         for it in range(self.max_iter + 1):
@@ -391,6 +393,7 @@ class ConstraintCoupling:
             new_r, new_g = self._trial(x + dx, rows0, saved, H)
             if np.abs(new_r).max() > 0.1 * np.abs(r).max() and not rebuilt:
                 self.jacobian = self._finite_difference_jacobian(x, r, rows0, saved, H)
+                self.jacobian_step = H
                 rebuilt = True
                 r, g = self._trial(x, rows0, saved, H)
                 continue
