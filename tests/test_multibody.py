@@ -141,3 +141,16 @@ def test_adaptive_steps_track_the_minimal_coordinate_solution():
     print(f"\nadaptive, tolerance 1e-8: {steps} steps, max angle error {err:.1e} rad")
     assert err < 1e-5
     assert 50 < steps < 2000
+
+
+def test_rigid_limit_matches_minimal_coordinates_directly_at_a_fine_step():
+    """Without extrapolation: at h = 62.5 us the run itself is within 1e-6 rad over 1 s."""
+    system, states, reduced, plate = double_pendulum(n_modes=0)
+    h = 6.25e-5
+    history = run(system, states, h, 1.0, rho_inf=1.0)
+    every = int(round(1e-3 / h))
+    th = np.array([np.unwrap([angle_z(s.bodies[i].A) for s in history]) for i in (0, 1)])[:, ::every]
+    ref = minimal_coordinates(reduced, plate, np.linspace(0.0, 1.0, 1001)).y[:2]
+    err = np.abs(th - ref).max()
+    print(f"\nrigid limit at h = {h}: max angle error {err:.2e} rad")
+    assert err <= 1e-6
