@@ -8,6 +8,8 @@ import scipy.sparse.linalg as sla
 from .errors import SolveError
 from .linalg import factorize_symmetric
 
+SHIFT_FRACTION = 1e-6  # sigma = -SHIFT_FRACTION * median(K_ii / M_ii) over translational DOFs
+
 
 def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str) -> tuple[np.ndarray, np.ndarray]:
     """``count`` lowest eigenvalues (ascending) and M-orthonormal vectors.
@@ -21,7 +23,7 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str) -> tuple
     K, M = sp.csr_matrix(K), sp.csr_matrix(M)
     diag_k, diag_m = K.diagonal(), M.diagonal()
     heavy = diag_m > 1e-12 * diag_m.max()
-    sigma = -1e-6 * float(np.median(diag_k[heavy] / diag_m[heavy]))
+    sigma = -SHIFT_FRACTION * float(np.median(diag_k[heavy] / diag_m[heavy]))
     lu = factorize_symmetric(K - sigma * M, what)
     op = sla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
     try:
