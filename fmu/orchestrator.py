@@ -55,6 +55,15 @@ def quaternion_matrix(q) -> np.ndarray:
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
+def do_step(fmu: FMU2Slave, name: str, t: float, H: float) -> None:
+    """fmi2DoStep, with a failure turned into a CouplingError that names the FMU, the time and the status."""
+    try:
+        fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
+    except FMICallException as exc:
+        kind = {2: "discard", 3: "error"}.get(exc.status, "fatal")
+        raise CouplingError(kind, f"FMU '{name}' returned fmi2{kind.capitalize()} at t = {t:.6g} (H = {H:g})") from None
+
+
 class FmuBody:
     """One shell FMU driven step by step through fmpy's FMU2Slave."""
 
@@ -83,12 +92,7 @@ class FmuBody:
 
     def step(self, t: float, H: float) -> None:
         self.calls += 1
-        try:
-            self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
-        except FMICallException as exc:
-            kind = {2: "discard", 3: "error"}.get(exc.status, "fatal")
-            raise CouplingError(kind, f"FMU '{self.name}' returned fmi2{kind.capitalize()} at t = {t:.6g} "
-                                      f"(H = {H:g})") from None
+        do_step(self.fmu, self.name, t, H)
 
     def poses(self) -> dict[str, tuple[FramePose, np.ndarray]]:
         vals = np.array(self.fmu.getReal(self.kin)).reshape(len(self.interfaces), 13)
@@ -132,12 +136,7 @@ class SignalFmu:
 
     def step(self, t: float, H: float) -> None:
         self.calls += 1
-        try:
-            self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
-        except FMICallException as exc:
-            kind = {2: "discard", 3: "error"}.get(exc.status, "fatal")
-            raise CouplingError(kind, f"FMU '{self.name}' returned fmi2{kind.capitalize()} at t = {t:.6g} "
-                                      f"(H = {H:g})") from None
+        do_step(self.fmu, self.name, t, H)
 
 
 class CouplingError(ShellbodyError):
