@@ -1,0 +1,41 @@
+/* A minimal FMI 2.0 Co-Simulation host: load, initialise, step, read, free. */
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include "fmi2Functions.h"
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String cat,
+                   fmi2String msg, ...) {
+    va_list args; va_start(args, msg); fprintf(stderr, "[%s] ", cat); vfprintf(stderr, msg, args);
+    fprintf(stderr, "\n"); va_end(args);
+}
+
+#define LOAD(name) name##TYPE *name = (name##TYPE *)dlsym(lib, #name); if (!name) { fprintf(stderr, "missing %s\n", #name); return 2; }
+
+int main(int argc, char **argv) {
+    if (argc < 6) { fprintf(stderr, "usage: host lib.so guid resources_uri vr_in vr_out\n"); return 2; }
+    void *lib = dlopen(argv[1], RTLD_NOW | RTLD_GLOBAL);
+    if (!lib) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 2; }
+    LOAD(fmi2Instantiate) LOAD(fmi2SetupExperiment) LOAD(fmi2EnterInitializationMode)
+    LOAD(fmi2ExitInitializationMode) LOAD(fmi2DoStep) LOAD(fmi2GetReal) LOAD(fmi2SetReal)
+    LOAD(fmi2Terminate) LOAD(fmi2FreeInstance)
+    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    fmi2Component c = fmi2Instantiate("shell", fmi2CoSimulation, argv[2], argv[3], &cb, fmi2False, fmi2False);
+    if (!c) { fprintf(stderr, "instantiate failed\n"); return 3; }
+    if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK) return 4;
+    if (fmi2EnterInitializationMode(c) != fmi2OK || fmi2ExitInitializationMode(c) != fmi2OK) return 5;
+    fmi2ValueReference in = (fmi2ValueReference)atoi(argv[4]), out = (fmi2ValueReference)atoi(argv[5]);
+    fmi2Real torque = -200.0, value = 0.0;
+    fmi2SetReal(c, &in, 1, &torque);
+    double t = 0.0;
+    for (int k = 0; k < 10; ++k, t += 1e-3)
+        if (fmi2DoStep(c, t, 1e-3, fmi2True) != fmi2OK) { fprintf(stderr, "doStep failed\n"); return 6; }
+    /* a bad call must not crash the host */
+    fmi2Status bad = fmi2DoStep(c, t, 0.0, fmi2True);
+    fmi2GetReal(c, &out, 1, &value);
+    printf("strain_energy %.12g bad_step_status %d\n", value, (int)bad);
+    fmi2Terminate(c);
+    fmi2FreeInstance(c);
+    return 0;
+}
