@@ -48,12 +48,13 @@ class Transient:
         self.scene = scene
         self.built: BuiltSystem = build_system(scene, modes, basis)
         self.solver = GeneralizedAlpha(self.built.system, rho_inf=self.rho_inf)
+        self.damping = self.built.system.stiffness_damping()[1]
         self.probes = [p for p in scene.probes if p.kind not in ("displacement", "von_mises")]
         self.columns = ["t"] + [p.name for p in self.probes] + \
             ["kinetic_energy", "strain_energy", "potential_energy", "energy_error", "constraint_residual",
              "newton_iterations"]
 
-    def _power(self, s: StepState) -> tuple[float, float, float]:
+    def _power(self, s: StepState, gt: np.ndarray) -> tuple[float, float, float]:
         """Power of the applied loads, of the modal damping, and of driven joints (lambda . g_t)."""
         system = self.built.system
         applied = 0.0
@@ -65,12 +66,10 @@ class Transient:
             pose = system.pose(s.bodies, c.body, c.frame)
             omega = pose.G[3:] @ s.bodies[system.index[c.body]].v
             applied += float(system.controller_torque(c, s.bodies, s.t) @ omega)
-        _, c = system.stiffness_damping()
         v_all = system.velocities(s.bodies)
-        _, _, gt = system.constraints(s.bodies, s.t)
-        return applied, float(c @ (v_all * v_all)), float(s.lam @ gt)
+        return applied, float(self.damping @ (v_all * v_all)), float(s.lam @ gt)
 
-    def _probe(self, p: Probe, s: StepState) -> float:
+    def _probe(self, p: Probe, s: StepState, state_values: dict[str, float]) -> float:
         system = self.built.system
         if p.kind in ("joint_angle", "joint_rate"):
             phi, rate = system.joint_angle_and_rate(s.bodies, p.joint)
@@ -84,18 +83,13 @@ class Transient:
         if p.kind == "strain_energy":
             i = system.index[p.body]
             return system.bodies[i].strain_energy(s.bodies[i].q)
-        kin, strain, pot = system.energies(s.bodies)
-        if p.kind == "kinetic_energy":
-            return kin
-        if p.kind == "potential_energy":
-            return pot
-        return float(np.abs(system.constraints(s.bodies, s.t)[0]).max(initial=0.0))
+        return state_values[p.kind]  # kinetic_energy, potential_energy or constraint_residual
 
     def steps(self):
         system = self.built.system
         s = self.solver.start(0.0, self.built.states)
         e0 = sum(system.energies(s.bodies))
-        work, power = 0.0, self._power(s)
+        work, power = 0.0, self._power(s, system.constraints(s.bodies, s.t)[2])
         phase = np.zeros(len(self.probes))  # unwrap joint angles across +-pi
         last = {}
         n, h_next = 0, self.h
@@ -110,24 +104,24 @@ class Transient:
                 else:
                     h = min(self.h, remaining)
                     s, its = self.solver.step(s, h)
-                new_power = self._power(s)
-                work += 0.5 * h * (net(power) + net(new_power))
-                power = new_power
             else:
                 its = 0
+            g, _, gt = system.constraints(s.bodies, s.t)
+            if n:
+                new_power = self._power(s, gt)
+                work += 0.5 * h * (net(power) + net(new_power))
+                power = new_power
             kin, strain, pot = system.energies(s.bodies)
-            values = {}
+            values = dict(kinetic_energy=kin, strain_energy=strain, potential_energy=pot,
+                          energy_error=kin + strain + pot - e0 - work,
+                          constraint_residual=float(np.abs(g).max(initial=0.0)), newton_iterations=float(its), t=s.t)
             for k, p in enumerate(self.probes):
-                v = self._probe(p, s)
+                v = self._probe(p, s, values)
                 if p.kind == "joint_angle":
                     if p.name in last:
                         phase[k] += 2 * np.pi * np.round((last[p.name] - v) / (2 * np.pi))
                     last[p.name] = v
                     v = v + phase[k]
                 values[p.name] = v
-            values.update(kinetic_energy=kin, strain_energy=strain, potential_energy=pot,
-                          energy_error=kin + strain + pot - e0 - work,
-                          constraint_residual=float(np.abs(system.constraints(s.bodies, s.t)[0]).max(initial=0.0)),
-                          newton_iterations=float(its), t=s.t)
             yield StepRecord(s.t, s, its, values)
             n += 1
