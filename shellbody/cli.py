@@ -231,12 +231,15 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="shellbody", description=__doc__)
     sub = parser.add_subparsers(dest="command")
 
-    def common(p):
-        p.add_argument("scene", nargs="?", help=f"scene file or shipped scene name (default {DEFAULT_SCENE})")
-        p.add_argument("--element", help="override every body's element: mitc3, ecss-mitc3, dsg3, ns-fem")
-        p.add_argument("--mesh", type=int, help="override the mesh density N of generated meshes")
+    def scene_and_output(p, default=DEFAULT_SCENE):
+        p.add_argument("scene", nargs="?", help=f"scene file or shipped scene name (default {default})")
         p.add_argument("--json", action="store_true", help="print a JSON summary only")
         p.add_argument("--out", help="output folder (default shellbody_results/<scene>)")
+
+    def common(p):
+        scene_and_output(p)
+        p.add_argument("--element", help="override every body's element: mitc3, ecss-mitc3, dsg3, ns-fem")
+        p.add_argument("--mesh", type=int, help="override the mesh density N of generated meshes")
 
     s = sub.add_parser("static", help="linear static analysis")
     common(s)
@@ -247,13 +250,11 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--lumped", action="store_true", help="use the lumped mass matrix")
     m.set_defaults(func=cmd_modes)
     r = sub.add_parser("run", help="monolithic multibody simulation (floating frame of reference)")
-    r.add_argument("scene", nargs="?", help="scene file or shipped scene name (default double_pendulum)")
+    scene_and_output(r, "double_pendulum")
     r.add_argument("--end", type=float, help="end time (s), overriding [simulation] end")
     r.add_argument("--step", type=float, help="time step (s), overriding [simulation] step")
     r.add_argument("--modes", type=int, help="modes per flexible body, overriding the scene")
     r.add_argument("--basis", choices=["free", "craig-bampton"], help="modal basis, overriding the scene")
-    r.add_argument("--json", action="store_true", help="print a JSON summary only")
-    r.add_argument("--out", help="output folder (default shellbody_results/<scene>)")
     r.set_defaults(func=cmd_run)
     f = sub.add_parser("build-fmu", help="an FMI 2.0 Co-Simulation FMU of one flexible body")
     f.add_argument("scene", help="scene file or shipped scene name")
@@ -263,7 +264,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--json", action="store_true", help="print a JSON summary only")
     f.set_defaults(func=cmd_build_fmu)
     c = sub.add_parser("cosim", help="co-simulation of shell FMUs and rigid bodies through the joint constraints")
-    c.add_argument("scene", nargs="?", help="scene file or shipped scene name (default double_pendulum)")
+    scene_and_output(c, "double_pendulum")
     c.add_argument("--end", type=float, help="end time (s)")
     c.add_argument("--macro-step", type=float, help="macro (communication) step H (s)")
     c.add_argument("--coupling", choices=["constraint", "penalty"], default="constraint",
@@ -271,8 +272,6 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--stiffness", type=float, default=1e6, help="penalty stiffness k (N/m, N m/rad)")
     c.add_argument("--damping-time", type=float, default=1e-3, help="penalty damping c = k * this (s)")
     c.add_argument("--substeps", type=int, default=1, help="integration steps per macro step inside each FMU")
-    c.add_argument("--json", action="store_true", help="print a JSON summary only")
-    c.add_argument("--out", help="output folder (default shellbody_results/<scene>)")
     c.set_defaults(func=cmd_cosim)
     return parser
 
