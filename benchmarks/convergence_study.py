@@ -152,6 +152,11 @@ def report(results: dict, densities, ref_densities, figures: list[Path]) -> str:
                      for r in results.values() for i in range(len(densities)))
         total = len(results) * len(densities)
         lines.append(f"- {m} meshes: ECSS-MITC3 has the lowest error in {lowest} of {total} (problem, t, N) cases.")
+    for m in MESHES:
+        for other in ELEMENTS[1:]:
+            below = sum(int(r["errors"][f"ecss-mitc3|{m}"][i] < r["errors"][f"{other}|{m}"][i])
+                        for r in results.values() for i in range(len(densities)))
+            lines.append(f"- {m} meshes: ECSS-MITC3 below {other} in {below} of {len(results) * len(densities)} cases.")
     for key, r in results.items():
         losers = [f"N={N}" for i, N in enumerate(densities)
                   if np.argmin([r["errors"][f"{el}|regular"][i] for el in ELEMENTS]) != 0]
