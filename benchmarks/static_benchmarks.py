@@ -95,6 +95,25 @@ def main() -> None:
     lines += table("Shear stabilisation alpha (eps_d = 1e-2)",
                    ["alpha", "ECSS SL N=16", "ECSS SL N=32", "MITC3 SL N=16", "MITC3 SL N=32",
                     "ECSS clamped plate t=1e-3 N=16"], rows)
+    from shellbody.mesh.generators import rectangular_plate
+    rows = []
+    for alpha in (0.0, 0.1):
+        for pattern in ("right", "alternate"):
+            for el in ("mitc3", "ecss-mitc3"):
+                row = [f"{alpha:g}", pattern, el]
+                for scene, coef in (("plate_simply_supported", 4.062e-3), ("plate_clamped", 1.267e-3)):
+                    for t in (1e-3, 1e-4):
+                        sc = load_scene(shipped_scene(scene), element=el)
+                        body = sc.bodies["plate"]
+                        body.mesh = rectangular_plate(1.0, N=16, pattern=pattern)
+                        body.section = Section(body.section.material, t)
+                        body.shear_stabilization = alpha
+                        w = solve_static(sc).probes["centre_deflection"]
+                        row.append(f"{w * body.section.flexural_rigidity / coef:.4f}")
+                rows.append(row)
+    lines += table("Shear locking of thin plates at N = 16 without (alpha = 0) and with the stabilisation, "
+                   "w / w_Kirchhoff", ["alpha", "diagonals", "element", "SS t/a=1e-3", "SS 1e-4", "clamped 1e-3",
+                                       "clamped 1e-4"], rows)
     rows = [[str(N)] + [f"{-probe('scordelis_lo', 'deflection', 'ecss-mitc3', N, mirror=m)[0] / 0.3024:.4f}"
                         for m in (True, False)] for N in (4, 8, 16, 32)]
     lines += table("ECSS-MITC3 on the Scordelis-Lo quarter model: symmetry edges smoothed with the mirror image "
