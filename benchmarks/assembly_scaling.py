@@ -37,9 +37,11 @@ out = {"elements": mesh.n_elements, "dofs": K.shape[0], "stiffness_s": t1 - t0, 
 if modes:
     from shellbody.eigen import lowest_modes
     from shellbody.linalg import solver_backend
+    from shellbody.rigid_motion import rigid_body_modes
     out["solver"] = solver_backend(K.shape[0])
     t3 = time.perf_counter()
-    vals, _ = lowest_modes(K, M, modes, "free shell")
+    # as `shellbody modes` does for a free body: the 6 rigid modes deflated, 14 elastic by Lanczos
+    vals, _ = lowest_modes(K, M, modes, "free shell", null_space=rigid_body_modes(mesh.nodes))
     out["modes_s"] = time.perf_counter() - t3
     out["first_elastic_hz"] = float(np.sqrt(np.sort(vals)[6]) / (2 * np.pi))
 out["peak_rss_gb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2
@@ -82,7 +84,8 @@ def main() -> None:
         "",
         f"Log-log slope of K assembly time against elements: {slope:.2f}; of peak memory: {mem_slope:.2f}.",
         "",
-        "20 lowest modes (6 rigid) of the free shell, shift-invert Lanczos (scipy eigsh):",
+        "20 lowest modes (6 rigid) of the free shell: the rigid modes deflated, 14 elastic modes by "
+        "shift-invert Lanczos (scipy eigsh):",
         "",
         "| elements | DOFs | solver | K + M assembly (s) | factorisation + Lanczos (s) | peak RSS (GB) | first elastic f (Hz) |",
         "|---:|---:|---|---:|---:|---:|---:|",

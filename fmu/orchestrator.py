@@ -42,6 +42,7 @@ from .builder import build_fmu
 
 AXES = "xyz"
 I6 = np.eye(6)
+COSIM_PROBE_KINDS = ("joint_angle", "joint_rate", "frame_position", "strain_energy", "displacement", "von_mises")
 
 
 def fmu_cache() -> Path:
@@ -75,8 +76,8 @@ class FmuBody:
                        for c in ("Fx", "Fy", "Fz", "Mx", "My", "Mz", "dFx", "dFy", "dFz", "dMx", "dMy", "dMz")]
         self.kin = [self.vr[f"{i}.{k}"] for i in interfaces for k in
                     ("x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz")]
-        self.energy = self.vr["strain_energy"]
-        self.kinetic = self.vr["kinetic_energy"]
+        names = ("kinetic_energy", "strain_energy", "potential_energy")
+        self.energy_refs = [self.vr[n] for n in names] if all(n in self.vr for n in names) else None
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
         self.fmu.instantiate()
@@ -98,11 +99,14 @@ class FmuBody:
         vals = np.array(self.fmu.getReal(self.kin)).reshape(len(self.interfaces), 13)
         return {i: (FramePose(v[:3], quaternion_matrix(v[3:7]), I6), v[7:13]) for i, v in zip(self.interfaces, vals)}
 
-    def strain_energy(self) -> float:
-        return float(self.fmu.getReal([self.energy])[0])
+    def output(self, name: str) -> float:
+        if name not in self.vr:
+            raise SceneError(f"FMU '{self.name}' has no output '{name}'")
+        return float(self.fmu.getReal([self.vr[name]])[0])
 
-    def kinetic_energy(self) -> float:
-        return float(self.fmu.getReal([self.kinetic])[0])
+    def energies(self) -> np.ndarray | None:
+        """Kinetic, strain and gravity potential energy; None if the FMU does not expose them."""
+        return None if self.energy_refs is None else np.array(self.fmu.getReal(self.energy_refs))
 
 
 class SignalFmu:
@@ -219,7 +223,7 @@ class ConstraintCoupling:
         path = fmu_cache() / f"{body}_{h.hexdigest()[:16]}.fmu"
         if not path.exists():
             path.parent.mkdir(parents=True, exist_ok=True)
-            build_fmu(self.scene.path, body, path)
+            build_fmu(self.scene.path, body, path, energies=True)
         return path
 
     def _applied_loads(self):
@@ -403,21 +407,23 @@ class ConstraintCoupling:
                          f"(residual {np.abs(r).max():.1e}); take a smaller macro step")
 
     def probe(self, p) -> float:
-        """A scene probe: joint_angle, frame_position or the strain energy of an FMU body."""
-        if p.kind == "joint_angle":
-            return self.joint_angle(p.joint)
+        """A scene probe: joint angle or rate, frame position, or an output of an FMU body
+        (its strain energy, or a displacement or von Mises probe, ``probe.<name>``)."""
+        if p.kind in ("joint_angle", "joint_rate"):
+            return self.joint_angle_and_rate(p.joint)[p.kind == "joint_rate"]
         if p.kind == "frame_position":
             return float(self.frame_poses()[(p.body, p.frame)][0].p[p.component])
-        return self.fmus[p.body].strain_energy()
+        return self.fmus[p.body].output("strain_energy" if p.kind == "strain_energy" else f"probe.{p.name}")
 
-    def mechanical_energy(self) -> float | None:
-        """Kinetic + strain energy of all bodies; None under gravity (the FMUs report no potential)."""
-        if self.scene.simulation is not None and any(self.scene.simulation.gravity):
+    def energies(self) -> np.ndarray | None:
+        """Kinetic, strain and gravity potential energy of all bodies; None if an FMU does not expose them."""
+        parts = [f.energies() for f in self.fmus.values()]
+        if any(e is None for e in parts):
             return None
-        energy = sum(f.kinetic_energy() + f.strain_energy() for f in self.fmus.values())
+        total = np.sum(parts, axis=0) if parts else np.zeros(3)
         if self.master is not None:
-            energy += sum(self.master.energies(self.rigid_state.bodies)[:2])
-        return energy
+            total = total + np.array(self.master.energies(self.rigid_state.bodies))
+        return total
 
     def applied_power(self) -> float:
         """Power of the applied and signal loads at the current state (joint forces do no work)."""
@@ -435,10 +441,13 @@ class ConstraintCoupling:
         return sum(f.calls for f in self.fmus.values()) + sum(f.calls for f in self.signal_fmus.values())
 
     def joint_angle(self, name: str) -> float:
+        return self.joint_angle_and_rate(name)[0]
+
+    def joint_angle_and_rate(self, name: str) -> tuple[float, float]:
         j = next(j for j in self.joints if j.name == name)
         poses = self.frame_poses()
         (a, va), (b, vb) = self._pose(poses, j.body_a, j.frame_a), self._pose(poses, j.body_b, j.frame_b)
-        return j.angle_and_rate(a, b, va, vb)[0]
+        return j.angle_and_rate(a, b, va, vb)
 
 
 class PenaltyCoupling(ConstraintCoupling):

@@ -12,19 +12,26 @@ N m/s; default 0), so that a load may vary linearly over a step,
 F(t) = F + dF (t - t_step); outputs ``<iface>.x/y/z`` (m), the orientation as
 a unit quaternion ``<iface>.qw/qx/qy/qz``, ``<iface>.vx/vy/vz`` (m/s),
 ``<iface>.wx/wy/wz`` (rad/s), ``<iface>.ax/ay/az`` (m/s2) and
-``<iface>.alphax/alphay/alphaz`` (rad/s2) at the end of the step, and
-``strain_energy`` and ``kinetic_energy`` (J); optionally the modal coordinates ``q1..qM``.
+``<iface>.alphax/alphay/alphaz`` (rad/s2) at the end of the step; and only
+as the build asked: ``strain_energy``, ``kinetic_energy`` and
+``potential_energy`` (J), the modal coordinates ``q1..qM``, and
+``probe.<name>`` for each displacement or von Mises probe of the scene on the
+body (elastic, floating frame; see :mod:`shellbody.reduction.modal_probes`).
 Parameters: the initial pose and velocity of the floating frame, gravity,
 the modal damping ratio, ``substeps``, ``rho_inf`` and ``tolerance`` (0: fixed
 substeps; > 0: adaptive steps of at most step/substeps to that local error).
 
+Parameters are ``fixed`` (set before the end of initialisation), except the
+integrator settings ``substeps`` and ``tolerance``, which may change between
+steps.
+
 Bad calls never raise into the host: NaN or Inf inputs, h <= 0, a
 communication point that is not the FMU's time, and a step whose Newton
-iteration fails make doStep return fmi2Discard with a logged reason.
-pythonfmu cannot return a status from setReal or setFMUstate, so a parameter
-set after initialisation and a state from another FMU are refused (the value
-or state is left unchanged), logged as errors, and make the next doStep
-return fmi2Discard.
+iteration fails make doStep return fmi2Discard with a logged reason.  A fixed
+parameter set after initialisation and a state from another FMU get fmi2Error
+from the C status guard in front of this slave (:mod:`.status_guard`); the
+slave refuses them too (value or state unchanged, logged), for an FMU built
+without the guard, where the next doStep then returns fmi2Discard.
 """
 import os
 
@@ -39,6 +46,9 @@ import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
+# The slave imports nothing that loads scipy.linalg: its bundled libgfortran then aborted C hosts at
+# exit behind the status guard (docs/fmu.md).
+from shellbody.analysis.probes import ModalProbe
 from shellbody.dynamics.flexible_body import BodyFrame, FloatingBody, rotation_matrix
 from shellbody.dynamics.generalized_alpha import GeneralizedAlpha, adaptive_step
 from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
@@ -46,6 +56,7 @@ from shellbody.errors import ShellbodyError
 from shellbody.reduction.invariants import InertiaInvariants
 
 AXES = "xyz"
+TUNABLE = ("tolerance",)  # integrator settings may change between steps; the physical parameters are fixed
 
 
 def quaternion(A: np.ndarray) -> np.ndarray:
@@ -80,6 +91,11 @@ class ShellBodySlave(Fmi2Slave):
         self.body = FloatingBody("shell", inv, self.omega2, np.zeros(len(self.omega2)), frames)
         self.origin = data["origin"]
         self.modal_outputs = bool(data["modal_outputs"])
+        self.energy_outputs, self.strain_output = bool(data["energy_outputs"]), bool(data["strain_output"])
+        self.probes = [ModalProbe(str(data[f"probe{i}_name"]), str(data[f"probe{i}_kind"]),
+                                  str(data[f"probe{i}_reduce"]), str(data[f"probe{i}_unit"]),
+                                  data[f"probe{i}_matrix"])
+                       for i in range(int(data["probes"]))]
         self.inputs = {f"{n}.{c}": 0.0 for n in self.iface
                        for c in ("Fx", "Fy", "Fz", "Mx", "My", "Mz", "dFx", "dFy", "dFz", "dMx", "dMy", "dMz")}
         self.params = {"x0": float(self.origin[0]), "y0": float(self.origin[1]), "z0": float(self.origin[2]),
@@ -118,8 +134,9 @@ class ShellBodySlave(Fmi2Slave):
                         "rho_inf": "generalized-alpha spectral radius at infinity (1)",
                         "tolerance": "local error tolerance per integration step; 0 = fixed substeps (1)"}
         for name, text in descriptions.items():
+            variability = Fmi2Variability.tunable if name in TUNABLE else Fmi2Variability.fixed
             self.register_variable(Real(
-                name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable, start=self.params[name],
+                name, causality=Fmi2Causality.parameter, variability=variability, start=self.params[name],
                 description=text, getter=lambda n=name: self.params[n],
                 setter=lambda v, n=name: self._set_param(n, v)), nested=False)
         self.register_variable(Integer(
@@ -138,16 +155,21 @@ class ShellBodySlave(Fmi2Slave):
                     what = {"x": "position", "q": "orientation quaternion", "v": "velocity", "w": "angular velocity",
                             "a": "acceleration", "alpha": "angular acceleration"}[kind]
                     self._output(name, f"interface '{n}' {what} ({c}), global frame ({unit})")
-        self.out["strain_energy"] = 0.0
-        self._output("strain_energy", "elastic strain energy (J)")
-        self.out["kinetic_energy"] = 0.0
-        self._output("kinetic_energy", "kinetic energy of the body (J)")
+        if self.strain_output or self.energy_outputs:
+            self._output("strain_energy", "elastic strain energy (J)")
+        if self.energy_outputs:
+            self._output("kinetic_energy", "kinetic energy of the body (J)")
+            self._output("potential_energy", "gravity potential energy of the body, -m g . x_cm (J)")
         if self.modal_outputs:
             for k in range(len(self.omega2)):
-                self.out[f"q{k + 1}"] = 0.0
                 self._output(f"q{k + 1}", f"modal coordinate {k + 1} (kg^0.5 m)")
+        for probe in self.probes:
+            what = ("elastic displacement of the probe nodes in the floating frame" if probe.kind == "displacement"
+                    else "von Mises stress of the elastic deformation")
+            self._output(f"probe.{probe.name}", f"probe '{probe.name}', {probe.reduce} {what} ({probe.unit})")
 
     def _output(self, name, description):
+        self.out[name] = 0.0
         self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
                                     initial=Fmi2Initial.exact, start=0.0, description=description,
                                     getter=lambda n=name: self.out[n]), nested=False)
@@ -156,6 +178,9 @@ class ShellBodySlave(Fmi2Slave):
         self.inputs[name] = float(value)
 
     def _set_param(self, name, value):
+        if name in TUNABLE:
+            self.params[name] = float(value)
+            return
         if self.initialized:
             self.pending_error = f"parameter '{name}' cannot be set after initialization; the value is ignored"
             self.log(self.pending_error, Fmi2Status.error)
@@ -219,11 +244,16 @@ class ShellBodySlave(Fmi2Slave):
                 self.out[f"{n}.alpha{c}"] = float(alpha[i])
             for i, c in enumerate("wxyz"):
                 self.out[f"{n}.q{c}"] = float(quat[i])
-        self.out["strain_energy"] = self.body.strain_energy(b.q)
-        self.out["kinetic_energy"] = self.body.kinetic_energy(b.A, b.q, b.v)
+        if self.energy_outputs:
+            kinetic, strain, potential = self.system.energies(self.state.bodies)
+            self.out.update(kinetic_energy=kinetic, strain_energy=strain, potential_energy=potential)
+        elif self.strain_output:
+            self.out["strain_energy"] = self.body.strain_energy(b.q)
         if self.modal_outputs:
             for k in range(m):
                 self.out[f"q{k + 1}"] = float(b.q[k])
+        for probe in self.probes:
+            self.out[f"probe.{probe.name}"] = probe.value(b.q)
 
     # --- FMI calls -----------------------------------------------------------------------------
     def exit_initialization_mode(self):

@@ -141,7 +141,8 @@ def cmd_run(args) -> int:
 def cmd_build_fmu(args) -> int:
     from .fmu.builder import build_fmu
 
-    path = build_fmu(_scene_path(args.scene, "double_pendulum"), args.body, args.output, args.modal_outputs)
+    path = build_fmu(_scene_path(args.scene, "double_pendulum"), args.body, args.output,
+                     modal_outputs=args.modal_outputs, energies=args.energies)
     if args.json:
         print(json.dumps({"fmu": str(path)}))
     else:
@@ -154,7 +155,8 @@ def cmd_cosim(args) -> int:
 
     from tqdm import tqdm
 
-    from .fmu.orchestrator import ConstraintCoupling, CouplingError, PenaltyCoupling, advance
+    from .analysis.probes import AngleUnwrap
+    from .fmu.orchestrator import COSIM_PROBE_KINDS, ConstraintCoupling, CouplingError, PenaltyCoupling, advance
     from .output.timeseries import TimeSeriesWriter, plot_timeseries
     from .scene.loader import load_scene
 
@@ -170,21 +172,29 @@ def cmd_cosim(args) -> int:
         co = PenaltyCoupling(scene, stiffness=args.stiffness, damping_time=args.damping_time, substeps=args.substeps)
     else:
         co = ConstraintCoupling(scene, substeps=args.substeps)
-    probes = [p for p in scene.probes if p.kind in ("joint_angle", "frame_position", "strain_energy")]
-    columns = ["t"] + [p.name for p in probes] + ["constraint_residual", "velocity_residual", "iterations",
-                                                  "fmu_calls"]
+    probes = [p for p in scene.probes if p.kind in COSIM_PROBE_KINDS]
+    e0 = co.energies()
+    energy_columns = ["kinetic_energy", "strain_energy", "potential_energy", "energy_error"] if e0 is not None else []
+    columns = ["t"] + [p.name for p in probes] + energy_columns + ["constraint_residual", "velocity_residual",
+                                                                   "iterations", "fmu_calls"]
+    unwrap = AngleUnwrap()
+    work, power, e_err, e_scale = 0.0, co.applied_power(), 0.0, 0.0
 
     def row(step):
         values = {"t": co.t, "constraint_residual": step.position_residual if step else 0.0,
                   "velocity_residual": step.residual if step else 0.0,
                   "iterations": float(step.iterations if step else 0), "fmu_calls": float(co.fmu_calls())}
         for p in probes:
-            values[p.name] = co.probe(p)
+            v = co.probe(p)
+            values[p.name] = unwrap(p.name, v) if p.kind == "joint_angle" else v
+        if e0 is not None:  # energy balance: E - E0 - work of the applied loads (trapezoidal)
+            e = co.energies()
+            values.update(kinetic_energy=e[0], strain_energy=e[1], potential_energy=e[2],
+                          energy_error=float(e.sum() - e0.sum() - work))
         return values
 
     drift, macro = 0.0, 0
     final = {}
-    e0, work, power, e_err, e_scale = co.mechanical_energy(), 0.0, co.applied_power(), 0.0, 0.0
     with TimeSeriesWriter(out / "cosim_timeseries.csv", columns) as csv_out, \
             tqdm(total=end, desc=f"{scene.name} (cosim)", disable=args.json or None,
                  bar_format="{l_bar}{bar}| t = {n:.4g} of {total:.4g} s [{elapsed}<{remaining}]") as bar:
@@ -195,15 +205,15 @@ def cmd_cosim(args) -> int:
                 for step in advance(co, min(H, end - co.t)):
                     macro += 1
                     drift = max(drift, step.position_residual)
-                if e0 is not None:   # energy balance: E - E0 - work of the applied loads (trapezoidal)
-                    new_power = co.applied_power()
-                    work += 0.5 * (co.t - t_before) * (power + new_power)
-                    power = new_power
-                    energy = co.mechanical_energy()
-                    e_err, e_scale = max(e_err, abs(energy - e0 - work)), max(e_scale, energy)
-                    values = row(step)
-                    csv_out.write(values)
-                    final = {p.name: values[p.name] for p in probes}
+                new_power = co.applied_power()
+                work += 0.5 * (co.t - t_before) * (power + new_power)
+                power = new_power
+                values = row(step)
+                csv_out.write(values)
+                final = {p.name: values[p.name] for p in probes}
+                if e0 is not None:
+                    e_err = max(e_err, abs(values["energy_error"]))
+                    e_scale = max(e_scale, values["kinetic_energy"] + values["strain_energy"])
                 bar.update(co.t - bar.n)
         except CouplingError as exc:
             raise SceneError(f"co-simulation stopped: {exc}; results up to t = {co.t:.6g} are in "
@@ -261,6 +271,8 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--body", required=True, help="the flexible body to package")
     f.add_argument("-o", "--output", help="FMU file (default <body>.fmu)")
     f.add_argument("--modal-outputs", action="store_true", help="also expose the modal coordinates")
+    f.add_argument("--energies", action="store_true",
+                   help="also expose the kinetic, strain and gravity potential energies")
     f.add_argument("--json", action="store_true", help="print a JSON summary only")
     f.set_defaults(func=cmd_build_fmu)
     c = sub.add_parser("cosim", help="co-simulation of shell FMUs and rigid bodies through the joint constraints")

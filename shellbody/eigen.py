@@ -11,25 +11,42 @@ from .linalg import factorize_symmetric
 SHIFT_FRACTION = 1e-6  # sigma = -SHIFT_FRACTION * median(K_ii / M_ii) over translational DOFs
 
 
-def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str) -> tuple[np.ndarray, np.ndarray]:
+def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
+                 null_space: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``count`` lowest eigenvalues (ascending) and M-orthonormal vectors.
 
     The shift sigma < 0 keeps K - sigma M definite when K has rigid modes. It
     is a small fraction of the typical translational K_ii / M_ii, large
     enough that K - sigma M is far from singular (a shift very close to zero
-    costs the factorisation its accuracy on the rigid modes).  The relative
-    residual of every pair is checked.
+    costs the factorisation its accuracy on the rigid modes).
+
+    ``null_space`` (columns, e.g. the unrestrained rigid-body motions) is
+    used when K maps it to zero: its M-orthonormalised columns are the lowest
+    eigenvectors (omega^2 = 0 up to round-off), and Lanczos runs on the
+    M-orthogonal complement, with every solve projected (the projector
+    commutes with (K - sigma M)^-1 M, so the operator stays M-symmetric).
+    That needs only count - rank solves' worth of Lanczos vectors: 6 fewer
+    wanted pairs for a free shell, about 30% fewer solves (docs/performance.md).
+    The relative residual of every pair is checked.
     """
     K, M = sp.csr_matrix(K), sp.csr_matrix(M)
+    Z = _exact_null_space(K, M, null_space)
     diag_k, diag_m = K.diagonal(), M.diagonal()
     heavy = diag_m > 1e-12 * diag_m.max()
     sigma = -SHIFT_FRACTION * float(np.median(diag_k[heavy] / diag_m[heavy]))
-    lu = factorize_symmetric(K - sigma * M, what)
-    op = sla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
-    try:
-        vals, vecs = sla.eigsh(K, k=count, M=M, sigma=sigma, which="LM", OPinv=op)
-    except sla.ArpackNoConvergence as exc:
-        raise SolveError(f"{what}: the eigen-solver did not converge ({exc})") from None
+    MZ = M @ Z
+    rigid_vals = np.einsum("ij,ij->j", Z, K @ Z)
+    wanted = count - Z.shape[1]
+    if wanted <= 0:
+        vals, vecs = rigid_vals[:count], Z[:, :count]
+    else:
+        lu = factorize_symmetric(K - sigma * M, what)
+        op = sla.LinearOperator(K.shape, matvec=lambda x: _deflate(lu.solve(x), Z, MZ), dtype=float)
+        try:
+            vals, vecs = sla.eigsh(K, k=wanted, M=M, sigma=sigma, which="LM", OPinv=op)
+        except sla.ArpackNoConvergence as exc:
+            raise SolveError(f"{what}: the eigen-solver did not converge ({exc})") from None
+        vals, vecs = np.concatenate([rigid_vals, vals]), np.hstack([Z, vecs])
     order = np.argsort(vals)
     vals, vecs = vals[order], vecs[:, order]
     Kv, Mv = K @ vecs, M @ vecs
@@ -38,3 +55,20 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str) -> tuple
     if residual.max() > 1e-6:
         raise SolveError(f"{what}: eigenpairs are inaccurate (relative residual {residual.max():.1e})")
     return vals, vecs
+
+
+def _deflate(y: np.ndarray, Z: np.ndarray, MZ: np.ndarray) -> np.ndarray:
+    """y without its components along Z (M-orthogonal projection; Z is M-orthonormal)."""
+    return y - Z @ (MZ.T @ y)
+
+
+def _exact_null_space(K: sp.csr_matrix, M: sp.csr_matrix, Z: np.ndarray | None) -> np.ndarray:
+    """Z M-orthonormalised if K Z vanishes to round-off, else an empty basis."""
+    n = K.shape[0]
+    if Z is None or Z.shape[1] == 0:
+        return np.zeros((n, 0))
+    scale = float(abs(K).sum(axis=1).max()) * float(np.abs(Z).max())
+    if np.abs(K @ Z).max() > 1e-9 * scale:
+        return np.zeros((n, 0))
+    L = np.linalg.cholesky(Z.T @ (M @ Z))
+    return np.linalg.solve(L, Z.T).T

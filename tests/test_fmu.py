@@ -10,6 +10,7 @@ from shellbody.dynamics.flexible_body import FloatingBody
 from shellbody.dynamics.generalized_alpha import GeneralizedAlpha
 from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
 from shellbody.fmu.builder import build_fmu, reduce_scene_body
+from shellbody.reduction.modal_probes import modal_probe
 from shellbody.scene.loader import load_scene, shipped_scene
 
 BODIES = [("double_pendulum", "shell"), ("single_pendulum", "beam"), ("manipulator", "arm")]
@@ -141,7 +142,7 @@ def test_state_round_trips_bitwise_and_into_a_fresh_instance(fmus):
         s.fmu.freeInstance()
 
 
-def test_bad_calls_return_discard_and_never_crash(fmus):
+def test_bad_calls_return_error_or_discard_and_never_crash(fmus):
     s = Slave(fmus["double_pendulum"])
     s.step(1e-3)
     assert s.status_of(lambda: s.fmu.doStep(s.t, 0.0)) == "discard"
@@ -152,19 +153,17 @@ def test_bad_calls_return_discard_and_never_crash(fmus):
     s.set(hinge__Fx=float("inf"))
     assert s.status_of(lambda: s.fmu.doStep(s.t, 1e-3)) == "discard"
     s.set(hinge__Fx=0.0)
-    # a parameter after initialisation is refused; the next doStep says so
-    s.set(damping_ratio=0.5)
-    assert s.status_of(lambda: s.fmu.doStep(s.t, 1e-3)) == "discard"
-    assert s.fmu.getReal([s.vr["damping_ratio"]]) == [0.0]
-    # a state of another FMU is refused
+    # a fixed parameter after initialisation: fmi2Error on the call (the C status guard), nothing set
+    assert s.status_of(lambda: s.set(damping_ratio=0.5)) == "error"
+    assert s.status_of(lambda: s.fmu.setReal([s.vr["hinge.Fx"], s.vr["gx"]], [1.0, 9.81])) == "error"
+    assert s.fmu.getReal([s.vr["damping_ratio"], s.vr["hinge.Fx"], s.vr["gx"]]) == [0.0, 0.0, 0.0]
+    s.set(tolerance=0.0)   # a tunable integrator setting may change between steps
+    # a state of another FMU: fmi2Error, the state is untouched
     other = Slave(fmus["manipulator"], "other")
-    foreign = other.fmu.serializeFMUstate(other.fmu.getFMUstate())
     before = s.outputs()
-    s.fmu.setFMUstate(s.fmu.deSerializeFMUstate(foreign))
+    assert s.status_of(lambda: s.fmu.setFMUstate(other.fmu.getFMUstate())) == "error"
     assert s.outputs() == before
-    assert s.status_of(lambda: s.fmu.doStep(s.t, 1e-3)) == "discard"
     # a step whose Newton iteration diverges
-    before = s.outputs()
     s.fmu.setInteger([s.vr["substeps"]], [1])
     s.set(hinge__Mz=1e9, tip__Fx=1e9)
     assert s.status_of(lambda: s.fmu.doStep(s.t, 1.0)) == "discard"
@@ -172,6 +171,22 @@ def test_bad_calls_return_discard_and_never_crash(fmus):
     # after all that the FMU still steps normally
     s.fmu.setInteger([s.vr["substeps"]], [10])
     s.set(hinge__Mz=0.0, tip__Fx=0.0)
+    assert s.status_of(lambda: s.step(1e-3)) == "ok"
+
+
+def test_without_the_status_guard_the_slave_refuses_and_the_next_step_discards(fmus, tmp_path, monkeypatch):
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
+    path = build_fmu(shipped_scene("double_pendulum"), "shell", tmp_path / "bare.fmu", guard=False)
+    s = Slave(path)
+    s.set(damping_ratio=0.5)
+    assert s.fmu.getReal([s.vr["damping_ratio"]]) == [0.0]
+    assert s.status_of(lambda: s.fmu.doStep(s.t, 1e-3)) == "discard"
+    other = Slave(fmus["manipulator"], "other")
+    foreign = other.fmu.serializeFMUstate(other.fmu.getFMUstate())
+    before = s.outputs()
+    s.fmu.setFMUstate(s.fmu.deSerializeFMUstate(foreign))
+    assert s.outputs() == before
+    assert s.status_of(lambda: s.fmu.doStep(s.t, 1e-3)) == "discard"
     assert s.status_of(lambda: s.step(1e-3)) == "ok"
 
 
@@ -202,3 +217,27 @@ def test_two_different_shell_fmus_in_one_process_are_independent(fmus):
             s.step(1e-3)
     assert p.outputs() == expected
     assert r.outputs() != expected and q.outputs() != expected
+
+
+def test_fmu_exposes_only_what_is_asked_and_probe_outputs_are_the_modal_probes(fmus, tmp_path, monkeypatch):
+    names = {v.name for v in read_model_description(fmus["double_pendulum"]).modelVariables}
+    # the scene asks for the shell's strain energy and its von Mises stress; nothing else is exposed
+    assert {"strain_energy", "probe.shell_stress"} <= names
+    assert not {"kinetic_energy", "potential_energy", "q1"} & names
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
+    path = build_fmu(shipped_scene("single_pendulum"), "beam", tmp_path / "beam.fmu", modal_outputs=True,
+                     energies=True)
+    s = Slave(path, parameters={"gy": -9.81})
+    s.set(pin__Mz=0.1)
+    for _ in range(20):
+        s.step(1e-4)
+    scene = load_scene(shipped_scene("single_pendulum"))
+    red = reduce_scene_body(scene, "beam")
+    q = np.array(s.fmu.getReal([s.vr[f"q{k + 1}"] for k in range(red.n_modes)]))
+    assert np.abs(q).max() > 0
+    for p in scene.probes:
+        if p.kind in ("displacement", "von_mises"):
+            value = s.fmu.getReal([s.vr[f"probe.{p.name}"]])[0]
+            assert value == pytest.approx(modal_probe(p, red).value(q), rel=1e-12), p.name
+    kinetic, potential = s.fmu.getReal([s.vr["kinetic_energy"], s.vr["potential_energy"]])
+    assert kinetic > 0 and potential != 0.0

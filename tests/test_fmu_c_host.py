@@ -42,9 +42,11 @@ def test_shell_fmu_runs_in_a_c_host(tmp_path, monkeypatch):
     env = {k: v for k, v in os.environ.items() if k != "PYTHONHOME"}
     env.update(LD_PRELOAD=str(LIBPYTHON), PYTHONPATH=os.pathsep.join(paths))
     proc = subprocess.run([str(host), str(binary), md.guid, (unpacked / "resources").as_uri(),
-                           str(vr["hinge.Mz"]), str(vr["strain_energy"])],
+                           str(vr["hinge.Mz"]), str(vr["strain_energy"]), str(vr["damping_ratio"])],
                           capture_output=True, text=True, env=env, timeout=120)
     assert proc.returncode == 0, proc.stderr       # no crash, and a clean exit
     words = proc.stdout.split()
     assert words[0] == "strain_energy" and float(words[1]) > 0
-    assert words[2:] == ["bad_step_status", "2"]    # h = 0 answers fmi2Discard
+    assert words[2:4] == ["bad_step_status", "2"]    # h = 0 answers fmi2Discard
+    assert words[4:] == ["late_parameter_status", "3"]   # fmi2Error from the status guard
+    assert "parameter 'damping_ratio' is fixed" in proc.stderr

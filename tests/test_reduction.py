@@ -2,13 +2,19 @@
 import numpy as np
 import pytest
 
+from shellbody.analysis.probes import evaluate_probe
+from shellbody.analysis.stress import recover_stress
 from shellbody.assembly import ShellOperators, mass_matrix
+from shellbody.eigen import lowest_modes
 from shellbody.elements import ELEMENTS
+from shellbody.fmu.builder import reduce_scene_body
 from shellbody.material import Material, Section
 from shellbody.mesh.generators import cylinder_sector
 from shellbody.reduction.interfaces import Interface
+from shellbody.reduction.modal_probes import MODAL_PROBE_KINDS, modal_probe
 from shellbody.reduction.reduced_body import reduce_shell
-from shellbody.rigid_motion import rigid_link, skew
+from shellbody.rigid_motion import rigid_body_modes, rigid_link, skew
+from shellbody.scene.loader import load_scene, shipped_scene
 
 R, W, T, RHO = 0.5, 0.2, 0.01, 7850.0
 SECTION = Section(Material(2.1e11, 0.3, RHO), T)
@@ -123,3 +129,33 @@ def test_reduced_body_is_cached_on_disk(tmp_path):
     np.testing.assert_array_equal(again.invariants.J2, first.invariants.J2)
     other = reduce_shell(mesh, SECTION, "mitc3", 4)
     assert other.key != first.key
+
+
+def test_modal_probes_equal_the_full_stress_recovery_of_phi_q():
+    scene = load_scene(shipped_scene("single_pendulum"))
+    red = reduce_scene_body(scene, "beam")
+    q = np.random.default_rng(3).normal(size=red.n_modes) * 1e-4
+    u = red.nodal_displacement(q)
+    stress = recover_stress(red.operators(), u)
+    probes = [p for p in scene.probes if p.kind in MODAL_PROBE_KINDS]
+    assert {p.kind for p in probes} == set(MODAL_PROBE_KINDS)
+    for p in probes:
+        expected = evaluate_probe(p, u, 0.0, stress, red.mesh.triangles)
+        assert modal_probe(p, red).value(q) == pytest.approx(expected, rel=1e-12), p.name
+
+
+def test_deflating_the_rigid_modes_gives_the_same_modes_as_plain_lanczos():
+    mesh = quarter_cylinder(12, 4)
+    K = ShellOperators.build(mesh, SECTION, ELEMENTS["ecss-mitc3"]).stiffness()
+    M = mass_matrix(mesh, SECTION)
+    plain_vals, plain_vecs = lowest_modes(K, M, 12, "plain")
+    vals, vecs = lowest_modes(K, M, 12, "deflated", null_space=rigid_body_modes(mesh.nodes))
+    assert np.abs(vals[:6]).max() < 1e-8 * vals[6]
+    np.testing.assert_allclose(vals[6:], plain_vals[6:], rtol=1e-9)
+    overlap = np.abs(np.einsum("ij,ij->j", vecs[:, 6:], M @ plain_vecs[:, 6:]))   # M-orthonormal, distinct values
+    np.testing.assert_allclose(overlap, 1.0, atol=1e-8)
+    np.testing.assert_allclose(vecs.T @ (M @ vecs), np.eye(12), atol=1e-10)
+    # vectors that K does not annihilate are not a null space: they are ignored
+    not_null = np.random.default_rng(0).normal(size=(K.shape[0], 6))
+    np.testing.assert_allclose(lowest_modes(K, M, 12, "ignored", null_space=not_null)[0][6:], plain_vals[6:],
+                               rtol=1e-9)

@@ -12,6 +12,7 @@ from ..errors import SolveError
 from ..scene.model import Scene, ShellBody
 from .constraints import prescribed_dofs, unrestrained_rigid_modes
 from ..eigen import lowest_modes
+from ..rigid_motion import rigid_body_modes
 
 
 @dataclass
@@ -43,8 +44,10 @@ def solve_modes(scene: Scene, body: ShellBody, count: int, lumped: bool = False)
     free = fixed.free(ops.n_dof)
     if count < 1 or count >= len(free) // 2:
         raise SolveError(f"body '{body.name}': --count must be between 1 and {len(free) // 2 - 1}, got {count}")
-    n_rigid = unrestrained_rigid_modes(body.mesh, fixed.dofs).shape[1]
-    vals, vecs = lowest_modes(K[free][:, free], M[free][:, free], count, f"modes of body '{body.name}'")
+    rigid = rigid_body_modes(body.mesh.nodes) @ unrestrained_rigid_modes(body.mesh, fixed.dofs)
+    n_rigid = rigid.shape[1]
+    vals, vecs = lowest_modes(K[free][:, free], M[free][:, free], count, f"modes of body '{body.name}'",
+                              null_space=rigid[free])
     shapes = np.zeros((ops.n_dof, count))
     shapes[free] = vecs
     return ModesResult(body, ops, vals, shapes, min(n_rigid, count), time.perf_counter() - start)

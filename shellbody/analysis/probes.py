@@ -1,10 +1,12 @@
 """Evaluate scene probes on a solved body."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..scene.model import Probe
-from .stress import SurfaceStress
+from .stress import SurfaceStress, von_mises
 
 REDUCE = {"mean": np.mean, "max": np.max, "min": np.min, "maxabs": lambda v: v[np.argmax(np.abs(v))]}
 
@@ -21,3 +23,35 @@ def evaluate_probe(probe: Probe, u: np.ndarray, energy: float, stress: SurfaceSt
         return float(REDUCE[probe.reduce](corner.ravel()))
     at = np.isin(triangles, probe.nodes)
     return float(REDUCE[probe.reduce](corner[at]))
+
+
+class AngleUnwrap:
+    """Joint angles made continuous across +-pi: each value is shifted by the multiple of 2 pi
+    that brings it nearest to the previous value of the same probe."""
+
+    def __init__(self):
+        self.last: dict[str, float] = {}
+
+    def __call__(self, name: str, angle: float) -> float:
+        if name in self.last:
+            angle += 2 * np.pi * np.round((self.last[name] - angle) / (2 * np.pi))
+        self.last[name] = angle
+        return angle
+
+
+@dataclass(frozen=True)
+class ModalProbe:
+    """A displacement or von Mises probe of a reduced body as a linear map of its modal
+    coordinates (built by :mod:`shellbody.reduction.modal_probes`)."""
+
+    name: str
+    kind: str            # 'displacement' or 'von_mises'
+    reduce: str
+    unit: str            # m, rad or Pa
+    matrix: np.ndarray   # displacement: (P, M); von_mises: (P, 5, M)
+
+    def value(self, q: np.ndarray) -> float:
+        v = self.matrix @ q
+        if self.kind == "von_mises":
+            v = von_mises(*v.T)
+        return float(REDUCE[self.reduce](v))

@@ -48,18 +48,26 @@ def corner_strains(ops: ShellOperators, u: np.ndarray) -> tuple[np.ndarray, np.n
     return eps.reshape(n_el, 3, 3), kap.reshape(n_el, 3, 3)
 
 
-def surface_von_mises(ops: ShellOperators, u: np.ndarray, eps: np.ndarray, kap: np.ndarray) -> dict[str, np.ndarray]:
-    """Von Mises stress per surface from strains eps, kap of shape (E, P, 3) at P points per element."""
+def surface_stresses(ops: ShellOperators, u: np.ndarray, eps: np.ndarray, kap: np.ndarray) -> dict[str, np.ndarray]:
+    """Stress components (sx, sy, txy, txz, tyz) per surface, shape (E, P, 5), element frames, from
+    strains eps, kap of shape (E, P, 3) at P points per element; the shear stress is on the middle only."""
     sec = ops.section
     D0, t = sec.material.plane_stress(), sec.thickness
     gamma = (ops.shear @ u).reshape(ops.mesh.n_elements, -1, 2).mean(axis=1)
     tau = 1.5 * SHEAR_CORRECTION * sec.material.G * ops.shear_factor[:, None] * gamma
     out = {}
     for name, zeta in SURFACES.items():
-        s = (eps + zeta * t * kap) @ D0.T
-        shear = (tau[:, None, 0], tau[:, None, 1]) if name == "middle" else (0.0, 0.0)
-        out[name] = von_mises(s[..., 0], s[..., 1], s[..., 2], *shear)
+        s = np.zeros(eps.shape[:2] + (5,))
+        s[..., :3] = (eps + zeta * t * kap) @ D0.T
+        if name == "middle":
+            s[..., 3:] = tau[:, None, :]
+        out[name] = s
     return out
+
+
+def surface_von_mises(ops: ShellOperators, u: np.ndarray, eps: np.ndarray, kap: np.ndarray) -> dict[str, np.ndarray]:
+    """Von Mises stress per surface from strains eps, kap of shape (E, P, 3) at P points per element."""
+    return {name: von_mises(*np.moveaxis(s, -1, 0)) for name, s in surface_stresses(ops, u, eps, kap).items()}
 
 
 def recover_stress(ops: ShellOperators, u: np.ndarray) -> SurfaceStress:

@@ -15,6 +15,8 @@ import numpy as np
 from ..dynamics.build import BuiltSystem, build_system
 from ..dynamics.generalized_alpha import GeneralizedAlpha, StepState, adaptive_step
 from ..errors import SceneError
+from ..reduction.modal_probes import body_modal_probes
+from .probes import AngleUnwrap
 from ..scene.model import Probe, Scene
 
 
@@ -49,7 +51,9 @@ class Transient:
         self.built: BuiltSystem = build_system(scene, modes, basis)
         self.solver = GeneralizedAlpha(self.built.system, rho_inf=self.rho_inf)
         self.damping = self.built.system.stiffness_damping()[1]
-        self.probes = [p for p in scene.probes if p.kind not in ("displacement", "von_mises")]
+        self.probes = list(scene.probes)
+        self.modal = {m.name: m for name, red in self.built.reduced.items()
+                      for m in body_modal_probes(scene.probes, name, red)}
         self.columns = ["t"] + [p.name for p in self.probes] + \
             ["kinetic_energy", "strain_energy", "potential_energy", "energy_error", "constraint_residual",
              "newton_iterations"]
@@ -80,6 +84,8 @@ class Transient:
             i = system.index[p.body]
             frame = system.bodies[i].frames[p.frame]
             return float((s.bodies[i].A @ (frame.modal[:3] @ s.bodies[i].q))[p.component])
+        if p.name in self.modal:  # displacement or von Mises, elastic, from the modal coordinates
+            return self.modal[p.name].value(s.bodies[system.index[p.body]].q)
         if p.kind == "strain_energy":
             i = system.index[p.body]
             return system.bodies[i].strain_energy(s.bodies[i].q)
@@ -90,8 +96,7 @@ class Transient:
         s = self.solver.start(0.0, self.built.states)
         e0 = sum(system.energies(s.bodies))
         work, power = 0.0, self._power(s, system.constraints(s.bodies, s.t)[2])
-        phase = np.zeros(len(self.probes))  # unwrap joint angles across +-pi
-        last = {}
+        unwrap = AngleUnwrap()
         n, h_next = 0, self.h
         while True:
             if n:
@@ -115,13 +120,8 @@ class Transient:
             values = dict(kinetic_energy=kin, strain_energy=strain, potential_energy=pot,
                           energy_error=kin + strain + pot - e0 - work,
                           constraint_residual=float(np.abs(g).max(initial=0.0)), newton_iterations=float(its), t=s.t)
-            for k, p in enumerate(self.probes):
+            for p in self.probes:
                 v = self._probe(p, s, values)
-                if p.kind == "joint_angle":
-                    if p.name in last:
-                        phase[k] += 2 * np.pi * np.round((last[p.name] - v) / (2 * np.pi))
-                    last[p.name] = v
-                    v = v + phase[k]
-                values[p.name] = v
+                values[p.name] = unwrap(p.name, v) if p.kind == "joint_angle" else v
             yield StepRecord(s.t, s, its, values)
             n += 1

@@ -49,7 +49,7 @@ def free_basis(K: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, n_modes: int) 
     """The lowest ``n_modes`` elastic free-free modes (6 rigid ones computed and dropped)."""
     if n_modes == 0:
         return np.zeros((K.shape[0], 0)), np.zeros(0)
-    vals, vecs = lowest_modes(K, M, n_modes + 6, "free-free modes")
+    vals, vecs = lowest_modes(K, M, n_modes + 6, "free-free modes", null_space=rigid)
     return remove_rigid(vecs[:, 6:], rigid, K, M, n_modes)
 
 

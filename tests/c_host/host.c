@@ -14,7 +14,7 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
 #define LOAD(name) name##TYPE *name = (name##TYPE *)dlsym(lib, #name); if (!name) { fprintf(stderr, "missing %s\n", #name); return 2; }
 
 int main(int argc, char **argv) {
-    if (argc < 6) { fprintf(stderr, "usage: host lib.so guid resources_uri vr_in vr_out\n"); return 2; }
+    if (argc < 7) { fprintf(stderr, "usage: host lib.so guid resources_uri vr_in vr_out vr_parameter\n"); return 2; }
     void *lib = dlopen(argv[1], RTLD_NOW | RTLD_GLOBAL);
     if (!lib) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 2; }
     LOAD(fmi2Instantiate) LOAD(fmi2SetupExperiment) LOAD(fmi2EnterInitializationMode)
@@ -34,7 +34,11 @@ int main(int argc, char **argv) {
     /* a bad call must not crash the host */
     fmi2Status bad = fmi2DoStep(c, t, 0.0, fmi2True);
     fmi2GetReal(c, &out, 1, &value);
-    printf("strain_energy %.12g bad_step_status %d\n", value, (int)bad);
+    /* a fixed parameter after initialisation must be refused with fmi2Error */
+    fmi2ValueReference param = (fmi2ValueReference)atoi(argv[6]);
+    fmi2Real late = 0.5;
+    fmi2Status late_status = fmi2SetReal(c, &param, 1, &late);
+    printf("strain_energy %.12g bad_step_status %d late_parameter_status %d\n", value, (int)bad, (int)late_status);
     fmi2Terminate(c);
     fmi2FreeInstance(c);
     return 0;

@@ -1,0 +1,380 @@
+/* FMI 2.0 Co-Simulation status guard around a pythonfmu binary.
+ *
+ * pythonfmu turns an exception in a setter into fmi2Fatal and has no way to
+ * return fmi2Error from fmi2SetReal or fmi2SetFMUstate (FMI-NOTES.md).  This
+ * library is the FMU's binary; it loads the pythonfmu binary beside it
+ * (INNER_LIBRARY) and forwards every call, except that it answers fmi2Error,
+ * with a logged reason, to
+ *   - fmi2SetReal / fmi2SetInteger of a fixed parameter after
+ *     fmi2ExitInitializationMode (FMI 2.0, section 4.2.4: fixed parameters
+ *     may only be set before the end of initialisation), and
+ *   - fmi2SetFMUstate and the other state calls given a state that this FMU
+ *     did not create (each state handed out is registered here).
+ * The builder generates guard_config.h (INNER_LIBRARY, the fixed parameters)
+ * from the FMU's modelDescription.xml and compiles this file with it.
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef void *fmi2Component;
+typedef void *fmi2ComponentEnvironment;
+typedef void *fmi2FMUstate;
+typedef unsigned int fmi2ValueReference;
+typedef double fmi2Real;
+typedef int fmi2Integer;
+typedef int fmi2Boolean;
+typedef char fmi2Char;
+typedef const fmi2Char *fmi2String;
+typedef char fmi2Byte;
+typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
+typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
+typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
+typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
+typedef struct {
+    fmi2CallbackLogger logger;
+    void *(*allocateMemory)(size_t, size_t);
+    void (*freeMemory)(void *);
+    void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
+    fmi2ComponentEnvironment componentEnvironment;
+} fmi2CallbackFunctions;
+
+typedef struct {
+    fmi2ValueReference vr;
+    const char *name;
+} Parameter;
+
+#include "guard_config.h" /* INNER_LIBRARY, REAL_PARAMETERS[], INTEGER_PARAMETERS[] (name NULL ends each) */
+
+#define EXPORT __attribute__((visibility("default")))
+
+/* --- the FMI 2.0 functions of a Co-Simulation FMU (fmi2Functions.h) -------------------------- */
+EXPORT const char *fmi2GetTypesPlatform(void);
+EXPORT const char *fmi2GetVersion(void);
+EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component, fmi2Boolean, size_t, const fmi2String[]);
+EXPORT fmi2Component fmi2Instantiate(fmi2String, fmi2Type, fmi2String, fmi2String, const fmi2CallbackFunctions *,
+                                     fmi2Boolean, fmi2Boolean);
+EXPORT void fmi2FreeInstance(fmi2Component);
+EXPORT fmi2Status fmi2SetupExperiment(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean, fmi2Real);
+EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component);
+EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component);
+EXPORT fmi2Status fmi2Terminate(fmi2Component);
+EXPORT fmi2Status fmi2Reset(fmi2Component);
+EXPORT fmi2Status fmi2GetReal(fmi2Component, const fmi2ValueReference[], size_t, fmi2Real[]);
+EXPORT fmi2Status fmi2GetInteger(fmi2Component, const fmi2ValueReference[], size_t, fmi2Integer[]);
+EXPORT fmi2Status fmi2GetBoolean(fmi2Component, const fmi2ValueReference[], size_t, fmi2Boolean[]);
+EXPORT fmi2Status fmi2GetString(fmi2Component, const fmi2ValueReference[], size_t, fmi2String[]);
+EXPORT fmi2Status fmi2SetReal(fmi2Component, const fmi2ValueReference[], size_t, const fmi2Real[]);
+EXPORT fmi2Status fmi2SetInteger(fmi2Component, const fmi2ValueReference[], size_t, const fmi2Integer[]);
+EXPORT fmi2Status fmi2SetBoolean(fmi2Component, const fmi2ValueReference[], size_t, const fmi2Boolean[]);
+EXPORT fmi2Status fmi2SetString(fmi2Component, const fmi2ValueReference[], size_t, const fmi2String[]);
+EXPORT fmi2Status fmi2GetFMUstate(fmi2Component, fmi2FMUstate *);
+EXPORT fmi2Status fmi2SetFMUstate(fmi2Component, fmi2FMUstate);
+EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component, fmi2FMUstate *);
+EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component, fmi2FMUstate, size_t *);
+EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component, fmi2FMUstate, fmi2Byte[], size_t);
+EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component, const fmi2Byte[], size_t, fmi2FMUstate *);
+EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component, const fmi2ValueReference[], size_t,
+                                               const fmi2ValueReference[], size_t, const fmi2Real[], fmi2Real[]);
+EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component, const fmi2ValueReference[], size_t,
+                                              const fmi2Integer[], const fmi2Real[]);
+EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component, const fmi2ValueReference[], size_t,
+                                               const fmi2Integer[], fmi2Real[]);
+EXPORT fmi2Status fmi2DoStep(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
+EXPORT fmi2Status fmi2CancelStep(fmi2Component);
+EXPORT fmi2Status fmi2GetStatus(fmi2Component, const fmi2StatusKind, fmi2Status *);
+EXPORT fmi2Status fmi2GetRealStatus(fmi2Component, const fmi2StatusKind, fmi2Real *);
+EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component, const fmi2StatusKind, fmi2Integer *);
+EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component, const fmi2StatusKind, fmi2Boolean *);
+EXPORT fmi2Status fmi2GetStringStatus(fmi2Component, const fmi2StatusKind, fmi2String *);
+
+/* --- the inner (pythonfmu) library ----------------------------------------------------------- */
+#define FUNCTIONS(X)                                                                                     \
+    X(fmi2GetTypesPlatform) X(fmi2GetVersion) X(fmi2SetDebugLogging) X(fmi2Instantiate) X(fmi2FreeInstance) \
+    X(fmi2SetupExperiment) X(fmi2EnterInitializationMode) X(fmi2ExitInitializationMode) X(fmi2Terminate)  \
+    X(fmi2Reset) X(fmi2GetReal) X(fmi2GetInteger) X(fmi2GetBoolean) X(fmi2GetString) X(fmi2SetReal)        \
+    X(fmi2SetInteger) X(fmi2SetBoolean) X(fmi2SetString) X(fmi2GetFMUstate) X(fmi2SetFMUstate)            \
+    X(fmi2FreeFMUstate) X(fmi2SerializedFMUstateSize) X(fmi2SerializeFMUstate) X(fmi2DeSerializeFMUstate) \
+    X(fmi2GetDirectionalDerivative) X(fmi2SetRealInputDerivatives) X(fmi2GetRealOutputDerivatives)        \
+    X(fmi2DoStep) X(fmi2CancelStep) X(fmi2GetStatus) X(fmi2GetRealStatus) X(fmi2GetIntegerStatus)         \
+    X(fmi2GetBooleanStatus) X(fmi2GetStringStatus)
+
+static struct {
+#define POINTER(f) __typeof__(f) *f;
+    FUNCTIONS(POINTER)
+#undef POINTER
+} inner;
+static int inner_loaded;
+static pthread_once_t inner_once = PTHREAD_ONCE_INIT;
+
+static void load_inner(void) {
+    Dl_info self;
+    if (!dladdr((void *)&fmi2Instantiate, &self) || !self.dli_fname) return;
+    size_t n = strlen(self.dli_fname) + strlen(INNER_LIBRARY) + 2;
+    char *path = malloc(n);
+    if (!path) return;
+    strcpy(path, self.dli_fname);
+    char *slash = strrchr(path, '/');
+    strcpy(slash ? slash + 1 : path, INNER_LIBRARY);
+    void *handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    free(path);
+    if (!handle) return;
+    int ok = 1;
+#define RESOLVE(f) ok &= (inner.f = (__typeof__(f) *)dlsym(handle, #f)) != NULL;
+    FUNCTIONS(RESOLVE)
+#undef RESOLVE
+    inner_loaded = ok;
+}
+
+static int ready(void) {
+    pthread_once(&inner_once, load_inner);
+    return inner_loaded;
+}
+
+/* --- instances and states -------------------------------------------------------------------- */
+typedef struct {
+    fmi2Component inner;
+    fmi2CallbackFunctions callbacks;
+    char *name;
+    int initialized; /* fixed parameters are frozen after fmi2ExitInitializationMode */
+} Instance;
+
+typedef struct State {
+    fmi2FMUstate inner;
+    struct State *next;
+} State;
+
+static State *states; /* every state this FMU handed out and has not freed */
+static pthread_mutex_t states_lock = PTHREAD_MUTEX_INITIALIZER;
+
+static void refuse(Instance *g, const char *message) {
+    if (g->callbacks.logger) g->callbacks.logger(g->callbacks.componentEnvironment, g->name, fmi2Error,
+                                                 "logStatusError", message);
+}
+
+static State *registered(fmi2FMUstate s) {
+    pthread_mutex_lock(&states_lock);
+    State *p = states;
+    while (p && (fmi2FMUstate)p != s) p = p->next;
+    pthread_mutex_unlock(&states_lock);
+    return p;
+}
+
+static State *register_state(fmi2FMUstate s) {
+    State *p = malloc(sizeof *p);
+    if (!p) return NULL;
+    p->inner = s;
+    pthread_mutex_lock(&states_lock);
+    p->next = states;
+    states = p;
+    pthread_mutex_unlock(&states_lock);
+    return p;
+}
+
+static void unregister_state(State *s) {
+    pthread_mutex_lock(&states_lock);
+    State **p = &states;
+    while (*p && *p != s) p = &(*p)->next;
+    if (*p) *p = s->next;
+    pthread_mutex_unlock(&states_lock);
+    free(s);
+}
+
+static State *own_state(Instance *g, fmi2FMUstate s, const char *call) {
+    State *p = registered(s);
+    if (!p) {
+        char message[200];
+        snprintf(message, sizeof message, "%s: the FMU state was not created by this FMU; it is refused", call);
+        refuse(g, message);
+    }
+    return p;
+}
+
+static int frozen_parameter(Instance *g, const Parameter *fixed, const fmi2ValueReference vr[], size_t nvr) {
+    if (!g->initialized) return 0;
+    for (size_t i = 0; i < nvr; i++)
+        for (const Parameter *p = fixed; p->name; p++)
+            if (p->vr == vr[i]) {
+                char message[300];
+                snprintf(message, sizeof message,
+                         "parameter '%s' is fixed and cannot be set after initialization; nothing was set", p->name);
+                refuse(g, message);
+                return 1;
+            }
+    return 0;
+}
+
+/* --- the exported functions ------------------------------------------------------------------ */
+const char *fmi2GetTypesPlatform(void) { return "default"; }
+const char *fmi2GetVersion(void) { return "2.0"; }
+
+fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
+                              const fmi2CallbackFunctions *callbacks, fmi2Boolean visible, fmi2Boolean logging) {
+    if (!ready()) {
+        if (callbacks && callbacks->logger)
+            callbacks->logger(callbacks->componentEnvironment, name, fmi2Fatal, "logStatusFatal",
+                              "cannot load the FMU's inner library " INNER_LIBRARY);
+        return NULL;
+    }
+    Instance *g = calloc(1, sizeof *g);
+    if (!g) return NULL;
+    if (callbacks) g->callbacks = *callbacks;
+    g->name = strdup(name ? name : "");
+    g->inner = inner.fmi2Instantiate(name, type, guid, resources, callbacks, visible, logging);
+    if (!g->inner) {
+        free(g->name);
+        free(g);
+        return NULL;
+    }
+    return g;
+}
+
+void fmi2FreeInstance(fmi2Component c) {
+    Instance *g = c;
+    if (!g) return;
+    inner.fmi2FreeInstance(g->inner);
+    free(g->name);
+    free(g);
+}
+
+#define G ((Instance *)c)
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    fmi2Status s = inner.fmi2ExitInitializationMode(G->inner);
+    if (s <= fmi2Warning) G->initialized = 1;
+    return s;
+}
+
+fmi2Status fmi2Reset(fmi2Component c) {
+    fmi2Status s = inner.fmi2Reset(G->inner);
+    if (s <= fmi2Warning) G->initialized = 0;
+    return s;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real v[]) {
+    if (frozen_parameter(G, REAL_PARAMETERS, vr, nvr)) return fmi2Error;
+    return inner.fmi2SetReal(G->inner, vr, nvr, v);
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer v[]) {
+    if (frozen_parameter(G, INTEGER_PARAMETERS, vr, nvr)) return fmi2Error;
+    return inner.fmi2SetInteger(G->inner, vr, nvr, v);
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
+    State *p = *s ? own_state(G, *s, "fmi2GetFMUstate") : NULL;
+    if (*s && !p) return fmi2Error;
+    fmi2FMUstate in = p ? p->inner : NULL;
+    fmi2Status status = inner.fmi2GetFMUstate(G->inner, &in);
+    if (status > fmi2Warning) return status;
+    if (p) {
+        p->inner = in;
+    } else if (!(p = register_state(in))) {
+        inner.fmi2FreeFMUstate(G->inner, &in);
+        return fmi2Error;
+    }
+    *s = p;
+    return status;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
+    State *p = own_state(G, s, "fmi2SetFMUstate");
+    return p ? inner.fmi2SetFMUstate(G->inner, p->inner) : fmi2Error;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) {
+    if (!s || !*s) return fmi2OK;
+    State *p = own_state(G, *s, "fmi2FreeFMUstate");
+    if (!p) return fmi2Error;
+    fmi2Status status = inner.fmi2FreeFMUstate(G->inner, &p->inner);
+    unregister_state(p);
+    *s = NULL;
+    return status;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size) {
+    State *p = own_state(G, s, "fmi2SerializedFMUstateSize");
+    return p ? inner.fmi2SerializedFMUstateSize(G->inner, p->inner, size) : fmi2Error;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte bytes[], size_t size) {
+    State *p = own_state(G, s, "fmi2SerializeFMUstate");
+    return p ? inner.fmi2SerializeFMUstate(G->inner, p->inner, bytes, size) : fmi2Error;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *s) {
+    fmi2FMUstate in = NULL;
+    fmi2Status status = inner.fmi2DeSerializeFMUstate(G->inner, bytes, size, &in);
+    if (status > fmi2Warning) return status;
+    State *p = register_state(in);
+    if (!p) {
+        inner.fmi2FreeFMUstate(G->inner, &in);
+        return fmi2Error;
+    }
+    *s = p;
+    return status;
+}
+
+/* Everything else is forwarded unchanged. */
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String categories[]) {
+    return inner.fmi2SetDebugLogging(G->inner, on, n, categories);
+}
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real tol, fmi2Real start,
+                               fmi2Boolean stopDefined, fmi2Real stop) {
+    return inner.fmi2SetupExperiment(G->inner, tolDefined, tol, start, stopDefined, stop);
+}
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) { return inner.fmi2EnterInitializationMode(G->inner); }
+fmi2Status fmi2Terminate(fmi2Component c) { return inner.fmi2Terminate(G->inner); }
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
+    return inner.fmi2GetReal(G->inner, vr, n, v);
+}
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
+    return inner.fmi2GetInteger(G->inner, vr, n, v);
+}
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
+    return inner.fmi2GetBoolean(G->inner, vr, n, v);
+}
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
+    return inner.fmi2GetString(G->inner, vr, n, v);
+}
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]) {
+    return inner.fmi2SetBoolean(G->inner, vr, n, v);
+}
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
+    return inner.fmi2SetString(G->inner, vr, n, v);
+}
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
+                                        const fmi2ValueReference k[], size_t nk, const fmi2Real dk[],
+                                        fmi2Real du[]) {
+    return inner.fmi2GetDirectionalDerivative(G->inner, u, nu, k, nk, dk, du);
+}
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                       const fmi2Integer order[], const fmi2Real v[]) {
+    return inner.fmi2SetRealInputDerivatives(G->inner, vr, n, order, v);
+}
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                        const fmi2Integer order[], fmi2Real v[]) {
+    return inner.fmi2GetRealOutputDerivatives(G->inner, vr, n, order, v);
+}
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
+    return inner.fmi2DoStep(G->inner, t, h, noSetPrior);
+}
+fmi2Status fmi2CancelStep(fmi2Component c) { return inner.fmi2CancelStep(G->inner); }
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v) {
+    return inner.fmi2GetStatus(G->inner, k, v);
+}
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
+    return inner.fmi2GetRealStatus(G->inner, k, v);
+}
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) {
+    return inner.fmi2GetIntegerStatus(G->inner, k, v);
+}
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) {
+    return inner.fmi2GetBooleanStatus(G->inner, k, v);
+}
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) {
+    return inner.fmi2GetStringStatus(G->inner, k, v);
+}

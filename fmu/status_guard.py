@@ -1,0 +1,67 @@
+"""Put the C status guard (``status_guard.c``) in front of an FMU's pythonfmu binary.
+
+pythonfmu cannot answer fmi2Error from fmi2SetReal or fmi2SetFMUstate; the
+guard can (see the C file).  It is compiled for the building machine's
+platform (Linux or macOS, with the C compiler ``$CC`` or ``cc``) and replaces
+that platform's binary in the FMU; the pythonfmu binary stays beside it as
+``<modelIdentifier>_pythonfmu.<ext>``.  Without a compiler, or on another
+platform, the FMU keeps the bare pythonfmu binary, whose slave refuses the
+same calls but can only report it at the next doStep (fmi2Discard).
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import warnings
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+SOURCE = Path(__file__).with_name("status_guard.c")
+PLATFORMS = {"linux": ("linux64", ".so"), "darwin": ("darwin64", ".dylib")}
+
+
+def _config(model_description: bytes, inner: str) -> str:
+    """guard_config.h: the inner library's file name and the fixed parameters, per type."""
+    root = ET.fromstring(model_description)
+    fixed = {"Real": [], "Integer": []}
+    for var in root.iter("ScalarVariable"):
+        if var.get("causality") == "parameter" and var.get("variability") == "fixed":
+            for kind in fixed:
+                if var.find(kind) is not None:
+                    fixed[kind].append((int(var.get("valueReference")), var.get("name")))
+    lines = [f'#define INNER_LIBRARY "{inner}"']
+    for kind, entries in fixed.items():
+        items = "".join(f'{{{vr}u, "{name}"}}, ' for vr, name in entries)
+        lines.append(f"static const Parameter {kind.upper()}_PARAMETERS[] = {{{items}{{0u, NULL}}}};")
+    return "\n".join(lines) + "\n"
+
+
+def add_status_guard(entries: dict[str, bytes], model_identifier: str) -> bool:
+    """Compile the guard into ``entries`` (the FMU archive's files); False if it cannot be built here."""
+    platform = PLATFORMS.get(sys.platform)
+    compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+    folder, ext = platform if platform else (None, None)
+    binary = f"binaries/{folder}/{model_identifier}{ext}"
+    if not platform or not compiler or binary not in entries:
+        warnings.warn("no C compiler or unsupported platform: the FMU keeps the bare pythonfmu binary, which "
+                      "reports a late parameter or a foreign state at the next doStep (fmi2Discard)")
+        return False
+    inner = f"{model_identifier}_pythonfmu{ext}"
+    with tempfile.TemporaryDirectory(prefix="shellbody_guard_") as tmp:
+        tmp = Path(tmp)
+        (tmp / "guard_config.h").write_text(_config(entries["modelDescription.xml"], inner))
+        out = tmp / f"guard{ext}"
+        cmd = [compiler, "-O2", "-shared", "-fPIC", "-fvisibility=hidden", f"-I{tmp}", str(SOURCE), "-o", str(out)]
+        if sys.platform == "linux":
+            cmd += ["-ldl", "-lpthread"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode:
+            warnings.warn(f"the FMU status guard did not compile ({proc.stderr.strip()[:500]}); the FMU keeps "
+                          "the bare pythonfmu binary")
+            return False
+        entries[f"binaries/{folder}/{inner}"] = entries.pop(binary)
+        entries[binary] = out.read_bytes()
+    return True
