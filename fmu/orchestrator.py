@@ -11,11 +11,13 @@ constant with gdot + (2/H) g = 0 was measured here 1.5e-3 rad off after
 step (getFMUstate / setFMUstate), given the joint forces -C^T lambda on its
 interface frames as inputs and stepped; the master steps the rigid bodies
 with the same forces.  The interface Jacobian d r / d lambda comes from
-rollback with perturbed steps (finite differences) on the first step, and is
-then updated by Broyden's rank-one formula; it is rebuilt by finite
-differences when Newton's residual fails to drop by a factor 10 in an
-iteration, and when the macro step changes (the residual's Jacobian scales
-with H), as after a discarded step (documented in docs/cosim.md).  Newton stops when the residual
+rollback with perturbed steps (finite differences), one per macro-step size
+(the first step of each size: the fixed H, its halves after a discarded
+step, the dyadic sizes of adaptive steps), and is then updated by Broyden's
+rank-one formula after every Newton iteration; it is rebuilt by finite
+differences when an iteration fails to halve the residual (docs/cosim.md).
+The predictor extrapolates the pair (lambda_start, lambda_end) from the
+last steps of the same size.  Newton stops when the residual
 [g/H; gdot] is below ``tol`` (default 1e-6, in m/s for position rows), so the
 joints hold to about tol * H per step without accumulating.
 """
@@ -42,6 +44,9 @@ from .builder import build_fmu
 
 AXES = "xyz"
 I6 = np.eye(6)
+PREDICTOR_ORDER = 2
+REBUILD_RATIO = 0.5   # rebuild the Jacobian when a Newton iteration fails to halve the residual
+PREDICTOR_WEIGHTS = {1: (1.0,), 2: (2.0, -1.0), 3: (3.0, -3.0, 1.0)}   # polynomial extrapolation by one step
 COSIM_PROBE_KINDS = ("joint_angle", "joint_rate", "frame_position", "strain_energy", "displacement", "von_mises")
 
 
@@ -116,6 +121,7 @@ class SignalFmu:
         self.name = name
         md = read_model_description(str(path))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.can_roll_back = bool(md.coSimulation.canGetAndSetFMUstate)
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
         self.fmu.instantiate()
@@ -204,9 +210,9 @@ class ConstraintCoupling:
                 head, _, var = end.partition(".")
                 if head in self.signal_fmus:
                     self.signal_fmus[head].ref(var, role)
-        self.lam = np.zeros(self.m)
-        self.lam_start = np.zeros(self.m)
-        self.jacobian, self.jacobian_step = None, None
+        self.signal_order = scene.simulation.signal_order if scene.simulation else "gauss-seidel"
+        self.history: list[tuple[float, np.ndarray]] = []   # (H, [lambda_start, lambda_end]) of the last steps
+        self.jacobians: dict[float, np.ndarray] = {}   # per macro-step size (the residual's Jacobian depends on H)
         self.tol, self.max_iter = tol, max_iter
 
     def _master_load(self, key, t):
@@ -300,14 +306,26 @@ class ConstraintCoupling:
         return self.signal_fmus[head].get(rest)
 
     def exchange_signals(self, H: float) -> None:
-        """Gauss-Seidel over the signal FMUs in scene order: each reads its inputs just before its step,
-        from the bodies at the step's start and from the signal FMUs stepped before it; their outputs
-        then load the bodies over this macro step."""
-        for name, f in self.signal_fmus.items():
-            for c in self.scene.connections:
-                if c.target.partition(".")[0] == name:
+        """Step the signal FMUs over this macro step; their outputs then load the bodies over it.
+
+        Gauss-Seidel (the default): in scene order, each FMU reads its inputs just
+        before its step, from the bodies at the step's start and from the signal FMUs
+        stepped before it.  Jacobi (``[simulation] signal_order = "jacobi"``): every
+        FMU reads its inputs first, all from the state at the step's start."""
+        incoming = {name: [c for c in self.scene.connections if c.target.partition(".")[0] == name]
+                    for name in self.signal_fmus}
+        if self.signal_order == "jacobi":
+            values = {name: [(c.target.partition(".")[2], self._source(c.source)) for c in cs]
+                      for name, cs in incoming.items()}
+            for name, f in self.signal_fmus.items():
+                for var, value in values[name]:
+                    f.set(var, value)
+                f.step(self.t, H)
+        else:
+            for name, f in self.signal_fmus.items():
+                for c in incoming[name]:
                     f.set(c.target.partition(".")[2], self._source(c.source))
-            f.step(self.t, H)
+                f.step(self.t, H)
         self.signal_loads = {}
         for c in self.scene.connections:
             head, _, rest = c.target.partition(".")
@@ -315,6 +333,40 @@ class ConstraintCoupling:
                 body, frame, comp = rest.split(".")
                 vec = self.signal_loads.setdefault((body, frame), np.zeros(6))
                 vec["FxFyFzMxMyMz".index(comp) // 2] += self._source(c.source)
+
+    # --- rollback of the whole co-simulation -------------------------------------------------
+    def snapshot(self) -> dict:
+        """Everything a macro step changes: time, multipliers, master state, and every FMU's state."""
+        return {"t": self.t, "history": list(self.history),
+                "signal_loads": {k: v.copy() for k, v in self.signal_loads.items()},
+                "rigid": self.rigid_state.copy() if self.master is not None else None,
+                "fmu": {n: f.fmu.getFMUstate() for n, f in self.fmus.items()},
+                "signal": {n: f.fmu.getFMUstate() for n, f in self.signal_fmus.items() if f.can_roll_back}}
+
+    def restore(self, snap: dict) -> None:
+        fixed = [n for n, f in self.signal_fmus.items() if not f.can_roll_back]
+        if fixed:
+            raise CouplingError("error", f"FMU '{fixed[0]}' cannot be rolled back (canGetAndSetFMUstate is false), "
+                                         f"so the macro step from t = {snap['t']:.6g} cannot be retried")
+        self.t, self.history = snap["t"], list(snap["history"])
+        self.signal_loads = {k: v.copy() for k, v in snap["signal_loads"].items()}
+        if self.master is not None:
+            self.rigid_state = snap["rigid"].copy()
+        for group, fmus in (("fmu", self.fmus), ("signal", self.signal_fmus)):
+            for n, state in snap[group].items():
+                fmus[n].fmu.setFMUstate(state)
+
+    def release(self, snap: dict) -> None:
+        for group, fmus in (("fmu", self.fmus), ("signal", self.signal_fmus)):
+            for n, state in snap[group].items():
+                try:
+                    fmus[n].fmu.freeFMUstate(state)
+                except FMICallException:   # an FMU that failed fatally cannot free its state
+                    pass
+
+    def interface_kinematics(self) -> np.ndarray:
+        """Positions and velocities of every frame, for step-size control."""
+        return np.concatenate([np.concatenate([pose.p, vel]) for pose, vel in self.frame_poses().values()])
 
     # --- one macro step --------------------------------------------------------------------------
     def _trial(self, x, rows0, saved, H):
@@ -356,52 +408,50 @@ class ConstraintCoupling:
         _, _, rows0 = self.constraint_values(poses0, self.t)   # joint directions frozen over the step
         saved = {"fmu": {n: f.fmu.getFMUstate() for n, f in self.fmus.items()},
                  "rigid": self.rigid_state.copy() if self.master is not None else None}
-        try:
+        try:   # on failure the bodies are left mid-trial: advance() rolls the whole system back
             x, r, g, iterations, rebuilt = self._solve(H, rows0, saved)
-        except Exception:
-            # leave every body at the start of the step, so the caller can retry with a smaller H
-            for name, f in self.fmus.items():
-                try:
-                    f.fmu.setFMUstate(saved["fmu"][name])
-                except FMICallException:   # an FMU that failed fatally cannot be restored
-                    pass
-            if self.master is not None:
-                self.rigid_state = saved["rigid"]
-            raise
         finally:
             for name, f in self.fmus.items():
                 try:
                     f.fmu.freeFMUstate(saved["fmu"][name])
                 except FMICallException:
                     pass
-        self.lam_start, self.lam = x[:self.m], x[self.m:]
+        self.history = [(H, x)] + self.history[:PREDICTOR_ORDER]
         self.t += H
         return CosimStep(self.t, float(np.abs(r).max()), float(np.abs(g).max(initial=0.0)), iterations, rebuilt)
 
+    def _predictor(self, H: float) -> np.ndarray:
+        """Extrapolate (lambda_start, lambda_end) from the last steps of the same size.
+
+        Each of the two sequences is smooth, but lambda jumps between one step's end and
+        the next step's start (both ends are solved for), so the pair is extrapolated as a
+        vector: quadratically from three steps, linearly from two."""
+        same = [x for h, x in self.history if h == H]
+        if len(same) < len(self.history) or not same:
+            return self.history[0][1].copy() if self.history else np.zeros(2 * self.m)
+        weights = PREDICTOR_WEIGHTS[min(len(same), PREDICTOR_ORDER + 1)]
+        return sum(w * x for w, x in zip(weights, same))
+
     def _solve(self, H, rows0, saved):
         """Newton on (lambda_start, lambda_end) with a Broyden-updated Jacobian; the bodies end at the result."""
-        # predictor: continue the previous step's multiplier slope
-        x = np.concatenate([self.lam, 2 * self.lam - self.lam_start])
+        x = self._predictor(H)
         r, g = self._trial(x, rows0, saved, H)
-        rebuilt = False
-        if self.jacobian is None or H != self.jacobian_step:   # the residual's Jacobian scales with H
-            self.jacobian = self._finite_difference_jacobian(x, r, rows0, saved, H)
-            self.jacobian_step = H
-            rebuilt = True
-            r, g = self._trial(x, rows0, saved, H)
+        rebuilt = H not in self.jacobians
+        if rebuilt:
+            self.jacobians[H] = self._finite_difference_jacobian(x, r, rows0, saved, H)
+            r, g = self._trial(x, rows0, saved, H)   # the bodies end at x, not at the last perturbation
+        J = self.jacobians[H]
         for it in range(self.max_iter + 1):
             if np.abs(r).max(initial=0.0) <= self.tol:
                 return x, r, g, it, rebuilt
-            dx = -np.linalg.solve(self.jacobian, r)
+            dx = -np.linalg.solve(J, r)
             new_r, new_g = self._trial(x + dx, rows0, saved, H)
-            if np.abs(new_r).max() > 0.1 * np.abs(r).max() and not rebuilt:
-                self.jacobian = self._finite_difference_jacobian(x, r, rows0, saved, H)
-                self.jacobian_step = H
+            if np.abs(new_r).max() > REBUILD_RATIO * np.abs(r).max() and not rebuilt:
+                J = self.jacobians[H] = self._finite_difference_jacobian(x, r, rows0, saved, H)
                 rebuilt = True
-                r, g = self._trial(x, rows0, saved, H)
                 continue
-            # Broyden's rank-one update: the Jacobian is kept for the next steps
-            self.jacobian += np.outer(new_r - r - self.jacobian @ dx, dx) / (dx @ dx)
+            # Broyden's rank-one update (in place): the Jacobian is kept for the next steps of this size
+            J += np.outer(new_r - r - J @ dx, dx) / (dx @ dx)
             x, r, g = x + dx, new_r, new_g
         raise SolveError(f"t = {self.t:.6g}: the coupling did not converge in {self.max_iter} iterations "
                          f"(residual {np.abs(r).max():.1e}); take a smaller macro step")
@@ -487,10 +537,71 @@ COUPLINGS = {"constraint": ConstraintCoupling, "penalty": PenaltyCoupling}
 
 
 def advance(coupling: ConstraintCoupling, H: float, depth: int = 0, max_depth: int = 4) -> list[CosimStep]:
-    """One macro step of H; when an FMU discards it (or Newton fails), retry as two halves, down to H/16."""
+    """One macro step of H; when an FMU discards it (or Newton fails), roll everything back (bodies,
+    multipliers and signal FMUs) and retry as two halves, down to H/16."""
+    snap = coupling.snapshot()
     try:
         return [coupling.step(H)]
     except (CouplingError, SolveError) as exc:
         if isinstance(exc, CouplingError) and exc.kind != "discard" or depth >= max_depth:
             raise
+        coupling.restore(snap)
         return advance(coupling, H / 2, depth + 1, max_depth) + advance(coupling, H / 2, depth + 1, max_depth)
+    finally:
+        coupling.release(snap)
+
+
+@dataclass
+class StepControl:
+    """Adaptive macro steps by step doubling: one step of H and two of H/2 from the same state.
+
+    The local error estimate is the largest difference, between the two, of the
+    frames' positions (m) and of their velocities times H (m, rad), divided by
+    2^p - 1 with p = 2 (the measured order is about 2, docs/cosim.md).  The
+    two half steps are kept when it is at most ``tolerance``; otherwise the step
+    is retried with H/2.  Step sizes are dyadic, max_step / 2^k, so each size
+    keeps its own interface Jacobian: H doubles after an error below
+    tolerance / 2^(p+1) and halves after a rejection, within [min_step, max_step].
+    """
+
+    tolerance: float
+    max_step: float
+    min_step: float
+    order: int = 2
+
+    def next_step(self, H: float, error: float) -> float:
+        if error > self.tolerance:
+            return max(H / 2, self.min_step)
+        if error < self.tolerance / 2 ** (self.order + 1):
+            return min(H * 2, self.max_step)
+        return H
+
+    def dyadic(self, H: float) -> float:
+        """The largest max_step / 2^k not above H."""
+        k = max(0, int(np.ceil(np.log2(self.max_step / H) - 1e-9)))
+        return self.max_step / 2**k
+
+
+def adaptive_advance(coupling: ConstraintCoupling, H: float, control: StepControl) -> tuple[list[CosimStep], float]:
+    """Macro steps covering one accepted step of at most H; returns them and the next step size."""
+    H = control.dyadic(H)
+    while True:
+        snap = coupling.snapshot()
+        try:
+            advance(coupling, H)
+            single = coupling.interface_kinematics()
+            coupling.restore(snap)
+            steps = advance(coupling, H / 2) + advance(coupling, H / 2)
+        except BaseException:
+            coupling.restore(snap)
+            coupling.release(snap)
+            raise
+        diff = np.abs(coupling.interface_kinematics() - single).reshape(-1, 9)
+        error = float(np.maximum(diff[:, :3].max(axis=1), H * diff[:, 3:].max(axis=1)).max()) / (2**control.order - 1)
+        H_next = control.next_step(H, error)
+        if error <= control.tolerance or H / 2 < control.min_step:
+            coupling.release(snap)
+            return steps, H_next
+        coupling.restore(snap)
+        coupling.release(snap)
+        H = H_next

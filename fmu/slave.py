@@ -56,6 +56,7 @@ from shellbody.errors import ShellbodyError
 from shellbody.reduction.invariants import InertiaInvariants
 
 AXES = "xyz"
+INPUTS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz", "dFx", "dFy", "dFz", "dMx", "dMy", "dMz")
 TUNABLE = ("tolerance",)  # integrator settings may change between steps; the physical parameters are fixed
 
 
@@ -96,8 +97,10 @@ class ShellBodySlave(Fmi2Slave):
                                   str(data[f"probe{i}_reduce"]), str(data[f"probe{i}_unit"]),
                                   data[f"probe{i}_matrix"])
                        for i in range(int(data["probes"]))]
-        self.inputs = {f"{n}.{c}": 0.0 for n in self.iface
-                       for c in ("Fx", "Fy", "Fz", "Mx", "My", "Mz", "dFx", "dFy", "dFz", "dMx", "dMy", "dMz")}
+        # inputs as one vector: per interface F, M, dF, dM (12 values), in the order of INPUTS
+        self.input_names = [f"{n}.{c}" for n in self.iface for c in INPUTS]
+        self.input_index = {name: k for k, name in enumerate(self.input_names)}
+        self.u = np.zeros(len(self.input_names))
         self.params = {"x0": float(self.origin[0]), "y0": float(self.origin[1]), "z0": float(self.origin[2]),
                        "rx0": 0.0, "ry0": 0.0, "rz0": 0.0, "vx0": 0.0, "vy0": 0.0, "vz0": 0.0,
                        "wx0": 0.0, "wy0": 0.0, "wz0": 0.0, "gx": 0.0, "gy": 0.0, "gz": 0.0,
@@ -111,7 +114,7 @@ class ShellBodySlave(Fmi2Slave):
 
     # --- variables -----------------------------------------------------------------------------
     def _register(self):
-        for name in self.inputs:
+        for name in self.input_names:
             local = name.split(".")[-1]
             slope = local.startswith("d")
             force = local.lstrip("d").startswith("F")
@@ -120,7 +123,8 @@ class ShellBodySlave(Fmi2Slave):
             self.register_variable(Real(
                 name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous, start=0.0,
                 description=f"{what} on the body, global frame ({unit})",
-                getter=lambda n=name: self.inputs[n], setter=lambda v, n=name: self._set_input(n, v)),
+                getter=lambda k=self.input_index[name]: float(self.u[k]),
+                setter=lambda v, k=self.input_index[name]: self._set_input(k, v)),
                 nested=False)
         descriptions = {"x0": "initial frame origin x (m)", "y0": "initial frame origin y (m)",
                         "z0": "initial frame origin z (m)", "rx0": "initial rotation vector x (rad)",
@@ -156,26 +160,35 @@ class ShellBodySlave(Fmi2Slave):
                             "a": "acceleration", "alpha": "angular acceleration"}[kind]
                     self._output(name, f"interface '{n}' {what} ({c}), global frame ({unit})")
         if self.strain_output or self.energy_outputs:
-            self._output("strain_energy", "elastic strain energy (J)")
+            self._output("strain_energy", "elastic strain energy (J)", extra=True)
         if self.energy_outputs:
-            self._output("kinetic_energy", "kinetic energy of the body (J)")
-            self._output("potential_energy", "gravity potential energy of the body, -m g . x_cm (J)")
+            self._output("kinetic_energy", "kinetic energy of the body (J)", extra=True)
+            self._output("potential_energy", "gravity potential energy of the body, -m g . x_cm (J)", extra=True)
         if self.modal_outputs:
             for k in range(len(self.omega2)):
-                self._output(f"q{k + 1}", f"modal coordinate {k + 1} (kg^0.5 m)")
+                self._output(f"q{k + 1}", f"modal coordinate {k + 1} (kg^0.5 m)", extra=True)
         for probe in self.probes:
             what = ("elastic displacement of the probe nodes in the floating frame" if probe.kind == "displacement"
                     else "von Mises stress of the elastic deformation")
-            self._output(f"probe.{probe.name}", f"probe '{probe.name}', {probe.reduce} {what} ({probe.unit})")
+            self._output(f"probe.{probe.name}", f"probe '{probe.name}', {probe.reduce} {what} ({probe.unit})",
+                         extra=True)
 
-    def _output(self, name, description):
+    def _output(self, name, description, extra=False):
+        """An output; an ``extra`` one (energies, modal coordinates, probes) is computed when first read."""
         self.out[name] = 0.0
+        getter = (lambda n=name: self._extra(n)) if extra else (lambda n=name: self.out[n])
         self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
                                     initial=Fmi2Initial.exact, start=0.0, description=description,
-                                    getter=lambda n=name: self.out[n]), nested=False)
+                                    getter=getter), nested=False)
 
-    def _set_input(self, name, value):
-        self.inputs[name] = float(value)
+    def _extra(self, name):
+        if not self.extras_fresh:
+            self._extras()
+            self.extras_fresh = True
+        return self.out[name]
+
+    def _set_input(self, index, value):
+        self.u[index] = value
 
     def _set_param(self, name, value):
         if name in TUNABLE:
@@ -207,8 +220,8 @@ class ShellBodySlave(Fmi2Slave):
         return system, GeneralizedAlpha(system, rho_inf=min(max(p["rho_inf"], 0.0), 1.0))
 
     def _load(self, iface, kind, t):
-        dt = t - self.t
-        return np.array([self.inputs[f"{iface}.{kind}{c}"] + dt * self.inputs[f"{iface}.d{kind}{c}"] for c in AXES])
+        k = 12 * self.iface.index(iface) + (0 if kind == "F" else 3)
+        return self.u[k:k + 3] + (t - self.t) * self.u[k + 6:k + 9]
 
     def _reset(self):
         p = self.params
@@ -225,7 +238,6 @@ class ShellBodySlave(Fmi2Slave):
     def _outputs(self):
         b = self.state.bodies[0]
         vdot = self.state.vdot
-        m = len(self.omega2)
         for n in self.iface:
             p, Af, G = self.body.frame_kinematics(n, b.R, b.A, b.q)
             vel = G @ b.v
@@ -244,13 +256,17 @@ class ShellBodySlave(Fmi2Slave):
                 self.out[f"{n}.alpha{c}"] = float(alpha[i])
             for i, c in enumerate("wxyz"):
                 self.out[f"{n}.q{c}"] = float(quat[i])
+        self.extras_fresh = False
+
+    def _extras(self):
+        b = self.state.bodies[0]
         if self.energy_outputs:
             kinetic, strain, potential = self.system.energies(self.state.bodies)
             self.out.update(kinetic_energy=kinetic, strain_energy=strain, potential_energy=potential)
         elif self.strain_output:
             self.out["strain_energy"] = self.body.strain_energy(b.q)
         if self.modal_outputs:
-            for k in range(m):
+            for k in range(len(self.omega2)):
                 self.out[f"q{k + 1}"] = float(b.q[k])
         for probe in self.probes:
             self.out[f"probe.{probe.name}"] = probe.value(b.q)
@@ -266,9 +282,9 @@ class ShellBodySlave(Fmi2Slave):
             problem = f"step size must be > 0, got {step_size}"
         if not problem and abs(current_time - self.t) > 1e-9 * max(1.0, abs(self.t)):
             problem = f"currentCommunicationPoint {current_time!r} is not the FMU's time {self.t!r}"
-        bad = [n for n, v in self.inputs.items() if not np.isfinite(v)]
+        bad = [self.input_names[k] for k in np.flatnonzero(~np.isfinite(self.u))]
         if not problem and bad:
-            problem = f"input '{bad[0]}' is {self.inputs[bad[0]]}"
+            problem = f"input '{bad[0]}' is {self.u[self.input_index[bad[0]]]}"
         if problem:
             self.pending_error = ""
             self.log(f"doStep refused: {problem}", Fmi2Status.discard)
@@ -299,7 +315,7 @@ class ShellBodySlave(Fmi2Slave):
 
     # --- FMU state: the whole internal state, not only the registered variables ----------------
     def _get_fmu_state(self):
-        return {"key": self.key, "t": self.t, "state": self.state.copy(), "inputs": dict(self.inputs),
+        return {"key": self.key, "t": self.t, "state": self.state.copy(), "inputs": self.u.copy(),
                 "params": dict(self.params), "substeps": self.substeps, "initialized": self.initialized,
                 "out": dict(self.out)}
 
@@ -308,11 +324,13 @@ class ShellBodySlave(Fmi2Slave):
             self.pending_error = "setFMUstate: the state belongs to another FMU; it is ignored"
             self.log(self.pending_error, Fmi2Status.error)
             return
-        self.params = dict(state["params"])
-        self.system, self.solver = self._system()
+        if state["params"] != self.params:   # only then do the equations change
+            self.params = dict(state["params"])
+            self.system, self.solver = self._system()
         self.t, self.state = state["t"], state["state"].copy()
-        self.inputs, self.substeps = dict(state["inputs"]), state["substeps"]
+        self.u, self.substeps = state["inputs"].copy(), state["substeps"]
         self.initialized, self.out = state["initialized"], dict(state["out"])
+        self.extras_fresh = False
 
     @staticmethod
     def _fmu_state_to_bytes(state):

@@ -156,7 +156,8 @@ def cmd_cosim(args) -> int:
     from tqdm import tqdm
 
     from .analysis.probes import AngleUnwrap
-    from .fmu.orchestrator import COSIM_PROBE_KINDS, ConstraintCoupling, CouplingError, PenaltyCoupling, advance
+    from .fmu.orchestrator import (COSIM_PROBE_KINDS, ConstraintCoupling, CouplingError, PenaltyCoupling, StepControl,
+                                   adaptive_advance, advance)
     from .output.timeseries import TimeSeriesWriter, plot_timeseries
     from .scene.loader import load_scene
 
@@ -167,6 +168,9 @@ def cmd_cosim(args) -> int:
     if end is None or H is None or not (0 < H <= end):
         raise SceneError(f"{scene.path}: cosim needs 0 < macro step <= end (got {H}, {end}); "
                          "give [simulation] or --end and --macro-step")
+    sim = scene.simulation
+    control = StepControl(args.tolerance or (sim.tolerance if sim else 1e-6), H, sim.min_step if sim else 1e-9) \
+        if args.adaptive or (sim and sim.adaptive) else None
     start = time.perf_counter()
     if args.coupling == "penalty":
         co = PenaltyCoupling(scene, stiffness=args.stiffness, damping_time=args.damping_time, substeps=args.substeps)
@@ -175,13 +179,13 @@ def cmd_cosim(args) -> int:
     probes = [p for p in scene.probes if p.kind in COSIM_PROBE_KINDS]
     e0 = co.energies()
     energy_columns = ["kinetic_energy", "strain_energy", "potential_energy", "energy_error"] if e0 is not None else []
-    columns = ["t"] + [p.name for p in probes] + energy_columns + ["constraint_residual", "velocity_residual",
-                                                                   "iterations", "fmu_calls"]
+    columns = ["t"] + [p.name for p in probes] + energy_columns + ["macro_step", "constraint_residual",
+                                                                   "velocity_residual", "iterations", "fmu_calls"]
     unwrap = AngleUnwrap()
     work, power, e_err, e_scale = 0.0, co.applied_power(), 0.0, 0.0
 
-    def row(step):
-        values = {"t": co.t, "constraint_residual": step.position_residual if step else 0.0,
+    def row(step, taken=0.0):
+        values = {"t": co.t, "macro_step": taken, "constraint_residual": step.position_residual if step else 0.0,
                   "velocity_residual": step.residual if step else 0.0,
                   "iterations": float(step.iterations if step else 0), "fmu_calls": float(co.fmu_calls())}
         for p in probes:
@@ -200,15 +204,20 @@ def cmd_cosim(args) -> int:
                  bar_format="{l_bar}{bar}| t = {n:.4g} of {total:.4g} s [{elapsed}<{remaining}]") as bar:
         csv_out.write(row(None))
         try:
+            H_next = H
             while co.t < end - 1e-12 * end:
                 t_before = co.t
-                for step in advance(co, min(H, end - co.t)):
+                if control is not None:
+                    steps, H_next = adaptive_advance(co, min(H_next, end - co.t), control)
+                else:
+                    steps = advance(co, min(H, end - co.t))
+                for step in steps:
                     macro += 1
                     drift = max(drift, step.position_residual)
                 new_power = co.applied_power()
                 work += 0.5 * (co.t - t_before) * (power + new_power)
                 power = new_power
-                values = row(step)
+                values = row(step, co.t - t_before)
                 csv_out.write(values)
                 final = {p.name: values[p.name] for p in probes}
                 if e0 is not None:
@@ -284,6 +293,11 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--stiffness", type=float, default=1e6, help="penalty stiffness k (N/m, N m/rad)")
     c.add_argument("--damping-time", type=float, default=1e-3, help="penalty damping c = k * this (s)")
     c.add_argument("--substeps", type=int, default=1, help="integration steps per macro step inside each FMU")
+    c.add_argument("--adaptive", action="store_true",
+                   help="adapt the macro step by step doubling ([simulation] adaptive = true does the same); "
+                        "--macro-step is then the largest step")
+    c.add_argument("--tolerance", type=float, help="local error per adaptive macro step (m; default "
+                                                   "[simulation] tolerance or 1e-6)")
     c.set_defaults(func=cmd_cosim)
     return parser
 

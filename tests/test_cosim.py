@@ -205,3 +205,95 @@ def test_the_manipulator_co_simulates_like_the_monolithic_run():
     print(f"\nmanipulator cosim vs monolithic, H = 1 ms, {end} s: {err:.1e} rad, drift {drift:.1e} m")
     assert np.ptp(reference) > 0.01
     assert err <= 1e-3 and drift <= 1e-6
+
+
+STAGE = '''
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
+
+
+class Stage(Fmi2Slave):
+    """y = the input x read at the step's start; steps counts the doSteps that were kept."""
+
+    description = "pass-through stage for tests"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.x = self.y = self.steps = 0.0
+        self.register_variable(Real("x", causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                                    start=0.0, description="input (1)"))
+        for name in ("y", "steps"):
+            self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                                        initial=Fmi2Initial.exact, start=0.0, description=f"{name} (1)"))
+
+    def do_step(self, current_time, step_size):
+        self.y, self.steps = self.x, self.steps + 1
+        return True
+'''
+
+
+def scene_with_two_stages(tmp_path, base_text, order):
+    """The scene plus two chained signal FMUs: joint angle -> a -> b (pythonfmu state = their variables)."""
+    from pythonfmu.builder import FmuBuilder
+
+    for name in ("a", "b"):
+        script = tmp_path / f"stage_{name}.py"     # one module name per FMU: they share a process
+        script.write_text(STAGE)
+        FmuBuilder.build_FMU(script, dest=tmp_path / f"{name}.fmu", canGetAndSetFMUstate=True)
+    extra = ('[[fmus]]\nname = "a"\nfile = "a.fmu"\n\n[[fmus]]\nname = "b"\nfile = "b.fmu"\n\n'
+             '[[connections]]\nfrom = "joint.ground_hinge.angle"\nto = "a.x"\n\n'
+             '[[connections]]\nfrom = "a.y"\nto = "b.x"\n\n')
+    text = base_text.replace("[simulation]", extra + f'[simulation]\nsignal_order = "{order}"')
+    path = tmp_path / f"stages_{order}.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("order", ["gauss-seidel", "jacobi"])
+def test_signal_fmus_in_gauss_seidel_or_jacobi_order(tmp_path, order):
+    from shellbody.fmu.orchestrator import advance
+
+    co = ConstraintCoupling(load_scene(scene_with_two_stages(tmp_path, shipped_scene("double_pendulum").read_text(),
+                                                               order)))
+    angles = []
+    for _ in range(4):
+        angles.append(co.joint_angle("ground_hinge"))
+        advance(co, 1e-3)
+    b = co.signal_fmus["b"].get("y")
+    # Gauss-Seidel: b reads a's output of this step; Jacobi: a's output of the step before
+    expected = angles[-1] if order == "gauss-seidel" else angles[-2]
+    assert b == pytest.approx(expected, rel=1e-12, abs=1e-15)
+    assert angles[-1] != pytest.approx(angles[-2], rel=1e-6)
+
+
+def test_a_retried_step_rolls_back_the_signal_fmus_too(capsys, tmp_path):
+    faulty = scene_with_faulty_shell(tmp_path, "discard")
+    path = scene_with_two_stages(tmp_path, faulty.read_text(), "gauss-seidel")
+    co = ConstraintCoupling(load_scene(path))
+    from shellbody.fmu.orchestrator import advance
+
+    kept = 0
+    while co.t < 0.01 - 1e-12:
+        kept += len(advance(co, 1e-3))
+    assert kept > 10        # steps near the fault were split and retried
+    # each stage stepped exactly once per kept macro step: the discarded attempts were rolled back
+    assert co.signal_fmus["a"].get("steps") == kept == co.signal_fmus["b"].get("steps")
+    assert co.signal_fmus["a"].calls > kept
+
+
+def test_adaptive_macro_steps_by_step_doubling(capsys, tmp_path):
+    code, out, err = run(capsys, "cosim", "double_pendulum", "--end", "0.04", "--macro-step", "4e-3", "--adaptive",
+                         "--tolerance", "1e-5", "--json", "--out", str(tmp_path / "adaptive"))
+    assert code == 0, err
+    import csv
+    rows = list(csv.DictReader(open(tmp_path / "adaptive" / "cosim_timeseries.csv")))[1:]
+    sizes = {round(float(r["macro_step"]) / 4e-3, 9) for r in rows[:-1]}
+    assert all(np.log2(1 / s) == int(np.log2(1 / s)) for s in sizes)   # dyadic sizes 4 ms / 2^k
+    assert max(sizes) < 1                                              # 4 ms was rejected
+    assert float(rows[-1]["t"]) == pytest.approx(0.04)
+    code, out, err = run(capsys, "cosim", "double_pendulum", "--end", "0.04", "--macro-step", "2.5e-4", "--json",
+                         "--out", str(tmp_path / "fine"))
+    fine = list(csv.DictReader(open(tmp_path / "fine" / "cosim_timeseries.csv")))[-1]
+    diff = abs(float(rows[-1]["tip_x"]) - float(fine["tip_x"]))
+    print(f"\nadaptive (tol 1e-5 m): {len(rows)} accepted steps of sizes {sorted(sizes)} x 4 ms; "
+          f"tip x differs from H = 0.25 ms by {diff:.1e} m")
+    assert diff < 1e-5     # below the per-step tolerance

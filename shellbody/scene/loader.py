@@ -318,7 +318,8 @@ def _simulation(t: Table | None) -> Simulation | None:
                      output_every=t.get("output_every", int, 1, lambda v: None if v >= 1 else f"must be >= 1, got {v}"),
                      adaptive=t.get("adaptive", bool, False),
                      tolerance=t.get("tolerance", float, 1e-6, positive),
-                     min_step=t.get("min_step", float, 1e-9, positive))
+                     min_step=t.get("min_step", float, 1e-9, positive),
+                     signal_order=t.get("signal_order", str, "gauss-seidel", one_of("gauss-seidel", "jacobi")))
     t.finish()
     return sim
 

@@ -121,6 +121,7 @@ class Simulation:
     adaptive: bool = False
     tolerance: float = 1e-6      # local error per step, in the units of the coordinates
     min_step: float = 1e-9
+    signal_order: str = "gauss-seidel"   # co-simulation: order of the signal FMUs, or "jacobi"
 
 
 @dataclass

@@ -1,0 +1,61 @@
+"""Wall time of the co-simulated double pendulum against `shellbody run` on the same reduced model.
+
+Both integrate 1 s at h = H = 1 ms in this process, alternating, best of ``--repeats``; the
+reduced body and the FMU are built (and cached) before the clock starts.  Prints a table.
+Usage:  python benchmarks/cosim_overhead.py [--end 1.0] [--repeats 2] [--out FILE]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+
+import numpy as np
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--end", type=float, default=1.0)
+    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--out")
+    args = ap.parse_args()
+    os.environ.setdefault("SHELLBODY_CACHE", tempfile.mkdtemp())
+    from shellbody.analysis.transient import Transient
+    from shellbody.fmu.orchestrator import ConstraintCoupling, advance
+    from shellbody.scene.loader import load_scene, shipped_scene
+
+    scene = load_scene(shipped_scene("double_pendulum"))
+    H = 1e-3
+    n = int(round(args.end / H))
+    ConstraintCoupling(scene)   # builds and caches the FMU and the reduced body
+    walls = {"run": [], "cosim": []}
+    for _ in range(args.repeats):
+        start = time.perf_counter()
+        mono = [(r.values["shell_angle"], r.values["plate_angle"]) for r in Transient(scene, args.end, H).steps()][1:]
+        walls["run"].append(time.perf_counter() - start)
+        start = time.perf_counter()
+        co = ConstraintCoupling(scene)
+        angles = []
+        for _ in range(n):
+            advance(co, H)
+            angles.append((co.joint_angle("ground_hinge"), co.joint_angle("plate_hinge")))
+        walls["cosim"].append(time.perf_counter() - start)
+    err = float(np.abs(np.array(angles) - np.array(mono)).max())
+    run, cosim = min(walls["run"]), min(walls["cosim"])
+    text = "\n".join([
+        f"Machine: {os.cpu_count()} cores. `python benchmarks/cosim_overhead.py --end {args.end}`: the double "
+        f"pendulum, {args.end} s at h = H = 1 ms, best of {args.repeats}, in one process.",
+        "",
+        "| shellbody run (s) | cosim (s) | ratio | FMU doSteps per macro step | max joint-angle difference (rad) |",
+        "|---:|---:|---:|---:|---:|",
+        f"| {run:.2f} | {cosim:.2f} | {cosim / run:.2f} | {co.fmu_calls() / n:.2f} | {err:.1e} |",
+    ])
+    print(text)
+    if args.out:
+        with open(args.out, "w") as f:
+            f.write("# Co-simulation overhead: results\n\n" + text + "\n")
+
+
+if __name__ == "__main__":
+    main()
