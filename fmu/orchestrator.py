@@ -10,15 +10,19 @@ constant with gdot + (2/H) g = 0 was measured here 1.5e-3 rad off after
 <iface>.dFx ... dMz.  For a trial lambda every FMU is rolled back to the start of the
 step (getFMUstate / setFMUstate), given the joint forces -C^T lambda on its
 interface frames as inputs and stepped; the master steps the rigid bodies
-with the same forces.  The interface Jacobian d r / d lambda comes from
-rollback with perturbed steps (finite differences), one per macro-step size
-(the first step of each size: the fixed H, its halves after a discarded
-step, the dyadic sizes of adaptive steps), and is then updated by Broyden's
-rank-one formula after every Newton iteration; it is rebuilt by finite
-differences when an iteration fails to halve the residual (docs/cosim.md).
+with the same forces.  The Jacobian d r / d lambda is assembled every
+iteration from each body's interface response (its interface kinematics
+against its interface loads over the step, kept in the body's own axes so it
+follows the body's rotation; :mod:`.interface_jacobian`).  The responses are
+measured by finite differences with rollback of one body at a time, once per
+macro-step size (the fixed H, the halves after a discarded step, the dyadic
+sizes of adaptive steps), updated by Broyden's formula body by body after
+every Newton iteration, and measured again when an iteration fails to halve
+a residual still well above the tolerance (docs/cosim.md).
 The predictor extrapolates the pair (lambda_start, lambda_end) from the
 last steps of the same size.  Newton stops when the residual
-[g/H; gdot] is below ``tol`` (default 1e-6, in m/s for position rows), so the
+[g/H; gdot] is below ``tol`` (default 1e-4 m/s, or rad/s on rotation rows; 1e-6 cost 50% more
+doSteps for the same joint-angle error, docs/cosim.md), so the
 joints hold to about tol * H per step without accumulating.
 """
 from __future__ import annotations
@@ -41,6 +45,7 @@ from ..dynamics.system import BodyState, FrameLoad, MultibodySystem
 from ..errors import SceneError, ShellbodyError, SolveError
 from ..scene.model import Scene
 from .builder import build_fmu
+from .interface_jacobian import FD_STEP, InterfaceJacobian
 
 AXES = "xyz"
 I6 = np.eye(6)
@@ -61,16 +66,38 @@ def quaternion_matrix(q) -> np.ndarray:
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
-def do_step(fmu: FMU2Slave, name: str, t: float, H: float) -> None:
-    """fmi2DoStep, with a failure turned into a CouplingError that names the FMU, the time and the status."""
-    try:
-        fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
-    except FMICallException as exc:
-        kind = {2: "discard", 3: "error"}.get(exc.status, "fatal")
-        raise CouplingError(kind, f"FMU '{name}' returned fmi2{kind.capitalize()} at t = {t:.6g} (H = {H:g})") from None
+class SteppedFmu:
+    """An FMU instance the master steps: doStep failures become CouplingErrors naming the FMU,
+    the time and the status; ``close`` terminates and frees it, unless it failed fatally."""
+
+    name: str
+    fmu: FMU2Slave
+    calls: int = 0
+    fatal: bool = False
+
+    def step(self, t: float, H: float) -> None:
+        self.calls += 1
+        try:
+            self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
+        except FMICallException as exc:
+            kind = {2: "discard", 3: "error"}.get(exc.status, "fatal")
+            self.fatal = kind == "fatal"
+            raise CouplingError(kind, f"FMU '{self.name}' returned fmi2{kind.capitalize()} at t = {t:.6g} "
+                                      f"(H = {H:g})") from None
+
+    def close(self) -> None:
+        if self.fatal:
+            # left alone: pythonfmu has already released the instance's Python object when it
+            # reported fmi2Fatal, and freeing it again corrupted the host's heap (measured)
+            return
+        try:
+            self.fmu.terminate()
+        except FMICallException:   # an FMU in error may refuse to terminate; it is freed all the same
+            pass
+        self.fmu.freeInstance()
 
 
-class FmuBody:
+class FmuBody(SteppedFmu):
     """One shell FMU driven step by step through fmpy's FMU2Slave."""
 
     def __init__(self, name: str, path: Path, substeps: int, interfaces: list[str], gravity=(0.0, 0.0, 0.0)):
@@ -91,14 +118,9 @@ class FmuBody:
         self.fmu.setReal([self.vr["gx"], self.vr["gy"], self.vr["gz"]], [float(v) for v in gravity])
         self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
-        self.calls = 0
 
     def set_loads(self, loads: dict[str, np.ndarray]) -> None:
         self.fmu.setReal(self.inputs, [float(v) for i in self.interfaces for v in loads[i]])
-
-    def step(self, t: float, H: float) -> None:
-        self.calls += 1
-        do_step(self.fmu, self.name, t, H)
 
     def poses(self) -> dict[str, tuple[FramePose, np.ndarray]]:
         vals = np.array(self.fmu.getReal(self.kin)).reshape(len(self.interfaces), 13)
@@ -114,7 +136,7 @@ class FmuBody:
         return None if self.energy_refs is None else np.array(self.fmu.getReal(self.energy_refs))
 
 
-class SignalFmu:
+class SignalFmu(SteppedFmu):
     """An FMU that only exchanges signals (a controller, say), stepped by the master."""
 
     def __init__(self, name: str, path: Path, parameters: dict[str, float]):
@@ -130,7 +152,6 @@ class SignalFmu:
             self.fmu.setReal([self.ref(key, "parameter")], [value])
         self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
-        self.calls = 0
 
     def ref(self, var: str, role: str) -> int:
         if var not in self.vr:
@@ -144,15 +165,20 @@ class SignalFmu:
     def get(self, var: str) -> float:
         return float(self.fmu.getReal([self.ref(var, "output")])[0])
 
-    def step(self, t: float, H: float) -> None:
-        self.calls += 1
-        do_step(self.fmu, self.name, t, H)
-
 
 class CouplingError(ShellbodyError):
     def __init__(self, kind: str, message: str):
         super().__init__(message)
         self.kind = kind
+
+
+@dataclass
+class Trial:
+    x: np.ndarray       # (lambda_start, lambda_end)
+    r: np.ndarray       # [g / H; gdot] at the step's end
+    g: np.ndarray
+    loads: dict         # (body, frame) -> F, M and their rates, as applied
+    poses: dict         # (body, frame) -> (FramePose, twist) at the step's end
 
 
 @dataclass
@@ -167,7 +193,7 @@ class CosimStep:
 class ConstraintCoupling:
     """The co-simulation of a multibody scene whose flexible bodies are FMUs."""
 
-    def __init__(self, scene: Scene, substeps: int = 1, tol: float = 1e-6, max_iter: int = 12):
+    def __init__(self, scene: Scene, substeps: int = 1, tol: float = 1e-4, max_iter: int = 12):
         self.scene = scene
         if not scene.joints:
             raise SceneError(f"{scene.path}: a co-simulation needs [[joints]] between its bodies")
@@ -188,7 +214,8 @@ class ConstraintCoupling:
         self.applied = self._applied_loads()
         g = np.asarray(scene.simulation.gravity if scene.simulation else [0, 0, 0], float)
         self.master = MultibodySystem(rigid, [], {}, loads, g) if rigid else None
-        self.rigid_solver = GeneralizedAlpha(self.master, rho_inf=0.9) if rigid else None
+        # Newton to 1e-8 for the master's rigid bodies: far below the coupling's tolerance
+        self.rigid_solver = GeneralizedAlpha(self.master, rho_inf=0.9, tol=1e-8) if rigid else None
         self.rigid_state = self.rigid_solver.start(0.0, [BodyState(r.centre.copy(), np.eye(3), np.zeros(0),
                                                                    np.zeros(6)) for r in scene.rigid_bodies.values()]) \
             if rigid else None
@@ -212,7 +239,13 @@ class ConstraintCoupling:
                     self.signal_fmus[head].ref(var, role)
         self.signal_order = scene.simulation.signal_order if scene.simulation else "gauss-seidel"
         self.history: list[tuple[float, np.ndarray]] = []   # (H, [lambda_start, lambda_end]) of the last steps
-        self.jacobians: dict[float, np.ndarray] = {}   # per macro-step size (the residual's Jacobian depends on H)
+        self.jacobians: dict[float, InterfaceJacobian] = {}   # per macro-step size
+        # the frames through which the joints couple each body, in a fixed order
+        self.coupled_frames: dict[str, list[str]] = {}
+        for j in self.joints:
+            for body, frame in ((j.body_a, j.frame_a), (j.body_b, j.frame_b)):
+                if body is not None and frame not in self.coupled_frames.setdefault(body, []):
+                    self.coupled_frames[body].append(frame)
         self.tol, self.max_iter = tol, max_iter
 
     def _master_load(self, key, t):
@@ -246,6 +279,11 @@ class ConstraintCoupling:
         for name, f in self.fmus.items():
             for iface, value in f.poses().items():
                 poses[(name, iface)] = value
+        poses.update(self._master_poses())
+        return poses
+
+    def _master_poses(self) -> dict[tuple[str, str], tuple[FramePose, np.ndarray]]:
+        poses = {}
         if self.master is not None:
             for i, body in enumerate(self.master.bodies):
                 s = self.rigid_state.bodies[i]
@@ -369,56 +407,78 @@ class ConstraintCoupling:
         return np.concatenate([np.concatenate([pose.p, vel]) for pose, vel in self.frame_poses().values()])
 
     # --- one macro step --------------------------------------------------------------------------
-    def _trial(self, x, rows0, saved, H):
-        """Residual [g / H; gdot] at t+H for lambda linear over the step, x = (lambda_start, lambda_end)."""
-        for f, state in saved["fmu"].items():
-            self.fmus[f].fmu.setFMUstate(state)
-        self._advance_bodies(self._loads_for(x[:self.m], x[self.m:], rows0, self.t, H), H,
-                             saved["rigid"].bodies if self.master is not None else None)
-        g, gd, _ = self.constraint_values(self.frame_poses(), self.t + H)
-        return np.concatenate([g / H, gd]), g
+    def _trial(self, x, rows0, saved, H) -> Trial:
+        """Every body stepped over H from the step's start for lambda linear over the step,
+        x = (lambda_start, lambda_end); the residual is [g / H; gdot] at t + H."""
+        loads = self._loads_for(x[:self.m], x[self.m:], rows0, self.t, H)
+        self._step_all(loads, H, saved)
+        poses = self.frame_poses()
+        g, gd, _ = self.constraint_values(poses, self.t + H)
+        return Trial(x, np.concatenate([g / H, gd]), g, loads, poses)
 
-    def _advance_bodies(self, loads, H, rigid_start):
-        """Step every FMU and the master's rigid bodies (from ``rigid_start``) over H under ``loads``."""
-        for name, f in self.fmus.items():
-            f.set_loads({i: loads[(name, i)] for i in f.interfaces})
-            f.step(self.t, H)
+    def _step_all(self, loads, H, saved=None) -> None:
+        """Step every body over H under ``loads``, from ``saved`` (rolled back) or from where it is."""
+        for name in self.fmus:
+            self._step_fmu(name, loads, H, saved)
         if self.master is not None:
-            for key in self.forces:
-                self.forces[key] = loads[key]
-            s = self.rigid_solver.start(self.t, rigid_start)
-            for _ in range(self.master_substeps):
-                s = self.rigid_solver.step(s, H / self.master_substeps)[0]
-            self.rigid_state = s
+            self._step_master(loads, H, saved)
 
-    def _finite_difference_jacobian(self, x, r0, rows0, saved, H):
-        n = len(x)
-        J = np.empty((n, n))
-        for i in range(n):
-            d = 1e-6 * max(1.0, abs(x[i]))
-            trial = x.copy()
-            trial[i] += d
-            J[:, i] = (self._trial(trial, rows0, saved, H)[0] - r0) / d
-        return J
+    def _step_fmu(self, name, loads, H, saved=None) -> None:
+        f = self.fmus[name]
+        if saved is not None:
+            f.fmu.setFMUstate(saved["fmu"][name])
+        f.set_loads({i: loads[(name, i)] for i in f.interfaces})
+        f.step(self.t, H)
+
+    def _step_master(self, loads, H, saved=None) -> None:
+        for key in self.forces:
+            self.forces[key] = loads[key]
+        s = self.rigid_solver.start(self.t, (saved["rigid"] if saved is not None else self.rigid_state).bodies)
+        for _ in range(self.master_substeps):
+            s = self.rigid_solver.step(s, H / self.master_substeps)[0]
+        self.rigid_state = s
+
+    def _measure_responses(self, jac: InterfaceJacobian, base: Trial, saved, H, axes) -> None:
+        """Each body's response by finite differences: that body alone, stepped from the step's
+        start with one load component perturbed at a time (the others keep ``base``'s loads)."""
+        for body, frames in jac.frames.items():
+            u0 = jac.inputs(base.loads, body)
+            scale = np.tile(np.r_[np.ones(6), np.full(6, 1.0 / H)], len(frames))
+            S = np.empty((len(u0), len(u0)))
+            for k in range(len(u0)):
+                d = FD_STEP * max(scale[k], abs(u0[k]))
+                loads = dict(base.loads)
+                f, c = frames[k // 12], k % 12
+                loads[(body, f)] = loads[(body, f)].copy()
+                loads[(body, f)][c] += d
+                if body in self.fmus:
+                    self._step_fmu(body, loads, H, saved)
+                    poses = {(body, i): v for i, v in self.fmus[body].poses().items()}
+                else:
+                    self._step_master(loads, H, saved)
+                    poses = self._master_poses()
+                S[:, k] = jac.outputs_change(poses, base.poses, body) / d
+            jac.store(body, S, axes[body])
 
     def step(self, H: float) -> CosimStep:
         if self.signal_fmus:
             self.exchange_signals(H)
         poses0 = self.frame_poses()
         _, _, rows0 = self.constraint_values(poses0, self.t)   # joint directions frozen over the step
+        axes = {body: poses0[(body, frames[0])][0].A for body, frames in self.coupled_frames.items()}
         saved = {"fmu": {n: f.fmu.getFMUstate() for n, f in self.fmus.items()},
                  "rigid": self.rigid_state.copy() if self.master is not None else None}
         try:   # on failure the bodies are left mid-trial: advance() rolls the whole system back
-            x, r, g, iterations, rebuilt = self._solve(H, rows0, saved)
+            tr, iterations, rebuilt = self._solve(H, rows0, saved, axes)
         finally:
             for name, f in self.fmus.items():
                 try:
                     f.fmu.freeFMUstate(saved["fmu"][name])
                 except FMICallException:
                     pass
-        self.history = [(H, x)] + self.history[:PREDICTOR_ORDER]
+        self.history = [(H, tr.x)] + self.history[:PREDICTOR_ORDER]
         self.t += H
-        return CosimStep(self.t, float(np.abs(r).max()), float(np.abs(g).max(initial=0.0)), iterations, rebuilt)
+        return CosimStep(self.t, float(np.abs(tr.r).max()), float(np.abs(tr.g).max(initial=0.0)), iterations, rebuilt)
 
     def _predictor(self, H: float) -> np.ndarray:
         """Extrapolate (lambda_start, lambda_end) from the last steps of the same size.
@@ -432,29 +492,33 @@ class ConstraintCoupling:
         weights = PREDICTOR_WEIGHTS[min(len(same), PREDICTOR_ORDER + 1)]
         return sum(w * x for w, x in zip(weights, same))
 
-    def _solve(self, H, rows0, saved):
-        """Newton on (lambda_start, lambda_end) with a Broyden-updated Jacobian; the bodies end at the result."""
-        x = self._predictor(H)
-        r, g = self._trial(x, rows0, saved, H)
+    def _solve(self, H, rows0, saved, axes):
+        """Newton on (lambda_start, lambda_end) with the Jacobian assembled from the bodies'
+        interface responses (:mod:`.interface_jacobian`); the bodies end at the result."""
+        tr = self._trial(self._predictor(H), rows0, saved, H)
         rebuilt = H not in self.jacobians
         if rebuilt:
-            self.jacobians[H] = self._finite_difference_jacobian(x, r, rows0, saved, H)
-            r, g = self._trial(x, rows0, saved, H)   # the bodies end at x, not at the last perturbation
-        J = self.jacobians[H]
+            self.jacobians[H] = InterfaceJacobian(self.coupled_frames, H)
+            self._measure_responses(self.jacobians[H], tr, saved, H, axes)
+            tr = self._trial(tr.x, rows0, saved, H)   # the bodies end at x, not at the last perturbation
+        jac = self.jacobians[H]
         for it in range(self.max_iter + 1):
-            if np.abs(r).max(initial=0.0) <= self.tol:
-                return x, r, g, it, rebuilt
-            dx = -np.linalg.solve(J, r)
-            new_r, new_g = self._trial(x + dx, rows0, saved, H)
-            if np.abs(new_r).max() > REBUILD_RATIO * np.abs(r).max() and not rebuilt:
-                J = self.jacobians[H] = self._finite_difference_jacobian(x, r, rows0, saved, H)
+            if np.abs(tr.r).max(initial=0.0) <= self.tol:
+                return tr, it, rebuilt
+            dx = -np.linalg.solve(jac.assemble(rows0, self.m, axes), tr.r)
+            new = self._trial(tr.x + dx, rows0, saved, H)
+            # near the tolerance, round-off and the neglected terms stall any Jacobian: no rebuild there
+            stalled = np.abs(new.r).max() > REBUILD_RATIO * np.abs(tr.r).max() > REBUILD_RATIO * 10 * self.tol
+            if stalled and not rebuilt:
+                self._measure_responses(jac, tr, saved, H, axes)
                 rebuilt = True
                 continue
-            # Broyden's rank-one update (in place): the Jacobian is kept for the next steps of this size
-            J += np.outer(new_r - r - J @ dx, dx) / (dx @ dx)
-            x, r, g = x + dx, new_r, new_g
+            for body in jac.frames:   # Broyden, body by body; the responses are kept for later steps
+                jac.update(body, jac.inputs(new.loads, body) - jac.inputs(tr.loads, body),
+                           jac.outputs_change(new.poses, tr.poses, body), axes[body])
+            tr = new
         raise SolveError(f"t = {self.t:.6g}: the coupling did not converge in {self.max_iter} iterations "
-                         f"(residual {np.abs(r).max():.1e}); take a smaller macro step")
+                         f"(residual {np.abs(tr.r).max():.1e}); take a smaller macro step")
 
     def probe(self, p) -> float:
         """A scene probe: joint angle or rate, frame position, or an output of an FMU body
@@ -486,6 +550,11 @@ class ConstraintCoupling:
         for key, value in self.signal_loads.items():
             power += float(value @ poses[key][1])
         return power
+
+    def close(self) -> None:
+        """Terminate and free every FMU instance (fmpy then unloads each FMU's binary)."""
+        for f in list(self.fmus.values()) + list(self.signal_fmus.values()):
+            f.close()
 
     def fmu_calls(self) -> int:
         return sum(f.calls for f in self.fmus.values()) + sum(f.calls for f in self.signal_fmus.values())
@@ -526,8 +595,7 @@ class PenaltyCoupling(ConstraintCoupling):
                                      for _, ra, rb in rows])
         scale = np.where(rotational, self.ROTATION_ARM**2, 1.0)
         lam = scale * (self.k * g + self.c * gd)
-        self._advance_bodies(self._loads_for(lam, lam, rows, self.t, H), H,
-                             self.rigid_state.bodies if self.master is not None else None)
+        self._step_all(self._loads_for(lam, lam, rows, self.t, H), H)
         self.t += H
         g, gd, _ = self.constraint_values(self.frame_poses(), self.t)
         return CosimStep(self.t, float(np.abs(gd).max(initial=0.0)), float(np.abs(g).max(initial=0.0)), 0, False)

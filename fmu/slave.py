@@ -54,10 +54,14 @@ from shellbody.dynamics.generalized_alpha import GeneralizedAlpha, adaptive_step
 from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
 from shellbody.errors import ShellbodyError
 from shellbody.reduction.invariants import InertiaInvariants
+from shellbody.rigid_motion import cross3
 
 AXES = "xyz"
+# Newton stops at this relative residual: well below the time-discretisation error of a step,
+# and one iteration fewer than 1e-10 on the double-pendulum shell (docs/fmu.md)
+NEWTON_TOLERANCE = 1e-8
 INPUTS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz", "dFx", "dFy", "dFz", "dMx", "dMy", "dMz")
-TUNABLE = ("tolerance",)  # integrator settings may change between steps; the physical parameters are fixed
+TUNABLE = ("tolerance", "newton_tolerance")  # integrator settings may change between steps; the physical parameters are fixed
 
 
 def quaternion(A: np.ndarray) -> np.ndarray:
@@ -104,7 +108,8 @@ class ShellBodySlave(Fmi2Slave):
         self.params = {"x0": float(self.origin[0]), "y0": float(self.origin[1]), "z0": float(self.origin[2]),
                        "rx0": 0.0, "ry0": 0.0, "rz0": 0.0, "vx0": 0.0, "vy0": 0.0, "vz0": 0.0,
                        "wx0": 0.0, "wy0": 0.0, "wz0": 0.0, "gx": 0.0, "gy": 0.0, "gz": 0.0,
-                       "damping_ratio": 0.0, "rho_inf": 0.9, "tolerance": 0.0}
+                       "damping_ratio": 0.0, "rho_inf": 0.9, "tolerance": 0.0,
+                       "newton_tolerance": NEWTON_TOLERANCE}
         self.substeps = 10
         self.initialized = False
         self.pending_error = ""
@@ -136,7 +141,8 @@ class ShellBodySlave(Fmi2Slave):
                         "gy": "gravity y (m/s2)", "gz": "gravity z (m/s2)",
                         "damping_ratio": "modal damping ratio of every mode (1)",
                         "rho_inf": "generalized-alpha spectral radius at infinity (1)",
-                        "tolerance": "local error tolerance per integration step; 0 = fixed substeps (1)"}
+                        "tolerance": "local error tolerance per integration step; 0 = fixed substeps (1)",
+                        "newton_tolerance": "relative residual at which each step's Newton iteration stops (1)"}
         for name, text in descriptions.items():
             variability = Fmi2Variability.tunable if name in TUNABLE else Fmi2Variability.fixed
             self.register_variable(Real(
@@ -158,7 +164,8 @@ class ShellBodySlave(Fmi2Slave):
                     unit = units.get(kind, "1")
                     what = {"x": "position", "q": "orientation quaternion", "v": "velocity", "w": "angular velocity",
                             "a": "acceleration", "alpha": "angular acceleration"}[kind]
-                    self._output(name, f"interface '{n}' {what} ({c}), global frame ({unit})")
+                    self._output(name, f"interface '{n}' {what} ({c}), global frame ({unit})",
+                                 extra=kind in ("a", "alpha"))
         if self.strain_output or self.energy_outputs:
             self._output("strain_energy", "elastic strain energy (J)", extra=True)
         if self.energy_outputs:
@@ -192,7 +199,12 @@ class ShellBodySlave(Fmi2Slave):
 
     def _set_param(self, name, value):
         if name in TUNABLE:
+            if not (value >= 0 if name == "tolerance" else value > 0):
+                self.pending_error = f"parameter '{name}' must be {'>= 0' if name == 'tolerance' else '> 0'}, got {value}"
+                self.log(self.pending_error, Fmi2Status.error)
+                return
             self.params[name] = float(value)
+            self.solver.tol = self.params["newton_tolerance"]
             return
         if self.initialized:
             self.pending_error = f"parameter '{name}' cannot be set after initialization; the value is ignored"
@@ -217,7 +229,7 @@ class ShellBodySlave(Fmi2Slave):
         loads = [FrameLoad("shell", n, lambda t, n=n: self._load(n, "F", t), lambda t, n=n: self._load(n, "M", t))
                  for n in self.iface]
         system = MultibodySystem([self.body], [], {}, loads, np.array([p["gx"], p["gy"], p["gz"]]))
-        return system, GeneralizedAlpha(system, rho_inf=min(max(p["rho_inf"], 0.0), 1.0))
+        return system, GeneralizedAlpha(system, rho_inf=min(max(p["rho_inf"], 0.0), 1.0), tol=p["newton_tolerance"])
 
     def _load(self, iface, kind, t):
         k = 12 * self.iface.index(iface) + (0 if kind == "F" else 3)
@@ -236,30 +248,34 @@ class ShellBodySlave(Fmi2Slave):
         self._outputs()
 
     def _outputs(self):
+        """The interface poses and velocities, which every coupling reads after every step."""
         b = self.state.bodies[0]
-        vdot = self.state.vdot
         for n in self.iface:
             p, Af, G = self.body.frame_kinematics(n, b.R, b.A, b.q)
             vel = G @ b.v
-            f = self.body.frames[n]
-            x = f.position + f.modal[:3] @ b.q
-            Om, qd = b.v[3:6], b.v[6:]
-            acc = vdot[:3] + b.A @ (np.cross(vdot[3:6], x) + np.cross(Om, np.cross(Om, x))
-                                    + 2 * np.cross(Om, f.modal[:3] @ qd) + f.modal[:3] @ vdot[6:])
-            alpha = b.A @ (vdot[3:6] + np.cross(Om, f.modal[3:] @ qd) + f.modal[3:] @ vdot[6:])
             quat = quaternion(Af)
             for i, c in enumerate(AXES):
                 self.out[f"{n}.{c}"] = float(p[i])
                 self.out[f"{n}.v{c}"] = float(vel[i])
                 self.out[f"{n}.w{c}"] = float(vel[3 + i])
-                self.out[f"{n}.a{c}"] = float(acc[i])
-                self.out[f"{n}.alpha{c}"] = float(alpha[i])
             for i, c in enumerate("wxyz"):
                 self.out[f"{n}.q{c}"] = float(quat[i])
         self.extras_fresh = False
 
     def _extras(self):
+        """Accelerations, energies, modal coordinates and probes: computed when first read."""
         b = self.state.bodies[0]
+        vdot = self.state.vdot
+        Om, qd = b.v[3:6], b.v[6:]
+        for n in self.iface:
+            f = self.body.frames[n]
+            x = f.position + f.modal[:3] @ b.q
+            acc = vdot[:3] + b.A @ (cross3(vdot[3:6], x) + cross3(Om, cross3(Om, x))
+                                    + 2 * cross3(Om, f.modal[:3] @ qd) + f.modal[:3] @ vdot[6:])
+            alpha = b.A @ (vdot[3:6] + cross3(Om, f.modal[3:] @ qd) + f.modal[3:] @ vdot[6:])
+            for i, c in enumerate(AXES):
+                self.out[f"{n}.a{c}"] = float(acc[i])
+                self.out[f"{n}.alpha{c}"] = float(alpha[i])
         if self.energy_outputs:
             kinetic, strain, potential = self.system.energies(self.state.bodies)
             self.out.update(kinetic_energy=kinetic, strain_energy=strain, potential_energy=potential)

@@ -119,6 +119,8 @@ static void load_inner(void) {
     strcpy(path, self.dli_fname);
     char *slash = strrchr(path, '/');
     strcpy(slash ? slash + 1 : path, INNER_LIBRARY);
+    /* never closed: pythonfmu's binary must not be unloaded while the host's Python lives (closing it
+     * from here made later Python code in the host crash) */
     void *handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     free(path);
     if (!handle) return;

@@ -227,6 +227,8 @@ def cmd_cosim(args) -> int:
         except CouplingError as exc:
             raise SceneError(f"co-simulation stopped: {exc}; results up to t = {co.t:.6g} are in "
                              f"{out / 'cosim_timeseries.csv'}") from None
+        finally:
+            co.close()
     seconds = time.perf_counter() - start
     plot_timeseries(out / "cosim_timeseries.csv", [p.name for p in probes] + ["constraint_residual"],
                     out / "cosim_timeseries.png", f"{scene.name} (co-simulation)")

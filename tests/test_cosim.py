@@ -297,3 +297,30 @@ def test_adaptive_macro_steps_by_step_doubling(capsys, tmp_path):
     print(f"\nadaptive (tol 1e-5 m): {len(rows)} accepted steps of sizes {sorted(sizes)} x 4 ms; "
           f"tip x differs from H = 0.25 ms by {diff:.1e} m")
     assert diff < 1e-5     # below the per-step tolerance
+
+
+def test_the_assembled_interface_jacobian_matches_finite_differences_of_the_residual():
+    from shellbody.fmu.interface_jacobian import InterfaceJacobian
+    from shellbody.fmu.orchestrator import advance
+
+    co = ConstraintCoupling(load_scene(shipped_scene("double_pendulum")))
+    for _ in range(30):               # a moving, deformed and turned state
+        advance(co, 1e-3)
+    H = 1e-3
+    poses = co.frame_poses()
+    rows = co.constraint_values(poses, co.t)[2]
+    axes = {b: poses[(b, frames[0])][0].A for b, frames in co.coupled_frames.items()}
+    saved = {"fmu": {n: f.fmu.getFMUstate() for n, f in co.fmus.items()}, "rigid": co.rigid_state.copy()}
+    base = co._trial(co._predictor(H), rows, saved, H)
+    jac = InterfaceJacobian(co.coupled_frames, H)
+    co._measure_responses(jac, base, saved, H, axes)
+    J = jac.assemble(rows, co.m, axes)
+    full = np.empty_like(J)
+    for i in range(len(base.x)):
+        d = 1e-3 * max(1.0, abs(base.x[i]))
+        x = base.x.copy()
+        x[i] += d
+        full[:, i] = (co._trial(x, rows, saved, H).r - base.r) / d
+    rel = np.linalg.norm(J - full) / np.linalg.norm(full)
+    print(f"\nassembled vs full finite-difference Jacobian: relative difference {rel:.1e}")
+    assert rel < 1e-2

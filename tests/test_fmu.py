@@ -158,6 +158,9 @@ def test_bad_calls_return_error_or_discard_and_never_crash(fmus):
     assert s.status_of(lambda: s.fmu.setReal([s.vr["hinge.Fx"], s.vr["gx"]], [1.0, 9.81])) == "error"
     assert s.fmu.getReal([s.vr["damping_ratio"], s.vr["hinge.Fx"], s.vr["gx"]]) == [0.0, 0.0, 0.0]
     s.set(tolerance=0.0)   # a tunable integrator setting may change between steps
+    s.set(newton_tolerance=-1.0)   # ... but not to a value that cannot work: refused, the next doStep says so
+    assert s.status_of(lambda: s.fmu.doStep(s.t, 1e-3)) == "discard"
+    assert s.fmu.getReal([s.vr["newton_tolerance"]]) == [1e-8]
     # a state of another FMU: fmi2Error, the state is untouched
     other = Slave(fmus["manipulator"], "other")
     before = s.outputs()

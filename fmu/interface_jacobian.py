@@ -1,0 +1,93 @@
+"""The coupling Jacobian assembled from per-body interface responses (interface Jacobians in the
+sense of Sicklinger et al. 2014).
+
+For a body b with interface frames f_1..f_n, its response S_b = d y_b / d u_b
+is the change of its interface kinematics at the end of a macro step, y =
+(p, theta, v, omega) per frame, with the change of its interface loads
+u = (F, M, dF, dM) per frame, all in global axes (theta: the small global
+rotation of the frame).  It is stored in the body's own axes (those of its
+first frame at the start of the step), S_b = T S_body T^T, so it stays valid
+while the body turns.  The residual of the coupling, r = [g / H; gdot], then
+has the Jacobian with respect to x = (lambda_start, lambda_end)
+
+    J = sum_b D_b S_b B_b,
+
+where B_b = d u_b / d x holds the joint rows (the loads are -C^T lambda and
+their rate over the step) and D_b = d r / d y_b the same rows (g varies with
+the frames' positions and rotations, gdot with their velocities; the
+variation of the rows themselves is left out).  S_b is measured by finite
+differences, stepping that body alone from the start of the step, and is
+corrected after every Newton iteration by Broyden's update on the body's own
+input and output changes.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+FD_STEP = 1e-4   # relative load perturbation for the measured responses
+
+
+def frame_change(new: tuple, old: tuple) -> np.ndarray:
+    """(12,) change [dp, dtheta, dv, domega] between two (FramePose, twist) values of one frame."""
+    (pa, va), (pb, vb) = new, old
+    dR = pa.A @ pb.A.T
+    dtheta = 0.5 * np.array([dR[2, 1] - dR[1, 2], dR[0, 2] - dR[2, 0], dR[1, 0] - dR[0, 1]])
+    return np.concatenate([pa.p - pb.p, dtheta, va - vb])
+
+
+def block_rotation(T: np.ndarray, blocks: int) -> np.ndarray:
+    return np.kron(np.eye(blocks), T)
+
+
+@dataclass
+class InterfaceJacobian:
+    """The measured responses of every body for one macro-step size H."""
+
+    frames: dict[str, list[str]]                 # body -> its interface frames
+    H: float
+    responses: dict[str, np.ndarray] = field(default_factory=dict)   # body -> S_body (12n, 12n)
+
+    def inputs(self, loads: dict, body: str) -> np.ndarray:
+        return np.concatenate([loads[(body, f)] for f in self.frames[body]])
+
+    def outputs_change(self, new: dict, old: dict, body: str) -> np.ndarray:
+        return np.concatenate([frame_change(new[(body, f)], old[(body, f)]) for f in self.frames[body]])
+
+    def store(self, body: str, S_global: np.ndarray, T: np.ndarray) -> None:
+        R = block_rotation(T, 4 * len(self.frames[body]))
+        self.responses[body] = R.T @ S_global @ R
+
+    def update(self, body: str, du: np.ndarray, dy: np.ndarray, T: np.ndarray) -> None:
+        """Broyden's rank-one correction from one input change and the output change it caused."""
+        if not du @ du > 0:
+            return
+        R = block_rotation(T, 4 * len(self.frames[body]))
+        du_b, dy_b = R.T @ du, R.T @ dy
+        S = self.responses[body]
+        S += np.outer(dy_b - S @ du_b, du_b) / (du_b @ du_b)
+
+    def assemble(self, rows: list, m: int, axes: dict[str, np.ndarray]) -> np.ndarray:
+        """J = sum_b D_b S_b B_b for the joint rows ``rows`` [(joint, ra, rb)] frozen at the step start."""
+        H = self.H
+        J = np.zeros((2 * m, 2 * m))
+        for body, frames in self.frames.items():
+            n = 12 * len(frames)
+            B, D = np.zeros((n, 2 * m)), np.zeros((2 * m, n))
+            start = 0
+            for joint, ra, rb in rows:
+                sl0, sl1 = slice(start, start + joint.size), slice(m + start, m + start + joint.size)
+                for b, f, R in ((joint.body_a, joint.frame_a, ra), (joint.body_b, joint.frame_b, rb)):
+                    if b != body:
+                        continue
+                    o = 12 * frames.index(f)
+                    B[o:o + 6, sl0] -= R.T
+                    B[o + 6:o + 12, sl0] += R.T / H
+                    B[o + 6:o + 12, sl1] -= R.T / H
+                    D[sl0, o:o + 6] += R / H
+                    D[sl1, o + 6:o + 12] += R
+                start += joint.size
+            Rb = block_rotation(axes[body], 4 * len(frames))
+            J += D @ (Rb @ self.responses[body] @ Rb.T) @ B
+        return J
