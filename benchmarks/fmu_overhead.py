@@ -27,6 +27,7 @@ def main() -> None:
     from shellbody.dynamics.generalized_alpha import GeneralizedAlpha
     from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
     from shellbody.fmu.builder import build_fmu, reduce_scene_body
+    from shellbody.fmu.slave import NEWTON_TOLERANCE
     from shellbody.scene.loader import load_scene, shipped_scene
 
     h, n = 1e-3, args.cycles
@@ -60,7 +61,7 @@ def main() -> None:
         torque = {"Mz": 0.0}
         system = MultibodySystem([body], [], {}, [FrameLoad("shell", "hinge", lambda t: np.zeros(3),
                                                             lambda t: np.array([0.0, 0.0, torque["Mz"]]))])
-        solver = GeneralizedAlpha(system, rho_inf=0.9)
+        solver = GeneralizedAlpha(system, rho_inf=0.9, tol=NEWTON_TOLERANCE)   # as inside the FMU
         s = solver.start(0.0, [BodyState(red.origin.copy(), np.eye(3), np.zeros(red.n_modes),
                                          np.zeros(6 + red.n_modes))])
         t = 0.0
