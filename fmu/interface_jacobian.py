@@ -37,6 +37,23 @@ def frame_change(new: tuple, old: tuple) -> np.ndarray:
     return np.concatenate([pa.p - pb.p, dtheta, va - vb])
 
 
+def response_from_mobility(mobility: np.ndarray, H: float) -> np.ndarray:
+    """A body's response over a step of H from its interface mobility (d[a; alpha]/d[F; M], 6n x 6n,
+    e.g. from fmi2GetDirectionalDerivative): the short-step response of a body whose mobility
+    stays constant over the step, dp = A (H^2/2 dF0 + H^3/6 dF'), dv = A (H dF0 + H^2/2 dF').
+    It leaves out the elastic modes' own dynamics within the step, which Broyden's updates and,
+    failing them, a measured response supply."""
+    n = mobility.shape[0] // 6
+    S = np.zeros((12 * n, 12 * n))
+    for i in range(n):
+        for j in range(n):
+            A = mobility[6 * i:6 * i + 6, 6 * j:6 * j + 6]
+            o, k = 12 * i, 12 * j
+            S[o:o + 6, k:k + 6], S[o:o + 6, k + 6:k + 12] = H * H / 2 * A, H ** 3 / 6 * A
+            S[o + 6:o + 12, k:k + 6], S[o + 6:o + 12, k + 6:k + 12] = H * A, H * H / 2 * A
+    return S
+
+
 def block_rotation(T: np.ndarray, blocks: int) -> np.ndarray:
     return np.kron(np.eye(blocks), T)
 

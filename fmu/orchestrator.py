@@ -45,7 +45,7 @@ from ..dynamics.system import BodyState, FrameLoad, MultibodySystem
 from ..errors import SceneError, ShellbodyError, SolveError
 from ..scene.model import Scene
 from .builder import build_fmu
-from .interface_jacobian import FD_STEP, InterfaceJacobian
+from .interface_jacobian import FD_STEP, InterfaceJacobian, response_from_mobility
 
 AXES = "xyz"
 I6 = np.eye(6)
@@ -108,6 +108,7 @@ class FmuBody(SteppedFmu):
                        for c in ("Fx", "Fy", "Fz", "Mx", "My", "Mz", "dFx", "dFy", "dFz", "dMx", "dMy", "dMz")]
         self.kin = [self.vr[f"{i}.{k}"] for i in interfaces for k in
                     ("x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz")]
+        self.directional = bool(md.coSimulation.providesDirectionalDerivative)
         names = ("kinetic_energy", "strain_energy", "potential_energy")
         self.energy_refs = [self.vr[n] for n in names] if all(n in self.vr for n in names) else None
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
@@ -125,6 +126,12 @@ class FmuBody(SteppedFmu):
     def poses(self) -> dict[str, tuple[FramePose, np.ndarray]]:
         vals = np.array(self.fmu.getReal(self.kin)).reshape(len(self.interfaces), 13)
         return {i: (FramePose(v[:3], quaternion_matrix(v[3:7]), I6), v[7:13]) for i, v in zip(self.interfaces, vals)}
+
+    def mobility(self, frames: list[str]) -> np.ndarray:
+        """d[a; alpha]/d[F; M] of the given interface frames (6n x 6n), by fmi2GetDirectionalDerivative."""
+        acc = [self.vr[f"{i}.{k}{c}"] for i in frames for k in ("a", "alpha") for c in AXES]
+        loads = [self.vr[f"{i}.{k}{c}"] for i in frames for k in ("F", "M") for c in AXES]
+        return np.column_stack([self.fmu.getDirectionalDerivative(acc, [k], [1.0]) for k in loads])
 
     def output(self, name: str) -> float:
         if name not in self.vr:
@@ -256,7 +263,9 @@ class ConstraintCoupling:
     def _fmu_path(self, body: str) -> Path:
         if self.scene.bodies[body].fmu is not None:   # a ready FMU named by the scene
             return self.scene.bodies[body].fmu
-        h = hashlib.sha256(Path(__file__).with_name("slave.py").read_bytes())
+        h = hashlib.sha256()
+        for part in ("slave.py", "builder.py", "status_guard.py", "status_guard.c"):   # what goes into an FMU
+            h.update(Path(__file__).with_name(part).read_bytes())
         h.update(self.scene.path.read_bytes())
         h.update(body.encode())
         path = fmu_cache() / f"{body}_{h.hexdigest()[:16]}.fmu"
@@ -438,10 +447,15 @@ class ConstraintCoupling:
             s = self.rigid_solver.step(s, H / self.master_substeps)[0]
         self.rigid_state = s
 
-    def _measure_responses(self, jac: InterfaceJacobian, base: Trial, saved, H, axes) -> None:
-        """Each body's response by finite differences: that body alone, stepped from the step's
+    def _measure_responses(self, jac: InterfaceJacobian, base: Trial, saved, H, axes, exact: bool) -> None:
+        """Each body's response: from its mobility where its FMU provides directional derivatives
+        (unless ``exact``), else by finite differences, that body alone stepped from the step's
         start with one load component perturbed at a time (the others keep ``base``'s loads)."""
         for body, frames in jac.frames.items():
+            if not exact and body in self.fmus and self.fmus[body].directional:
+                self.fmus[body].fmu.setFMUstate(saved["fmu"][body])   # the mobility at the step's start
+                jac.store(body, response_from_mobility(self.fmus[body].mobility(frames), H), axes[body])
+                continue
             u0 = jac.inputs(base.loads, body)
             scale = np.tile(np.r_[np.ones(6), np.full(6, 1.0 / H)], len(frames))
             S = np.empty((len(u0), len(u0)))
@@ -499,19 +513,17 @@ class ConstraintCoupling:
         rebuilt = H not in self.jacobians
         if rebuilt:
             self.jacobians[H] = InterfaceJacobian(self.coupled_frames, H)
-            self._measure_responses(self.jacobians[H], tr, saved, H, axes)
+            self._measure_responses(self.jacobians[H], tr, saved, H, axes, exact=False)
             tr = self._trial(tr.x, rows0, saved, H)   # the bodies end at x, not at the last perturbation
-        jac = self.jacobians[H]
+        jac, measured = self.jacobians[H], False   # measured: by finite differences in this step
         for it in range(self.max_iter + 1):
             if np.abs(tr.r).max(initial=0.0) <= self.tol:
                 return tr, it, rebuilt
             dx = -np.linalg.solve(jac.assemble(rows0, self.m, axes), tr.r)
             new = self._trial(tr.x + dx, rows0, saved, H)
-            # near the tolerance, round-off and the neglected terms stall any Jacobian: no rebuild there
-            stalled = np.abs(new.r).max() > REBUILD_RATIO * np.abs(tr.r).max() > REBUILD_RATIO * 10 * self.tol
-            if stalled and not rebuilt:
-                self._measure_responses(jac, tr, saved, H, axes)
-                rebuilt = True
+            if np.abs(new.r).max() > REBUILD_RATIO * np.abs(tr.r).max() and not measured:
+                self._measure_responses(jac, tr, saved, H, axes, exact=True)
+                rebuilt = measured = True
                 continue
             for body in jac.frames:   # Broyden, body by body; the responses are kept for later steps
                 jac.update(body, jac.inputs(new.loads, body) - jac.inputs(tr.loads, body),

@@ -179,6 +179,23 @@ class ShellBodySlave(Fmi2Slave):
                     else "von Mises stress of the elastic deformation")
             self._output(f"probe.{probe.name}", f"probe '{probe.name}', {probe.reduce} {what} ({probe.unit})",
                          extra=True)
+        # the interface mobility d(accelerations)/d(loads), read by the status guard's fmi2GetDirectionalDerivative
+        self.mobility_names = [[f"mobility.{o}.{i}" for i in self._load_names()] for o in self._acceleration_names()]
+        units = {(True, True): "kg-1", (True, False): "kg-1.m-1", (False, True): "kg-1.m-1", (False, False): "kg-1.m-2"}
+        for row, o in zip(self.mobility_names, self._acceleration_names()):
+            for name, i in zip(row, self._load_names()):
+                unit = units[(".a" in o and ".alpha" not in o, ".F" in i)]
+                self.out[name] = 0.0
+                self.register_variable(Real(
+                    name, causality=Fmi2Causality.local, variability=Fmi2Variability.continuous,
+                    description=f"d({o})/d({i}): direct feedthrough of the load to the acceleration ({unit})",
+                    getter=lambda n=name: self._extra(n)), nested=False)
+
+    def _acceleration_names(self):
+        return [f"{n}.{k}{c}" for n in self.iface for k in ("a", "alpha") for c in AXES]
+
+    def _load_names(self):
+        return [f"{n}.{k}{c}" for n in self.iface for k in ("F", "M") for c in AXES]
 
     def _output(self, name, description, extra=False):
         """An output; an ``extra`` one (energies, modal coordinates, probes) is computed when first read."""
@@ -196,6 +213,7 @@ class ShellBodySlave(Fmi2Slave):
 
     def _set_input(self, index, value):
         self.u[index] = value
+        self.extras_fresh = False   # the accelerations feel the loads directly
 
     def _set_param(self, name, value):
         if name in TUNABLE:
@@ -263,10 +281,18 @@ class ShellBodySlave(Fmi2Slave):
         self.extras_fresh = False
 
     def _extras(self):
-        """Accelerations, energies, modal coordinates and probes: computed when first read."""
+        """Accelerations, their mobility, energies, modal coordinates and probes: computed when first read.
+
+        The accelerations are those at the FMU's time for the inputs currently set (direct
+        feedthrough), M vdot = Q + sum_i G_i^T [F_i; M_i]; so d[a_i; alpha_i]/d[F_j; M_j] = G_i M^-1 G_j^T.
+        """
         b = self.state.bodies[0]
-        vdot = self.state.vdot
+        vdot = self.solver.start(self.t, self.state.bodies).vdot
         Om, qd = b.v[3:6], b.v[6:]
+        Gs = np.vstack([self.body.frame_kinematics(n, b.R, b.A, b.q)[2] for n in self.iface])
+        mobility = Gs @ np.linalg.solve(self.system.mass(self.state.bodies), Gs.T)
+        for row, values in zip(self.mobility_names, mobility):
+            self.out.update(zip(row, values.tolist()))
         for n in self.iface:
             f = self.body.frames[n]
             x = f.position + f.modal[:3] @ b.q

@@ -10,8 +10,14 @@
  *     may only be set before the end of initialisation), and
  *   - fmi2SetFMUstate and the other state calls given a state that this FMU
  *     did not create (each state handed out is registered here).
- * The builder generates guard_config.h (INNER_LIBRARY, the fixed parameters)
- * from the FMU's modelDescription.xml and compiles this file with it.
+ * It also provides fmi2GetDirectionalDerivative, which pythonfmu lacks: the
+ * slave exposes each direct-feedthrough derivative d(output)/d(input) as a
+ * local variable (for the shell: the interface mobility, accelerations
+ * against loads), and the guard sums entry * seed over the pairs asked for;
+ * pairs with no such entry have no direct dependence and give 0.
+ * The builder generates guard_config.h (INNER_LIBRARY, the fixed parameters,
+ * the derivative entries) from the FMU's modelDescription.xml and compiles
+ * this file with it.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -47,7 +53,12 @@ typedef struct {
     const char *name;
 } Parameter;
 
-#include "guard_config.h" /* INNER_LIBRARY, REAL_PARAMETERS[], INTEGER_PARAMETERS[] (name NULL ends each) */
+typedef struct {
+    fmi2ValueReference unknown, known, entry; /* d(unknown)/d(known) is the local variable `entry` */
+} Sensitivity;
+
+#include "guard_config.h" /* INNER_LIBRARY, REAL_PARAMETERS[], INTEGER_PARAMETERS[] (name NULL ends each),
+                             SENSITIVITIES[N_SENSITIVITIES] */
 
 #define EXPORT __attribute__((visibility("default")))
 
@@ -351,7 +362,20 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
                                         const fmi2ValueReference k[], size_t nk, const fmi2Real dk[],
                                         fmi2Real du[]) {
-    return inner.fmi2GetDirectionalDerivative(G->inner, u, nu, k, nk, dk, du);
+    if (N_SENSITIVITIES == 0) return inner.fmi2GetDirectionalDerivative(G->inner, u, nu, k, nk, dk, du);
+    for (size_t i = 0; i < nu; i++) {
+        du[i] = 0.0;
+        for (size_t j = 0; j < nk; j++)
+            for (size_t e = 0; e < N_SENSITIVITIES; e++)
+                if (SENSITIVITIES[e].unknown == u[i] && SENSITIVITIES[e].known == k[j]) {
+                    fmi2Real value;
+                    fmi2Status s = inner.fmi2GetReal(G->inner, &SENSITIVITIES[e].entry, 1, &value);
+                    if (s > fmi2Warning) return s;
+                    du[i] += value * dk[j];
+                    break;
+                }
+    }
+    return fmi2OK;
 }
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                        const fmi2Integer order[], const fmi2Real v[]) {

@@ -1,7 +1,7 @@
 """Put the C status guard (``status_guard.c``) in front of an FMU's pythonfmu binary.
 
-pythonfmu cannot answer fmi2Error from fmi2SetReal or fmi2SetFMUstate; the
-guard can (see the C file).  It is compiled for the building machine's
+pythonfmu cannot answer fmi2Error from fmi2SetReal or fmi2SetFMUstate, nor
+provide fmi2GetDirectionalDerivative; the guard can (see the C file).  It is compiled for the building machine's
 platform (Linux or macOS, with the C compiler ``$CC`` or ``cc``) and replaces
 that platform's binary in the FMU; the pythonfmu binary stays beside it as
 ``<modelIdentifier>_pythonfmu.<ext>``.  Without a compiler, or on another
@@ -21,13 +21,16 @@ from pathlib import Path
 
 SOURCE = Path(__file__).with_name("status_guard.c")
 PLATFORMS = {"linux": ("linux64", ".so"), "darwin": ("darwin64", ".dylib")}
+MOBILITY = "mobility."   # the slave's locals holding d(output)/d(input)
 
 
 def _config(model_description: bytes, inner: str) -> str:
-    """guard_config.h: the inner library's file name and the fixed parameters, per type."""
+    """guard_config.h: the inner library's file name, the fixed parameters per type, and the
+    direct-feedthrough derivatives the slave exposes as locals ``mobility.<output>.<input>``."""
     root = ET.fromstring(model_description)
+    variables = list(root.iter("ScalarVariable"))
     fixed = {"Real": [], "Integer": []}
-    for var in root.iter("ScalarVariable"):
+    for var in variables:
         if var.get("causality") == "parameter" and var.get("variability") == "fixed":
             for kind in fixed:
                 if var.find(kind) is not None:
@@ -36,11 +39,33 @@ def _config(model_description: bytes, inner: str) -> str:
     for kind, entries in fixed.items():
         items = "".join(f'{{{vr}u, "{name}"}}, ' for vr, name in entries)
         lines.append(f"static const Parameter {kind.upper()}_PARAMETERS[] = {{{items}{{0u, NULL}}}};")
+    sensitivities = _sensitivities(variables)
+    items = "".join(f"{{{u}u, {k}u, {e}u}}, " for u, k, e in sensitivities) or "{0u, 0u, 0u}"
+    lines.append(f"#define N_SENSITIVITIES {len(sensitivities)}u")
+    lines.append(f"static const Sensitivity SENSITIVITIES[] = {{{items}}};")
     return "\n".join(lines) + "\n"
 
 
+def _sensitivities(variables) -> list[tuple[int, int, int]]:
+    """(output vr, input vr, entry vr) for every local named mobility.<output>.<input>."""
+    vr = {v.get("name"): int(v.get("valueReference")) for v in variables}
+    outputs = {v.get("name") for v in variables if v.get("causality") == "output"}
+    inputs = {v.get("name") for v in variables if v.get("causality") == "input"}
+    out = []
+    for name in vr:
+        if not name.startswith(MOBILITY):
+            continue
+        rest = name[len(MOBILITY):]
+        for cut in (i for i, ch in enumerate(rest) if ch == "."):
+            if rest[:cut] in outputs and rest[cut + 1:] in inputs:
+                out.append((vr[rest[:cut]], vr[rest[cut + 1:]], vr[name]))
+                break
+    return out
+
+
 def add_status_guard(entries: dict[str, bytes], model_identifier: str) -> bool:
-    """Compile the guard into ``entries`` (the FMU archive's files); False if it cannot be built here."""
+    """Compile the guard into ``entries`` (the FMU archive's files) and, when the slave exposes
+    derivative entries, declare providesDirectionalDerivative; False if it cannot be built here."""
     platform = PLATFORMS.get(sys.platform)
     compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     folder, ext = platform if platform else (None, None)
@@ -64,4 +89,8 @@ def add_status_guard(entries: dict[str, bytes], model_identifier: str) -> bool:
             return False
         entries[f"binaries/{folder}/{inner}"] = entries.pop(binary)
         entries[binary] = out.read_bytes()
+    root = ET.fromstring(entries["modelDescription.xml"])
+    if _sensitivities(list(root.iter("ScalarVariable"))):
+        root.find("CoSimulation").set("providesDirectionalDerivative", "true")
+        entries["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     return True

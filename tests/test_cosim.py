@@ -313,7 +313,7 @@ def test_the_assembled_interface_jacobian_matches_finite_differences_of_the_resi
     saved = {"fmu": {n: f.fmu.getFMUstate() for n, f in co.fmus.items()}, "rigid": co.rigid_state.copy()}
     base = co._trial(co._predictor(H), rows, saved, H)
     jac = InterfaceJacobian(co.coupled_frames, H)
-    co._measure_responses(jac, base, saved, H, axes)
+    co._measure_responses(jac, base, saved, H, axes, exact=True)
     J = jac.assemble(rows, co.m, axes)
     full = np.empty_like(J)
     for i in range(len(base.x)):
@@ -324,3 +324,32 @@ def test_the_assembled_interface_jacobian_matches_finite_differences_of_the_resi
     rel = np.linalg.norm(J - full) / np.linalg.norm(full)
     print(f"\nassembled vs full finite-difference Jacobian: relative difference {rel:.1e}")
     assert rel < 1e-2
+
+
+def test_responses_from_directional_derivatives_cost_no_steps_and_approach_the_measured_ones():
+    from shellbody.fmu.interface_jacobian import InterfaceJacobian
+    from shellbody.fmu.orchestrator import advance
+
+    co = ConstraintCoupling(load_scene(shipped_scene("double_pendulum")))
+    assert co.fmus["shell"].directional
+    for _ in range(30):
+        advance(co, 1e-3)
+    poses = co.frame_poses()
+    rows = co.constraint_values(poses, co.t)[2]
+    axes = {b: poses[(b, frames[0])][0].A for b, frames in co.coupled_frames.items()}
+    saved = {"fmu": {n: f.fmu.getFMUstate() for n, f in co.fmus.items()}, "rigid": co.rigid_state.copy()}
+    differences = []
+    for H in (1e-3, 2.5e-4):
+        base = co._trial(co._predictor(1e-3), rows, saved, H)
+        J = {}
+        for exact in (True, False):
+            jac, calls = InterfaceJacobian(co.coupled_frames, H), co.fmu_calls()
+            co._measure_responses(jac, base, saved, H, axes, exact=exact)
+            J[exact] = jac.assemble(rows, co.m, axes)
+            assert co.fmu_calls() - calls == (24 if exact else 0)   # the shell: 2 frames x 12 loads, or none
+        differences.append(np.linalg.norm(J[False] - J[True]) / np.linalg.norm(J[True]))
+    print(f"\nJacobian from the shell's mobility vs measured: {differences[0]:.2f} (H = 1 ms), "
+          f"{differences[1]:.2f} (H = 0.25 ms) relative")
+    # the instantaneous mobility misses the elastic modes' dynamics within the step: a rough guess that
+    # improves as H shrinks, refined (or replaced by a measurement) during the Newton iteration
+    assert differences[1] < 0.5 * differences[0]

@@ -170,10 +170,10 @@ def test_bad_calls_return_error_or_discard_and_never_crash(fmus):
     s.fmu.setInteger([s.vr["substeps"]], [1])
     s.set(hinge__Mz=1e9, tip__Fx=1e9)
     assert s.status_of(lambda: s.fmu.doStep(s.t, 1.0)) == "discard"
+    s.set(hinge__Mz=0.0, tip__Fx=0.0)     # the accelerations follow the inputs; the state did not move
     assert s.outputs() == before
     # after all that the FMU still steps normally
     s.fmu.setInteger([s.vr["substeps"]], [10])
-    s.set(hinge__Mz=0.0, tip__Fx=0.0)
     assert s.status_of(lambda: s.step(1e-3)) == "ok"
 
 
@@ -244,3 +244,27 @@ def test_fmu_exposes_only_what_is_asked_and_probe_outputs_are_the_modal_probes(f
             assert value == pytest.approx(modal_probe(p, red).value(q), rel=1e-12), p.name
     kinetic, potential = s.fmu.getReal([s.vr["kinetic_energy"], s.vr["potential_energy"]])
     assert kinetic > 0 and potential != 0.0
+
+
+def test_directional_derivatives_are_the_direct_feedthrough_of_loads_to_accelerations(fmus):
+    md = read_model_description(fmus["double_pendulum"])
+    assert md.coSimulation.providesDirectionalDerivative    # given by the status guard
+    s = Slave(fmus["double_pendulum"])
+    s.set(hinge__Mz=-200.0)
+    for _ in range(5):
+        s.step(1e-3)
+    outs = [s.vr[n] for n in ("tip.ax", "tip.ay", "tip.az", "hinge.alphaz", "tip.x", "tip.vy")]
+    for load in ("hinge.Fy", "tip.Mz"):
+        seed = s.fmu.getDirectionalDerivative(outs, [s.vr[load]], [1.0])
+        before = np.array(s.fmu.getReal(outs))
+        value = s.fmu.getReal([s.vr[load]])[0]
+        s.fmu.setReal([s.vr[load]], [value + 10.0])     # the accelerations follow the input at once
+        after = np.array(s.fmu.getReal(outs))
+        s.fmu.setReal([s.vr[load]], [value])
+        np.testing.assert_allclose(seed[:4], (after - before)[:4] / 10.0, rtol=1e-6, atol=1e-12)
+        assert seed[4:] == [0.0, 0.0] and np.all(after[4:] == before[4:])   # no direct feedthrough
+        assert np.abs(seed[:4]).max() > 0
+    # a combined seed is the sum of the single ones
+    both = s.fmu.getDirectionalDerivative(outs[:1], [s.vr["hinge.Fy"], s.vr["tip.Mz"]], [2.0, -1.0])[0]
+    single = [s.fmu.getDirectionalDerivative(outs[:1], [s.vr[k]], [1.0])[0] for k in ("hinge.Fy", "tip.Mz")]
+    assert both == pytest.approx(2 * single[0] - single[1], rel=1e-12)
