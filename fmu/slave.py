@@ -9,7 +9,9 @@ communication step), and reports every interface frame's kinematics.
 Variables (global frame, SI): inputs ``<iface>.Fx/Fy/Fz`` (N) and
 ``<iface>.Mx/My/Mz`` (N m), and their rates ``<iface>.dFx ... dMz`` (N/s,
 N m/s; default 0), so that a load may vary linearly over a step,
-F(t) = F + dF (t - t_step); outputs ``<iface>.x/y/z`` (m), the orientation as
+F(t) = F + dF (t - t_set), t_set the FMU's time when a load was last set (a
+master sets them before every step, so t_set is the step's start; the
+accelerations read after the step are then those at its end); outputs ``<iface>.x/y/z`` (m), the orientation as
 a unit quaternion ``<iface>.qw/qx/qy/qz``, ``<iface>.vx/vy/vz`` (m/s),
 ``<iface>.wx/wy/wz`` (rad/s), ``<iface>.ax/ay/az`` (m/s2) and
 ``<iface>.alphax/alphay/alphaz`` (rad/s2) at the end of the step; and only
@@ -113,7 +115,7 @@ class ShellBodySlave(Fmi2Slave):
         self.substeps = 10
         self.initialized = False
         self.pending_error = ""
-        self.t = 0.0
+        self.t = self.t_input = 0.0
         self._register()
         self._reset()
 
@@ -213,6 +215,7 @@ class ShellBodySlave(Fmi2Slave):
 
     def _set_input(self, index, value):
         self.u[index] = value
+        self.t_input = self.t       # a load ramps from the time it was set
         self.extras_fresh = False   # the accelerations feel the loads directly
 
     def _set_param(self, name, value):
@@ -243,7 +246,7 @@ class ShellBodySlave(Fmi2Slave):
         p = self.params
         omega = np.sqrt(self.omega2)
         self.body.damping = 2 * p["damping_ratio"] * omega
-        # inputs hold over a step as F + dF (t - t_step): a constant force, or one linear in time
+        # a load is F + dF (t - t_set): constant, or linear in time from when it was set
         loads = [FrameLoad("shell", n, lambda t, n=n: self._load(n, "F", t), lambda t, n=n: self._load(n, "M", t))
                  for n in self.iface]
         system = MultibodySystem([self.body], [], {}, loads, np.array([p["gx"], p["gy"], p["gz"]]))
@@ -251,7 +254,7 @@ class ShellBodySlave(Fmi2Slave):
 
     def _load(self, iface, kind, t):
         k = 12 * self.iface.index(iface) + (0 if kind == "F" else 3)
-        return self.u[k:k + 3] + (t - self.t) * self.u[k + 6:k + 9]
+        return self.u[k:k + 3] + (t - self.t_input) * self.u[k + 6:k + 9]
 
     def _reset(self):
         p = self.params
@@ -262,7 +265,7 @@ class ShellBodySlave(Fmi2Slave):
         v[3:6] = A.T @ np.array([p["wx0"], p["wy0"], p["wz0"]])   # body-frame angular velocity
         self.system, self.solver = self._system()
         self.state = self.solver.start(0.0, [BodyState(np.array([p["x0"], p["y0"], p["z0"]]), A, np.zeros(m), v)])
-        self.t = 0.0
+        self.t = self.t_input = 0.0
         self._outputs()
 
     def _outputs(self):
@@ -357,7 +360,7 @@ class ShellBodySlave(Fmi2Slave):
 
     # --- FMU state: the whole internal state, not only the registered variables ----------------
     def _get_fmu_state(self):
-        return {"key": self.key, "t": self.t, "state": self.state.copy(), "inputs": self.u.copy(),
+        return {"key": self.key, "t": self.t, "t_input": self.t_input, "state": self.state.copy(), "inputs": self.u.copy(),
                 "params": dict(self.params), "substeps": self.substeps, "initialized": self.initialized,
                 "out": dict(self.out)}
 
@@ -369,7 +372,7 @@ class ShellBodySlave(Fmi2Slave):
         if state["params"] != self.params:   # only then do the equations change
             self.params = dict(state["params"])
             self.system, self.solver = self._system()
-        self.t, self.state = state["t"], state["state"].copy()
+        self.t, self.t_input, self.state = state["t"], state["t_input"], state["state"].copy()
         self.u, self.substeps = state["inputs"].copy(), state["substeps"]
         self.initialized, self.out = state["initialized"], dict(state["out"])
         self.extras_fresh = False

@@ -299,18 +299,26 @@ def test_adaptive_macro_steps_by_step_doubling(capsys, tmp_path):
     assert diff < 1e-5     # below the per-step tolerance
 
 
-def test_the_assembled_interface_jacobian_matches_finite_differences_of_the_residual():
-    from shellbody.fmu.interface_jacobian import InterfaceJacobian
+def moving_double_pendulum():
+    """The co-simulated double pendulum after 30 ms (moving, deformed, turned), with what a macro
+    step from there uses: the joint rows, each body's axes and the saved start state."""
     from shellbody.fmu.orchestrator import advance
 
     co = ConstraintCoupling(load_scene(shipped_scene("double_pendulum")))
-    for _ in range(30):               # a moving, deformed and turned state
+    for _ in range(30):
         advance(co, 1e-3)
-    H = 1e-3
     poses = co.frame_poses()
     rows = co.constraint_values(poses, co.t)[2]
     axes = {b: poses[(b, frames[0])][0].A for b, frames in co.coupled_frames.items()}
     saved = {"fmu": {n: f.fmu.getFMUstate() for n, f in co.fmus.items()}, "rigid": co.rigid_state.copy()}
+    return co, rows, axes, saved
+
+
+def test_the_assembled_interface_jacobian_matches_finite_differences_of_the_residual():
+    from shellbody.fmu.interface_jacobian import InterfaceJacobian
+
+    co, rows, axes, saved = moving_double_pendulum()
+    H = 1e-3
     base = co._trial(co._predictor(H), rows, saved, H)
     jac = InterfaceJacobian(co.coupled_frames, H)
     co._measure_responses(jac, base, saved, H, axes, exact=True)
@@ -328,16 +336,9 @@ def test_the_assembled_interface_jacobian_matches_finite_differences_of_the_resi
 
 def test_responses_from_directional_derivatives_cost_no_steps_and_approach_the_measured_ones():
     from shellbody.fmu.interface_jacobian import InterfaceJacobian
-    from shellbody.fmu.orchestrator import advance
 
-    co = ConstraintCoupling(load_scene(shipped_scene("double_pendulum")))
+    co, rows, axes, saved = moving_double_pendulum()
     assert co.fmus["shell"].directional
-    for _ in range(30):
-        advance(co, 1e-3)
-    poses = co.frame_poses()
-    rows = co.constraint_values(poses, co.t)[2]
-    axes = {b: poses[(b, frames[0])][0].A for b, frames in co.coupled_frames.items()}
-    saved = {"fmu": {n: f.fmu.getFMUstate() for n, f in co.fmus.items()}, "rigid": co.rigid_state.copy()}
     differences = []
     for H in (1e-3, 2.5e-4):
         base = co._trial(co._predictor(1e-3), rows, saved, H)

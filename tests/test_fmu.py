@@ -268,3 +268,19 @@ def test_directional_derivatives_are_the_direct_feedthrough_of_loads_to_accelera
     both = s.fmu.getDirectionalDerivative(outs[:1], [s.vr["hinge.Fy"], s.vr["tip.Mz"]], [2.0, -1.0])[0]
     single = [s.fmu.getDirectionalDerivative(outs[:1], [s.vr[k]], [1.0])[0] for k in ("hinge.Fy", "tip.Mz")]
     assert both == pytest.approx(2 * single[0] - single[1], rel=1e-12)
+
+
+def test_accelerations_after_a_step_are_those_at_its_end(fmus):
+    """With a force rate, the load at the step's end is F + dF h, and the accelerations read after
+    the step are those for it: the same as after setting that load itself, without a rate."""
+    s = Slave(fmus["double_pendulum"])
+    s.set(hinge__Fy=50.0, hinge__dFy=5e4)        # 50 N rising to 55 N over the step
+    s.step(1e-4)
+    names = [s.vr[n] for n in ("tip.ax", "tip.ay", "hinge.alphaz")]
+    after_step = s.fmu.getReal(names)
+    s.set(hinge__Fy=55.0, hinge__dFy=0.0)
+    at_end_load = s.fmu.getReal(names)
+    s.set(hinge__Fy=50.0)
+    at_start_load = s.fmu.getReal(names)
+    np.testing.assert_allclose(after_step, at_end_load, rtol=1e-12)
+    assert np.abs(np.subtract(at_start_load, at_end_load)).max() > 1e-3 * np.abs(at_end_load).max()
