@@ -16,9 +16,10 @@ against its interface loads over the step, kept in the body's own axes so it
 follows the body's rotation; :mod:`.interface_jacobian`).  The responses are
 measured by finite differences with rollback of one body at a time, once per
 macro-step size (the fixed H, the halves after a discarded step, the dyadic
-sizes of adaptive steps), updated by Broyden's formula body by body after
-every Newton iteration, and measured again when an iteration fails to halve
-a residual still well above the tolerance (docs/cosim.md).
+sizes of adaptive steps; from the interface mobility instead where an FMU
+provides directional derivatives), updated by Broyden's formula body by body
+after every Newton iteration, and measured again (at most once per step)
+when an iteration fails to halve the residual (docs/cosim.md).
 The predictor extrapolates the pair (lambda_start, lambda_end) from the
 last steps of the same size.  Newton stops when the residual
 [g/H; gdot] is below ``tol`` (default 1e-4 m/s, or rad/s on rotation rows; 1e-6 cost 50% more
@@ -29,6 +30,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -133,6 +135,14 @@ class FmuBody(SteppedFmu):
         loads = [self.vr[f"{i}.{k}{c}"] for i in frames for k in ("F", "M") for c in AXES]
         return np.column_stack([self.fmu.getDirectionalDerivative(acc, [k], [1.0]) for k in loads])
 
+    def frame_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The floating frame's origin and orientation and the modal coordinates, if the FMU outputs them."""
+        modal = sorted((n for n in self.vr if re.fullmatch(r"q\d+", n)), key=lambda n: int(n[1:]))
+        if not modal or "frame.x" not in self.vr:
+            return None
+        pose = self.fmu.getReal([self.vr[f"frame.{c}"] for c in ("x", "y", "z", "qw", "qx", "qy", "qz")])
+        return np.array(pose[:3]), quaternion_matrix(pose[3:]), np.array(self.fmu.getReal([self.vr[n] for n in modal]))
+
     def output(self, name: str) -> float:
         if name not in self.vr:
             raise SceneError(f"FMU '{self.name}' has no output '{name}'")
@@ -207,6 +217,7 @@ class ConstraintCoupling:
         self.master_substeps = substeps
         self.t = 0.0
         gravity = scene.simulation.gravity if scene.simulation else [0.0, 0.0, 0.0]
+        self.snapshot_times = sorted(scene.simulation.snapshots) if scene.simulation else []
         self.fmus = {name: FmuBody(name, self._fmu_path(name), substeps, list(b.interfaces), gravity)
                      for name, b in scene.bodies.items()}
         rigid = [FloatingBody.rigid(r.name, r.mass, r.inertia, {k: p - r.centre for k, p in r.frames.items()})
@@ -271,7 +282,8 @@ class ConstraintCoupling:
         path = fmu_cache() / f"{body}_{h.hexdigest()[:16]}.fmu"
         if not path.exists():
             path.parent.mkdir(parents=True, exist_ok=True)
-            build_fmu(self.scene.path, body, path, energies=True)
+            # modal outputs (and the frame's pose) only where VTU snapshots need them
+            build_fmu(self.scene.path, body, path, energies=True, modal_outputs=bool(self.snapshot_times))
         return path
 
     def _applied_loads(self):

@@ -24,8 +24,10 @@ the modal damping ratio, ``substeps``, ``rho_inf`` and ``tolerance`` (0: fixed
 substeps; > 0: adaptive steps of at most step/substeps to that local error).
 
 Parameters are ``fixed`` (set before the end of initialisation), except the
-integrator settings ``substeps`` and ``tolerance``, which may change between
-steps.
+integrator settings ``substeps``, ``tolerance`` and ``newton_tolerance``,
+which may change between steps.  The accelerations depend directly on the
+loads; the locals ``mobility.<acceleration>.<load>`` hold that dependence,
+from which the status guard answers fmi2GetDirectionalDerivative.
 
 Bad calls never raise into the host: NaN or Inf inputs, h <= 0, a
 communication point that is not the FMU's time, and a step whose Newton
@@ -173,9 +175,13 @@ class ShellBodySlave(Fmi2Slave):
         if self.energy_outputs:
             self._output("kinetic_energy", "kinetic energy of the body (J)", extra=True)
             self._output("potential_energy", "gravity potential energy of the body, -m g . x_cm (J)", extra=True)
-        if self.modal_outputs:
+        if self.modal_outputs:   # with the floating frame's pose, they give the deformed shell
             for k in range(len(self.omega2)):
                 self._output(f"q{k + 1}", f"modal coordinate {k + 1} (kg^0.5 m)", extra=True)
+            for c in AXES:
+                self._output(f"frame.{c}", f"floating frame origin ({c}), global frame (m)", extra=True)
+            for c in "wxyz":
+                self._output(f"frame.q{c}", f"floating frame orientation quaternion ({c}) (1)", extra=True)
         for probe in self.probes:
             what = ("elastic displacement of the probe nodes in the floating frame" if probe.kind == "displacement"
                     else "von Mises stress of the elastic deformation")
@@ -313,6 +319,8 @@ class ShellBodySlave(Fmi2Slave):
         if self.modal_outputs:
             for k in range(len(self.omega2)):
                 self.out[f"q{k + 1}"] = float(b.q[k])
+            self.out.update({f"frame.{c}": float(v) for c, v in zip(AXES, b.R)})
+            self.out.update({f"frame.q{c}": float(v) for c, v in zip("wxyz", quaternion(b.A))})
         for probe in self.probes:
             self.out[f"probe.{probe.name}"] = probe.value(b.q)
 

@@ -82,10 +82,9 @@ def cmd_run(args) -> int:
 
     from tqdm import tqdm
 
-    from .analysis.stress import recover_stress
     from .analysis.transient import Transient
     from .output.timeseries import TimeSeriesWriter, plot_timeseries
-    from .output.vtu import write_deformed
+    from .output.vtu import write_body_snapshot
     from .scene.loader import load_scene
 
     scene = load_scene(_scene_path(args.scene, "double_pendulum"))
@@ -110,12 +109,7 @@ def cmd_run(args) -> int:
                 snap_t = snapshots.pop(0)
                 for name, red in run.built.reduced.items():
                     b = rec.state.bodies[system.index[name]]
-                    u = red.nodal_displacement(b.q)
-                    ut = u.reshape(-1, 6)[:, :3]
-                    positions = b.R + (red.mesh.nodes - red.origin + ut) @ b.A.T
-                    stress = recover_stress(red.operators(), u)
-                    vm = {k: stress.nodal(k, red.mesh.triangles, red.mesh.n_nodes) for k in ("top", "middle", "bottom")}
-                    write_deformed(out / f"{name}_t{snap_t:.4f}.vtu", red.mesh, positions, ut @ b.A.T, vm)
+                    write_body_snapshot(out / f"{name}_t{snap_t:.4f}.vtu", red, b.R, b.A, b.q)
             final = {p.name: v[p.name] for p in run.probes}
             bar.update(rec.t - bar.n)
             steps += 1
@@ -156,6 +150,8 @@ def cmd_cosim(args) -> int:
     from tqdm import tqdm
 
     from .analysis.probes import AngleUnwrap
+    from .fmu.builder import reduce_scene_body
+    from .output.vtu import write_body_snapshot
     from .fmu.orchestrator import (COSIM_PROBE_KINDS, ConstraintCoupling, CouplingError, PenaltyCoupling, StepControl,
                                    adaptive_advance, advance)
     from .output.timeseries import TimeSeriesWriter, plot_timeseries
@@ -219,6 +215,13 @@ def cmd_cosim(args) -> int:
                 power = new_power
                 values = row(step, co.t - t_before)
                 csv_out.write(values)
+                while co.snapshot_times and co.t >= co.snapshot_times[0] - 1e-12:
+                    snap_t = co.snapshot_times.pop(0)
+                    for name, f in co.fmus.items():
+                        state = f.frame_state()    # None for a foreign FMU without these outputs
+                        if state is not None:
+                            write_body_snapshot(out / f"{name}_t{snap_t:.4f}.vtu", reduce_scene_body(scene, name),
+                                                *state)
                 final = {p.name: values[p.name] for p in probes}
                 if e0 is not None:
                     e_err = max(e_err, abs(values["energy_error"]))

@@ -354,3 +354,22 @@ def test_responses_from_directional_derivatives_cost_no_steps_and_approach_the_m
     # the instantaneous mobility misses the elastic modes' dynamics within the step: a rough guess that
     # improves as H shrinks, refined (or replaced by a measurement) during the Newton iteration
     assert differences[1] < 0.5 * differences[0]
+
+
+def test_cosim_writes_vtu_snapshots_like_the_monolithic_run(capsys, tmp_path):
+    import meshio
+
+    for command, folder in (("cosim", "co"), ("run", "mono")):
+        code, out, err = run(capsys, command, "double_pendulum", "--end", "0.25", "--json",
+                             "--out", str(tmp_path / folder))
+        assert code == 0, err
+    co, mono = (meshio.read(tmp_path / f / "shell_t0.2500.vtu") for f in ("co", "mono"))
+    gap = np.abs(co.points - mono.points).max()
+    elastic = np.abs(mono.point_data["elastic_displacement"]).max()
+    stress = np.abs(co.point_data["von_mises_top"] - mono.point_data["von_mises_top"]).max()
+    print(f"\nVTU at 0.25 s, cosim vs run: positions {gap:.1e} m apart, elastic displacement up to {elastic:.1e} m, "
+          f"top von Mises {stress:.1e} Pa apart (of {mono.point_data['von_mises_top'].max():.1e})")
+    assert gap < 1e-4
+    assert np.abs(co.point_data["elastic_displacement"] - mono.point_data["elastic_displacement"]).max() \
+        < 0.05 * elastic
+    assert stress < 0.05 * mono.point_data["von_mises_top"].max()

@@ -5,8 +5,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.stress import SURFACES, SurfaceStress
+from ..analysis.stress import SURFACES, SurfaceStress, recover_stress
 from ..mesh.trimesh import TriMesh
+from ..reduction.reduced_body import ReducedBody
 
 
 def _write(path: Path, mesh: TriMesh, point_data: dict, cell_data: dict | None = None) -> Path:
@@ -45,3 +46,14 @@ def write_deformed(path: Path, mesh: TriMesh, positions: np.ndarray, elastic: np
     point = {"elastic_displacement": elastic}
     point.update({f"von_mises_{k}": v for k, v in von_mises.items()})
     return _write(path, deformed, point)
+
+
+def write_body_snapshot(path: Path, body: ReducedBody, R: np.ndarray, A: np.ndarray, q: np.ndarray) -> Path:
+    """The deformed shell of a reduced body with its floating frame at (R, A) and modal coordinates q:
+    node positions R + A (X - origin + u), the elastic displacement in global axes, nodal von Mises."""
+    u = body.nodal_displacement(q)
+    ut = u.reshape(-1, 6)[:, :3]
+    positions = R + (body.mesh.nodes - body.origin + ut) @ A.T
+    stress = recover_stress(body.operators(), u)
+    vm = {k: stress.nodal(k, body.mesh.triangles, body.mesh.n_nodes) for k in SURFACES}
+    return write_deformed(path, body.mesh, positions, ut @ A.T, vm)
