@@ -1,8 +1,9 @@
 """Wall time of the co-simulated double pendulum against `shellbody run` on the same reduced model.
 
-Both integrate 1 s at h = H = 1 ms in this process, alternating, best of ``--repeats``; the
-reduced body and the FMU are built (and cached) before the clock starts.  Prints a table.
-Usage:  python benchmarks/cosim_overhead.py [--end 1.0] [--repeats 2] [--out FILE]
+Both integrate 1 s at h = H = 1 ms in this process, alternating, best of ``--repeats``, the
+co-simulation once per coupling tolerance of ``--tol``; the reduced body and the FMU are built
+(and cached) before the clock starts.  Prints a table.
+Usage:  python benchmarks/cosim_overhead.py [--end 1.0] [--repeats 2] [--tol 1e-4 ...] [--out FILE]
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--end", type=float, default=1.0)
     ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--tol", type=float, nargs="+", default=[1e-4], help="coupling tolerances (m/s)")
     ap.add_argument("--out")
     args = ap.parse_args()
     os.environ.setdefault("SHELLBODY_CACHE", tempfile.mkdtemp())
@@ -28,29 +30,34 @@ def main() -> None:
     scene = load_scene(shipped_scene("double_pendulum"))
     H = 1e-3
     n = int(round(args.end / H))
-    ConstraintCoupling(scene)   # builds and caches the FMU and the reduced body
-    walls = {"run": [], "cosim": []}
+    ConstraintCoupling(scene).close()   # builds and caches the FMU and the reduced body
+    walls = {"run": [], **{tol: [] for tol in args.tol}}
+    results = {}
     for _ in range(args.repeats):
         start = time.perf_counter()
         mono = [(r.values["shell_angle"], r.values["plate_angle"]) for r in Transient(scene, args.end, H).steps()][1:]
         walls["run"].append(time.perf_counter() - start)
-        start = time.perf_counter()
-        co = ConstraintCoupling(scene)
-        angles = []
-        for _ in range(n):
-            advance(co, H)
-            angles.append((co.joint_angle("ground_hinge"), co.joint_angle("plate_hinge")))
-        walls["cosim"].append(time.perf_counter() - start)
-    err = float(np.abs(np.array(angles) - np.array(mono)).max())
-    run, cosim = min(walls["run"]), min(walls["cosim"])
-    text = "\n".join([
-        f"Machine: {os.cpu_count()} cores. `python benchmarks/cosim_overhead.py --end {args.end}`: the double "
-        f"pendulum, {args.end} s at h = H = 1 ms, best of {args.repeats}, in one process.",
+        for tol in args.tol:
+            start = time.perf_counter()
+            co = ConstraintCoupling(scene, tol=tol)
+            angles = []
+            for _ in range(n):
+                advance(co, H)
+                angles.append((co.joint_angle("ground_hinge"), co.joint_angle("plate_hinge")))
+            walls[tol].append(time.perf_counter() - start)
+            results[tol] = (co.fmu_calls() / n, float(np.abs(np.array(angles) - np.array(mono)).max()))
+            co.close()
+    run = min(walls["run"])
+    lines = [
+        f"Machine: {os.cpu_count()} cores. `python benchmarks/cosim_overhead.py --end {args.end} --tol "
+        f"{' '.join(f'{t:g}' for t in args.tol)}`: the double pendulum, {args.end} s at h = H = 1 ms, best of "
+        f"{args.repeats}, in one process. `shellbody run`: {run:.2f} s.",
         "",
-        "| shellbody run (s) | cosim (s) | ratio | FMU doSteps per macro step | max joint-angle difference (rad) |",
+        "| coupling tolerance (m/s) | cosim (s) | ratio to run | FMU doSteps per macro step | max joint-angle difference (rad) |",
         "|---:|---:|---:|---:|---:|",
-        f"| {run:.2f} | {cosim:.2f} | {cosim / run:.2f} | {co.fmu_calls() / n:.2f} | {err:.1e} |",
-    ])
+    ] + [f"| {tol:g} | {min(walls[tol]):.2f} | {min(walls[tol]) / run:.2f} | {results[tol][0]:.2f} | "
+         f"{results[tol][1]:.1e} |" for tol in args.tol]
+    text = "\n".join(lines)
     print(text)
     if args.out:
         with open(args.out, "w") as f:

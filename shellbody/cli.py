@@ -284,7 +284,8 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("scene", help="scene file or shipped scene name")
     f.add_argument("--body", required=True, help="the flexible body to package")
     f.add_argument("-o", "--output", help="FMU file (default <body>.fmu)")
-    f.add_argument("--modal-outputs", action="store_true", help="also expose the modal coordinates")
+    f.add_argument("--modal-outputs", action="store_true",
+                   help="also expose the modal coordinates and the floating frame's pose")
     f.add_argument("--energies", action="store_true",
                    help="also expose the kinetic, strain and gravity potential energies")
     f.add_argument("--json", action="store_true", help="print a JSON summary only")

@@ -43,12 +43,16 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
         lu = factorize_symmetric(K - sigma * M, what)
         op = sla.LinearOperator(K.shape, matvec=lambda x: _deflate(lu.solve(x), Z, MZ), dtype=float)
         try:
-            vals, vecs = sla.eigsh(K, k=wanted, M=M, sigma=sigma, which="LM", OPinv=op)
+            # a fixed start vector: ARPACK's random one made the modes' signs differ from run to run
+            v0 = np.random.default_rng(0).standard_normal(K.shape[0])
+            vals, vecs = sla.eigsh(K, k=wanted, M=M, sigma=sigma, which="LM", OPinv=op, v0=v0)
         except sla.ArpackNoConvergence as exc:
             raise SolveError(f"{what}: the eigen-solver did not converge ({exc})") from None
         vals, vecs = np.concatenate([rigid_vals, vals]), np.hstack([Z, vecs])
     order = np.argsort(vals)
     vals, vecs = vals[order], vecs[:, order]
+    # sign convention: each vector's entry of largest magnitude is positive
+    vecs = vecs * np.sign(vecs[np.abs(vecs).argmax(axis=0), np.arange(vecs.shape[1])])
     Kv, Mv = K @ vecs, M @ vecs
     scale = np.maximum(np.linalg.norm(Kv, axis=0), np.abs(sigma) * np.linalg.norm(Mv, axis=0))
     residual = np.linalg.norm(Kv - Mv * vals, axis=0) / scale

@@ -27,7 +27,7 @@ from .interfaces import Interface, average_operator, rigid_tie
 from .invariants import InertiaInvariants, inertia_invariants
 from .modal_basis import craig_bampton_basis, free_basis
 
-CACHE_VERSION = "reduced-body-1"
+CACHE_VERSION = "reduced-body-2"   # 2: deterministic mode signs
 BASES = ("free", "craig-bampton")
 
 
