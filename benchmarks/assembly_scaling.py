@@ -15,6 +15,8 @@ import sys
 
 import numpy as np
 
+from report import publish
+
 CHILD = r"""
 import json, resource, sys, time
 import numpy as np
@@ -91,11 +93,7 @@ def main() -> None:
         "|---:|---:|---|---:|---:|---:|---:|",
     ] + [f"| {m['elements']} | {m['dofs']} | {m['solver']} | {m['stiffness_s'] + m['mass_s']:.1f} | "
          f"{m['modes_s']:.1f} | {m['peak_rss_gb']:.2f} | {m['first_elastic_hz']:.5g} |" for m in modal]
-    text = "\n".join(lines)
-    print(text)
-    if args.out:
-        with open(args.out, "w") as f:
-            f.write(text + "\n")
+    publish(lines, args.out)
 
 
 if __name__ == "__main__":

@@ -14,6 +14,8 @@ import time
 
 import numpy as np
 
+from report import publish
+
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
@@ -57,11 +59,7 @@ def main() -> None:
         "|---:|---:|---:|---:|---:|",
     ] + [f"| {tol:g} | {min(walls[tol]):.2f} | {min(walls[tol]) / run:.2f} | {results[tol][0]:.2f} | "
          f"{results[tol][1]:.1e} |" for tol in args.tol]
-    text = "\n".join(lines)
-    print(text)
-    if args.out:
-        with open(args.out, "w") as f:
-            f.write("# Co-simulation overhead: results\n\n" + text + "\n")
+    publish(lines, args.out, "Co-simulation overhead: results")
 
 
 if __name__ == "__main__":

@@ -14,6 +14,8 @@ import time
 
 import numpy as np
 
+from report import publish
+
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
@@ -52,11 +54,7 @@ def main() -> None:
              f"| 1 s as a run with probes and energy balance (no file output) | {fmt(full)} |",
              "", "Target: 2 s or less for the time integration. The paper reports 24 min of CPU for this scene "
              "(its Table 1)."]
-    text = "\n".join(lines)
-    print(text)
-    if args.out:
-        with open(args.out, "w") as f:
-            f.write("# Dynamics speed: results\n\n" + text + "\n")
+    publish(lines, args.out, "Dynamics speed: results")
 
 
 if __name__ == "__main__":

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from report import publish
+
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
@@ -80,11 +82,7 @@ def main() -> None:
     lines += [f"| {s} | {f:.0f} | {d:.0f} | {r:.2f} |" for s, f, d, r in rows]
     lines += ["", "The FMI cycle is setReal (12 inputs) + doStep + getReal (all outputs); the in-process step "
               "updates the same load and integrates the same steps."]
-    text = "\n".join(lines)
-    print(text)
-    if args.out:
-        with open(args.out, "w") as f:
-            f.write("# FMU overhead: results\n\n" + text + "\n")
+    publish(lines, args.out, "FMU overhead: results")
 
 
 if __name__ == "__main__":

@@ -17,6 +17,8 @@ from shellbody.analysis.static import solve_static
 from shellbody.material import Section
 from shellbody.scene.loader import load_scene, shipped_scene
 
+from report import publish
+
 ELEMENTS = ("ecss-mitc3", "mitc3", "dsg3", "ns-fem")
 FV12 = np.array([1.622, 2.360, 2.922, 4.190, 4.190, 7.356, 7.356, 7.668])
 
@@ -119,11 +121,7 @@ def main() -> None:
     lines += table("ECSS-MITC3 on the Scordelis-Lo quarter model: symmetry edges smoothed with the mirror image "
                    "(equal to the full model) or as free boundary edges",
                    ["N", "mirrored (default)", "boundary"], rows)
-    text = "\n".join(lines)
-    print(text)
-    if args.out:
-        with open(args.out, "w") as f:
-            f.write("# Benchmarks: results\n\n" + text + "\n")
+    publish(lines, args.out, "Benchmarks: results")
 
 
 if __name__ == "__main__":
