@@ -58,6 +58,41 @@ def block_rotation(T: np.ndarray, blocks: int) -> np.ndarray:
     return np.kron(np.eye(blocks), T)
 
 
+@dataclass(frozen=True)
+class StepGeometry:
+    """What a macro step's Jacobian needs besides the responses, fixed over the step: per body
+    D_b = d r / d y_b, the block rotation R_b to the body's axes, and B_b = d u_b / d x."""
+
+    blocks: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]   # body -> (D, R, B)
+
+    def rotation(self, body: str) -> np.ndarray:
+        return self.blocks[body][1]
+
+
+def step_geometry(frames: dict[str, list[str]], rows: list, m: int, axes: dict[str, np.ndarray],
+                  H: float) -> StepGeometry:
+    """The joint rows ``rows`` [(joint, ra, rb)], frozen at the step start, as B_b and D_b."""
+    blocks = {}
+    for body, body_frames in frames.items():
+        n = 12 * len(body_frames)
+        B, D = np.zeros((n, 2 * m)), np.zeros((2 * m, n))
+        start = 0
+        for joint, ra, rb in rows:
+            sl0, sl1 = slice(start, start + joint.size), slice(m + start, m + start + joint.size)
+            for b, f, R in ((joint.body_a, joint.frame_a, ra), (joint.body_b, joint.frame_b, rb)):
+                if b != body:
+                    continue
+                o = 12 * body_frames.index(f)
+                B[o:o + 6, sl0] -= R.T
+                B[o + 6:o + 12, sl0] += R.T / H
+                B[o + 6:o + 12, sl1] -= R.T / H
+                D[sl0, o:o + 6] += R / H
+                D[sl1, o + 6:o + 12] += R
+            start += joint.size
+        blocks[body] = (D, block_rotation(axes[body], 4 * len(body_frames)), B)
+    return StepGeometry(blocks)
+
+
 @dataclass
 class InterfaceJacobian:
     """The measured responses of every body for one macro-step size H."""
@@ -72,39 +107,18 @@ class InterfaceJacobian:
     def outputs_change(self, new: dict, old: dict, body: str) -> np.ndarray:
         return np.concatenate([frame_change(new[(body, f)], old[(body, f)]) for f in self.frames[body]])
 
-    def store(self, body: str, S_global: np.ndarray, T: np.ndarray) -> None:
-        R = block_rotation(T, 4 * len(self.frames[body]))
+    def store(self, body: str, S_global: np.ndarray, R: np.ndarray) -> None:
+        """Keep a response measured in global axes, in the body's axes (R: the block rotation)."""
         self.responses[body] = R.T @ S_global @ R
 
-    def update(self, body: str, du: np.ndarray, dy: np.ndarray, T: np.ndarray) -> None:
+    def update(self, body: str, du: np.ndarray, dy: np.ndarray, R: np.ndarray) -> None:
         """Broyden's rank-one correction from one input change and the output change it caused."""
         if not du @ du > 0:
             return
-        R = block_rotation(T, 4 * len(self.frames[body]))
         du_b, dy_b = R.T @ du, R.T @ dy
         S = self.responses[body]
         S += np.outer(dy_b - S @ du_b, du_b) / (du_b @ du_b)
 
-    def assemble(self, rows: list, m: int, axes: dict[str, np.ndarray]) -> np.ndarray:
-        """J = sum_b D_b S_b B_b for the joint rows ``rows`` [(joint, ra, rb)] frozen at the step start."""
-        H = self.H
-        J = np.zeros((2 * m, 2 * m))
-        for body, frames in self.frames.items():
-            n = 12 * len(frames)
-            B, D = np.zeros((n, 2 * m)), np.zeros((2 * m, n))
-            start = 0
-            for joint, ra, rb in rows:
-                sl0, sl1 = slice(start, start + joint.size), slice(m + start, m + start + joint.size)
-                for b, f, R in ((joint.body_a, joint.frame_a, ra), (joint.body_b, joint.frame_b, rb)):
-                    if b != body:
-                        continue
-                    o = 12 * frames.index(f)
-                    B[o:o + 6, sl0] -= R.T
-                    B[o + 6:o + 12, sl0] += R.T / H
-                    B[o + 6:o + 12, sl1] -= R.T / H
-                    D[sl0, o:o + 6] += R / H
-                    D[sl1, o + 6:o + 12] += R
-                start += joint.size
-            Rb = block_rotation(axes[body], 4 * len(frames))
-            J += D @ (Rb @ self.responses[body] @ Rb.T) @ B
-        return J
+    def assemble(self, geometry: StepGeometry) -> np.ndarray:
+        """J = sum_b D_b S_b B_b."""
+        return sum(D @ (R @ self.responses[body] @ R.T) @ B for body, (D, R, B) in geometry.blocks.items())

@@ -47,7 +47,7 @@ from ..dynamics.system import BodyState, FrameLoad, MultibodySystem
 from ..errors import SceneError, ShellbodyError, SolveError
 from ..scene.model import Scene
 from .builder import build_fmu
-from .interface_jacobian import FD_STEP, InterfaceJacobian, response_from_mobility
+from .interface_jacobian import FD_STEP, InterfaceJacobian, response_from_mobility, step_geometry
 
 AXES = "xyz"
 I6 = np.eye(6)
@@ -459,14 +459,14 @@ class ConstraintCoupling:
             s = self.rigid_solver.step(s, H / self.master_substeps)[0]
         self.rigid_state = s
 
-    def _measure_responses(self, jac: InterfaceJacobian, base: Trial, saved, H, axes, exact: bool) -> None:
+    def _measure_responses(self, jac: InterfaceJacobian, base: Trial, saved, H, geometry, exact: bool) -> None:
         """Each body's response: from its mobility where its FMU provides directional derivatives
         (unless ``exact``), else by finite differences, that body alone stepped from the step's
         start with one load component perturbed at a time (the others keep ``base``'s loads)."""
         for body, frames in jac.frames.items():
             if not exact and body in self.fmus and self.fmus[body].directional:
                 self.fmus[body].fmu.setFMUstate(saved["fmu"][body])   # the mobility at the step's start
-                jac.store(body, response_from_mobility(self.fmus[body].mobility(frames), H), axes[body])
+                jac.store(body, response_from_mobility(self.fmus[body].mobility(frames), H), geometry.rotation(body))
                 continue
             u0 = jac.inputs(base.loads, body)
             scale = np.tile(np.r_[np.ones(6), np.full(6, 1.0 / H)], len(frames))
@@ -484,7 +484,7 @@ class ConstraintCoupling:
                     self._step_master(loads, H, saved)
                     poses = self._master_poses()
                 S[:, k] = jac.outputs_change(poses, base.poses, body) / d
-            jac.store(body, S, axes[body])
+            jac.store(body, S, geometry.rotation(body))
 
     def step(self, H: float) -> CosimStep:
         if self.signal_fmus:
@@ -492,10 +492,11 @@ class ConstraintCoupling:
         poses0 = self.frame_poses()
         _, _, rows0 = self.constraint_values(poses0, self.t)   # joint directions frozen over the step
         axes = {body: poses0[(body, frames[0])][0].A for body, frames in self.coupled_frames.items()}
+        geometry = step_geometry(self.coupled_frames, rows0, self.m, axes, H)
         saved = {"fmu": {n: f.fmu.getFMUstate() for n, f in self.fmus.items()},
                  "rigid": self.rigid_state.copy() if self.master is not None else None}
         try:   # on failure the bodies are left mid-trial: advance() rolls the whole system back
-            tr, iterations, rebuilt = self._solve(H, rows0, saved, axes)
+            tr, iterations, rebuilt = self._solve(H, rows0, saved, geometry)
         finally:
             for name, f in self.fmus.items():
                 try:
@@ -518,28 +519,28 @@ class ConstraintCoupling:
         weights = PREDICTOR_WEIGHTS[min(len(same), PREDICTOR_ORDER + 1)]
         return sum(w * x for w, x in zip(weights, same))
 
-    def _solve(self, H, rows0, saved, axes):
+    def _solve(self, H, rows0, saved, geometry):
         """Newton on (lambda_start, lambda_end) with the Jacobian assembled from the bodies'
         interface responses (:mod:`.interface_jacobian`); the bodies end at the result."""
         tr = self._trial(self._predictor(H), rows0, saved, H)
         rebuilt = H not in self.jacobians
         if rebuilt:
             self.jacobians[H] = InterfaceJacobian(self.coupled_frames, H)
-            self._measure_responses(self.jacobians[H], tr, saved, H, axes, exact=False)
+            self._measure_responses(self.jacobians[H], tr, saved, H, geometry, exact=False)
             tr = self._trial(tr.x, rows0, saved, H)   # the bodies end at x, not at the last perturbation
         jac, measured = self.jacobians[H], False   # measured: by finite differences in this step
         for it in range(self.max_iter + 1):
             if np.abs(tr.r).max(initial=0.0) <= self.tol:
                 return tr, it, rebuilt
-            dx = -np.linalg.solve(jac.assemble(rows0, self.m, axes), tr.r)
+            dx = -np.linalg.solve(jac.assemble(geometry), tr.r)
             new = self._trial(tr.x + dx, rows0, saved, H)
             if np.abs(new.r).max() > REBUILD_RATIO * np.abs(tr.r).max() and not measured:
-                self._measure_responses(jac, tr, saved, H, axes, exact=True)
+                self._measure_responses(jac, tr, saved, H, geometry, exact=True)
                 rebuilt = measured = True
                 continue
             for body in jac.frames:   # Broyden, body by body; the responses are kept for later steps
                 jac.update(body, jac.inputs(new.loads, body) - jac.inputs(tr.loads, body),
-                           jac.outputs_change(new.poses, tr.poses, body), axes[body])
+                           jac.outputs_change(new.poses, tr.poses, body), geometry.rotation(body))
             tr = new
         raise SolveError(f"t = {self.t:.6g}: the coupling did not converge in {self.max_iter} iterations "
                          f"(residual {np.abs(tr.r).max():.1e}); take a smaller macro step")

@@ -195,6 +195,8 @@ def cmd_cosim(args) -> int:
 
     drift, macro = 0.0, 0
     final = {}
+    snapshots = list(co.snapshot_times)
+    reduced = {name: reduce_scene_body(scene, name) for name in co.fmus} if snapshots else {}   # from the cache
     with TimeSeriesWriter(out / "cosim_timeseries.csv", columns) as csv_out, \
             tqdm(total=end, desc=f"{scene.name} (cosim)", disable=args.json or None,
                  bar_format="{l_bar}{bar}| t = {n:.4g} of {total:.4g} s [{elapsed}<{remaining}]") as bar:
@@ -215,13 +217,12 @@ def cmd_cosim(args) -> int:
                 power = new_power
                 values = row(step, co.t - t_before)
                 csv_out.write(values)
-                while co.snapshot_times and co.t >= co.snapshot_times[0] - 1e-12:
-                    snap_t = co.snapshot_times.pop(0)
-                    for name, f in co.fmus.items():
-                        state = f.frame_state()    # None for a foreign FMU without these outputs
+                while snapshots and co.t >= snapshots[0] - 1e-12:
+                    snap_t = snapshots.pop(0)
+                    for name, red in reduced.items():
+                        state = co.fmus[name].frame_state()    # None for a foreign FMU without these outputs
                         if state is not None:
-                            write_body_snapshot(out / f"{name}_t{snap_t:.4f}.vtu", reduce_scene_body(scene, name),
-                                                *state)
+                            write_body_snapshot(out / f"{name}_t{snap_t:.4f}.vtu", red, *state)
                 final = {p.name: values[p.name] for p in probes}
                 if e0 is not None:
                     e_err = max(e_err, abs(values["energy_error"]))

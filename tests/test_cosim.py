@@ -315,14 +315,15 @@ def moving_double_pendulum():
 
 
 def test_the_assembled_interface_jacobian_matches_finite_differences_of_the_residual():
-    from shellbody.fmu.interface_jacobian import InterfaceJacobian
+    from shellbody.fmu.interface_jacobian import InterfaceJacobian, step_geometry
 
     co, rows, axes, saved = moving_double_pendulum()
     H = 1e-3
     base = co._trial(co._predictor(H), rows, saved, H)
     jac = InterfaceJacobian(co.coupled_frames, H)
-    co._measure_responses(jac, base, saved, H, axes, exact=True)
-    J = jac.assemble(rows, co.m, axes)
+    geometry = step_geometry(co.coupled_frames, rows, co.m, axes, H)
+    co._measure_responses(jac, base, saved, H, geometry, exact=True)
+    J = jac.assemble(geometry)
     full = np.empty_like(J)
     for i in range(len(base.x)):
         d = 1e-3 * max(1.0, abs(base.x[i]))
@@ -335,7 +336,7 @@ def test_the_assembled_interface_jacobian_matches_finite_differences_of_the_resi
 
 
 def test_responses_from_directional_derivatives_cost_no_steps_and_approach_the_measured_ones():
-    from shellbody.fmu.interface_jacobian import InterfaceJacobian
+    from shellbody.fmu.interface_jacobian import InterfaceJacobian, step_geometry
 
     co, rows, axes, saved = moving_double_pendulum()
     assert co.fmus["shell"].directional
@@ -345,8 +346,9 @@ def test_responses_from_directional_derivatives_cost_no_steps_and_approach_the_m
         J = {}
         for exact in (True, False):
             jac, calls = InterfaceJacobian(co.coupled_frames, H), co.fmu_calls()
-            co._measure_responses(jac, base, saved, H, axes, exact=exact)
-            J[exact] = jac.assemble(rows, co.m, axes)
+            geometry = step_geometry(co.coupled_frames, rows, co.m, axes, H)
+            co._measure_responses(jac, base, saved, H, geometry, exact=exact)
+            J[exact] = jac.assemble(geometry)
             assert co.fmu_calls() - calls == (24 if exact else 0)   # the shell: 2 frames x 12 loads, or none
         differences.append(np.linalg.norm(J[False] - J[True]) / np.linalg.norm(J[True]))
     print(f"\nJacobian from the shell's mobility vs measured: {differences[0]:.2f} (H = 1 ms), "
