@@ -26,7 +26,8 @@ def main() -> None:
     args = ap.parse_args()
     os.environ.setdefault("SHELLBODY_CACHE", tempfile.mkdtemp())
     from shellbody.analysis.transient import Transient
-    from shellbody.fmu.orchestrator import ConstraintCoupling, advance
+    from shellbody.fmu.constraint_coupling import ConstraintCoupling
+    from shellbody.fmu.stepping import advance
     from shellbody.scene.loader import load_scene, shipped_scene
 
     scene = load_scene(shipped_scene("double_pendulum"))

@@ -16,7 +16,7 @@ import numpy as np
 
 from shellbody.analysis.transient import Transient
 from shellbody.errors import ShellbodyError
-from shellbody.fmu.orchestrator import COUPLINGS
+from shellbody.fmu.cosim_run import COUPLINGS
 from shellbody.scene.loader import load_scene, shipped_scene
 
 STEPS = (0.25e-3, 0.5e-3, 1e-3, 2e-3, 4e-3, 8e-3)

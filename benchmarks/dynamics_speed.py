@@ -24,7 +24,7 @@ def main() -> None:
     args = ap.parse_args()
     os.environ["SHELLBODY_CACHE"] = tempfile.mkdtemp()
     from shellbody.analysis.transient import Transient
-    from shellbody.dynamics.build import build_system
+    from shellbody.analysis.build import build_system
     from shellbody.dynamics.generalized_alpha import GeneralizedAlpha
     from shellbody.scene.loader import load_scene, shipped_scene
 

@@ -28,8 +28,9 @@ def main() -> None:
     from shellbody.dynamics.flexible_body import FloatingBody
     from shellbody.dynamics.generalized_alpha import GeneralizedAlpha
     from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
-    from shellbody.fmu.builder import build_fmu, reduce_scene_body
-    from shellbody.fmu.slave import NEWTON_TOLERANCE
+    from shellbody.analysis.build import reduce_scene_body
+    from shellbody.fmu.builder import build_fmu
+    from shellbody.fmu.variables import NEWTON_TOLERANCE
     from shellbody.scene.loader import load_scene, shipped_scene
 
     h, n = 1e-3, args.cycles

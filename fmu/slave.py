@@ -6,28 +6,21 @@ floating-frame equations over each communication step with the interface
 forces and torques held constant (generalized-alpha, ``substeps`` steps per
 communication step), and reports every interface frame's kinematics.
 
-Variables (global frame, SI): inputs ``<iface>.Fx/Fy/Fz`` (N) and
-``<iface>.Mx/My/Mz`` (N m), and their rates ``<iface>.dFx ... dMz`` (N/s,
-N m/s; default 0), so that a load may vary linearly over a step,
-F(t) = F + dF (t - t_set), t_set the FMU's time when a load was last set (a
-master sets them before every step, so t_set is the step's start; the
-accelerations read after the step are then those at its end); outputs ``<iface>.x/y/z`` (m), the orientation as
-a unit quaternion ``<iface>.qw/qx/qy/qz``, ``<iface>.vx/vy/vz`` (m/s),
-``<iface>.wx/wy/wz`` (rad/s), ``<iface>.ax/ay/az`` (m/s2) and
-``<iface>.alphax/alphay/alphaz`` (rad/s2) at the end of the step; and only
-as the build asked: ``strain_energy``, ``kinetic_energy`` and
-``potential_energy`` (J), the modal coordinates ``q1..qM``, and
-``probe.<name>`` for each displacement or von Mises probe of the scene on the
-body (elastic, floating frame; see :mod:`shellbody.reduction.modal_probes`).
-Parameters: the initial pose and velocity of the floating frame, gravity,
-the modal damping ratio, ``substeps``, ``rho_inf`` and ``tolerance`` (0: fixed
-substeps; > 0: adaptive steps of at most step/substeps to that local error).
-
-Parameters are ``fixed`` (set before the end of initialisation), except the
-integrator settings ``substeps``, ``tolerance`` and ``newton_tolerance``,
-which may change between steps.  The accelerations depend directly on the
-loads; the locals ``mobility.<acceleration>.<load>`` hold that dependence,
-from which the status guard answers fmi2GetDirectionalDerivative.
+Its variables are the table of :mod:`shellbody.fmu.variables` (names, units,
+causality): per interface the joint force and torque and their rates over the
+step as inputs, so that a load may vary linearly over a step, F(t) = F + dF
+(t - t_set), t_set the FMU's time when a load was last set (a master sets them
+before every step, so the accelerations read after the step are those at its
+end); the interface kinematics at the end of the step as outputs; and only as
+the build asked, energies, modal coordinates with the floating frame's pose,
+and one ``probe.<name>`` per displacement or von Mises probe of the scene on
+the body (elastic, floating frame).  Parameters are ``fixed`` (set before the
+end of initialisation), except the integrator settings ``substeps``,
+``tolerance`` (0: fixed substeps; > 0: adaptive steps of at most
+step/substeps to that local error) and ``newton_tolerance``.  The
+accelerations depend directly on the loads; the locals
+``mobility.<acceleration>.<load>`` hold that dependence, from which the status
+guard answers fmi2GetDirectionalDerivative.
 
 Bad calls never raise into the host: NaN or Inf inputs, h <= 0, a
 communication point that is not the FMU's time, and a step whose Newton
@@ -40,7 +33,7 @@ without the guard, where the next doStep then returns fmi2Discard.
 import os
 
 if "numpy" not in __import__("sys").modules:
-    # A C host that finalises Python with OpenBLAS threads alive aborts at exit (FMI-NOTES.md).
+    # A C host that finalises Python with OpenBLAS threads alive aborts at exit (docs/fmu.md).
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import pickle
@@ -57,15 +50,10 @@ from shellbody.dynamics.flexible_body import BodyFrame, FloatingBody, rotation_m
 from shellbody.dynamics.generalized_alpha import GeneralizedAlpha, adaptive_step
 from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
 from shellbody.errors import ShellbodyError
+from shellbody.fmu.variables import (AXES, FRAME_POSE, QUATERNION, TUNABLE, BodyFile, Variable, acceleration_names,
+                                     body_variables, input_names, load_names, mobility_name, modal_names)
 from shellbody.reduction.invariants import InertiaInvariants
 from shellbody.rigid_motion import cross3
-
-AXES = "xyz"
-# Newton stops at this relative residual: well below the time-discretisation error of a step,
-# and one iteration fewer than 1e-10 on the double-pendulum shell (docs/fmu.md)
-NEWTON_TOLERANCE = 1e-8
-INPUTS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz", "dFx", "dFy", "dFz", "dMx", "dMy", "dMz")
-TUNABLE = ("tolerance", "newton_tolerance")  # integrator settings may change between steps; the physical parameters are fixed
 
 
 def quaternion(A: np.ndarray) -> np.ndarray:
@@ -83,135 +71,62 @@ def quaternion(A: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q) * (1 if q[0] >= 0 else -1)
 
 
+CAUSALITY = {"input": Fmi2Causality.input, "output": Fmi2Causality.output, "parameter": Fmi2Causality.parameter,
+             "local": Fmi2Causality.local}
+VARIABILITY = {"continuous": Fmi2Variability.continuous, "fixed": Fmi2Variability.fixed,
+               "tunable": Fmi2Variability.tunable}
+
+
 class ShellBodySlave(Fmi2Slave):
     author = "shellbody"
     description = "A flexible Reissner-Mindlin shell in the floating frame of reference"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        data = np.load(Path(self.resources) / "body.npz", allow_pickle=False)
-        self.key = str(data["key"])
-        self.modelName = str(data["model_name"])
-        inv = InertiaInvariants(**{k[4:]: (float(data[k]) if k == "inv_mass" else data[k])
-                                   for k in data.files if k.startswith("inv_")})
-        self.iface = [str(n) for n in data["interfaces"]]
-        frames = {n: BodyFrame(data[f"ifpos_{n}"], data[f"ifmod_{n}"]) for n in self.iface}
-        self.omega2 = data["omega2"]
+        data = BodyFile.load(Path(self.resources) / "body.npz")
+        self.key, self.modelName, self.layout = data.key, data.model_name, data.layout
+        inv = InertiaInvariants(**{k: (float(v) if k == "mass" else v) for k, v in data.invariants.items()})
+        self.iface = list(self.layout.interfaces)
+        frames = {n: BodyFrame(data.interface_positions[n], data.interface_modal[n]) for n in self.iface}
+        self.omega2 = data.omega2
         self.body = FloatingBody("shell", inv, self.omega2, np.zeros(len(self.omega2)), frames)
-        self.origin = data["origin"]
-        self.modal_outputs = bool(data["modal_outputs"])
-        self.energy_outputs, self.strain_output = bool(data["energy_outputs"]), bool(data["strain_output"])
-        self.probes = [ModalProbe(str(data[f"probe{i}_name"]), str(data[f"probe{i}_kind"]),
-                                  str(data[f"probe{i}_reduce"]), str(data[f"probe{i}_unit"]),
-                                  data[f"probe{i}_matrix"])
-                       for i in range(int(data["probes"]))]
-        # inputs as one vector: per interface F, M, dF, dM (12 values), in the order of INPUTS
-        self.input_names = [f"{n}.{c}" for n in self.iface for c in INPUTS]
+        self.probes = [ModalProbe(p.name, p.kind, p.reduce, p.unit, m)
+                       for p, m in zip(self.layout.probes, data.probe_matrices)]
+        # inputs as one vector: per interface F, M, dF, dM (12 values), in the order of INPUT_COMPONENTS
+        self.input_names = input_names(self.iface)
         self.input_index = {name: k for k, name in enumerate(self.input_names)}
         self.u = np.zeros(len(self.input_names))
-        self.params = {"x0": float(self.origin[0]), "y0": float(self.origin[1]), "z0": float(self.origin[2]),
-                       "rx0": 0.0, "ry0": 0.0, "rz0": 0.0, "vx0": 0.0, "vy0": 0.0, "vz0": 0.0,
-                       "wx0": 0.0, "wy0": 0.0, "wz0": 0.0, "gx": 0.0, "gy": 0.0, "gz": 0.0,
-                       "damping_ratio": 0.0, "rho_inf": 0.9, "tolerance": 0.0,
-                       "newton_tolerance": NEWTON_TOLERANCE}
-        self.substeps = 10
+        self.variables = body_variables(self.layout)
+        self.params = {v.name: v.start for v in self.variables if v.causality == "parameter" and v.type == "Real"}
+        self.substeps = next(v.start for v in self.variables if v.name == "substeps")
         self.initialized = False
         self.pending_error = ""
         self.t = self.t_input = 0.0
-        self._register()
+        self.out = {v.name: 0.0 for v in self.variables if v.causality in ("output", "local")}
+        for v in self.variables:
+            self._register(v)
+        self.mobility_names = [[mobility_name(a, f) for f in load_names(self.iface)]
+                               for a in acceleration_names(self.iface)]
         self._reset()
 
     # --- variables -----------------------------------------------------------------------------
-    def _register(self):
-        for name in self.input_names:
-            local = name.split(".")[-1]
-            slope = local.startswith("d")
-            force = local.lstrip("d").startswith("F")
-            unit = ("N" if force else "N.m") + ("/s" if slope else "")
-            what = ("rate of change over the step of the " if slope else "") + ("joint force" if force else "joint torque")
-            self.register_variable(Real(
-                name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous, start=0.0,
-                description=f"{what} on the body, global frame ({unit})",
-                getter=lambda k=self.input_index[name]: float(self.u[k]),
-                setter=lambda v, k=self.input_index[name]: self._set_input(k, v)),
-                nested=False)
-        descriptions = {"x0": "initial frame origin x (m)", "y0": "initial frame origin y (m)",
-                        "z0": "initial frame origin z (m)", "rx0": "initial rotation vector x (rad)",
-                        "ry0": "initial rotation vector y (rad)", "rz0": "initial rotation vector z (rad)",
-                        "vx0": "initial origin velocity x (m/s)", "vy0": "initial origin velocity y (m/s)",
-                        "vz0": "initial origin velocity z (m/s)", "wx0": "initial angular velocity x, global (rad/s)",
-                        "wy0": "initial angular velocity y, global (rad/s)",
-                        "wz0": "initial angular velocity z, global (rad/s)", "gx": "gravity x (m/s2)",
-                        "gy": "gravity y (m/s2)", "gz": "gravity z (m/s2)",
-                        "damping_ratio": "modal damping ratio of every mode (1)",
-                        "rho_inf": "generalized-alpha spectral radius at infinity (1)",
-                        "tolerance": "local error tolerance per integration step; 0 = fixed substeps (1)",
-                        "newton_tolerance": "relative residual at which each step's Newton iteration stops (1)"}
-        for name, text in descriptions.items():
-            variability = Fmi2Variability.tunable if name in TUNABLE else Fmi2Variability.fixed
-            self.register_variable(Real(
-                name, causality=Fmi2Causality.parameter, variability=variability, start=self.params[name],
-                description=text, getter=lambda n=name: self.params[n],
-                setter=lambda v, n=name: self._set_param(n, v)), nested=False)
-        self.register_variable(Integer(
-            "substeps", causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable, start=10,
-            description="integration steps per communication step (1)", getter=lambda: self.substeps,
-            setter=self._set_substeps), nested=False)
-        self.out = {}
-        units = {"x": "m", "v": "m/s", "w": "rad/s", "a": "m/s2", "alpha": "rad/s2"}
-        for n in self.iface:
-            for kind, comps in (("x", AXES), ("q", "wxyz"), ("v", AXES), ("w", AXES), ("a", AXES),
-                                ("alpha", AXES)):
-                for c in comps:
-                    name = f"{n}.{c}" if kind == "x" else f"{n}.{kind}{c}"
-                    self.out[name] = 0.0
-                    unit = units.get(kind, "1")
-                    what = {"x": "position", "q": "orientation quaternion", "v": "velocity", "w": "angular velocity",
-                            "a": "acceleration", "alpha": "angular acceleration"}[kind]
-                    self._output(name, f"interface '{n}' {what} ({c}), global frame ({unit})",
-                                 extra=kind in ("a", "alpha"))
-        if self.strain_output or self.energy_outputs:
-            self._output("strain_energy", "elastic strain energy (J)", extra=True)
-        if self.energy_outputs:
-            self._output("kinetic_energy", "kinetic energy of the body (J)", extra=True)
-            self._output("potential_energy", "gravity potential energy of the body, -m g . x_cm (J)", extra=True)
-        if self.modal_outputs:   # with the floating frame's pose, they give the deformed shell
-            for k in range(len(self.omega2)):
-                self._output(f"q{k + 1}", f"modal coordinate {k + 1} (kg^0.5 m)", extra=True)
-            for c in AXES:
-                self._output(f"frame.{c}", f"floating frame origin ({c}), global frame (m)", extra=True)
-            for c in "wxyz":
-                self._output(f"frame.q{c}", f"floating frame orientation quaternion ({c}) (1)", extra=True)
-        for probe in self.probes:
-            what = ("elastic displacement of the probe nodes in the floating frame" if probe.kind == "displacement"
-                    else "von Mises stress of the elastic deformation")
-            self._output(f"probe.{probe.name}", f"probe '{probe.name}', {probe.reduce} {what} ({probe.unit})",
-                         extra=True)
-        # the interface mobility d(accelerations)/d(loads), read by the status guard's fmi2GetDirectionalDerivative
-        self.mobility_names = [[f"mobility.{o}.{i}" for i in self._load_names()] for o in self._acceleration_names()]
-        units = {(True, True): "kg-1", (True, False): "kg-1.m-1", (False, True): "kg-1.m-1", (False, False): "kg-1.m-2"}
-        for row, o in zip(self.mobility_names, self._acceleration_names()):
-            for name, i in zip(row, self._load_names()):
-                unit = units[(".a" in o and ".alpha" not in o, ".F" in i)]
-                self.out[name] = 0.0
-                self.register_variable(Real(
-                    name, causality=Fmi2Causality.local, variability=Fmi2Variability.continuous,
-                    description=f"d({o})/d({i}): direct feedthrough of the load to the acceleration ({unit})",
-                    getter=lambda n=name: self._extra(n)), nested=False)
-
-    def _acceleration_names(self):
-        return [f"{n}.{k}{c}" for n in self.iface for k in ("a", "alpha") for c in AXES]
-
-    def _load_names(self):
-        return [f"{n}.{k}{c}" for n in self.iface for k in ("F", "M") for c in AXES]
-
-    def _output(self, name, description, extra=False):
-        """An output; an ``extra`` one (energies, modal coordinates, probes) is computed when first read."""
-        self.out[name] = 0.0
-        getter = (lambda n=name: self._extra(n)) if extra else (lambda n=name: self.out[n])
-        self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                                    initial=Fmi2Initial.exact, start=0.0, description=description,
-                                    getter=getter), nested=False)
+    def _register(self, v: Variable) -> None:
+        """Register one variable of the table (:mod:`shellbody.fmu.variables`) with its getter and setter."""
+        kwargs = dict(causality=CAUSALITY[v.causality], variability=VARIABILITY[v.variability],
+                      description=v.description)
+        if v.causality == "input":
+            k = self.input_index[v.name]
+            kwargs.update(start=v.start, getter=lambda: float(self.u[k]), setter=lambda x: self._set_input(k, x))
+        elif v.name == "substeps":
+            kwargs.update(start=v.start, getter=lambda: self.substeps, setter=self._set_substeps)
+        elif v.causality == "parameter":
+            kwargs.update(start=v.start, getter=lambda: self.params[v.name],
+                          setter=lambda x: self._set_param(v.name, x))
+        else:   # outputs and the mobility locals
+            kwargs["getter"] = (lambda: self._extra(v.name)) if v.lazy else (lambda: self.out[v.name])
+            if v.causality == "output":
+                kwargs.update(initial=Fmi2Initial.exact, start=0.0)
+        self.register_variable((Integer if v.type == "Integer" else Real)(v.name, **kwargs), nested=False)
 
     def _extra(self, name):
         if not self.extras_fresh:
@@ -285,7 +200,7 @@ class ShellBodySlave(Fmi2Slave):
                 self.out[f"{n}.{c}"] = float(p[i])
                 self.out[f"{n}.v{c}"] = float(vel[i])
                 self.out[f"{n}.w{c}"] = float(vel[3 + i])
-            for i, c in enumerate("wxyz"):
+            for i, c in enumerate(QUATERNION):
                 self.out[f"{n}.q{c}"] = float(quat[i])
         self.extras_fresh = False
 
@@ -311,18 +226,16 @@ class ShellBodySlave(Fmi2Slave):
             for i, c in enumerate(AXES):
                 self.out[f"{n}.a{c}"] = float(acc[i])
                 self.out[f"{n}.alpha{c}"] = float(alpha[i])
-        if self.energy_outputs:
+        if self.layout.energies:
             kinetic, strain, potential = self.system.energies(self.state.bodies)
             self.out.update(kinetic_energy=kinetic, strain_energy=strain, potential_energy=potential)
-        elif self.strain_output:
+        elif self.layout.strain:
             self.out["strain_energy"] = self.body.strain_energy(b.q)
-        if self.modal_outputs:
-            for k in range(len(self.omega2)):
-                self.out[f"q{k + 1}"] = float(b.q[k])
-            self.out.update({f"frame.{c}": float(v) for c, v in zip(AXES, b.R)})
-            self.out.update({f"frame.q{c}": float(v) for c, v in zip("wxyz", quaternion(b.A))})
-        for probe in self.probes:
-            self.out[f"probe.{probe.name}"] = probe.value(b.q)
+        if self.layout.modal_outputs:
+            self.out.update(zip(modal_names(len(b.q)), b.q.tolist()))
+            self.out.update(zip(FRAME_POSE, np.concatenate([b.R, quaternion(b.A)]).tolist()))
+        for probe, spec in zip(self.probes, self.layout.probes):
+            self.out[spec.variable().name] = probe.value(b.q)
 
     # --- FMI calls -----------------------------------------------------------------------------
     def exit_initialization_mode(self):

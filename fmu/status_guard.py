@@ -19,9 +19,10 @@ import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+from .variables import MOBILITY
+
 SOURCE = Path(__file__).with_name("status_guard.c")
 PLATFORMS = {"linux": ("linux64", ".so"), "darwin": ("darwin64", ".dylib")}
-MOBILITY = "mobility."   # the slave's locals holding d(output)/d(input)
 
 
 def _config(model_description: bytes, inner: str) -> str:

@@ -1,15 +1,23 @@
-"""The ``shellbody`` command line: a thin layer over the library."""
+"""The shellbody command line: a thin layer over the library.
+
+Shell finite elements (MITC3, ECSS-MITC3, DSG3, NS-FEM) as flexible bodies for
+multibody simulation and FMI 2.0 co-simulation. Without a command, shellbody
+runs the static analysis of a scene (default: the Scordelis-Lo roof).
+"""
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
+import math
 import sys
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from .errors import SceneError, ShellbodyError
 
 DEFAULT_SCENE = "scordelis_lo"
-COMMANDS = ("static", "modes", "run", "build-fmu", "cosim")
+COMMANDS = ("static", "modes", "run", "build-fmu", "cosim", "scenes")
 
 
 def _scene_path(arg: str | None, default: str = DEFAULT_SCENE) -> Path:
@@ -24,7 +32,27 @@ def _scene_path(arg: str | None, default: str = DEFAULT_SCENE) -> Path:
 
 
 def _out_dir(args, scene) -> Path:
-    return Path(args.out) if args.out else Path("shellbody_results") / scene.path.stem
+    """The output folder, made now: a folder that cannot be written is an error before any work."""
+    out = Path(args.out) if args.out else Path("shellbody_results") / scene.path.stem
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".shellbody_write_test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise SceneError(f"cannot write results to '{out}': {exc.strerror or exc}") from None
+    return out
+
+
+def _print_summary(title: str, summary: dict, lines: list[str]) -> None:
+    print(title)
+    for k, val in summary["probes_final"].items():
+        print(f"  {k:<24s} {val: .6e}")
+    if summary.get("energy_drift") is not None:
+        print(f"  energy balance error  {summary['energy_drift']:.2e} of the peak kinetic + strain energy")
+    print(f"  constraint drift      {summary['constraint_drift']:.2e}")
+    for line in lines:
+        print(f"  {line}")
 
 
 def cmd_static(args) -> int:
@@ -33,8 +61,8 @@ def cmd_static(args) -> int:
     from .scene.loader import load_scene
 
     scene = load_scene(_scene_path(args.scene), element=args.element, mesh_density=args.mesh)
-    result = solve_static(scene)
     out = _out_dir(args, scene)
+    result = solve_static(scene)
     files = [str(write_static(out / f"{name}_static.vtu", s.body.mesh, s.displacement, s.stress))
              for name, s in result.bodies.items()]
     summary = {"strain_energy": result.strain_energy, "probes": result.probes, "dofs": result.dofs,
@@ -56,6 +84,8 @@ def cmd_modes(args) -> int:
     from .output.vtu import write_modes
     from .scene.loader import load_scene
 
+    if args.count < 1:
+        raise SceneError(f"--count must be >= 1, got {args.count}")
     scene = load_scene(_scene_path(args.scene), element=args.element, mesh_density=args.mesh)
     out = _out_dir(args, scene)
     report = {}
@@ -78,57 +108,24 @@ def cmd_modes(args) -> int:
 
 
 def cmd_run(args) -> int:
-    import time
-
-    from tqdm import tqdm
-
     from .analysis.transient import Transient
-    from .output.timeseries import TimeSeriesWriter, plot_timeseries
-    from .output.vtu import write_body_snapshot
+    from .output.run_writer import write_run
     from .scene.loader import load_scene
 
     scene = load_scene(_scene_path(args.scene, "double_pendulum"))
+    if scene.supports or scene.loads:
+        what = "[[supports]]" if scene.supports else f"the {scene.loads[0].kind} load '{scene.loads[0].where}'"
+        raise SceneError(f"{scene.path}: {what} is for `shellbody static`; a multibody run ties bodies to the ground "
+                         "with [[joints]] and loads their frames with force/torque [[loads]]")
     out = _out_dir(args, scene)
     run = Transient(scene, end=args.end, step=args.step, modes=args.modes, basis=args.basis)
-    system = run.built.system
-    snapshots = sorted(scene.simulation.snapshots if scene.simulation else [])
-    start = time.perf_counter()
-    final, drift, e_err, e_scale, steps = {}, 0.0, 0.0, 0.0, 0
-    every = scene.simulation.output_every if scene.simulation else 1
-    with TimeSeriesWriter(out / "timeseries.csv", run.columns) as csv_out, \
-            tqdm(total=run.end, desc=scene.name, unit="s", unit_scale=False, disable=args.json or None,
-                 bar_format="{l_bar}{bar}| t = {n:.4g} of {total:.4g} s [{elapsed}<{remaining}]") as bar:
-        for rec in run.steps():
-            v = rec.values
-            if steps % every == 0 or rec.t >= run.end - 1e-12 * run.end:
-                csv_out.write(v)
-            drift = max(drift, v["constraint_residual"])
-            e_err = max(e_err, abs(v["energy_error"]))
-            e_scale = max(e_scale, v["kinetic_energy"] + v["strain_energy"])
-            while snapshots and rec.t >= snapshots[0] - 1e-12:
-                snap_t = snapshots.pop(0)
-                for name, red in run.built.reduced.items():
-                    b = rec.state.bodies[system.index[name]]
-                    write_body_snapshot(out / f"{name}_t{snap_t:.4f}.vtu", red, b.R, b.A, b.q)
-            final = {p.name: v[p.name] for p in run.probes}
-            bar.update(rec.t - bar.n)
-            steps += 1
-    seconds = time.perf_counter() - start
-    plot = plot_timeseries(out / "timeseries.csv", [p.name for p in run.probes] + ["energy_error", "constraint_residual"],
-                           out / "timeseries.png", scene.name)
-    summary = {"probes_final": final, "energy_drift": e_err / e_scale if e_scale > 0 else 0.0,
-               "constraint_drift": drift, "steps": steps - 1, "seconds": seconds,
-               "reduction_seconds": run.built.reduction_seconds}
+    summary = write_run(run, out, quiet=args.json, plot=not args.no_plot)
     if args.json:
         print(json.dumps(summary))
         return 0
-    print(f"{scene.name} -- {steps - 1} steps of {run.h:g} s in {seconds:.2f} s "
-          f"(reduction {run.built.reduction_seconds:.2f} s)")
-    for k, val in final.items():
-        print(f"  {k:<24s} {val: .6e}")
-    print(f"  energy balance error  {summary['energy_drift']:.2e} of the peak kinetic + strain energy")
-    print(f"  constraint drift      {drift:.2e}")
-    print(f"  wrote {out / 'timeseries.csv'}, {plot}")
+    _print_summary(f"{scene.name} -- {summary['steps']} steps of {run.h:g} s in {summary['seconds']:.2f} s "
+                   f"(reduction {summary['reduction_seconds']:.2f} s)", summary,
+                   [f"wrote {out / 'timeseries.csv'}" + ("" if args.no_plot else f", {out / 'timeseries.png'}")])
     return 0
 
 
@@ -145,116 +142,65 @@ def cmd_build_fmu(args) -> int:
 
 
 def cmd_cosim(args) -> int:
-    import time
-
-    from tqdm import tqdm
-
-    from .analysis.probes import AngleUnwrap
-    from .fmu.builder import reduce_scene_body
-    from .output.vtu import write_body_snapshot
-    from .fmu.orchestrator import (COSIM_PROBE_KINDS, ConstraintCoupling, CouplingError, PenaltyCoupling, StepControl,
-                                   adaptive_advance, advance)
-    from .output.timeseries import TimeSeriesWriter, plot_timeseries
+    from .fmu.cosim_run import CosimRun
+    from .output.run_writer import write_run
     from .scene.loader import load_scene
 
     scene = load_scene(_scene_path(args.scene, "double_pendulum"))
     out = _out_dir(args, scene)
-    end = args.end if args.end is not None else (scene.simulation.end if scene.simulation else None)
-    H = args.macro_step if args.macro_step is not None else (scene.simulation.step if scene.simulation else None)
-    if end is None or H is None or not (0 < H <= end):
-        raise SceneError(f"{scene.path}: cosim needs 0 < macro step <= end (got {H}, {end}); "
-                         "give [simulation] or --end and --macro-step")
-    sim = scene.simulation
-    control = StepControl(args.tolerance or (sim.tolerance if sim else 1e-6), H, sim.min_step if sim else 1e-9) \
-        if args.adaptive or (sim and sim.adaptive) else None
-    start = time.perf_counter()
-    if args.coupling == "penalty":
-        co = PenaltyCoupling(scene, stiffness=args.stiffness, damping_time=args.damping_time, substeps=args.substeps)
-    else:
-        co = ConstraintCoupling(scene, substeps=args.substeps)
-    probes = [p for p in scene.probes if p.kind in COSIM_PROBE_KINDS]
-    e0 = co.energies()
-    energy_columns = ["kinetic_energy", "strain_energy", "potential_energy", "energy_error"] if e0 is not None else []
-    columns = ["t"] + [p.name for p in probes] + energy_columns + ["macro_step", "constraint_residual",
-                                                                   "velocity_residual", "iterations", "fmu_calls"]
-    unwrap = AngleUnwrap()
-    work, power, e_err, e_scale = 0.0, co.applied_power(), 0.0, 0.0
-
-    def row(step, taken=0.0):
-        values = {"t": co.t, "macro_step": taken, "constraint_residual": step.position_residual if step else 0.0,
-                  "velocity_residual": step.residual if step else 0.0,
-                  "iterations": float(step.iterations if step else 0), "fmu_calls": float(co.fmu_calls())}
-        for p in probes:
-            v = co.probe(p)
-            values[p.name] = unwrap(p.name, v) if p.kind == "joint_angle" else v
-        if e0 is not None:  # energy balance: E - E0 - work of the applied loads (trapezoidal)
-            e = co.energies()
-            values.update(kinetic_energy=e[0], strain_energy=e[1], potential_energy=e[2],
-                          energy_error=float(e.sum() - e0.sum() - work))
-        return values
-
-    drift, macro = 0.0, 0
-    final = {}
-    snapshots = list(co.snapshot_times)
-    reduced = {name: reduce_scene_body(scene, name) for name in co.fmus} if snapshots else {}   # from the cache
-    with TimeSeriesWriter(out / "cosim_timeseries.csv", columns) as csv_out, \
-            tqdm(total=end, desc=f"{scene.name} (cosim)", disable=args.json or None,
-                 bar_format="{l_bar}{bar}| t = {n:.4g} of {total:.4g} s [{elapsed}<{remaining}]") as bar:
-        csv_out.write(row(None))
-        try:
-            H_next = H
-            while co.t < end - 1e-12 * end:
-                t_before = co.t
-                if control is not None:
-                    steps, H_next = adaptive_advance(co, min(H_next, end - co.t), control)
-                else:
-                    steps = advance(co, min(H, end - co.t))
-                for step in steps:
-                    macro += 1
-                    drift = max(drift, step.position_residual)
-                new_power = co.applied_power()
-                work += 0.5 * (co.t - t_before) * (power + new_power)
-                power = new_power
-                values = row(step, co.t - t_before)
-                csv_out.write(values)
-                while snapshots and co.t >= snapshots[0] - 1e-12:
-                    snap_t = snapshots.pop(0)
-                    for name, red in reduced.items():
-                        state = co.fmus[name].frame_state()    # None for a foreign FMU without these outputs
-                        if state is not None:
-                            write_body_snapshot(out / f"{name}_t{snap_t:.4f}.vtu", red, *state)
-                final = {p.name: values[p.name] for p in probes}
-                if e0 is not None:
-                    e_err = max(e_err, abs(values["energy_error"]))
-                    e_scale = max(e_scale, values["kinetic_energy"] + values["strain_energy"])
-                bar.update(co.t - bar.n)
-        except CouplingError as exc:
-            raise SceneError(f"co-simulation stopped: {exc}; results up to t = {co.t:.6g} are in "
-                             f"{out / 'cosim_timeseries.csv'}") from None
-        finally:
-            co.close()
-    seconds = time.perf_counter() - start
-    plot_timeseries(out / "cosim_timeseries.csv", [p.name for p in probes] + ["constraint_residual"],
-                    out / "cosim_timeseries.png", f"{scene.name} (co-simulation)")
-    energy_drift = e_err / e_scale if e0 is not None and e_scale > 0 else None
-    summary = {"probes_final": final, "constraint_drift": drift, "energy_drift": energy_drift, "macro_steps": macro,
-               "fmu_calls": co.fmu_calls(), "seconds": seconds}
+    options = dict(stiffness=args.stiffness, damping_time=args.damping_time) if args.coupling == "penalty" else {}
+    run = CosimRun(scene, end=args.end, macro_step=args.macro_step, coupling=args.coupling, substeps=args.substeps,
+                   adaptive=True if args.adaptive else None, tolerance=args.tolerance, **options)
+    summary = write_run(run, out, prefix="cosim_", quiet=args.json, plot=not args.no_plot)
     if args.json:
         print(json.dumps(summary))
         return 0
-    print(f"{scene.name} -- co-simulation, {macro} macro steps, {co.fmu_calls()} FMU doSteps, {seconds:.2f} s")
-    for k, val in final.items():
-        print(f"  {k:<24s} {val: .6e}")
-    print(f"  constraint drift      {drift:.2e}")
-    if energy_drift is not None:
-        print(f"  energy balance error  {energy_drift:.2e} of the peak kinetic + strain energy")
-    print(f"  wrote {out / 'cosim_timeseries.csv'}")
+    _print_summary(f"{scene.name} -- co-simulation, {summary['macro_steps']} macro steps, {summary['fmu_calls']} "
+                   f"FMU doSteps, {summary['seconds']:.2f} s", summary,
+                   [f"wrote {out / 'cosim_timeseries.csv'}"
+                    + ("" if args.no_plot else f", {out / 'cosim_timeseries.png'}")])
     return 0
 
 
+def cmd_scenes(args) -> int:
+    from .scene.loader import shipped_scenes
+
+    scenes = shipped_scenes()
+    if args.json:
+        print(json.dumps(scenes))
+        return 0
+    width = max(map(len, scenes))
+    for name, text in scenes.items():
+        print(f"{name:<{width}}  {text}")
+    return 0
+
+
+def _number(kind, lower: float, strict: bool):
+    """An argparse type: a finite number above ``lower`` (or at least, unless ``strict``)."""
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a{'n integer' if kind is int else ' number'}: {text!r}") from None
+        if not math.isfinite(value) or (value <= lower if strict else value < lower):
+            raise argparse.ArgumentTypeError(f"must be a finite number {'>' if strict else '>='} {lower:g}, "
+                                             f"got {text}")
+        return value
+    return parse
+
+
+POSITIVE, NON_NEGATIVE, COUNT = _number(float, 0, True), _number(float, 0, False), _number(int, 1, False)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="shellbody", description=__doc__)
-    sub = parser.add_subparsers(dest="command")
+    try:
+        package_version = version("shellbody")
+    except PackageNotFoundError:
+        package_version = "unknown (not installed)"
+    parser = argparse.ArgumentParser(prog="shellbody", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"shellbody {package_version}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     def scene_and_output(p, default=DEFAULT_SCENE):
         p.add_argument("scene", nargs="?", help=f"scene file or shipped scene name (default {default})")
@@ -264,21 +210,25 @@ def build_parser() -> argparse.ArgumentParser:
     def common(p):
         scene_and_output(p)
         p.add_argument("--element", help="override every body's element: mitc3, ecss-mitc3, dsg3, ns-fem")
-        p.add_argument("--mesh", type=int, help="override the mesh density N of generated meshes")
+        p.add_argument("--mesh", type=COUNT, help="override the mesh density N of generated meshes")
+
+    def timed(p, step_flag, step_help):
+        scene_and_output(p, "double_pendulum")
+        p.add_argument("--end", type=POSITIVE, help="end time (s), overriding [simulation] end")
+        p.add_argument(step_flag, type=POSITIVE, help=step_help)
+        p.add_argument("--no-plot", action="store_true", help="write no PNG")
 
     s = sub.add_parser("static", help="linear static analysis")
     common(s)
     s.set_defaults(func=cmd_static)
     m = sub.add_parser("modes", help="natural frequencies and mode shapes")
     common(m)
-    m.add_argument("--count", type=int, default=10, help="number of modes, rigid modes included")
+    m.add_argument("--count", type=COUNT, default=10, help="number of modes, rigid modes included (default 10)")
     m.add_argument("--lumped", action="store_true", help="use the lumped mass matrix")
     m.set_defaults(func=cmd_modes)
     r = sub.add_parser("run", help="monolithic multibody simulation (floating frame of reference)")
-    scene_and_output(r, "double_pendulum")
-    r.add_argument("--end", type=float, help="end time (s), overriding [simulation] end")
-    r.add_argument("--step", type=float, help="time step (s), overriding [simulation] step")
-    r.add_argument("--modes", type=int, help="modes per flexible body, overriding the scene")
+    timed(r, "--step", "time step (s), overriding [simulation] step")
+    r.add_argument("--modes", type=_number(int, 0, False), help="modes per flexible body, overriding the scene")
     r.add_argument("--basis", choices=["free", "craig-bampton"], help="modal basis, overriding the scene")
     r.set_defaults(func=cmd_run)
     f = sub.add_parser("build-fmu", help="an FMI 2.0 Co-Simulation FMU of one flexible body")
@@ -292,28 +242,40 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--json", action="store_true", help="print a JSON summary only")
     f.set_defaults(func=cmd_build_fmu)
     c = sub.add_parser("cosim", help="co-simulation of shell FMUs and rigid bodies through the joint constraints")
-    scene_and_output(c, "double_pendulum")
-    c.add_argument("--end", type=float, help="end time (s)")
-    c.add_argument("--macro-step", type=float, help="macro (communication) step H (s)")
+    timed(c, "--macro-step", "macro (communication) step H (s), overriding [simulation] step")
     c.add_argument("--coupling", choices=["constraint", "penalty"], default="constraint",
-                   help="joint constraints solved each step, or explicit spring-dampers")
-    c.add_argument("--stiffness", type=float, default=1e6, help="penalty stiffness k (N/m, N m/rad)")
-    c.add_argument("--damping-time", type=float, default=1e-3, help="penalty damping c = k * this (s)")
-    c.add_argument("--substeps", type=int, default=1, help="integration steps per macro step inside each FMU")
+                   help="joint constraints solved each step, or explicit spring-dampers (default constraint)")
+    c.add_argument("--stiffness", type=POSITIVE, default=1e6, help="penalty stiffness k (N/m, N m/rad; default 1e6)")
+    c.add_argument("--damping-time", type=NON_NEGATIVE, default=1e-3,
+                   help="penalty damping c = k * this (s; default 1e-3)")
+    c.add_argument("--substeps", type=COUNT, default=1,
+                   help="integration steps per macro step inside each FMU (default 1)")
     c.add_argument("--adaptive", action="store_true",
                    help="adapt the macro step by step doubling ([simulation] adaptive = true does the same); "
                         "--macro-step is then the largest step")
-    c.add_argument("--tolerance", type=float, help="local error per adaptive macro step (m; default "
-                                                   "[simulation] tolerance or 1e-6)")
+    c.add_argument("--tolerance", type=POSITIVE, help="local error per adaptive macro step (m; default "
+                                                      "[simulation] tolerance or 1e-6)")
     c.set_defaults(func=cmd_cosim)
+    ls = sub.add_parser("scenes", help="list the shipped scenes")
+    ls.add_argument("--json", action="store_true", help="print them as JSON")
+    ls.set_defaults(func=cmd_scenes)
     return parser
+
+
+def _with_command(argv: list[str], parser: argparse.ArgumentParser) -> list[str]:
+    """The default command ``static`` where none is given; a misspelled command is an error."""
+    if argv and (argv[0] in COMMANDS or argv[0] in ("-h", "--help", "--version")):
+        return argv
+    if argv and not Path(argv[0]).exists() and "/" not in argv[0] and not argv[0].endswith(".toml"):
+        close = difflib.get_close_matches(argv[0], COMMANDS, n=1, cutoff=0.7)
+        if close:
+            parser.error(f"unknown command '{argv[0]}' (did you mean '{close[0]}'?)")
+    return ["static"] + argv
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if not argv or (argv[0] not in COMMANDS and argv[0] not in ("-h", "--help")):
-        argv.insert(0, "static")  # the main job: a static analysis, of the default scene if none is named
+    argv = _with_command(list(sys.argv[1:] if argv is None else argv), parser)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -6,7 +6,7 @@ import pytest
 
 from conftest import run_cli as run
 from shellbody.analysis.transient import Transient
-from shellbody.fmu.orchestrator import ConstraintCoupling
+from shellbody.fmu.constraint_coupling import ConstraintCoupling
 from shellbody.scene.loader import load_scene, shipped_scene
 
 
@@ -75,7 +75,9 @@ def scene_with_faulty_shell(tmp_path, kind):
 
     script = tmp_path / f"faulty_{kind}.py"
     script.write_text(FAULTY.format(fault_time=0.005, kind=kind))
-    fmu = build_fmu(shipped_scene("double_pendulum"), "shell", tmp_path / f"faulty_{kind}.fmu", slave=script)
+    # with energies: the scene has a kinetic-energy probe
+    fmu = build_fmu(shipped_scene("double_pendulum"), "shell", tmp_path / f"faulty_{kind}.fmu", slave=script,
+                    energies=True)
     text = shipped_scene("double_pendulum").read_text().replace('basis = "free"', f'basis = "free"\nfmu = "{fmu.name}"')
     path = tmp_path / f"faulty_{kind}.toml"
     path.write_text(text)
@@ -104,7 +106,7 @@ def test_an_fmu_error_stops_the_run_with_a_message_and_keeps_the_results(capsys,
 
 
 def test_penalty_coupling_is_the_explicit_baseline():
-    from shellbody.fmu.orchestrator import PenaltyCoupling
+    from shellbody.fmu.penalty_coupling import PenaltyCoupling
 
     scene = load_scene(shipped_scene("double_pendulum"))
     end, H = 0.05, 2.5e-4
@@ -250,7 +252,7 @@ def scene_with_two_stages(tmp_path, base_text, order):
 
 @pytest.mark.parametrize("order", ["gauss-seidel", "jacobi"])
 def test_signal_fmus_in_gauss_seidel_or_jacobi_order(tmp_path, order):
-    from shellbody.fmu.orchestrator import advance
+    from shellbody.fmu.stepping import advance
 
     co = ConstraintCoupling(load_scene(scene_with_two_stages(tmp_path, shipped_scene("double_pendulum").read_text(),
                                                                order)))
@@ -258,7 +260,7 @@ def test_signal_fmus_in_gauss_seidel_or_jacobi_order(tmp_path, order):
     for _ in range(4):
         angles.append(co.joint_angle("ground_hinge"))
         advance(co, 1e-3)
-    b = co.signal_fmus["b"].get("y")
+    b = co.signals.fmus["b"].get("y")
     # Gauss-Seidel: b reads a's output of this step; Jacobi: a's output of the step before
     expected = angles[-1] if order == "gauss-seidel" else angles[-2]
     assert b == pytest.approx(expected, rel=1e-12, abs=1e-15)
@@ -269,15 +271,15 @@ def test_a_retried_step_rolls_back_the_signal_fmus_too(capsys, tmp_path):
     faulty = scene_with_faulty_shell(tmp_path, "discard")
     path = scene_with_two_stages(tmp_path, faulty.read_text(), "gauss-seidel")
     co = ConstraintCoupling(load_scene(path))
-    from shellbody.fmu.orchestrator import advance
+    from shellbody.fmu.stepping import advance
 
     kept = 0
     while co.t < 0.01 - 1e-12:
         kept += len(advance(co, 1e-3))
     assert kept > 10        # steps near the fault were split and retried
     # each stage stepped exactly once per kept macro step: the discarded attempts were rolled back
-    assert co.signal_fmus["a"].get("steps") == kept == co.signal_fmus["b"].get("steps")
-    assert co.signal_fmus["a"].calls > kept
+    assert co.signals.fmus["a"].get("steps") == kept == co.signals.fmus["b"].get("steps")
+    assert co.signals.fmus["a"].calls > kept
 
 
 def test_adaptive_macro_steps_by_step_doubling(capsys, tmp_path):
@@ -302,7 +304,7 @@ def test_adaptive_macro_steps_by_step_doubling(capsys, tmp_path):
 def moving_double_pendulum():
     """The co-simulated double pendulum after 30 ms (moving, deformed, turned), with what a macro
     step from there uses: the joint rows, each body's axes and the saved start state."""
-    from shellbody.fmu.orchestrator import advance
+    from shellbody.fmu.stepping import advance
 
     co = ConstraintCoupling(load_scene(shipped_scene("double_pendulum")))
     for _ in range(30):
@@ -310,7 +312,7 @@ def moving_double_pendulum():
     poses = co.frame_poses()
     rows = co.constraint_values(poses, co.t)[2]
     axes = {b: poses[(b, frames[0])][0].A for b, frames in co.coupled_frames.items()}
-    saved = {"fmu": {n: f.fmu.getFMUstate() for n, f in co.fmus.items()}, "rigid": co.rigid_state.copy()}
+    saved = co._save_bodies()
     return co, rows, axes, saved
 
 
@@ -365,7 +367,8 @@ def test_cosim_writes_vtu_snapshots_like_the_monolithic_run(capsys, tmp_path):
         code, out, err = run(capsys, command, "double_pendulum", "--end", "0.25", "--json",
                              "--out", str(tmp_path / folder))
         assert code == 0, err
-    co, mono = (meshio.read(tmp_path / f / "shell_t0.2500.vtu") for f in ("co", "mono"))
+    # cosim and run write to different file names, so their outputs do not mix
+    co, mono = (meshio.read(tmp_path / f) for f in ("co/cosim_shell_t0.2500.vtu", "mono/shell_t0.2500.vtu"))
     gap = np.abs(co.points - mono.points).max()
     elastic = np.abs(mono.point_data["elastic_displacement"]).max()
     stress = np.abs(co.point_data["von_mises_top"] - mono.point_data["von_mises_top"]).max()

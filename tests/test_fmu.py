@@ -9,8 +9,9 @@ from fmpy.validation import validate_fmu
 from shellbody.dynamics.flexible_body import FloatingBody
 from shellbody.dynamics.generalized_alpha import GeneralizedAlpha
 from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
-from shellbody.fmu.builder import build_fmu, reduce_scene_body
-from shellbody.reduction.modal_probes import modal_probe
+from shellbody.analysis.build import reduce_scene_body
+from shellbody.fmu.builder import build_fmu
+from shellbody.analysis.modal_probes import modal_probe
 from shellbody.scene.loader import load_scene, shipped_scene
 
 BODIES = [("double_pendulum", "shell"), ("single_pendulum", "beam"), ("manipulator", "arm")]

@@ -7,11 +7,11 @@ from shellbody.analysis.stress import recover_stress
 from shellbody.assembly import ShellOperators, mass_matrix
 from shellbody.eigen import lowest_modes
 from shellbody.elements import ELEMENTS
-from shellbody.fmu.builder import reduce_scene_body
+from shellbody.analysis.build import reduce_scene_body
 from shellbody.material import Material, Section
 from shellbody.mesh.generators import cylinder_sector
 from shellbody.reduction.interfaces import Interface
-from shellbody.reduction.modal_probes import MODAL_PROBE_KINDS, modal_probe
+from shellbody.analysis.modal_probes import MODAL_PROBE_KINDS, modal_probe
 from shellbody.reduction.reduced_body import reduce_shell
 from shellbody.rigid_motion import rigid_body_modes, rigid_link, skew
 from shellbody.scene.loader import load_scene, shipped_scene

@@ -25,6 +25,23 @@ def evaluate_probe(probe: Probe, u: np.ndarray, energy: float, stress: SurfaceSt
     return float(REDUCE[probe.reduce](corner[at]))
 
 
+UNITS = {"joint_angle": "rad", "joint_rate": "rad/s", "frame_position": "m", "frame_deflection": "m",
+         "strain_energy": "J", "kinetic_energy": "J", "potential_energy": "J", "energy_error": "J",
+         "constraint_residual": "m, rad", "velocity_residual": "m/s, rad/s", "von_mises": "Pa", "macro_step": "s"}
+
+
+def probe_unit(probe: Probe) -> str:
+    """The unit of a probe's value (SI)."""
+    if probe.kind == "displacement":
+        return "rad" if probe.rotation else "m"
+    return UNITS[probe.kind]
+
+
+def column_units(probes: list[Probe]) -> dict[str, str]:
+    """Units of the probe columns and of the standard columns of a run's time series."""
+    return {**UNITS, **{p.name: probe_unit(p) for p in probes}}
+
+
 class AngleUnwrap:
     """Joint angles made continuous across +-pi: each value is shifted by the multiple of 2 pi
     that brings it nearest to the previous value of the same probe."""
@@ -42,7 +59,7 @@ class AngleUnwrap:
 @dataclass(frozen=True)
 class ModalProbe:
     """A displacement or von Mises probe of a reduced body as a linear map of its modal
-    coordinates (built by :mod:`shellbody.reduction.modal_probes`)."""
+    coordinates (built by :mod:`shellbody.analysis.modal_probes`)."""
 
     name: str
     kind: str            # 'displacement' or 'von_mises'

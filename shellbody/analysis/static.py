@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..assembly import ShellOperators, mass_matrix
+from ..errors import SceneError
 from .discretize import body_operators
 from ..scene.model import Scene, ShellBody
 from .constraints import check_supported, prescribed_dofs
@@ -57,7 +58,14 @@ def solve_body(scene: Scene, body: ShellBody) -> BodySolution:
     return BodySolution(body, ops, u, energy, recover_stress(ops, u))
 
 
+STATIC_PROBES = ("displacement", "strain_energy", "von_mises")
+
+
 def solve_static(scene: Scene) -> StaticResult:
+    dynamic = [p for p in scene.probes if p.kind not in STATIC_PROBES]
+    if dynamic:
+        raise SceneError(f"{scene.path}: probe '{dynamic[0].name}' of type '{dynamic[0].kind}' needs a multibody run "
+                         f"(`shellbody run` or `cosim`); a static analysis evaluates {list(STATIC_PROBES)}")
     start = time.perf_counter()
     solutions = {name: solve_body(scene, body) for name, body in scene.bodies.items()}
     probes = {}

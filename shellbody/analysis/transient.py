@@ -12,12 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..dynamics.build import BuiltSystem, build_system
 from ..dynamics.generalized_alpha import GeneralizedAlpha, StepState, adaptive_step
 from ..errors import SceneError
-from ..reduction.modal_probes import body_modal_probes
-from .probes import AngleUnwrap
 from ..scene.model import Probe, Scene
+from .build import BuiltSystem, build_system
+from .modal_probes import body_modal_probes
+from .probes import AngleUnwrap, column_units
 
 
 def net(power: tuple[float, float, float]) -> float:
@@ -36,17 +36,15 @@ class StepRecord:
 class Transient:
     def __init__(self, scene: Scene, end: float | None = None, step: float | None = None,
                  modes: int | None = None, basis: str | None = None):
-        if scene.simulation is None and (end is None or step is None):
-            raise SceneError(f"{scene.path}: a run needs a [simulation] table (end, step) or --end and --step")
         sim = scene.simulation
         self.end = end if end is not None else sim.end
         self.h = step if step is not None else sim.step
-        if not (self.h > 0 and self.end > 0 and self.h <= self.end):
-            raise SceneError(f"step {self.h} and end {self.end} must satisfy 0 < step <= end")
-        self.rho_inf = sim.rho_inf if sim else 0.9
-        self.adaptive = bool(sim and sim.adaptive)
-        self.tolerance = sim.tolerance if sim else 1e-6
-        self.min_step = sim.min_step if sim else 1e-9
+        if self.end is None or self.h is None:
+            raise SceneError(f"{scene.path}: a run needs [simulation] end and step, or --end and --step")
+        if not (0 < self.h <= self.end < np.inf):
+            raise SceneError(f"step {self.h} and end {self.end} must satisfy 0 < step <= end < inf")
+        self.rho_inf, self.adaptive = sim.rho_inf, sim.adaptive
+        self.tolerance, self.min_step = sim.tolerance, sim.min_step
         self.scene = scene
         self.built: BuiltSystem = build_system(scene, modes, basis)
         self.solver = GeneralizedAlpha(self.built.system, rho_inf=self.rho_inf)
@@ -57,6 +55,23 @@ class Transient:
         self.columns = ["t"] + [p.name for p in self.probes] + \
             ["kinetic_energy", "strain_energy", "potential_energy", "energy_error", "constraint_residual",
              "newton_iterations"]
+        # what the run writer needs (:mod:`shellbody.output.run_writer`)
+        self.name, self.units = scene.name, column_units(self.probes)
+        self.probe_names = [p.name for p in self.probes]
+        self.plotted = self.probe_names + ["energy_error", "constraint_residual"]
+        self.snapshot_times, self.output_every = list(sim.snapshots), sim.output_every
+        self.state: StepState | None = None
+        self.n_steps = 0
+
+    def deformed_bodies(self):
+        """(name, reduced body, R, A, q) of every flexible body at the last step."""
+        system = self.built.system
+        for name, red in self.built.reduced.items():
+            b = self.state.bodies[system.index[name]]
+            yield name, red, b.R, b.A, b.q
+
+    def summary(self) -> dict:
+        return {"steps": self.n_steps, "reduction_seconds": self.built.reduction_seconds}
 
     def _power(self, s: StepState, gt: np.ndarray) -> tuple[float, float, float]:
         """Power of the applied loads, of the modal damping, and of driven joints (lambda . g_t)."""
@@ -123,5 +138,6 @@ class Transient:
             for p in self.probes:
                 v = self._probe(p, s, values)
                 values[p.name] = unwrap(p.name, v) if p.kind == "joint_angle" else v
+            self.state, self.n_steps = s, n
             yield StepRecord(s.t, s, its, values)
             n += 1

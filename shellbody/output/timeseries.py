@@ -37,8 +37,9 @@ def read_timeseries(path: Path) -> dict[str, np.ndarray]:
     return {name: np.atleast_1d(data[name]) for name in data.dtype.names}
 
 
-def plot_timeseries(path: Path, columns: list[str], out: Path, title: str) -> Path:
-    """One panel per column against t."""
+def plot_timeseries(path: Path, columns: list[str], out: Path, title: str,
+                    units: dict[str, str] | None = None) -> Path:
+    """One panel per column against t, each y label with its unit."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -48,11 +49,13 @@ def plot_timeseries(path: Path, columns: list[str], out: Path, title: str) -> Pa
     fig, axes = plt.subplots(n, 1, figsize=(7, 1.9 * n + 0.6), sharex=True, squeeze=False)
     for ax, c in zip(axes[:, 0], columns):
         ax.plot(data["t"], data[c], lw=1.2)
-        ax.set_ylabel(c, fontsize=8)
+        unit = (units or {}).get(c)
+        ax.set_ylabel(f"{c} ({unit})" if unit else c, fontsize=8)
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("t (s)")
-    fig.suptitle(title)
-    fig.tight_layout()
+    # the title as text, not mathtext (an underscore pair would set a subscript), above the panels
+    fig.suptitle(title.replace("$", r"\$"))
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
     fig.savefig(out, dpi=100)
     plt.close(fig)
     return out

@@ -17,19 +17,31 @@ from ..mesh.trimesh import TriMesh
 from ..mesh.validate import validate_mesh
 from .expressions import number_or_expression
 from .expressions import Expression
-from .model import (DOF_NAMES, Connection, ControllerSpec, FrameLoad, InterfaceSpec, JointSpec, Load, Probe,
-                    RigidBody, Scene, ShellBody, SignalFmu, Simulation, Support)
+from .model import (DOF_NAMES, ControllerSpec, FrameLoad, InterfaceSpec, JointSpec, Load, Probe, RigidBody,
+                    Scene, ShellBody, Simulation, Support)
 from .selections import select_nodes
+from .signals import connection, signal_fmu
 from .table import Table, non_negative, one_of, positive
 
 REDUCTIONS = ("mean", "max", "min", "maxabs")
+
+
+def shipped_scenes() -> dict[str, str]:
+    """The scenes shipped as package data: name -> its one-line description."""
+    out = {}
+    for f in sorted(resources.files("shellbody.models").iterdir(), key=lambda f: f.name):
+        if f.name.endswith(".toml"):
+            head = tomllib.loads(f.read_text()).get("scene", {})
+            out[f.name[:-5]] = head.get("description", "").strip().splitlines()[0] if head.get("description") else ""
+    return out
 
 
 def shipped_scene(name: str) -> Path:
     """Path of a scene shipped as package data, such as ``scordelis_lo``."""
     path = resources.files("shellbody.models").joinpath(f"{name}.toml")
     if not path.is_file():
-        raise SceneError(f"no shipped scene named '{name}'")
+        raise SceneError(f"no shipped scene named '{name}' and no such file (shipped scenes: "
+                         f"{', '.join(shipped_scenes())}; `shellbody scenes` lists them)")
     return Path(str(path))
 
 
@@ -100,25 +112,16 @@ def load_scene(path: str | Path, element: str | None = None, mesh_density: int |
         tp.finish()
     simulation = _simulation(root.table("simulation", None))
     controllers = [_controller(t, frames, names) for t in root.tables("controllers")]
-    signal_fmus = {}
-    for t in root.tables("fmus"):
-        fname = t.get("name", str)
-        file = path.parent / t.get("file", str)
-        if not file.is_file():
-            raise t.error("file", f"names a missing file '{file}'")
-        params = t.get("parameters", dict, {})
-        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in params.values()):
-            raise t.error("parameters", "must map parameter names to numbers")
-        t.finish()
-        signal_fmus[fname] = SignalFmu(fname, file, {k: float(v) for k, v in params.items()})
-    connections = [_connection(t, frames, names, signal_fmus) for t in root.tables("connections")]
+    signal_fmus = {f.name: f for f in (signal_fmu(t, path.parent) for t in root.tables("fmus"))}
+    scene = Scene(path, name, description, units, materials, bodies, supports, loads, probes,
+                  rigid_bodies=rigid, joints=joints, frame_loads=frame_loads, simulation=simulation,
+                  controllers=controllers, signal_fmus=signal_fmus)
+    scene.connections = [connection(t, scene, frames, names) for t in root.tables("connections")]
     root.finish()
     for s in supports:
         if s.symmetry_plane is not None:
             bodies[s.body].symmetry_planes.append(s.symmetry_plane)
-    return Scene(path, name, description, units, materials, bodies, supports, loads, probes,
-                 rigid_bodies=rigid, joints=joints, frame_loads=frame_loads, simulation=simulation,
-                 controllers=controllers, signal_fmus=signal_fmus, connections=connections)
+    return scene
 
 
 def _mesh(t: Table, base: Path, overrides: dict) -> TriMesh:
@@ -166,7 +169,7 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
         sets.finish()
     modes = t.get("modes", int, 5, lambda v: None if v >= 0 else f"must be >= 0, got {v}")
     max_modes = mesh.n_nodes - 7
-    if modes > max_modes:
+    if "modes" in t and modes > max_modes:
         raise t.error("modes", f"asks for {modes} modes but the mesh has only {6 * mesh.n_nodes} DOFs "
                                f"(at most {max_modes} modes)")
     basis = t.get("basis", str, "free", one_of("free", "craig-bampton"))
@@ -271,30 +274,6 @@ def _controller(t: Table, frames, joints) -> ControllerSpec:
     return spec
 
 
-LOAD_COMPONENTS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
-
-
-def _connection(t: Table, frames, joints, fmus) -> Connection:
-    source, target = t.get("from", str), t.get("to", str)
-    parts = source.split(".")
-    if parts[0] == "joint":
-        if len(parts) != 3 or parts[1] not in joints or parts[2] not in ("angle", "rate"):
-            raise t.error("from", f"must be 'joint.<name>.angle' or '.rate' with a joint of {joints}, got {source!r}")
-    elif parts[0] not in fmus or len(parts) < 2:
-        raise t.error("from", f"must start with 'joint.' or the name of an FMU in [[fmus]] {sorted(fmus)}, "
-                              f"got {source!r}")
-    parts = target.split(".")
-    if parts[0] == "load":
-        if len(parts) != 4 or parts[1] not in frames or parts[2] not in frames[parts[1]] or \
-                parts[3] not in LOAD_COMPONENTS:
-            raise t.error("to", f"must be 'load.<body>.<frame>.<{'|'.join(LOAD_COMPONENTS)}>', got {target!r}")
-    elif parts[0] not in fmus or len(parts) < 2:
-        raise t.error("to", f"must start with 'load.' or the name of an FMU in [[fmus]] {sorted(fmus)}, "
-                            f"got {target!r}")
-    t.finish()
-    return Connection(source, target)
-
-
 def _frame_load(t: Table, frames) -> FrameLoad:
     kind = t.get("type", str)
     body, frame = _frame_ref(t, "frame", frames, ground_ok=False)
@@ -306,20 +285,24 @@ def _frame_load(t: Table, frames) -> FrameLoad:
     return FrameLoad(t.path, body, frame, kind, value)
 
 
-def _simulation(t: Table | None) -> Simulation | None:
+def _simulation(t: Table | None) -> Simulation:
     if t is None:
-        return None
-    end = t.get("end", float, check=positive)
-    step = t.get("step", float, check=lambda v: None if 0 < v <= end else f"must be in (0, end = {end}], got {v}")
+        return Simulation()
+    d = Simulation()
+    end = t.get("end", float, None, positive)
+    step = t.get("step", float, None, lambda v: None if 0 < v and (end is None or v <= end)
+                 else f"must be in (0, end = {end}], got {v}")
     sim = Simulation(end=end, step=step,
-                     rho_inf=t.get("rho_inf", float, 0.9, lambda v: None if 0 <= v <= 1 else f"must be in [0, 1], got {v}"),
-                     gravity=t.vector("gravity", default=[0.0, 0.0, 0.0]),
-                     snapshots=[float(v) for v in t.get("snapshots", list, [])],
-                     output_every=t.get("output_every", int, 1, lambda v: None if v >= 1 else f"must be >= 1, got {v}"),
-                     adaptive=t.get("adaptive", bool, False),
-                     tolerance=t.get("tolerance", float, 1e-6, positive),
-                     min_step=t.get("min_step", float, 1e-9, positive),
-                     signal_order=t.get("signal_order", str, "gauss-seidel", one_of("gauss-seidel", "jacobi")))
+                     rho_inf=t.get("rho_inf", float, d.rho_inf,
+                                   lambda v: None if 0 <= v <= 1 else f"must be in [0, 1], got {v}"),
+                     gravity=t.vector("gravity", default=d.gravity),
+                     snapshots=sorted(float(v) for v in t.get("snapshots", list, d.snapshots)),
+                     output_every=t.get("output_every", int, d.output_every,
+                                        lambda v: None if v >= 1 else f"must be >= 1, got {v}"),
+                     adaptive=t.get("adaptive", bool, d.adaptive),
+                     tolerance=t.get("tolerance", float, d.tolerance, positive),
+                     min_step=t.get("min_step", float, d.min_step, positive),
+                     signal_order=t.get("signal_order", str, d.signal_order, one_of("gauss-seidel", "jacobi")))
     t.finish()
     return sim
 

@@ -89,6 +89,12 @@ class ControllerSpec:
     target: float | Expression
 
 
+@dataclass(frozen=True)
+class SignalVariable:
+    type: str          # Real, Integer, Enumeration, Boolean or String
+    causality: str     # input, output, parameter, local, ...
+
+
 @dataclass
 class SignalFmu:
     """An FMU that exchanges signals only (a controller, say) in a co-simulation."""
@@ -96,24 +102,44 @@ class SignalFmu:
     name: str
     path: Path
     parameters: dict[str, float]
+    variables: dict[str, SignalVariable] = field(default_factory=dict)
+    can_roll_back: bool = False
+    variable_steps: bool = True
 
 
 @dataclass
 class Connection:
-    """A signal connection for co-simulation: ``source`` to ``target``.
-
-    Sources: 'joint.<name>.angle', 'joint.<name>.rate' or '<fmu>.<output>'.
-    Targets: '<fmu>.<input>' or 'load.<body>.<frame>.<Fx|Fy|Fz|Mx|My|Mz>' (added to that frame's load).
-    """
+    """A signal connection for co-simulation: ``gain * source + offset`` to ``target``
+    (sources and targets: :mod:`shellbody.scene.signals`).  ``round`` rounds for an
+    Integer or Enumeration target; a Boolean target is true where the value exceeds
+    ``threshold``."""
 
     source: str
     target: str
+    gain: float = 1.0
+    offset: float = 0.0
+    round: bool = False
+    threshold: float | None = None
+    source_type: str = "Real"
+    target_type: str = "Real"
+
+    def convert(self, value: float) -> float | int | bool:
+        x = self.gain * value + self.offset
+        if self.target_type == "Boolean":
+            return bool(x > self.threshold) if self.threshold is not None else bool(x)
+        if self.target_type in ("Integer", "Enumeration"):
+            return int(round(x))
+        return x
 
 
 @dataclass
 class Simulation:
-    end: float
-    step: float
+    """The [simulation] table; every scene has one, with these defaults where the file is silent.
+    ``end`` and ``step`` (the macro step in co-simulation) have no default: a run needs them
+    from the scene or the command line."""
+
+    end: float | None = None
+    step: float | None = None
     rho_inf: float = 0.9
     gravity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     snapshots: list[float] = field(default_factory=list)
@@ -182,7 +208,7 @@ class Scene:
     rigid_bodies: dict[str, RigidBody] = field(default_factory=dict)
     joints: list[JointSpec] = field(default_factory=list)
     frame_loads: list[FrameLoad] = field(default_factory=list)
-    simulation: Simulation | None = None
+    simulation: Simulation = field(default_factory=Simulation)
     controllers: list[ControllerSpec] = field(default_factory=list)
     signal_fmus: dict[str, SignalFmu] = field(default_factory=dict)
     connections: list[Connection] = field(default_factory=list)

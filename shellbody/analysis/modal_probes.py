@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..analysis.probes import ModalProbe
-from ..analysis.stress import corner_strains, surface_stresses
+from ..reduction.reduced_body import ReducedBody
 from ..scene.model import Probe
-from .reduced_body import ReducedBody
+from .probes import ModalProbe
+from .stress import corner_strains, surface_stresses
 
 MODAL_PROBE_KINDS = ("displacement", "von_mises")
 
@@ -33,13 +33,13 @@ def modal_probe(probe: Probe, body: ReducedBody) -> ModalProbe:
         return ModalProbe(probe.name, probe.kind, probe.reduce, "rad" if probe.rotation else "m",
                           np.einsum("i,pim->pm", probe.direction, part))
     ops = body.operators()
+    tri = body.mesh.triangles
     per_mode = []
     for k in range(M):  # a few modes; each is one vectorised stress recovery
         u = body.phi[:, k]
         eps, kap = corner_strains(ops, u)
         per_mode.append(surface_stresses(ops, u, eps, kap)[probe.surface])
-    stress = np.stack(per_mode, axis=-1)     # (E, 3 corners, 5, M)
-    tri = body.mesh.triangles
+    stress = np.stack(per_mode, axis=-1) if per_mode else np.zeros(tri.shape + (5, 0))   # (E, 3 corners, 5, M)
     at = np.ones(tri.shape, bool) if probe.nodes is None else np.isin(tri, probe.nodes)
     return ModalProbe(probe.name, probe.kind, probe.reduce, "Pa", stress[at])
 

@@ -1,0 +1,164 @@
+"""Constraint coupling: the joint multipliers solved by Newton every macro step.
+
+Each macro step H solves for Lagrange multipliers lambda, linear over the
+step with both end values unknown, such that the joints hold at the step's
+end at position and velocity level, g(t+H) = 0 and gdot(t+H) = 0 (measured
+stable and fourth order on a flexible double pendulum, docs/cosim.md;
+holding lambda constant with gdot + (2/H) g = 0 was 1.5e-3 rad off after
+0.2 s).  The FMUs take the force rates as the inputs <iface>.dFx ... dMz.
+For a trial lambda every FMU is rolled back to the start of the step, given
+the joint forces -C^T lambda on its interface frames and stepped; the
+master steps the rigid bodies with the same forces.  The Jacobian
+d r / d lambda is assembled from each body's interface response
+(:mod:`.interface_jacobian`), measured by finite differences with rollback
+of one body at a time once per macro-step size (from the interface mobility
+instead where an FMU provides directional derivatives), updated by
+Broyden's formula body by body after every Newton iteration, and measured
+again (at most once per step) when an iteration fails to halve the residual.
+The predictor extrapolates the pair (lambda_start, lambda_end) from the last
+steps of the same size.  Newton stops when the residual [g/H; gdot] is below
+``tol`` (default 1e-4 m/s, or rad/s on rotation rows; 1e-6 cost 50% more
+doSteps for the same joint-angle error), so the joints hold to about tol * H
+per step without accumulating.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import SceneError, SolveError
+from ..scene.model import Scene
+from .coupling import Coupling, CosimStep
+from .interface_jacobian import FD_STEP, InterfaceJacobian, response_from_mobility, step_geometry
+
+PREDICTOR_ORDER = 2
+REBUILD_RATIO = 0.5   # rebuild the Jacobian when a Newton iteration fails to halve the residual
+PREDICTOR_WEIGHTS = {1: (1.0,), 2: (2.0, -1.0), 3: (3.0, -3.0, 1.0)}   # polynomial extrapolation by one step
+
+
+@dataclass
+class Trial:
+    x: np.ndarray       # (lambda_start, lambda_end)
+    r: np.ndarray       # [g / H; gdot] at the step's end
+    g: np.ndarray
+    loads: dict         # (body, frame) -> F, M and their rates, as applied
+    poses: dict         # (body, frame) -> (FramePose, twist) at the step's end
+
+
+class ConstraintCoupling(Coupling):
+    """The joints as constraint equations, their multipliers solved every macro step."""
+
+    def __init__(self, scene: Scene, substeps: int = 1, tol: float = 1e-4, max_iter: int = 12):
+        super().__init__(scene, substeps)
+        cannot = [n for n, f in self.fmus.items() if not f.can_roll_back]
+        if cannot:
+            self.close()
+            raise SceneError(f"{scene.path}: FMU '{cannot[0]}' cannot get and set its state, which the constraint "
+                             "coupling needs for its Newton iteration; use --coupling penalty")
+        self.history: list[tuple[float, np.ndarray]] = []   # (H, [lambda_start, lambda_end]) of the last steps
+        self.jacobians: dict[float, InterfaceJacobian] = {}   # per macro-step size
+        # the frames through which the joints couple each body, in a fixed order
+        self.coupled_frames: dict[str, list[str]] = {}
+        for j in self.joints:
+            for body, frame in ((j.body_a, j.frame_a), (j.body_b, j.frame_b)):
+                if body is not None and frame not in self.coupled_frames.setdefault(body, []):
+                    self.coupled_frames[body].append(frame)
+        self.tol, self.max_iter = tol, max_iter
+
+    def _scheme_state(self) -> dict:
+        return {"history": list(self.history)}
+
+    def _set_scheme_state(self, state: dict) -> None:
+        self.history = list(state["history"])
+
+    def step(self, H: float) -> CosimStep:
+        self.signals.exchange(H)
+        poses0 = self.frame_poses()
+        _, _, rows0 = self.constraint_values(poses0, self.t)   # joint directions frozen over the step
+        axes = {body: poses0[(body, frames[0])][0].A for body, frames in self.coupled_frames.items()}
+        geometry = step_geometry(self.coupled_frames, rows0, self.m, axes, H)
+        saved = self._save_bodies()
+        try:   # on failure the bodies are left mid-trial: the caller rolls the whole system back
+            tr, iterations, rebuilt = self._solve(H, rows0, saved, geometry)
+        finally:
+            for name, f in self.fmus.items():
+                f.free(saved["fmu"][name])
+        self.history = [(H, tr.x)] + self.history[:PREDICTOR_ORDER]
+        self.reactions = tr.x[self.m:].copy()
+        self.t += H
+        return CosimStep(self.t, float(np.abs(tr.r).max()), float(np.abs(tr.g).max(initial=0.0)), iterations, rebuilt)
+
+    def _trial(self, x, rows0, saved, H) -> Trial:
+        """Every body stepped over H from the step's start for lambda linear over the step,
+        x = (lambda_start, lambda_end); the residual is [g / H; gdot] at t + H."""
+        loads = self._loads_for(x[:self.m], x[self.m:], rows0, self.t, H)
+        self._step_all(loads, H, saved)
+        poses = self.frame_poses()
+        g, gd, _ = self.constraint_values(poses, self.t + H)
+        return Trial(x, np.concatenate([g / H, gd]), g, loads, poses)
+
+    def _measure_responses(self, jac: InterfaceJacobian, base: Trial, saved, H, geometry, exact: bool) -> None:
+        """Each body's response: from its mobility where its FMU provides directional derivatives
+        (unless ``exact``), else by finite differences, that body alone stepped from the step's
+        start with one load component perturbed at a time (the others keep ``base``'s loads)."""
+        for body, frames in jac.frames.items():
+            if not exact and body in self.fmus and self.fmus[body].directional:
+                self.fmus[body].restore(saved["fmu"][body])   # the mobility at the step's start
+                jac.store(body, response_from_mobility(self.fmus[body].mobility(frames), H), geometry.rotation(body))
+                continue
+            u0 = jac.inputs(base.loads, body)
+            scale = np.tile(np.r_[np.ones(6), np.full(6, 1.0 / H)], len(frames))
+            S = np.empty((len(u0), len(u0)))
+            for k in range(len(u0)):
+                d = FD_STEP * max(scale[k], abs(u0[k]))
+                loads = dict(base.loads)
+                f, c = frames[k // 12], k % 12
+                loads[(body, f)] = loads[(body, f)].copy()
+                loads[(body, f)][c] += d
+                if body in self.fmus:
+                    self._step_fmu(body, loads, H, saved)
+                    poses = {(body, i): v for i, v in self.fmus[body].poses().items()}
+                else:
+                    self.master.step(self.t, H, loads, saved["rigid"])
+                    poses = self.master.poses()
+                S[:, k] = jac.outputs_change(poses, base.poses, body) / d
+            jac.store(body, S, geometry.rotation(body))
+
+    def _predictor(self, H: float) -> np.ndarray:
+        """Extrapolate (lambda_start, lambda_end) from the last steps of the same size.
+
+        Each of the two sequences is smooth, but lambda jumps between one step's end and
+        the next step's start (both ends are solved for), so the pair is extrapolated as a
+        vector: quadratically from three steps, linearly from two."""
+        same = [x for h, x in self.history if h == H]
+        if len(same) < len(self.history) or not same:
+            return self.history[0][1].copy() if self.history else np.zeros(2 * self.m)
+        weights = PREDICTOR_WEIGHTS[min(len(same), PREDICTOR_ORDER + 1)]
+        return sum(w * x for w, x in zip(weights, same))
+
+    def _solve(self, H, rows0, saved, geometry):
+        """Newton on (lambda_start, lambda_end) with the Jacobian assembled from the bodies'
+        interface responses (:mod:`.interface_jacobian`); the bodies end at the result."""
+        tr = self._trial(self._predictor(H), rows0, saved, H)
+        rebuilt = H not in self.jacobians
+        if rebuilt:
+            self.jacobians[H] = InterfaceJacobian(self.coupled_frames, H)
+            self._measure_responses(self.jacobians[H], tr, saved, H, geometry, exact=False)
+            tr = self._trial(tr.x, rows0, saved, H)   # the bodies end at x, not at the last perturbation
+        jac, measured = self.jacobians[H], False   # measured: by finite differences in this step
+        for it in range(self.max_iter + 1):
+            if np.abs(tr.r).max(initial=0.0) <= self.tol:
+                return tr, it, rebuilt
+            dx = -np.linalg.solve(jac.assemble(geometry), tr.r)
+            new = self._trial(tr.x + dx, rows0, saved, H)
+            if np.abs(new.r).max() > REBUILD_RATIO * np.abs(tr.r).max() and not measured:
+                self._measure_responses(jac, tr, saved, H, geometry, exact=True)
+                rebuilt = measured = True
+                continue
+            for body in jac.frames:   # Broyden, body by body; the responses are kept for later steps
+                jac.update(body, jac.inputs(new.loads, body) - jac.inputs(tr.loads, body),
+                           jac.outputs_change(new.poses, tr.poses, body), geometry.rotation(body))
+            tr = new
+        raise SolveError(f"t = {self.t:.6g}: the coupling did not converge in {self.max_iter} iterations "
+                         f"(residual {np.abs(tr.r).max():.1e}); take a smaller macro step")

@@ -1,0 +1,145 @@
+"""A co-simulation run of a scene: settings checked before anything starts, then
+``CosimRun.steps()`` yields one record per macro step, as ``Transient.steps()`` does.
+
+The energy balance error is E(t) - E(0) - W, with E = kinetic + strain +
+gravity potential of all bodies and W the work of the applied and signal loads
+(trapezoidal rule); joint forces do no work.  It needs energy outputs from every
+shell FMU (built FMUs have them; a ready FMU may not, and then it is left out).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..analysis.build import reduce_scene_body
+from ..analysis.probes import AngleUnwrap, column_units
+from ..errors import SceneError
+from ..scene.model import Scene
+from .constraint_coupling import ConstraintCoupling
+from .coupling import PROBE_KINDS, Coupling, CosimStep
+from .penalty_coupling import PenaltyCoupling
+from .stepping import StepControl, adaptive_advance, advance
+
+COUPLINGS = {"constraint": ConstraintCoupling, "penalty": PenaltyCoupling}
+ENERGY_PROBES = ("kinetic_energy", "potential_energy")
+
+
+@dataclass
+class CosimRecord:
+    t: float
+    steps: list[CosimStep]     # the macro steps taken since the last record (more than one after a retry)
+    values: dict[str, float]
+
+
+def _check_positive(name: str, value, integer: bool = False) -> None:
+    ok = isinstance(value, (int, np.integer)) if integer else isinstance(value, (int, float))
+    if not ok or not (0 < value < np.inf):
+        raise SceneError(f"{name} must be {'an integer >= 1' if integer else 'a finite number > 0'}, got {value}")
+
+
+class CosimRun:
+    """The co-simulation of ``scene`` from t = 0 to ``end`` with macro steps of ``macro_step``
+    (the largest step when ``adaptive``), by the coupling scheme ``coupling`` of :data:`COUPLINGS`."""
+
+    def __init__(self, scene: Scene, end: float | None = None, macro_step: float | None = None,
+                 coupling: str = "constraint", substeps: int = 1, adaptive: bool | None = None,
+                 tolerance: float | None = None, **options):
+        sim = scene.simulation
+        self.scene, self.name = scene, f"{scene.name} (cosim)"
+        self.end = sim.end if end is None else end
+        self.H = sim.step if macro_step is None else macro_step
+        if self.end is None or self.H is None:
+            raise SceneError(f"{scene.path}: cosim needs an end time and a macro step: give [simulation] end and "
+                             "step, or --end and --macro-step")
+        _check_positive("the end time", self.end)
+        _check_positive("the macro step", self.H)
+        _check_positive("substeps", substeps, integer=True)
+        if self.H > self.end:
+            raise SceneError(f"the macro step {self.H} must not exceed the end time {self.end}")
+        if coupling not in COUPLINGS:
+            raise SceneError(f"unknown coupling '{coupling}' (couplings: {sorted(COUPLINGS)})")
+        adaptive = sim.adaptive if adaptive is None else adaptive
+        tolerance = sim.tolerance if tolerance is None else tolerance
+        if adaptive:
+            _check_positive("the adaptive tolerance", tolerance)
+        unsupported = [p for p in scene.probes if p.kind not in PROBE_KINDS]
+        if unsupported:
+            raise SceneError(f"{scene.path}: probe '{unsupported[0].name}' of type '{unsupported[0].kind}' cannot be "
+                             f"evaluated in a co-simulation (types: {list(PROBE_KINDS)})")
+        self.control = StepControl(tolerance, self.H, sim.min_step) if adaptive else None
+        self.coupling: Coupling = COUPLINGS[coupling](scene, substeps=substeps, **options)
+        try:
+            if adaptive:
+                self.coupling.signals.require(rollback=True, variable_steps=True, why="adaptive macro steps")
+                fixed = [n for n, f in self.coupling.fmus.items() if not f.variable_steps]
+                if fixed:
+                    raise SceneError(f"{scene.path}: FMU '{fixed[0]}' cannot handle a variable communication step, "
+                                     "which adaptive macro steps need")
+            self.e0 = self.coupling.energies()
+            if self.e0 is None and any(p.kind in ENERGY_PROBES for p in scene.probes):
+                raise SceneError(f"{scene.path}: an energy probe needs energy outputs from every shell FMU, and a "
+                                 "ready FMU of this scene has none (build it with --energies)")
+        except BaseException:
+            self.coupling.close()
+            raise
+        self.probes = list(scene.probes)
+        self.probe_names = [p.name for p in self.probes]
+        energy = ["kinetic_energy", "strain_energy", "potential_energy", "energy_error"] if self.e0 is not None else []
+        self.columns = ["t"] + self.probe_names + energy + ["macro_step", "constraint_residual", "velocity_residual",
+                                                            "iterations", "fmu_calls"] + self.coupling.signals.columns()
+        self.units = column_units(self.probes)
+        self.plotted = self.probe_names + ["constraint_residual"]
+        self.snapshot_times, self.output_every = list(scene.simulation.snapshots), 1
+        self._reduced = {}
+        self.macro_steps = 0
+
+    def steps(self):
+        """Records at t = 0 and after every accepted macro step; the FMUs are closed at the end."""
+        co = self.coupling
+        unwrap = AngleUnwrap()
+        work, power = 0.0, co.applied_power()
+        try:
+            yield CosimRecord(0.0, [], self._values(None, 0.0, work, unwrap))
+            H_next = self.H
+            while co.t < self.end - 1e-12 * self.end:
+                t_before = co.t
+                if self.control is not None:
+                    steps, H_next = adaptive_advance(co, min(H_next, self.end - co.t), self.control)
+                else:
+                    steps = advance(co, min(self.H, self.end - co.t))
+                self.macro_steps += len(steps)
+                new_power = co.applied_power()
+                work += 0.5 * (co.t - t_before) * (power + new_power)
+                power = new_power
+                yield CosimRecord(co.t, steps, self._values(steps, co.t - t_before, work, unwrap))
+        finally:
+            co.close()
+
+    def _values(self, steps: list[CosimStep] | None, taken: float, work: float, unwrap: AngleUnwrap) -> dict:
+        co = self.coupling
+        v = {"t": co.t, "macro_step": taken, "fmu_calls": float(co.fmu_calls()),
+             "constraint_residual": max((s.position_residual for s in steps), default=0.0) if steps else 0.0,
+             "velocity_residual": steps[-1].residual if steps else 0.0,
+             "iterations": float(sum(s.iterations for s in steps)) if steps else 0.0}
+        if self.e0 is not None:
+            e = co.energies()
+            v.update(kinetic_energy=e[0], strain_energy=e[1], potential_energy=e[2],
+                     energy_error=float(e.sum() - self.e0.sum() - work))
+        for p in self.probes:
+            x = co.probe(p, v)
+            v[p.name] = unwrap(p.name, x) if p.kind == "joint_angle" else x
+        v.update(co.signals.values())
+        return v
+
+    def deformed_bodies(self):
+        """(name, reduced body, R, A, q) of every shell FMU that outputs its floating frame and modes."""
+        for name, fmu in self.coupling.fmus.items():
+            state = fmu.frame_state()   # None for a ready FMU without these outputs
+            if state is not None:
+                if name not in self._reduced:   # from the cache, once per body
+                    self._reduced[name] = reduce_scene_body(self.scene, name)
+                yield (name, self._reduced[name], *state)
+
+    def summary(self) -> dict:
+        return {"macro_steps": self.macro_steps, "fmu_calls": self.coupling.fmu_calls()}

@@ -1,0 +1,193 @@
+"""The FMU instances a co-simulation steps, wrapped over fmpy's :class:`FMU2Slave`.
+
+Both kinds, a shell body and a signal FMU, go through one sequence:
+refuse what cannot run here (FMI 3.0, Model Exchange only, no binary for this
+platform), extract, instantiate, set up the experiment, set the start values,
+initialise.  Each owns its state (:meth:`FmuInstance.save`, ``restore``,
+``free``) and its clean-up (:meth:`FmuInstance.close` terminates, frees and
+removes the extracted folder), so nothing outside reaches into fmpy.
+"""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+
+from ..dynamics.joints import FramePose
+from ..errors import SceneError, ShellbodyError
+from ..scene.signals import read_cosimulation_fmu
+from .variables import ACCELERATIONS, ENERGIES, FRAME_POSE, KINEMATICS, LOADS, input_names, modal_names
+
+I6 = np.eye(6)
+FMI_STATUS = {1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
+
+
+class CouplingError(ShellbodyError):
+    """An FMU call that failed during a run; ``kind`` is the FMI status (discard, error, fatal)."""
+
+    def __init__(self, kind: str, message: str):
+        super().__init__(message)
+        self.kind = kind
+
+
+def quaternion_matrix(q) -> np.ndarray:
+    w, x, y, z = np.asarray(q) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+class FmuInstance:
+    """One instantiated and initialised FMU, stepped by the master."""
+
+    def __init__(self, name: str, path: Path, start: dict[str, float] | None = None):
+        self.name, self.path = name, Path(path)
+        md = read_cosimulation_fmu(self.path, name)
+        self.description = md
+        self.variables = {v.name: v for v in md.modelVariables}
+        self.vr = {n: v.valueReference for n, v in self.variables.items()}
+        self.can_roll_back = bool(md.coSimulation.canGetAndSetFMUstate)
+        self.variable_steps = bool(md.coSimulation.canHandleVariableCommunicationStepSize)
+        self.calls, self.fatal = 0, False
+        self.unzipped = extract(str(self.path))
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipped,
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        try:
+            self.fmu.instantiate()
+            self.fmu.setupExperiment(startTime=0.0)
+            for var, value in (start or {}).items():
+                self.set(var, value, "parameter")
+            self.fmu.enterInitializationMode()
+            self.fmu.exitInitializationMode()
+        except FMICallException as exc:
+            self.close()
+            raise SceneError(f"FMU '{name}' ({self.path}) failed to initialise: fmi2"
+                             f"{FMI_STATUS.get(exc.status, 'error').capitalize()}") from None
+
+    def ref(self, var: str, role: str) -> int:
+        if var not in self.vr:
+            raise SceneError(f"FMU '{self.name}' has no variable '{var}' (used as {role}; "
+                             f"variables: {sorted(self.vr)})")
+        return self.vr[var]
+
+    def _call(self, what: str, fn, *args):
+        try:
+            return fn(*args)
+        except FMICallException as exc:
+            kind = FMI_STATUS.get(exc.status, "error")
+            self.fatal = self.fatal or kind == "fatal"
+            raise CouplingError(kind, f"FMU '{self.name}' returned fmi2{kind.capitalize()} from {what}") from None
+
+    def set(self, var: str, value, role: str = "input") -> None:
+        """Set one variable through the call of its type (Real, Integer/Enumeration, Boolean)."""
+        vr, kind = [self.ref(var, role)], self.variables[var].type
+        if kind == "Boolean":
+            self._call(f"fmi2SetBoolean('{var}')", self.fmu.setBoolean, vr, [bool(value)])
+        elif kind in ("Integer", "Enumeration"):
+            self._call(f"fmi2SetInteger('{var}')", self.fmu.setInteger, vr, [int(value)])
+        else:
+            self._call(f"fmi2SetReal('{var}')", self.fmu.setReal, vr, [float(value)])
+
+    def get(self, var: str) -> float:
+        """One variable's value as a number (Booleans as 0 or 1)."""
+        vr, kind = [self.ref(var, "output")], self.variables[var].type
+        if kind == "Boolean":
+            return float(self._call(f"fmi2GetBoolean('{var}')", self.fmu.getBoolean, vr)[0])
+        if kind in ("Integer", "Enumeration"):
+            return float(self._call(f"fmi2GetInteger('{var}')", self.fmu.getInteger, vr)[0])
+        return float(self._call(f"fmi2GetReal('{var}')", self.fmu.getReal, vr)[0])
+
+    def step(self, t: float, H: float) -> None:
+        self.calls += 1
+        try:
+            self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
+        except FMICallException as exc:
+            kind = FMI_STATUS.get(exc.status, "fatal")
+            self.fatal = kind == "fatal"
+            raise CouplingError(kind, f"FMU '{self.name}' returned fmi2{kind.capitalize()} at t = {t:.6g} "
+                                      f"(H = {H:g})") from None
+
+    # --- state ---------------------------------------------------------------------------------
+    def save(self):
+        """The FMU's state now, or None for an FMU that cannot roll back."""
+        return self._call("fmi2GetFMUstate", self.fmu.getFMUstate) if self.can_roll_back else None
+
+    def restore(self, state) -> None:
+        if state is None:
+            raise CouplingError("error", f"FMU '{self.name}' cannot be rolled back (canGetAndSetFMUstate is false)")
+        self._call("fmi2SetFMUstate", self.fmu.setFMUstate, state)
+
+    def free(self, state) -> None:
+        if state is None or self.fatal:   # an FMU that failed fatally cannot free its states
+            return
+        try:
+            self.fmu.freeFMUstate(state)
+        except FMICallException:
+            pass
+
+    def close(self) -> None:
+        """Terminate and free the instance, and remove its extracted folder."""
+        if not self.fatal:
+            # a fatal pythonfmu instance is left alone: it has already released its Python object,
+            # and freeing it again corrupted the host's heap (measured)
+            try:
+                self.fmu.terminate()
+            except FMICallException:   # an FMU in error may refuse to terminate; it is freed all the same
+                pass
+            self.fmu.freeInstance()
+        shutil.rmtree(self.unzipped, ignore_errors=True)
+
+
+class ShellFmu(FmuInstance):
+    """A shell-body FMU: joint loads (and their rates) in, interface kinematics out
+    (variable names: :mod:`.variables`)."""
+
+    def __init__(self, name: str, path: Path, interfaces: list[str], start: dict[str, float]):
+        super().__init__(name, path, start)
+        self.interfaces = interfaces
+        missing = [n for n in input_names(interfaces) + [f"{i}.{k}" for i in interfaces for k in KINEMATICS]
+                   if n not in self.vr]
+        if missing:
+            self.close()
+            raise SceneError(f"FMU '{name}' ({self.path}) is not a shell-body FMU of this scene: it has no variable "
+                             f"'{missing[0]}' (interfaces of the scene's body: {interfaces})")
+        self.inputs = [self.vr[n] for n in input_names(interfaces)]
+        self.kin = [self.vr[f"{i}.{k}"] for i in interfaces for k in KINEMATICS]
+        self.directional = bool(self.description.coSimulation.providesDirectionalDerivative)
+        self.energy_refs = [self.vr[n] for n in ENERGIES] if all(n in self.vr for n in ENERGIES) else None
+
+    def set_loads(self, loads: dict[str, np.ndarray]) -> None:
+        self._call("fmi2SetReal(loads)", self.fmu.setReal, self.inputs,
+                   [float(v) for i in self.interfaces for v in loads[i]])
+
+    def poses(self) -> dict[str, tuple[FramePose, np.ndarray]]:
+        vals = np.array(self._call("fmi2GetReal(kinematics)", self.fmu.getReal, self.kin)).reshape(-1, 13)
+        return {i: (FramePose(v[:3], quaternion_matrix(v[3:7]), I6), v[7:13]) for i, v in zip(self.interfaces, vals)}
+
+    def mobility(self, frames: list[str]) -> np.ndarray:
+        """d[a; alpha]/d[F; M] of the given interface frames (6n x 6n), by fmi2GetDirectionalDerivative."""
+        acc = [self.vr[f"{i}.{k}"] for i in frames for k in ACCELERATIONS]
+        loads = [self.vr[f"{i}.{k}"] for i in frames for k in LOADS]
+        return np.column_stack([self._call("fmi2GetDirectionalDerivative", self.fmu.getDirectionalDerivative,
+                                           acc, [k], [1.0]) for k in loads])
+
+    def frame_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The floating frame's origin and orientation and the modal coordinates, if the FMU outputs them."""
+        modal = [n for n in modal_names(len(self.vr)) if n in self.vr]
+        if not modal or FRAME_POSE[0] not in self.vr:
+            return None
+        pose = self.fmu.getReal([self.vr[n] for n in FRAME_POSE])
+        return np.array(pose[:3]), quaternion_matrix(pose[3:]), np.array(self.fmu.getReal([self.vr[n] for n in modal]))
+
+    def output(self, name: str) -> float:
+        if name not in self.vr:
+            raise SceneError(f"FMU '{self.name}' has no output '{name}'")
+        return self.get(name)
+
+    def energies(self) -> np.ndarray | None:
+        """Kinetic, strain and gravity potential energy; None if the FMU does not expose them."""
+        return None if self.energy_refs is None else np.array(self.fmu.getReal(self.energy_refs))

@@ -1,0 +1,67 @@
+"""The rigid bodies a co-simulation master integrates itself (generalized-alpha), beside the FMUs.
+
+Their joint loads come from the coupling as force, torque and their rates over
+the macro step per frame, F(t) = F + dF (t - t_start), like the FMUs' inputs.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..analysis.build import rigid_body
+from ..dynamics.generalized_alpha import GeneralizedAlpha, StepState
+from ..dynamics.joints import FramePose
+from ..dynamics.system import BodyState, FrameLoad, MultibodySystem
+from ..scene.model import Scene
+
+I6 = np.eye(6)
+
+
+class MasterBodies:
+    def __init__(self, scene: Scene, substeps: int):
+        rigid = [rigid_body(r) for r in scene.rigid_bodies.values()]
+        self.substeps, self.t_start = substeps, 0.0
+        self.forces: dict[tuple[str, str], np.ndarray] = {}   # (force, torque, their rates) per frame
+        loads = []
+        for r in rigid:
+            for frame in r.frames:
+                self.forces[(r.name, frame)] = np.zeros(12)
+                loads.append(FrameLoad(r.name, frame, lambda t, k=(r.name, frame): self._load(k, t)[:3],
+                                       lambda t, k=(r.name, frame): self._load(k, t)[3:]))
+        self.system = MultibodySystem(rigid, [], {}, loads, np.asarray(scene.simulation.gravity, float))
+        # Newton to 1e-8 for the master's rigid bodies: far below the coupling's tolerance
+        self.solver = GeneralizedAlpha(self.system, rho_inf=0.9, tol=1e-8)
+        self.state: StepState = self.solver.start(0.0, [BodyState(r.centre.copy(), np.eye(3), np.zeros(0), np.zeros(6))
+                                                        for r in scene.rigid_bodies.values()])
+
+    def _load(self, key, t):
+        f = self.forces[key]
+        return f[:6] + (t - self.t_start) * f[6:]
+
+    def step(self, t: float, H: float, loads: dict, start: StepState | None = None) -> None:
+        """Step over [t, t + H] under ``loads`` (per frame: F, M and their rates), from ``start`` or from now."""
+        self.t_start = t
+        for key in self.forces:
+            self.forces[key] = loads[key]
+        s = self.solver.start(t, (start or self.state).bodies)
+        for _ in range(self.substeps):
+            s = self.solver.step(s, H / self.substeps)[0]
+        self.state = s
+
+    def poses(self) -> dict[tuple[str, str], tuple[FramePose, np.ndarray]]:
+        poses = {}
+        for body, s in zip(self.system.bodies, self.state.bodies):
+            for frame in body.frames:
+                p, A, G = body.frame_kinematics(frame, s.R, s.A, s.q)
+                poses[(body.name, frame)] = (FramePose(p, A, I6), G @ s.v)
+        return poses
+
+    def acceleration(self, body: str, frame: str) -> np.ndarray:
+        """[a; alpha] of a frame (global axes) from the rigid body's accelerations."""
+        i = self.system.index[body]
+        s, x = self.state.bodies[i], self.system.bodies[i].frames[frame].position
+        vdot, om = self.state.vdot[6 * i:6 * i + 6], s.v[3:6]
+        return np.concatenate([vdot[:3] + s.A @ (np.cross(vdot[3:], x) + np.cross(om, np.cross(om, x))),
+                               s.A @ vdot[3:]])
+
+    def energies(self) -> np.ndarray:
+        return np.array(self.system.energies(self.state.bodies))

@@ -1,0 +1,41 @@
+"""Penalty coupling: joints as spring-dampers, forces exchanged explicitly once per macro step
+(the simple baseline of docs/cosim.md)."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import SceneError
+from ..scene.model import Scene
+from .coupling import Coupling, CosimStep
+
+
+class PenaltyCoupling(Coupling):
+    """The joint 'multipliers' are lambda = k g + c gdot, evaluated at the start of the step and
+    held over it, with k in N/m on position rows and k (0.1 m)^2 in N m/rad on rotation rows
+    (their residuals are dimensionless), and c = k times a damping time.  No rollback and one
+    doStep per FMU and macro step; the constraints hold only to about F / k, and the scheme is
+    stable only while sqrt(k / m) H stays small."""
+
+    needs_rollback = False
+    ROTATION_ARM = 0.1  # m: rotation rows get the stiffness of k at this lever arm
+
+    def __init__(self, scene: Scene, stiffness: float = 1e6, damping_time: float = 1e-3, substeps: int = 1):
+        if not (stiffness > 0 and np.isfinite(stiffness)) or not (damping_time >= 0 and np.isfinite(damping_time)):
+            raise SceneError(f"penalty coupling: stiffness must be > 0 and damping time >= 0, finite; got "
+                             f"{stiffness} and {damping_time}")
+        super().__init__(scene, substeps)
+        self.k, self.c = stiffness, stiffness * damping_time
+
+    def step(self, H: float) -> CosimStep:
+        self.signals.exchange(H)
+        g, gd, rows = self.constraint_values(self.frame_poses(), self.t)
+        # rows with no translational part constrain orientations
+        rotational = np.concatenate([~np.any(np.abs(ra[:, :3]) > 0, axis=1) & ~np.any(np.abs(rb[:, :3]) > 0, axis=1)
+                                     for _, ra, rb in rows])
+        scale = np.where(rotational, self.ROTATION_ARM**2, 1.0)
+        lam = scale * (self.k * g + self.c * gd)
+        self._step_all(self._loads_for(lam, lam, rows, self.t, H), H)
+        self.reactions = lam
+        self.t += H
+        g, gd, _ = self.constraint_values(self.frame_poses(), self.t)
+        return CosimStep(self.t, float(np.abs(gd).max(initial=0.0)), float(np.abs(g).max(initial=0.0)), 0, False)

@@ -1,0 +1,59 @@
+"""The one writer loop of ``shellbody run`` and ``shellbody cosim``: CSV rows written as the run
+goes, VTU snapshots, a progress bar, the energy balance and constraint drift, a PNG and the summary.
+
+A run is anything with ``name``, ``end``, ``columns``, ``units`` (column -> unit),
+``probe_names`` and ``plotted`` (the columns to plot), ``snapshot_times``, ``output_every``,
+``steps()`` yielding records with ``t`` and ``values``, ``deformed_bodies()``
+(name, reduced body, R, A, q of each flexible body now) and ``summary()``
+(its own entries of the summary); both :class:`shellbody.analysis.transient.Transient`
+and :class:`shellbody.fmu.cosim_run.CosimRun` are.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ..errors import SceneError, ShellbodyError
+from .timeseries import TimeSeriesWriter, plot_timeseries
+
+
+def write_run(run, out: Path, prefix: str = "", quiet: bool = False, plot: bool = True) -> dict:
+    """Run ``run`` to its end, writing ``<out>/<prefix>timeseries.csv`` (and .png) and the snapshots
+    ``<out>/<prefix><body>_t<time>.vtu``; returns the summary."""
+    from tqdm import tqdm
+
+    from .vtu import write_body_snapshot
+
+    csv_path = out / f"{prefix}timeseries.csv"
+    snapshots = list(run.snapshot_times)
+    final, drift, e_err, e_scale, n, last_t = {}, 0.0, 0.0, 0.0, 0, 0.0
+    start = time.perf_counter()
+    with TimeSeriesWriter(csv_path, run.columns) as csv_out, \
+            tqdm(total=run.end, desc=run.name, unit="s", disable=quiet or None,
+                 bar_format="{l_bar}{bar}| t = {n:.4g} of {total:.4g} s [{elapsed}<{remaining}]") as bar:
+        try:
+            for rec in run.steps():
+                v = rec.values
+                if n % run.output_every == 0 or rec.t >= run.end - 1e-12 * run.end:
+                    csv_out.write(v)
+                drift = max(drift, v["constraint_residual"])
+                if v.get("energy_error") is not None:
+                    e_err = max(e_err, abs(v["energy_error"]))
+                    e_scale = max(e_scale, v["kinetic_energy"] + v["strain_energy"])
+                while snapshots and rec.t >= snapshots[0] - 1e-12:
+                    snap_t = snapshots.pop(0)
+                    for name, red, R, A, q in run.deformed_bodies():
+                        write_body_snapshot(out / f"{prefix}{name}_t{snap_t:.4f}.vtu", red, R, A, q)
+                final = {p: v[p] for p in run.probe_names}
+                bar.update(rec.t - bar.n)
+                n, last_t = n + 1, rec.t
+        except ShellbodyError as exc:
+            raise SceneError(f"{run.name} stopped: {exc}; results up to t = {last_t:.6g} are in {csv_path}") from None
+    seconds = time.perf_counter() - start
+    if plot:
+        plot_timeseries(csv_path, run.plotted, out / f"{prefix}timeseries.png", run.name, run.units)
+    energy_known = "energy_error" in run.columns
+    summary = {"probes_final": final, "constraint_drift": drift,
+               "energy_drift": (e_err / e_scale if e_scale > 0 else 0.0) if energy_known else None,
+               "seconds": seconds, **run.summary()}
+    return summary
