@@ -69,6 +69,12 @@ def build_fmu(scene_path: str | Path, body: str, out: str | Path | None = None, 
     slave = Path(slave)
     from pythonfmu.builder import FmuBuilder
 
+    out = Path(out) if out else Path(f"{body}.fmu")
+    if out.suffix != ".fmu":
+        raise SceneError(f"the FMU file name must end in .fmu, got '{out}'")
+    if not out.resolve().parent.is_dir():
+        raise SceneError(f"cannot write the FMU '{out}': the folder '{out.parent}' does not exist")
+
     scene = load_scene(scene_path)
     red = reduce_scene_body(scene, body, modes, basis)
     probes = body_modal_probes(scene.probes, body, red)
@@ -79,11 +85,6 @@ def build_fmu(scene_path: str | Path, body: str, out: str | Path | None = None, 
     for mp in probes:
         h.update(np.ascontiguousarray(mp.matrix).tobytes())
     key = h.hexdigest()
-    out = Path(out) if out else Path(f"{body}.fmu")
-    if out.suffix != ".fmu":
-        raise SceneError(f"the FMU file name must end in .fmu, got '{out}'")
-    if not out.resolve().parent.is_dir():
-        raise SceneError(f"cannot write the FMU '{out}': the folder '{out.parent}' does not exist")
     with tempfile.TemporaryDirectory(prefix="shellbody_fmu_") as tmp:
         tmp = Path(tmp)
         BodyFile(key, f"shell_{body}", layout, red.omega2, red.invariants.arrays(),

@@ -44,12 +44,17 @@ def quaternion_matrix(q) -> np.ndarray:
 class FmuInstance:
     """One instantiated and initialised FMU, stepped by the master."""
 
-    def __init__(self, name: str, path: Path, start: dict[str, float] | None = None):
+    def __init__(self, name: str, path: Path, start: dict[str, float] | None = None, kind: str = "FMU",
+                 required: list[str] = ()):
         self.name, self.path = name, Path(path)
         md = read_cosimulation_fmu(self.path, name)
         self.description = md
         self.variables = {v.name: v for v in md.modelVariables}
         self.vr = {n: v.valueReference for n, v in self.variables.items()}
+        missing = [n for n in list(required) + list(start or {}) if n not in self.vr]
+        if missing:
+            raise SceneError(f"FMU '{name}' ({self.path}) is not a {kind}: it has no variable '{missing[0]}' "
+                             f"(variables: {sorted(self.vr)[:12]}{' ...' if len(self.vr) > 12 else ''})")
         self.can_roll_back = bool(md.coSimulation.canGetAndSetFMUstate)
         self.variable_steps = bool(md.coSimulation.canHandleVariableCommunicationStepSize)
         self.calls, self.fatal = 0, False
@@ -147,14 +152,9 @@ class ShellFmu(FmuInstance):
     (variable names: :mod:`.variables`)."""
 
     def __init__(self, name: str, path: Path, interfaces: list[str], start: dict[str, float]):
-        super().__init__(name, path, start)
+        super().__init__(name, path, start, f"shell-body FMU of this scene's body (interfaces {interfaces})",
+                         input_names(interfaces) + [f"{i}.{k}" for i in interfaces for k in KINEMATICS])
         self.interfaces = interfaces
-        missing = [n for n in input_names(interfaces) + [f"{i}.{k}" for i in interfaces for k in KINEMATICS]
-                   if n not in self.vr]
-        if missing:
-            self.close()
-            raise SceneError(f"FMU '{name}' ({self.path}) is not a shell-body FMU of this scene: it has no variable "
-                             f"'{missing[0]}' (interfaces of the scene's body: {interfaces})")
         self.inputs = [self.vr[n] for n in input_names(interfaces)]
         self.kin = [self.vr[f"{i}.{k}"] for i in interfaces for k in KINEMATICS]
         self.directional = bool(self.description.coSimulation.providesDirectionalDerivative)

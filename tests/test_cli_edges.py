@@ -1,0 +1,106 @@
+"""The edges of the command line: every bad setting is refused with one line and exit status 2,
+never a traceback or an answer that is silently wrong or empty."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from conftest import run_cli as run
+from shellbody.scene.loader import shipped_scene
+
+PENDULUM = shipped_scene("double_pendulum").read_text()
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
+
+
+def cli(*args):
+    """The CLI as a user runs it: exit status and stderr."""
+    proc = subprocess.run([sys.executable, "-m", "shellbody.cli", *args], capture_output=True, text=True)
+    assert "Traceback" not in proc.stderr
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+@pytest.mark.parametrize("args,message", [
+    (("cosim", "--end", "inf"), "--end: must be a finite number > 0"),
+    (("run", "--end", "nan"), "--end: must be a finite number > 0"),
+    (("cosim", "--substeps", "0"), "--substeps: must be a finite number >= 1"),
+    (("cosim", "--substeps", "-5"), "--substeps: must be a finite number >= 1"),
+    (("cosim", "--stiffness", "-1", "--coupling", "penalty"), "--stiffness: must be a finite number > 0"),
+    (("cosim", "--adaptive", "--tolerance", "0"), "--tolerance: must be a finite number > 0"),
+    (("cosim", "--adaptive", "--tolerance", "-1"), "--tolerance: must be a finite number > 0"),
+    (("run", "--modes", "-1"), "--modes: must be a finite number >= 0"),
+    (("modes", "--count", "0"), "--count: must be a finite number >= 1"),
+    (("statc",), "unknown command 'statc' (did you mean 'static'?)"),
+])
+def test_bad_settings_are_refused_with_one_line(args, message):
+    code, out, err = cli(*args)
+    assert code == 2 and message in err and out == ""
+
+
+@pytest.mark.parametrize("flag", ["--out", "-o"])
+@pytest.mark.parametrize("where", ["under_a_file", "proc"])
+def test_an_output_path_that_cannot_be_written_is_named(tmp_path, flag, where):
+    (tmp_path / "file").write_text("")
+    target = str(tmp_path / "file" / "sub") if where == "under_a_file" else "/proc/shellbody_results"
+    args = ["build-fmu", "double_pendulum", "--body", "shell", "-o", target + "/x.fmu"] if flag == "-o" else \
+        ["static", "--mesh", "4", "--out", target]
+    code, out, err = cli(*args)
+    assert code == 2 and target in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("command", ["run", "cosim", "modes"])
+def test_out_is_checked_in_every_subcommand(tmp_path, command):
+    (tmp_path / "file").write_text("")
+    code, out, err = cli(command, "--out", str(tmp_path / "file"))
+    assert code == 2 and "cannot write results to" in err
+
+
+def test_build_fmu_into_a_missing_folder_creates_nothing(tmp_path):
+    target = tmp_path / "missing_dir" / "x.fmu"
+    code, out, err = cli("build-fmu", "double_pendulum", "--body", "shell", "-o", str(target))
+    assert code == 2 and "does not exist" in err and not (tmp_path / "missing_dir").exists()
+
+
+def test_run_with_no_modes_works(capsys, tmp_path):
+    code, out, err = run(capsys, "run", "double_pendulum", "--modes", "0", "--end", "0.01", "--json", "--no-plot",
+                         "--out", str(tmp_path))
+    assert code == 0, err
+    summary = json.loads(out)
+    assert summary["probes_final"]["shell_stress"] == 0.0 and summary["steps"] == 10
+
+
+def test_run_refuses_supports_and_static_loads(capsys, tmp_path):
+    path = tmp_path / "supported.toml"
+    path.write_text(PENDULUM.replace("[[joints]]", '[[supports]]\nbody = "shell"\nset = "u0"\nfix = "all"\n\n'
+                                                   "[[joints]]", 1))
+    code, out, err = run(capsys, "run", str(path), "--end", "0.01", "--out", str(tmp_path / "out"))
+    assert code == 2 and "[[supports]] is for `shellbody static`" in err
+
+
+def test_static_refuses_a_dynamic_probe(capsys, tmp_path):
+    code, out, err = run(capsys, "static", "double_pendulum", "--out", str(tmp_path))
+    assert code == 2 and "needs a multibody run" in err
+
+
+def test_static_on_a_small_hand_made_mesh_needs_no_modes_setting(capsys, tmp_path):
+    text = shipped_scene("plate_clamped").read_text()
+    import re
+    path = tmp_path / "tiny.toml"
+    path.write_text(re.sub(r"N = \d+", "N = 2", text, count=1))
+    code, out, err = run(capsys, "static", str(path), "--json", "--out", str(tmp_path / "out"))
+    assert code == 0, err
+
+
+def test_version_scene_list_and_plain_help():
+    code, out, _ = cli("--version")
+    assert code == 0 and out.startswith("shellbody ")
+    code, out, _ = cli("scenes")
+    assert code == 0 and "double_pendulum" in out and "scordelis_lo" in out
+    code, out, _ = cli("--help")
+    assert code == 0 and "``" not in out and ":class:" not in out
+    code, out, err = cli("static", "no_such_scene")
+    assert code == 2 and "shipped scenes:" in err and "double_pendulum" in err

@@ -1,0 +1,195 @@
+"""Signals in co-simulation: Integer, Boolean and Real FMUs, conversion rules, gain and offset,
+frame and time sources, checks when the scene is read, and refusals before the run starts."""
+import csv
+
+import pytest
+
+from conftest import run_cli as run
+from shellbody.errors import SceneError
+from shellbody.fmu.cosim_run import CosimRun
+from shellbody.scene.loader import load_scene, shipped_scene
+
+PENDULUM = shipped_scene("double_pendulum").read_text()
+
+STAGE = '''
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
+
+
+class Stage(Fmi2Slave):
+    """y = the input x read at the step's start."""
+
+    description = "pass-through stage for tests"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.x = self.y = 0.0
+        self.register_variable(Real("x", causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                                    start=0.0))
+        self.register_variable(Real("y", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                                    initial=Fmi2Initial.exact, start=0.0))
+
+    def do_step(self, current_time, step_size):
+        self.y = self.x
+        return True
+'''
+
+GATE = '''
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer
+
+
+class Gate(Fmi2Slave):
+    """An Integer and a Boolean input; outputs level_out = level (Integer), on = enable (Boolean)."""
+
+    description = "integer and boolean signals for tests"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.level = self.level_out = 0
+        self.enable = self.on = False
+        self.register_variable(Integer("level", causality=Fmi2Causality.input,
+                                       variability=Fmi2Variability.discrete, start=0))
+        self.register_variable(Boolean("enable", causality=Fmi2Causality.input,
+                                       variability=Fmi2Variability.discrete, start=False))
+        self.register_variable(Integer("level_out", causality=Fmi2Causality.output,
+                                       variability=Fmi2Variability.discrete, initial=Fmi2Initial.exact, start=0))
+        self.register_variable(Boolean("on", causality=Fmi2Causality.output,
+                                       variability=Fmi2Variability.discrete, initial=Fmi2Initial.exact, start=False))
+
+    def do_step(self, current_time, step_size):
+        self.level_out, self.on = self.level, self.enable
+        return True
+'''
+
+
+@pytest.fixture(scope="module")
+def fmu_dir(tmp_path_factory):
+    from pythonfmu.builder import FmuBuilder
+
+    d = tmp_path_factory.mktemp("signal_fmus")
+    for name, text, state in (("stage", STAGE, True), ("gate", GATE, True), ("stateless", STAGE, False)):
+        script = d / f"{name}_fmu.py"      # one module name per FMU: they share a process
+        script.write_text(text)
+        FmuBuilder.build_FMU(script, dest=d / f"{name}.fmu", canGetAndSetFMUstate=state)
+    return d
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
+
+
+def scene(fmu_dir, fmus, connections, extra=""):
+    blocks = "".join(f'[[fmus]]\nname = "{n}"\nfile = "{f}.fmu"\n\n' for n, f in fmus)
+    blocks += "".join("[[connections]]\n" + "".join(f"{k} = {v}\n" for k, v in c.items()) + "\n" for c in connections)
+    path = fmu_dir / f"scene_{abs(hash((blocks, extra)))}.toml"
+    path.write_text(PENDULUM.replace("[simulation]", blocks + "[simulation]" + extra))
+    return path
+
+
+MIXED = [
+    {"from": '"frame.plate.hinge.vx"', "to": '"s.x"', "gain": 2.0, "offset": 0.5},
+    {"from": '"joint.ground_hinge.angle"', "to": '"g.level"', "gain": 1e5, "round": "true"},
+    {"from": '"time"', "to": '"g.enable"', "threshold": 0.0025},
+]
+
+
+def test_a_mixed_scene_with_integer_boolean_and_real_signal_fmus(fmu_dir, tmp_path):
+    run = CosimRun(load_scene(scene(fmu_dir, [("s", "stage"), ("g", "gate")], MIXED)), end=0.005, macro_step=1e-3)
+    co = run.coupling
+    records = []
+    for rec in run.steps():   # each signal FMU's outputs right after the step, read as the run goes
+        records.append((rec.values, co.signals.fmus["s"].get("y"), co.signals.fmus["g"].get("level_out"),
+                        co.signals.fmus["g"].get("on")))
+    assert len(records) == 6
+    for (start, *_), (_, y, level, on) in zip(records, records[1:]):
+        # every FMU read its inputs at the step's start: what the record before shows as delivered
+        assert y == pytest.approx(start["signal.s.x"], rel=1e-12)   # frame velocity, gain and offset
+        assert level == start["signal.g.level"] and float(level).is_integer()   # Real -> Integer, rounded
+        assert bool(on) == (start["t"] > 0.0025)                     # Real -> Boolean by the threshold
+    assert any(abs(v["signal.s.x"] - 0.5) > 1e-3 for v, *_ in records)   # a moving source
+    assert any(v["signal.g.level"] != 0 for v, *_ in records)
+
+
+def test_a_gain_scales_the_delivered_value(fmu_dir):
+    plain = [{"from": '"frame.plate.hinge.vx"', "to": '"s.x"'}]
+    doubled = [{"from": '"frame.plate.hinge.vx"', "to": '"s.x"', "gain": -3.0}]
+    values = []
+    for conns in (plain, doubled):
+        run = CosimRun(load_scene(scene(fmu_dir, [("s", "stage")], conns)), end=0.003, macro_step=1e-3)
+        values.append([rec.values["signal.s.x"] for rec in run.steps()])
+    assert values[0][-1] != 0
+    assert values[1] == pytest.approx([-3 * v for v in values[0]], rel=1e-9, abs=1e-15)
+
+
+@pytest.mark.parametrize("connection,message", [
+    ({"from": '"joint.ground_hinge.angle"', "to": '"g.level"'}, "add 'round = true'"),
+    ({"from": '"time"', "to": '"g.enable"'}, "add 'threshold = X'"),
+    ({"from": '"s.x"', "to": '"g.level"'}, "no output of FMU 's'"),
+    ({"from": '"time"', "to": '"g.level_out"'}, "no input of FMU 'g'"),
+    ({"from": '"time"', "to": '"s.x"', "round": "true"}, "applies to Integer and Enumeration targets only"),
+    ({"from": '"frame.plate.hinge.speed"', "to": '"s.x"'}, "must be 'frame.<body>.<frame>."),
+])
+def test_a_connection_of_the_wrong_type_or_causality_is_refused_when_the_scene_is_read(fmu_dir, connection, message):
+    with pytest.raises(SceneError, match="connections") as err:
+        load_scene(scene(fmu_dir, [("s", "stage"), ("g", "gate")], [connection]))
+    assert message in str(err.value)
+
+
+def test_an_integer_source_feeds_an_integer_target_without_rounding(fmu_dir):
+    conns = MIXED[1:2] + [{"from": '"g.level_out"', "to": '"g2.level"', "gain": 2.0}]
+    load_scene(scene(fmu_dir, [("g", "gate"), ("g2", "gate")], conns))   # accepted: integral gain
+
+
+def test_adaptive_steps_are_refused_at_start_for_an_fmu_without_state(fmu_dir, capsys, tmp_path):
+    path = scene(fmu_dir, [("s", "stateless")], [{"from": '"time"', "to": '"s.x"'}])
+    code, out, err = run(capsys, "cosim", str(path), "--end", "0.01", "--macro-step", "1e-3", "--adaptive",
+                         "--out", str(tmp_path / "out"))
+    assert code == 2 and "FMU 's' cannot get and set its state" in err and "adaptive" in err
+    assert not (tmp_path / "out" / "cosim_timeseries.csv").exists()   # refused before the run started
+
+
+def test_a_foreign_fmu_named_as_the_shell_is_refused_with_a_message(fmu_dir, capsys, tmp_path):
+    text = PENDULUM.replace('basis = "free"', f'basis = "free"\nfmu = "{fmu_dir / "stage.fmu"}"')
+    path = tmp_path / "foreign.toml"
+    path.write_text(text)
+    code, out, err = run(capsys, "cosim", str(path), "--end", "0.01", "--out", str(tmp_path / "out"))
+    assert code == 2 and "is not a shell-body FMU of this scene's body" in err and len(err.strip().splitlines()) == 1
+
+
+def test_controllers_in_a_cosim_scene_are_refused(capsys, tmp_path):
+    base = PENDULUM
+    drive = base[base.index("[[loads]]"):base.index("[simulation]")]
+    path = tmp_path / "pd.toml"
+    path.write_text(base.replace(drive, '[[controllers]]\nname = "pd"\njoint = "ground_hinge"\n'
+                                        'frame = "shell.hinge"\nkp = 100.0\n\n'))
+    code, out, err = run(capsys, "cosim", str(path), "--end", "0.01", "--out", str(tmp_path / "out"))
+    assert code == 2 and "[[controllers]] are done by `shellbody run` only" in err
+
+
+def test_unzipped_fmu_folders_are_removed_at_the_end(fmu_dir, tmp_path, monkeypatch):
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    run = CosimRun(load_scene(scene(fmu_dir, [("s", "stage")], [{"from": '"time"', "to": '"s.x"'}])),
+                   end=0.002, macro_step=1e-3)
+    during = len(list((tmp_path / "tmp").iterdir()))
+    for _ in run.steps():
+        pass
+    assert during >= 2                                   # the shell and the stage were unzipped there
+    assert list((tmp_path / "tmp").iterdir()) == []
+
+
+def test_cosim_records_frame_deflection_and_kinetic_energy_probes(capsys, tmp_path):
+    text = PENDULUM.replace("[simulation]", '[probes.tip_deflection]\ntype = "frame_deflection"\n'
+                                            'frame = "shell.tip"\ncomponent = "x"\n\n[simulation]')
+    path = tmp_path / "deflection.toml"
+    path.write_text(text)
+    for command in ("cosim", "run"):
+        code, out, err = run(capsys, command, str(path), "--end", "0.05", "--json", "--out", str(tmp_path / command))
+        assert code == 0, err
+    co = list(csv.DictReader(open(tmp_path / "cosim" / "cosim_timeseries.csv")))
+    mono = list(csv.DictReader(open(tmp_path / "run" / "timeseries.csv")))
+    for name in ("tip_deflection", "kinetic"):
+        a, b = float(co[-1][name]), float(mono[-1][name])
+        assert abs(a) > 0 and a == pytest.approx(b, rel=0.05), name
