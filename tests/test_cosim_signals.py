@@ -1,6 +1,9 @@
 """Signals in co-simulation: Integer, Boolean and Real FMUs, conversion rules, gain and offset,
 frame and time sources, checks when the scene is read, and refusals before the run starts."""
 import csv
+import re
+
+import numpy as np
 
 import pytest
 
@@ -193,3 +196,43 @@ def test_cosim_records_frame_deflection_and_kinetic_energy_probes(capsys, tmp_pa
     for name in ("tip_deflection", "kinetic"):
         a, b = float(co[-1][name]), float(mono[-1][name])
         assert abs(a) > 0 and a == pytest.approx(b, rel=0.05), name
+
+
+def rewritten_fmu(source, target, change):
+    """A copy of the FMU ``source`` whose archive entries went through ``change(name, data)``
+    (which returns the new data, or None to leave the entry out)."""
+    import zipfile
+
+    with zipfile.ZipFile(source) as z, zipfile.ZipFile(target, "w") as out:
+        for name in z.namelist():
+            data = change(name, z.read(name))
+            if data is not None:
+                out.writestr(name, data)
+    return target
+
+
+@pytest.mark.parametrize("change,message", [
+    (lambda n, d: None if n.startswith("binaries/") else d, "has no binary for this platform"),
+    (lambda n, d: d.replace(b'fmiVersion="2.0"', b'fmiVersion="3.0"') if n == "modelDescription.xml" else d,
+     "only FMI 2.0 Co-Simulation is supported"),
+    (lambda n, d: re.sub(rb"<CoSimulation[^>]*?modelIdentifier=(\"[^\"]*\")[^>]*?(/>|>.*?</CoSimulation>)",
+                         rb"<ModelExchange modelIdentifier=\1/>", d, flags=re.S)
+     if n == "modelDescription.xml" else d, "is Model Exchange only"),
+])
+def test_an_fmu_that_cannot_run_here_is_refused_in_one_line(fmu_dir, tmp_path, change, message):
+    rewritten_fmu(fmu_dir / "stage.fmu", fmu_dir / "odd.fmu", change)
+    with pytest.raises(SceneError) as err:
+        load_scene(scene(fmu_dir, [("s", "odd")], [{"from": '"time"', "to": '"s.x"'}]))
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_joint_reaction_and_frame_acceleration_sources(fmu_dir):
+    conns = [{"from": '"joint.ground_hinge.Fx"', "to": '"s.x"'}, {"from": '"frame.plate.hinge.ax"', "to": '"t.x"'}]
+    run = CosimRun(load_scene(scene(fmu_dir, [("s", "stage"), ("t", "stage")], conns)), end=0.003, macro_step=1e-3)
+    co = run.coupling
+    for rec in run.steps():
+        if rec.t > 0:
+            assert rec.values["signal.s.x"] == pytest.approx(co.joint_reaction("ground_hinge")[0], rel=1e-12)
+            assert rec.values["signal.t.x"] == pytest.approx(co.master.acceleration("plate", "hinge")[0], rel=1e-12)
+    # the driven pendulum accelerates: the hinge carries a force, and the plate's hinge accelerates
+    assert abs(rec.values["signal.s.x"]) > 1.0 and abs(rec.values["signal.t.x"]) > 1e-3

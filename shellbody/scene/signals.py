@@ -28,19 +28,25 @@ INTEGRAL = ("Integer", "Enumeration", "Boolean")
 def read_cosimulation_fmu(path: Path, name: str):
     """The model description of an FMI 2.0 Co-Simulation FMU with a binary for this platform;
     a one-line SceneError otherwise."""
-    try:
+    import xml.etree.ElementTree as ET
+
+    try:   # the version first: fmpy's schema check would only say the file is not valid FMI 2.0
+        with zipfile.ZipFile(path) as z:
+            version = ET.fromstring(z.read("modelDescription.xml")).get("fmiVersion")
+            entries = set(z.namelist())
+        if version != "2.0":
+            raise SceneError(f"FMU '{name}' ({path}) is FMI {version}; only FMI 2.0 Co-Simulation is supported")
         md = read_model_description(str(path))
-    except Exception as exc:   # fmpy raises bare exceptions for unreadable archives and XML
-        raise SceneError(f"FMU '{name}' ({path}) cannot be read: {exc}") from None
-    if md.fmiVersion != "2.0":
-        raise SceneError(f"FMU '{name}' ({path}) is FMI {md.fmiVersion}; only FMI 2.0 Co-Simulation is supported")
+    except SceneError:
+        raise
+    except Exception as exc:   # zipfile, XML and fmpy's validation raise several kinds
+        raise SceneError(f"FMU '{name}' ({path}) cannot be read: {str(exc).splitlines()[0]}") from None
     if md.coSimulation is None:
         raise SceneError(f"FMU '{name}' ({path}) is Model Exchange only; co-simulation needs an FMI 2.0 "
                          "Co-Simulation FMU")
     binary = f"binaries/{platform}/{md.coSimulation.modelIdentifier}{sharedLibraryExtension}"
-    with zipfile.ZipFile(path) as z:
-        if binary not in z.namelist():
-            raise SceneError(f"FMU '{name}' ({path}) has no binary for this platform ({binary})")
+    if binary not in entries:
+        raise SceneError(f"FMU '{name}' ({path}) has no binary for this platform ({binary})")
     return md
 
 
