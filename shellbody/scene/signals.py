@@ -70,6 +70,20 @@ def signal_fmu(t: Table, base: Path) -> SignalFmu:
                      bool(md.coSimulation.canHandleVariableCommunicationStepSize))
 
 
+def _fmu_variable_type(t: Table, key: str, ref: str, scene: Scene, causality: str, others: str) -> str:
+    """The type of ``<fmu>.<variable>``, which must be an ``causality`` of a signal FMU."""
+    head, _, var_name = ref.partition(".")
+    fmu = scene.signal_fmus.get(head)
+    if fmu is None or not var_name:
+        raise t.error(key, f"must be {others} an FMU of [[fmus]] {sorted(scene.signal_fmus)}, followed by a "
+                           f"variable; got {ref!r}")
+    var = fmu.variables.get(var_name)
+    if var is None or var.causality != causality:
+        names = sorted(k for k, v in fmu.variables.items() if v.causality == causality)
+        raise t.error(key, f"names '{ref}', which is no {causality} of FMU '{fmu.name}' ({causality}s: {names})")
+    return var.type
+
+
 def _source_type(t: Table, source: str, scene: Scene, frames: dict[str, set], joints: list[str]) -> str:
     parts = source.split(".")
     if source == "time":
@@ -86,15 +100,8 @@ def _source_type(t: Table, source: str, scene: Scene, frames: dict[str, set], jo
         return "Real"
     if parts[0] in scene.bodies and len(parts) >= 2:
         return "Real"   # an output of the body's FMU, checked against the FMU when the run starts
-    fmu = scene.signal_fmus.get(parts[0])
-    if fmu is None or len(parts) < 2:
-        raise t.error("from", f"must be 'time', 'joint.', 'frame.', a flexible body {sorted(scene.bodies)} or an "
-                              f"FMU of [[fmus]] {sorted(scene.signal_fmus)}, followed by a variable; got {source!r}")
-    var = fmu.variables.get(source[len(parts[0]) + 1:])
-    if var is None or var.causality != "output":
-        raise t.error("from", f"names '{source}', which is no output of FMU '{fmu.name}' "
-                              f"(outputs: {sorted(k for k, v in fmu.variables.items() if v.causality == 'output')})")
-    return var.type
+    return _fmu_variable_type(t, "from", source, scene, "output",
+                              f"'time', 'joint.', 'frame.', a flexible body {sorted(scene.bodies)} or")
 
 
 def _target_type(t: Table, target: str, scene: Scene, frames: dict[str, set]) -> str:
@@ -104,15 +111,7 @@ def _target_type(t: Table, target: str, scene: Scene, frames: dict[str, set]) ->
                 parts[3] not in LOAD_COMPONENTS:
             raise t.error("to", f"must be 'load.<body>.<frame>.<{'|'.join(LOAD_COMPONENTS)}>', got {target!r}")
         return "Real"
-    fmu = scene.signal_fmus.get(parts[0])
-    if fmu is None or len(parts) < 2:
-        raise t.error("to", f"must start with 'load.' or the name of an FMU in [[fmus]] {sorted(scene.signal_fmus)}, "
-                            f"got {target!r}")
-    var = fmu.variables.get(target[len(parts[0]) + 1:])
-    if var is None or var.causality != "input":
-        raise t.error("to", f"names '{target}', which is no input of FMU '{fmu.name}' "
-                            f"(inputs: {sorted(k for k, v in fmu.variables.items() if v.causality == 'input')})")
-    return var.type
+    return _fmu_variable_type(t, "to", target, scene, "input", "'load.' or")
 
 
 def connection(t: Table, scene: Scene, frames: dict[str, set], joints: list[str]) -> Connection:
