@@ -10,6 +10,7 @@ removes the extracted folder), so nothing outside reaches into fmpy.
 from __future__ import annotations
 
 import shutil
+from itertools import takewhile
 from pathlib import Path
 
 import numpy as np
@@ -83,7 +84,7 @@ class FmuInstance:
         try:
             return fn(*args)
         except FMICallException as exc:
-            kind = FMI_STATUS.get(exc.status, "error")
+            kind = FMI_STATUS.get(exc.status, "fatal")
             self.fatal = self.fatal or kind == "fatal"
             raise CouplingError(kind, f"FMU '{self.name}' returned fmi2{kind.capitalize()} from {what}") from None
 
@@ -108,13 +109,7 @@ class FmuInstance:
 
     def step(self, t: float, H: float) -> None:
         self.calls += 1
-        try:
-            self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
-        except FMICallException as exc:
-            kind = FMI_STATUS.get(exc.status, "fatal")
-            self.fatal = kind == "fatal"
-            raise CouplingError(kind, f"FMU '{self.name}' returned fmi2{kind.capitalize()} at t = {t:.6g} "
-                                      f"(H = {H:g})") from None
+        self._call(f"doStep at t = {t:.6g} (H = {H:g})", self.fmu.doStep, t, H)
 
     # --- state ---------------------------------------------------------------------------------
     def save(self):
@@ -159,6 +154,7 @@ class ShellFmu(FmuInstance):
         self.kin = [self.vr[f"{i}.{k}"] for i in interfaces for k in KINEMATICS]
         self.directional = bool(self.description.coSimulation.providesDirectionalDerivative)
         self.energy_refs = [self.vr[n] for n in ENERGIES] if all(n in self.vr for n in ENERGIES) else None
+        self.modal = list(takewhile(self.vr.__contains__, modal_names(len(self.vr))))   # q1 .. qM, if output
 
     def set_loads(self, loads: dict[str, np.ndarray]) -> None:
         self._call("fmi2SetReal(loads)", self.fmu.setReal, self.inputs,
@@ -177,11 +173,11 @@ class ShellFmu(FmuInstance):
 
     def frame_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """The floating frame's origin and orientation and the modal coordinates, if the FMU outputs them."""
-        modal = [n for n in modal_names(len(self.vr)) if n in self.vr]
-        if not modal or FRAME_POSE[0] not in self.vr:
+        if not self.modal or FRAME_POSE[0] not in self.vr:
             return None
         pose = self.fmu.getReal([self.vr[n] for n in FRAME_POSE])
-        return np.array(pose[:3]), quaternion_matrix(pose[3:]), np.array(self.fmu.getReal([self.vr[n] for n in modal]))
+        return (np.array(pose[:3]), quaternion_matrix(pose[3:]),
+                np.array(self.fmu.getReal([self.vr[n] for n in self.modal])))
 
     def output(self, name: str) -> float:
         if name not in self.vr:

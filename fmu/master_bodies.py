@@ -12,8 +12,7 @@ from ..dynamics.generalized_alpha import GeneralizedAlpha, StepState
 from ..dynamics.joints import FramePose
 from ..dynamics.system import BodyState, FrameLoad, MultibodySystem
 from ..scene.model import Scene
-
-I6 = np.eye(6)
+from .fmus import I6
 
 
 class MasterBodies:

@@ -3,8 +3,6 @@ frame and time sources, checks when the scene is read, and refusals before the r
 import csv
 import re
 
-import numpy as np
-
 import pytest
 
 from conftest import run_cli as run
