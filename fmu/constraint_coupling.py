@@ -86,6 +86,7 @@ class ConstraintCoupling(Coupling):
                 f.free(saved["fmu"][name])
         self.history = [(H, tr.x)] + self.history[:PREDICTOR_ORDER]
         self.reactions = tr.x[self.m:].copy()
+        self._add_drive_work(tr.x[:self.m], tr.x[self.m:], poses0, tr.poses, H)
         self.t += H
         return CosimStep(self.t, float(np.abs(tr.r).max()), float(np.abs(tr.g).max(initial=0.0)), iterations, rebuilt)
 

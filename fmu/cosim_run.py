@@ -98,7 +98,7 @@ class CosimRun:
         """Records at t = 0 and after every accepted macro step; the FMUs are closed at the end."""
         co = self.coupling
         unwrap = AngleUnwrap()
-        work, power = 0.0, co.applied_power()
+        work, power, drive_work = 0.0, co.applied_power(), 0.0
         try:
             yield CosimRecord(0.0, [], self._values(None, 0.0, work, unwrap))
             H_next = self.H
@@ -110,7 +110,8 @@ class CosimRun:
                     steps = advance(co, min(self.H, self.end - co.t))
                 self.macro_steps += len(steps)
                 new_power = co.applied_power()
-                work += 0.5 * (co.t - t_before) * (power + new_power)
+                work += 0.5 * (co.t - t_before) * (power + new_power) + co.drive_work - drive_work
+                drive_work = co.drive_work
                 power = new_power
                 yield CosimRecord(co.t, steps, self._values(steps, co.t - t_before, work, unwrap))
         finally:

@@ -85,10 +85,11 @@ class Coupling:
         self.applied = scene_frame_loads(scene)
         self.master = MasterBodies(scene, substeps) if scene.rigid_bodies else None
         positions = {key: pose.p for key, (pose, _) in self.frame_poses().items()}
-        self.joints, ground = scene_joints(scene, positions)
+        self.joints, ground = scene_joints(scene, positions, self.signals.set_points)
         self.ground = {k: FramePose(p, A, I6) for k, (p, A) in ground.items()}
         self.m = sum(j.size for j in self.joints)
         self.reactions = np.zeros(self.m)   # the joint multipliers over the last step, at its end
+        self.drive_work = 0.0   # work of the driven joints' drives since t = 0
         self.signals.start()
 
     def _rest_positions(self, body: str) -> dict[str, np.ndarray]:
@@ -155,6 +156,18 @@ class Coupling:
             loads[key][:6] += value
         return loads
 
+    def _add_drive_work(self, lam0, lam1, poses0, poses1, H) -> None:
+        """Work of the drives over the step from t: lambda . g_t (the constraint force -G^T lambda on
+        the motion G v = -g_t), by the trapezoidal rule with the step's own end values of lambda."""
+        start = 0
+        for j in self.joints:
+            if j.kind == "driven":
+                rows = slice(start, start + j.size)
+                for lam, poses, time in ((lam0, poses0, self.t), (lam1, poses1, self.t + H)):
+                    (a, _), (b, _) = self._pose(poses, j.body_a, j.frame_a), self._pose(poses, j.body_b, j.frame_b)
+                    self.drive_work += 0.5 * H * float(lam[rows] @ j.evaluate(a, b, time)[3])
+            start += j.size
+
     def _step_all(self, loads, H, saved=None) -> None:
         """Step every body over H under ``loads``, from ``saved`` (rolled back) or from where it is."""
         for name in self.fmus:
@@ -177,10 +190,11 @@ class Coupling:
     def snapshot(self) -> dict:
         """Everything a macro step changes: time, scheme history, signals, master state, every FMU's state."""
         return {"t": self.t, "scheme": self._scheme_state(), "reactions": self.reactions.copy(),
+                "drive_work": self.drive_work,
                 "signals": self.signals.save(), **self._save_bodies()}
 
     def restore(self, snap: dict) -> None:
-        self.t, self.reactions = snap["t"], snap["reactions"].copy()
+        self.t, self.reactions, self.drive_work = snap["t"], snap["reactions"].copy(), snap["drive_work"]
         self._set_scheme_state(snap["scheme"])
         self.signals.restore(snap["signals"])
         if self.master is not None:
@@ -260,7 +274,8 @@ class Coupling:
         return total
 
     def applied_power(self) -> float:
-        """Power of the applied and signal loads at the current state (joint forces do no work)."""
+        """Power of the applied and signal loads at the current state (the drives' work is
+        :attr:`drive_work`; the other joint forces do no work)."""
         poses = self.frame_poses()
         power = sum(float(np.concatenate([load.force(self.t), load.torque(self.t)]) @ poses[(load.body, load.frame)][1])
                     for load in self.applied)

@@ -28,7 +28,8 @@ class PenaltyCoupling(Coupling):
 
     def step(self, H: float) -> CosimStep:
         self.signals.exchange(H)
-        g, gd, rows = self.constraint_values(self.frame_poses(), self.t)
+        poses0 = self.frame_poses()
+        g, gd, rows = self.constraint_values(poses0, self.t)
         # rows with no translational part constrain orientations
         rotational = np.concatenate([~np.any(np.abs(ra[:, :3]) > 0, axis=1) & ~np.any(np.abs(rb[:, :3]) > 0, axis=1)
                                      for _, ra, rb in rows])
@@ -36,6 +37,8 @@ class PenaltyCoupling(Coupling):
         lam = scale * (self.k * g + self.c * gd)
         self._step_all(self._loads_for(lam, lam, rows, self.t, H), H)
         self.reactions = lam
+        poses1 = self.frame_poses()
+        self._add_drive_work(lam, lam, poses0, poses1, H)
         self.t += H
-        g, gd, _ = self.constraint_values(self.frame_poses(), self.t)
+        g, gd, _ = self.constraint_values(poses1, self.t)
         return CosimStep(self.t, float(np.abs(gd).max(initial=0.0)), float(np.abs(g).max(initial=0.0)), 0, False)

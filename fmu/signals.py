@@ -7,8 +7,10 @@ order, each FMU reads its inputs just before its step, from the bodies at t and
 from the signal FMUs stepped before it.  Jacobi (``signal_order = "jacobi"``):
 every FMU reads its inputs first, all from the state at t.  A load fed by a
 signal takes the source's value after that exchange (the FMU outputs at t + H,
-the body quantities at t) and holds it over the step.  The inputs are also set
-once when the run starts, so the first step's outputs follow from real inputs.
+the body quantities at t) and holds it over the step.  A driven joint's
+set-point ramps over the step from its value at t to the value delivered, which
+it reaches at t + H (:class:`SetPoint`).  The inputs are also set once when the
+run starts, so the first step's outputs follow from real inputs.
 """
 from __future__ import annotations
 
@@ -34,6 +36,26 @@ class Bodies(Protocol):
     def frame_quantity(self, body: str, frame: str, what: str) -> float: ...
 
 
+class SetPoint:
+    """A driven joint's angle fed by a signal, f(t) = v0 + rate (t - t0): linear over each macro step
+    (first-order hold), so the angle is continuous; f'' is zero within a step."""
+
+    def __init__(self):
+        self.state = (0.0, 0.0, 0.0)   # t0, v0, rate
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        t0, v0, rate = self.state
+        return v0 + rate * (t - t0), rate, 0.0
+
+    def hold(self, t: float, value: float) -> None:
+        self.state = (t, value, 0.0)
+
+    def ramp(self, t: float, H: float, value: float) -> None:
+        """From its value at t to ``value`` at t + H."""
+        now = self(t)[0]
+        self.state = (t, now, (value - now) / H)
+
+
 class SignalExchange:
     def __init__(self, scene: Scene, coupling: Bodies):
         self.scene, self.coupling, self.order = scene, coupling, scene.simulation.signal_order
@@ -47,6 +69,8 @@ class SignalExchange:
         self.incoming = {name: [c for c in scene.connections if c.target.partition(".")[0] == name]
                          for name in self.fmus}
         self.load_connections = [c for c in scene.connections if c.target.startswith("load.")]
+        self.set_point_connections = [c for c in scene.connections if c.target.startswith("joint.")]
+        self.set_points = {c.target.split(".")[1]: SetPoint() for c in self.set_point_connections}
         self.loads: dict[tuple[str, str], np.ndarray] = {}   # (body, frame) -> force and torque, held over the step
 
     def require(self, rollback: bool, variable_steps: bool, why: str) -> None:
@@ -64,6 +88,13 @@ class SignalExchange:
             for c in self.incoming[name]:
                 f.set(c.target.partition(".")[2], c.convert(self.source(c.source)))
         self._update_loads()
+        for c in self.set_point_connections:
+            joint = c.target.split(".")[1]
+            value, angle = c.convert(self.source(c.source)), self.coupling.joint_angle_and_rate(joint)[0]
+            if abs(value - angle) > 1e-6:
+                raise SceneError(f"{self.scene.path}: the set-point of driven joint '{joint}' from '{c.source}' is "
+                                 f"{value:.6g} rad at t = 0, but the joint starts at {angle:.6g} rad")
+            self.set_points[joint].hold(0.0, value)
 
     def source(self, source: str) -> float:
         head, _, rest = source.partition(".")
@@ -98,6 +129,8 @@ class SignalExchange:
                     f.set(c.target.partition(".")[2], c.convert(self.source(c.source)))
                 f.step(t, H)
         self._update_loads()
+        for c in self.set_point_connections:
+            self.set_points[c.target.split(".")[1]].ramp(t, H, c.convert(self.source(c.source)))
 
     def _update_loads(self) -> None:
         self.loads = {}
@@ -123,10 +156,13 @@ class SignalExchange:
 
     def save(self) -> dict:
         return {"loads": {k: v.copy() for k, v in self.loads.items()},
+                "set_points": {k: p.state for k, p in self.set_points.items()},
                 "fmu": {n: f.save() for n, f in self.fmus.items()}}
 
     def restore(self, snap: dict) -> None:
         self.loads = {k: v.copy() for k, v in snap["loads"].items()}
+        for k, state in snap["set_points"].items():
+            self.set_points[k].state = state
         for n, state in snap["fmu"].items():
             self.fmus[n].restore(state)
 

@@ -22,7 +22,10 @@ def advance(coupling: Coupling, H: float, depth: int = 0) -> list[CosimStep]:
     except (CouplingError, SolveError) as exc:
         if isinstance(exc, CouplingError) and exc.kind != "discard" or depth >= MAX_HALVINGS:
             raise
-        coupling.restore(snap)
+        try:
+            coupling.restore(snap)
+        except CouplingError as cannot:
+            raise CouplingError(cannot.kind, f"{exc}, and the step cannot be retried: {cannot}") from None
         return advance(coupling, H / 2, depth + 1) + advance(coupling, H / 2, depth + 1)
     finally:
         coupling.release(snap)

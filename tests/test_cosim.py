@@ -378,3 +378,74 @@ def test_cosim_writes_vtu_snapshots_like_the_monolithic_run(capsys, tmp_path):
     assert np.abs(co.point_data["elastic_displacement"] - mono.point_data["elastic_displacement"]).max() \
         < 0.05 * elastic
     assert stress < 0.05 * mono.point_data["von_mises_top"].max()
+
+
+def test_a_discard_that_needs_a_stateless_signal_fmu_rolled_back_stops_with_both_reasons(capsys, tmp_path):
+    from pythonfmu.builder import FmuBuilder
+
+    script = tmp_path / "stage_stateless.py"
+    script.write_text(STAGE)
+    FmuBuilder.build_FMU(script, dest=tmp_path / "stateless.fmu", canGetAndSetFMUstate=False)
+    text = scene_with_faulty_shell(tmp_path, "discard").read_text().replace(
+        "[simulation]", '[[fmus]]\nname = "s"\nfile = "stateless.fmu"\n\n'
+                        '[[connections]]\nfrom = "joint.ground_hinge.angle"\nto = "s.x"\n\n[simulation]')
+    path = tmp_path / "stateless_discard.toml"
+    path.write_text(text)
+    code, out, err = run(capsys, "cosim", str(path), "--end", "0.01", "--macro-step", "1e-3",
+                         "--out", str(tmp_path / "out"))
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "FMU 'shell' returned fmi2Discard" in err and "FMU 's' cannot be rolled back" in err
+    assert "results up to t = 0.005" in err
+    rows = (tmp_path / "out" / "cosim_timeseries.csv").read_text().splitlines()
+    assert float(rows[-1].split(",")[0]) == pytest.approx(0.005)   # the steps before the discard are kept
+
+
+BROKEN = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+
+
+class Broken(Fmi2Slave):
+    """A stage whose {call} fails from t = 3 ms on."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._x, self._y, self.broken = 0.0, 0.0, False
+        self.register_variable(Real("x", causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                                    start=0.0, getter=lambda: self._x, setter=self._set_x))
+        self.register_variable(Real("y", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                                    getter=self._get_y))
+
+    def _set_x(self, value):
+        if self.broken and {call!r} == "setReal":
+            raise RuntimeError("injected setReal failure")
+        self._x = value
+
+    def _get_y(self):
+        if self.broken and {call!r} == "getReal":
+            raise RuntimeError("injected getReal failure")
+        return self._y
+
+    def do_step(self, current_time, step_size):
+        self._y, self.broken = self._x, current_time >= 0.003 - 1e-12
+        return True
+'''
+
+
+@pytest.mark.parametrize("call", ["getReal", "setReal"])
+def test_a_signal_fmu_whose_get_or_set_fails_stops_the_run_in_one_line(capsys, tmp_path, call):
+    from pythonfmu.builder import FmuBuilder
+
+    script = tmp_path / f"broken_{call}.py"
+    script.write_text(BROKEN.format(call=call))
+    FmuBuilder.build_FMU(script, dest=tmp_path / "broken.fmu", canGetAndSetFMUstate=True)
+    text = shipped_scene("double_pendulum").read_text().replace(
+        "[simulation]", '[[fmus]]\nname = "b"\nfile = "broken.fmu"\n\n'
+                        '[[connections]]\nfrom = "joint.ground_hinge.angle"\nto = "b.x"\n\n'
+                        '[[connections]]\nfrom = "b.y"\nto = "load.plate.hinge.Mz"\n\n[simulation]')
+    path = tmp_path / f"broken_{call}.toml"
+    path.write_text(text)
+    code, out, err = run(capsys, "cosim", str(path), "--end", "0.01", "--macro-step", "1e-3",
+                         "--out", str(tmp_path / "out"))
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert f"FMU 'b' returned fmi2" in err and f"fmi2{call[:3].capitalize()}Real('{'x' if call == 'setReal' else 'y'}')" in err
+    assert "results up to t = " in err and "Traceback" not in err

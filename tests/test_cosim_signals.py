@@ -234,3 +234,60 @@ def test_joint_reaction_and_frame_acceleration_sources(fmu_dir):
             assert rec.values["signal.t.x"] == pytest.approx(co.master.acceleration("plate", "hinge")[0], rel=1e-12)
     # the driven pendulum accelerates: the hinge carries a force, and the plate's hinge accelerates
     assert abs(rec.values["signal.s.x"]) > 1.0 and abs(rec.values["signal.t.x"]) > 1e-3
+
+
+def driven_scene(fmu_dir, connections, angle=None):
+    """The double pendulum with its ground hinge driven: by ``angle`` or by the connections."""
+    path = scene(fmu_dir, [("s", "stage")] if connections else [], connections)
+    drive = 'type = "driven"' + (f'\nangle = "{angle}"' if angle else "")
+    path.write_text(path.read_text().replace('name = "ground_hinge"\ntype = "revolute"',
+                                             f'name = "ground_hinge"\n{drive}'))
+    return path
+
+
+def test_a_signal_sets_a_driven_joints_angle_which_it_reaches_at_the_step_end(fmu_dir):
+    # the stage FMU delays 2 t by one step, so the set-point at t + H is 2 t
+    conns = [{"from": '"time"', "to": '"s.x"', "gain": 2.0}, {"from": '"s.y"', "to": '"joint.ground_hinge.angle"'}]
+    run = CosimRun(load_scene(driven_scene(fmu_dir, conns)), end=0.02, macro_step=1e-3)
+    records = [rec.values for rec in run.steps()]
+    for v in records[2:]:
+        assert v["signal.joint.ground_hinge.angle"] == pytest.approx(2 * (v["t"] - 1e-3), abs=1e-12)
+        assert v["shell_angle"] == pytest.approx(v["signal.joint.ground_hinge.angle"], abs=1e-7)
+        # the ramp's slope, to the coupling's velocity residual
+        assert abs(v["shell_rate"] - 2.0) <= v["velocity_residual"] * (1 + 1e-6) + 1e-12
+    assert max(v["velocity_residual"] for v in records) < 1e-4
+
+
+def test_the_energy_balance_counts_a_drives_work_and_converges_with_the_macro_step(fmu_dir):
+    errors = []
+    for H in (1e-3, 5e-4):
+        run = CosimRun(load_scene(driven_scene(fmu_dir, [], angle="0.5*(1-cos(20*t))")), end=0.03, macro_step=H)
+        for rec in run.steps():
+            pass
+        errors.append(rec.values["energy_error"])
+        assert run.coupling.drive_work > 50.0   # J: the drive puts the energy in
+        assert abs(errors[-1]) < 1e-2 * run.coupling.drive_work
+    assert abs(errors[1]) < abs(errors[0]) / 3   # about second order (5.1x measured)
+
+
+@pytest.mark.parametrize("connections,angle,message", [
+    ([], None, "needs 'angle'"),
+    ([{"from": '"time"', "to": '"joint.ground_hinge.angle"'}], "0.1*t", "has both 'angle' and a connection"),
+    ([{"from": '"time"', "to": '"joint.plate_hinge.angle"'}], "0.1*t", "with a driven joint of \\['ground_hinge'\\]"),
+    ([{"from": '"time"', "to": '"joint.ground_hinge.rate"'}], None, "must be 'joint.<name>.angle'"),
+])
+def test_set_point_connections_are_checked_when_the_scene_is_read(fmu_dir, connections, angle, message):
+    with pytest.raises(SceneError, match=message):
+        load_scene(driven_scene(fmu_dir, connections, angle))
+
+
+def test_a_set_point_that_does_not_start_at_the_joints_angle_is_refused(fmu_dir):
+    conns = [{"from": '"time"', "to": '"joint.ground_hinge.angle"', "offset": 0.3}]
+    with pytest.raises(SceneError, match="is 0.3 rad at t = 0, but the joint starts at 0 rad"):
+        CosimRun(load_scene(driven_scene(fmu_dir, conns)), end=0.01, macro_step=1e-3)
+
+
+def test_run_refuses_a_scene_with_signal_fmus(fmu_dir, capsys, tmp_path):
+    path = scene(fmu_dir, [("s", "stage")], [{"from": '"time"', "to": '"s.x"'}])
+    code, _, err = run(capsys, "run", str(path), "--end", "0.002", "--out", str(tmp_path))
+    assert code == 2 and "run by `shellbody cosim` only" in err

@@ -53,9 +53,9 @@ def _square() -> TriMesh:
 
 
 @pytest.mark.parametrize("corrupt,match", [
-    (lambda m: m.nodes.__setitem__((3, 0), np.nan), "node 3 has a non-finite"),
+    (lambda m: m.nodes.__setitem__((3, 0), np.nan), r"node 3 \(0-based\) has a non-finite"),
     (lambda m: m.nodes.__setitem__(4, m.nodes[0]), "coincide"),
-    (lambda m: m.triangles.__setitem__((0, 2), m.triangles[0, 1]), "element 0 .* zero area"),
+    (lambda m: m.triangles.__setitem__((0, 2), m.triangles[0, 1]), r"element 0 \(0-based\) .* zero area"),
     (lambda m: m.triangles.__setitem__((5, 2), 99), "element 5 refers to a node index"),
 ])
 def test_validation_names_the_defect(corrupt, match):
@@ -67,7 +67,7 @@ def test_validation_names_the_defect(corrupt, match):
 
 def test_validation_rejects_unused_nodes_inverted_elements_and_junctions():
     m = _square()
-    with pytest.raises(MeshError, match="node 9 is used by no element"):
+    with pytest.raises(MeshError, match=r"node 9 \(0-based\) is used by no element"):
         validate_mesh(TriMesh(np.vstack([m.nodes, [5.0, 5.0, 0.0]]), m.triangles))
     flipped = m.triangles.copy()
     flipped[3] = flipped[3, ::-1]
@@ -76,7 +76,7 @@ def test_validation_rejects_unused_nodes_inverted_elements_and_junctions():
     # a T-junction: three triangles on one edge
     nodes = np.array([[0, 0, 0], [1, 0, 0], [0.5, 1, 0], [0.5, -1, 0], [0.5, 0, 1.0]])
     tris = np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4]])
-    with pytest.raises(MeshError, match=r"edge \[0, 1\] is shared by 3 elements"):
+    with pytest.raises(MeshError, match=r"edge between nodes \[0, 1\] is shared by 3 elements \[0, 1, 2\]"):
         validate_mesh(TriMesh(nodes, tris))
     junction = TriMesh(nodes, tris)
     topo = junction.edges
@@ -135,3 +135,80 @@ def test_unreadable_and_triangle_free_files_are_named(tmp_path):
     meshio.write(lines, meshio.Mesh(np.zeros((2, 3)) + [[0, 0, 0], [1, 0, 0]], [("line", np.array([[0, 1]]))]))
     with pytest.raises(MeshError, match="no linear triangles"):
         read_mesh(lines)
+
+
+ABAQUS_ZERO_AREA = """*HEADING
+two triangles, the second with collinear nodes
+*NODE
+101, 0.0, 0.0, 0.0
+102, 1.0, 0.0, 0.0
+103, 0.0, 1.0, 0.0
+105, 2.0, 0.0, 0.0
+*ELEMENT, TYPE=S3, ELSET=SHELL
+7, 101, 102, 103
+9, 101, 102, 105
+"""
+
+GMSH41_ZERO_AREA = """$MeshFormat
+4.1 0 8
+$EndMeshFormat
+$Nodes
+1 4 1 40
+2 1 0 4
+10
+20
+30
+40
+0 0 0
+1 0 0
+0 1 0
+2 0 0
+$EndNodes
+$Elements
+2 3 1 12
+1 1 1 1
+11 10 20
+2 1 2 2
+5 10 20 30
+12 10 20 40
+$EndElements
+"""
+
+GMSH22_ZERO_AREA = """$MeshFormat
+2.2 0 8
+$EndMeshFormat
+$Nodes
+4
+10 0 0 0
+20 1 0 0
+30 0 1 0
+40 2 0 0
+$EndNodes
+$Elements
+3
+11 1 2 0 1 10 20
+5 2 2 0 1 10 20 30
+12 2 2 0 1 10 20 40
+$EndElements
+"""
+
+
+@pytest.mark.parametrize("name,text,match", [
+    ("plate.inp", ABAQUS_ZERO_AREA, r"element 9 \(nodes \[101, 102, 105\]\) has zero area"),
+    ("plate41.msh", GMSH41_ZERO_AREA, r"element 12 \(nodes \[10, 20, 40\]\) has zero area"),
+    ("plate22.msh", GMSH22_ZERO_AREA, r"element 12 \(nodes \[10, 20, 40\]\) has zero area"),
+])
+def test_mesh_errors_give_the_files_own_node_and_element_labels(tmp_path, name, text, match):
+    path = tmp_path / name
+    path.write_text(text)
+    mesh = read_mesh(path)
+    assert mesh.n_elements == 2
+    with pytest.raises(MeshError, match=rf"mesh '{name}': {match}"):
+        validate_mesh(mesh)
+
+
+def test_an_unused_node_is_named_by_its_abaqus_label(tmp_path):
+    path = tmp_path / "unused.inp"
+    path.write_text(ABAQUS_ZERO_AREA.replace("9, 101, 102, 105\n", ""))
+    with pytest.raises(MeshError, match="node 105 is used by no element"):
+        validate_mesh(read_mesh(path))

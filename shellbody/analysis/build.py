@@ -71,10 +71,12 @@ def rigid_body(r: RigidBody) -> FloatingBody:
     return FloatingBody.rigid(r.name, r.mass, r.inertia, {k: p - r.centre for k, p in r.frames.items()})
 
 
-def scene_joints(scene: Scene, positions: dict[tuple[str, str], np.ndarray]
+def scene_joints(scene: Scene, positions: dict[tuple[str, str], np.ndarray], set_points: dict | None = None
                  ) -> tuple[list[Joint], dict[str, tuple[np.ndarray, np.ndarray]]]:
     """The scene's joints, and the ground frames ``<joint>@ground`` (position, orientation) of
-    those tied to the ground, placed at body a's frame (``positions``: frame points at t = 0)."""
+    those tied to the ground, placed at body a's frame (``positions``: frame points at t = 0).
+    ``set_points`` gives the angle functions of driven joints whose angle a signal sets."""
+    set_points = set_points or {}
     joints, ground = [], {}
     for j in scene.joints:
         frame_b = j.frame_b
@@ -82,7 +84,8 @@ def scene_joints(scene: Scene, positions: dict[tuple[str, str], np.ndarray]
             frame_b = f"{j.name}@ground"
             ground[frame_b] = (np.array(positions[(j.body_a, j.frame_a)], float), np.eye(3))
         joints.append(Joint(j.name, j.kind, j.body_a, j.frame_a, j.body_b, frame_b,
-                            angle=angle_function(j.angle) if j.angle is not None else None, axes=joint_axes(j.axis)))
+                            angle=angle_function(j.angle) if j.angle is not None else set_points.get(j.name),
+                            axes=joint_axes(j.axis)))
     return joints, ground
 
 
@@ -99,6 +102,11 @@ def scene_frame_loads(scene: Scene) -> list[FrameLoad]:
 
 
 def build_system(scene: Scene, modes: int | None = None, basis: str | None = None) -> BuiltSystem:
+    """The monolithic system of a scene; a scene with signal FMUs or connections is refused (only a
+    co-simulation runs those)."""
+    if scene.signal_fmus or scene.connections:
+        raise SceneError(f"{scene.path}: [[fmus]] and [[connections]] are run by `shellbody cosim` only; "
+                         "`shellbody run` would leave them out")
     start = time.perf_counter()
     bodies, states, reduced = [], [], {}
     for b in scene.bodies.values():

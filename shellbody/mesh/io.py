@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MeshError
+from .labels import file_labels
 from .trimesh import TriMesh
 
 
@@ -53,10 +54,16 @@ def read_mesh(path: str | Path) -> TriMesh:
         for block, tags in enumerate(phys):
             for tag in np.unique(tags):
                 add_cells(names.get(int(tag), f"physical_{int(tag)}"), block, np.flatnonzero(tags == tag))
+    try:
+        node_labels, element_labels = file_labels(path, [c.type for c in m.cells])
+    except (ValueError, IndexError):   # labels we cannot follow: messages fall back to indices
+        node_labels = element_labels = None
     return TriMesh(
         nodes=m.points,
         triangles=tris,
         node_sets=node_sets,
         element_sets={k: np.concatenate(v) for k, v in element_sets.items()},
         name=path.name,
+        node_labels=node_labels if node_labels is not None and len(node_labels) == len(m.points) else None,
+        element_labels=element_labels if element_labels is not None and len(element_labels) == len(tris) else None,
     )

@@ -11,12 +11,20 @@ import numpy as np
 LOCAL_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
 
 
+def _labelled(labels: np.ndarray | None, indices) -> list[int]:
+    indices = np.asarray(indices, dtype=np.int64)
+    return (labels[indices] if labels is not None else indices).tolist()
+
+
 @dataclass
 class TriMesh:
     """A triangulated mid-surface.
 
     ``nodes`` is (n, 3) float, ``triangles`` is (e, 3) int with node indices.
     ``node_sets`` and ``element_sets`` map names to sorted index arrays.
+    ``node_labels`` and ``element_labels`` are the file's own numbers of the
+    nodes and triangles (:mod:`.labels`), which messages give; without them,
+    messages give 0-based indices.
     """
 
     nodes: np.ndarray
@@ -24,6 +32,23 @@ class TriMesh:
     node_sets: dict[str, np.ndarray] = field(default_factory=dict)
     element_sets: dict[str, np.ndarray] = field(default_factory=dict)
     name: str = "mesh"
+    node_labels: np.ndarray | None = None
+    element_labels: np.ndarray | None = None
+
+    def node_name(self, i: int) -> str:
+        return f"node {self.node_labels[i]}" if self.node_labels is not None else f"node {i} (0-based)"
+
+    def element_name(self, e: int) -> str:
+        if self.element_labels is None:
+            return f"element {e} (0-based)"
+        return f"element {self.element_labels[e]}"
+
+    def node_list(self, nodes) -> list[int]:
+        """Nodes as the file numbers them (0-based indices without labels)."""
+        return _labelled(self.node_labels, nodes)
+
+    def element_list(self, elements) -> list[int]:
+        return _labelled(self.element_labels, elements)
 
     def __post_init__(self) -> None:
         self.nodes = np.ascontiguousarray(self.nodes, dtype=float)

@@ -1,4 +1,5 @@
-"""Mesh checks that fail with a message naming the offending node or element."""
+"""Mesh checks that fail with a message naming the offending node or element (by the file's labels
+where it has them, :mod:`.labels`)."""
 from __future__ import annotations
 
 import numpy as np
@@ -33,18 +34,19 @@ def validate_mesh(mesh: TriMesh, allow_junctions: bool = False, area_tol: float 
         raise MeshError(f"{where}: element {bad[0]} refers to a node index outside 0..{len(nodes) - 1}: {tris[bad[0]].tolist()}")
     bad = np.flatnonzero(~np.isfinite(nodes).all(1))
     if bad.size:
-        raise MeshError(f"{where}: node {bad[0]} has a non-finite coordinate {nodes[bad[0]].tolist()}")
+        raise MeshError(f"{where}: {mesh.node_name(bad[0])} has a non-finite coordinate {nodes[bad[0]].tolist()}")
     used = np.zeros(len(nodes), bool)
     used[tris.ravel()] = True
     if not used.all():
         n = int(np.flatnonzero(~used)[0])
-        raise MeshError(f"{where}: node {n} is used by no element ({int((~used).sum())} unused nodes)")
+        raise MeshError(f"{where}: {mesh.node_name(n)} is used by no element ({int((~used).sum())} unused nodes)")
 
     size = float(np.ptp(nodes, axis=0).max()) or 1.0
     pairs = cKDTree(nodes).query_pairs(1e-9 * size, output_type="ndarray")
     if len(pairs):
         a, b = sorted(pairs[0])
-        raise MeshError(f"{where}: nodes {a} and {b} coincide at {nodes[a].tolist()} (duplicate node)")
+        raise MeshError(f"{where}: {mesh.node_name(a)} and {mesh.node_name(b)} coincide at {nodes[a].tolist()} "
+                        "(duplicate node)")
 
     areas = triangle_areas(nodes, tris)
     p = nodes[tris]
@@ -52,20 +54,22 @@ def validate_mesh(mesh: TriMesh, allow_junctions: bool = False, area_tol: float 
     bad = np.flatnonzero(areas <= area_tol * longest**2)
     if bad.size:
         e = int(bad[0])
-        raise MeshError(f"{where}: element {e} (nodes {tris[e].tolist()}) has zero area")
+        raise MeshError(f"{where}: {mesh.element_name(e)} (nodes {mesh.node_list(tris[e])}) has zero area")
 
     topo = mesh.edges
     if not allow_junctions and (topo.edge_count > 2).any():
         g = int(np.flatnonzero(topo.edge_count > 2)[0])
         els = topo.edge_elements[topo.edge_ptr[g]:topo.edge_ptr[g + 1]]
         raise MeshError(
-            f"{where}: edge {topo.edge_nodes[g].tolist()} is shared by {len(els)} elements {els.tolist()}; "
+            f"{where}: the edge between nodes {mesh.node_list(topo.edge_nodes[g])} is shared by {len(els)} elements "
+            f"{mesh.element_list(els)}; "
             "set allow_junctions = true for a junction"
         )
     flipped = np.argwhere(topo.same_direction)
     if len(flipped):
         e, m = flipped[0]
         raise MeshError(
-            f"{where}: element {e} is inverted relative to its neighbour {topo.neighbour[e, m]} "
+            f"{where}: {mesh.element_name(e)} is inverted relative to its neighbour "
+            f"{mesh.element_name(topo.neighbour[e, m])} "
             "(inconsistent node order across their shared edge)"
         )

@@ -117,6 +117,7 @@ def load_scene(path: str | Path, element: str | None = None, mesh_density: int |
                   rigid_bodies=rigid, joints=joints, frame_loads=frame_loads, simulation=simulation,
                   controllers=controllers, signal_fmus=signal_fmus)
     scene.connections = [connection(t, scene, frames, names) for t in root.tables("connections")]
+    _check_set_points(scene)
     root.finish()
     for s in supports:
         if s.symmetry_plane is not None:
@@ -254,10 +255,28 @@ def _joint(t: Table, index: int, frames) -> JointSpec:
     if np.linalg.norm(axis) == 0:
         raise t.error("axis", "must not be the zero vector")
     angle = None
-    if kind == "driven":
+    if kind == "driven" and "angle" in t:   # without it, a connection to joint.<name>.angle sets the angle
         angle = Expression(t.get("angle", str), ("t",), f"{t.source}: '{t.key_path('angle')}'")
     t.finish()
     return JointSpec(name, kind, body_a, frame_a, body_b, frame_b, axis / np.linalg.norm(axis), angle)
+
+
+def _check_set_points(scene: Scene) -> None:
+    """Every driven joint has its angle from the scene (``angle``) or from one connection, not both."""
+    fed = {}
+    for c in scene.connections:
+        if c.target.startswith("joint."):
+            fed.setdefault(c.target.split(".")[1], []).append(c.source)
+    for j in scene.joints:
+        sources = fed.get(j.name, [])
+        if j.kind == "driven" and j.angle is None and not sources:
+            raise SceneError(f"{scene.path}: driven joint '{j.name}' needs 'angle' (a function of t) or a "
+                             f"[[connections]] entry to 'joint.{j.name}.angle'")
+        if j.angle is not None and sources:
+            raise SceneError(f"{scene.path}: driven joint '{j.name}' has both 'angle' and a connection from "
+                             f"'{sources[0]}'; give one")
+        if len(sources) > 1:
+            raise SceneError(f"{scene.path}: the set-point of driven joint '{j.name}' is fed twice ({sources})")
 
 
 def _controller(t: Table, frames, joints) -> ControllerSpec:

@@ -6,7 +6,8 @@ Sources: ``time``; ``joint.<name>.<angle|rate|Fx|Fy|Fz|Mx|My|Mz>`` (the reaction
 global axes); ``frame.<body>.<frame>.<x|y|z|vx|vy|vz|wx|wy|wz|ax|ay|az|alphax|alphay|alphaz>``;
 ``<flexible body>.<output>`` (an output of its FMU: ``probe.<name>``, energies, interface
 kinematics); ``<fmu>.<output>``.  Targets: ``<fmu>.<input>``,
-``load.<body>.<frame>.<Fx|Fy|Fz|Mx|My|Mz>`` (added to that frame's load).
+``load.<body>.<frame>.<Fx|Fy|Fz|Mx|My|Mz>`` (added to that frame's load),
+``joint.<driven joint>.angle`` (its set-point, rad).
 """
 from __future__ import annotations
 
@@ -111,7 +112,12 @@ def _target_type(t: Table, target: str, scene: Scene, frames: dict[str, set]) ->
                 parts[3] not in LOAD_COMPONENTS:
             raise t.error("to", f"must be 'load.<body>.<frame>.<{'|'.join(LOAD_COMPONENTS)}>', got {target!r}")
         return "Real"
-    return _fmu_variable_type(t, "to", target, scene, "input", "'load.' or")
+    if parts[0] == "joint":
+        driven = [j.name for j in scene.joints if j.kind == "driven"]
+        if len(parts) != 3 or parts[1] not in driven or parts[2] != "angle":
+            raise t.error("to", f"must be 'joint.<name>.angle' with a driven joint of {driven}, got {target!r}")
+        return "Real"
+    return _fmu_variable_type(t, "to", target, scene, "input", "'load.', 'joint.' or")
 
 
 def connection(t: Table, scene: Scene, frames: dict[str, set], joints: list[str]) -> Connection:
