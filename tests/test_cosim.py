@@ -447,5 +447,5 @@ def test_a_signal_fmu_whose_get_or_set_fails_stops_the_run_in_one_line(capsys, t
     code, out, err = run(capsys, "cosim", str(path), "--end", "0.01", "--macro-step", "1e-3",
                          "--out", str(tmp_path / "out"))
     assert code == 2 and len(err.strip().splitlines()) == 1, err
-    assert f"FMU 'b' returned fmi2" in err and f"fmi2{call[:3].capitalize()}Real('{'x' if call == 'setReal' else 'y'}')" in err
+    assert "FMU 'b' returned fmi2" in err and f"fmi2{call[:3].capitalize()}Real('{'x' if call == 'setReal' else 'y'}')" in err
     assert "results up to t = " in err and "Traceback" not in err
