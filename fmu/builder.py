@@ -1,9 +1,12 @@
-"""Build the FMI 2.0 Co-Simulation FMU of one flexible shell body of a scene (pythonfmu).
+"""Build the FMI 2.0 Co-Simulation FMU of one flexible shell body of a scene.
 
-The FMU's resources hold the reduced body (``body.npz``, :class:`.variables.BodyFile`)
-and the slave (:mod:`fmu.slave`) under a module name unique to the body and its
-inputs, so two different shell FMUs can live in one host process.  The host's
-Python must have shellbody and its dependencies installed (docs/fmu.md).
+Two kinds, with the same variables and answers.  ``native`` (the default where
+a C compiler is found): the reduced body in C, self-contained, also a source
+FMU (:mod:`.native_builder`).  ``python``: pythonfmu, whose resources hold the
+reduced body (``body.npz``, :class:`.variables.BodyFile`) and the slave
+(:mod:`fmu.slave`) under a module name unique to the body and its inputs, so
+two different shell FMUs can live in one host process; the host's Python must
+have shellbody and its dependencies installed (docs/fmu.md).
 :func:`scene_fmu` builds the FMUs of a co-simulation once and caches them.
 """
 from __future__ import annotations
@@ -23,12 +26,20 @@ from ..analysis.build import reduce_scene_body
 from ..analysis.modal_probes import body_modal_probes
 from ..errors import SceneError
 from ..scene.loader import load_scene
+from .native_builder import HAND_WRITTEN, NATIVE, build_native_fmu, c_compiler
 from .status_guard import add_status_guard
 from .variables import BodyFile, Layout, ProbeOutput, body_variables, units
 
 SLAVE = Path(__file__).with_name("slave.py")
 # what goes into an FMU besides the scene: a change to any of them builds cached FMUs anew
-FMU_SOURCES = ("slave.py", "variables.py", "builder.py", "status_guard.py", "status_guard.c")
+FMU_SOURCES = ("slave.py", "variables.py", "builder.py", "status_guard.py", "status_guard.c", "native_builder.py",
+               *(f"native/{name}" for name in HAND_WRITTEN))
+KINDS = ("native", "python")
+
+
+def default_kind() -> str:
+    """native where a C compiler is found, else python."""
+    return "native" if c_compiler() else "python"
 
 
 def module_name(body: str, key: str) -> str:
@@ -45,17 +56,18 @@ def scene_fmu(scene_path: Path, body: str, modal_outputs: bool) -> Path:
     for part in FMU_SOURCES:
         h.update(Path(__file__).with_name(part).read_bytes())
     h.update(Path(scene_path).read_bytes())
-    h.update(f"{body}|{modal_outputs}".encode())
+    kind = default_kind()
+    h.update(f"{body}|{modal_outputs}|{kind}".encode())
     path = fmu_cache() / f"{body}_{h.hexdigest()[:16]}.fmu"
     if not path.exists():
         path.parent.mkdir(parents=True, exist_ok=True)
-        build_fmu(scene_path, body, path, energies=True, modal_outputs=modal_outputs)
+        build_fmu(scene_path, body, path, energies=True, modal_outputs=modal_outputs, kind=kind)
     return path
 
 
 def build_fmu(scene_path: str | Path, body: str, out: str | Path | None = None, modal_outputs: bool = False,
               energies: bool = False, modes: int | None = None, basis: str | None = None,
-              slave: Path = SLAVE, guard: bool = True) -> Path:
+              slave: Path = SLAVE, guard: bool = True, kind: str = "python") -> Path:
     """Build ``<out>`` (default ``<body>.fmu`` in the working folder); returns its path.
 
     Besides the interface kinematics, the FMU exposes only what is asked for:
@@ -64,8 +76,11 @@ def build_fmu(scene_path: str | Path, body: str, out: str | Path | None = None, 
     asks for it, and one output ``probe.<name>`` per displacement or von Mises
     probe of the scene on this body.  ``slave`` replaces the slave script, e.g.
     by a subclass of ``ShellBodySlave`` that injects faults; ``guard=False``
-    leaves out the C status guard (:mod:`.status_guard`).
+    leaves out the C status guard (:mod:`.status_guard`); both apply to the python kind.
+    ``kind`` is ``native`` or ``python`` (module docstring).
     """
+    if kind not in KINDS:
+        raise SceneError(f"unknown FMU kind '{kind}' (kinds: {list(KINDS)})")
     slave = Path(slave)
     from pythonfmu.builder import FmuBuilder
 
@@ -81,15 +96,19 @@ def build_fmu(scene_path: str | Path, body: str, out: str | Path | None = None, 
     strain = energies or any(p.kind == "strain_energy" and p.body == body for p in scene.probes)
     layout = Layout(list(red.interfaces), red.n_modes, tuple(float(v) for v in red.origin), modal_outputs, energies,
                     strain, [ProbeOutput(mp.name, mp.kind, mp.reduce, mp.unit) for mp in probes])
-    h = hashlib.sha256(f"{red.key}|{layout}|{slave.read_bytes().hex()}".encode())
+    code = b"".join((NATIVE / n).read_bytes() for n in HAND_WRITTEN) if kind == "native" else slave.read_bytes()
+    h = hashlib.sha256(f"{red.key}|{layout}|{kind}|{code.hex()}".encode())
     for mp in probes:
         h.update(np.ascontiguousarray(mp.matrix).tobytes())
     key = h.hexdigest()
+    data = BodyFile(key, f"shell_{body}", layout, red.omega2, red.invariants.arrays(),
+                    {n: f.position for n, f in red.interfaces.items()}, {n: f.modal for n, f in red.interfaces.items()},
+                    [mp.matrix for mp in probes])
+    if kind == "native":
+        return build_native_fmu(data, module_name(body, key), out)
     with tempfile.TemporaryDirectory(prefix="shellbody_fmu_") as tmp:
         tmp = Path(tmp)
-        BodyFile(key, f"shell_{body}", layout, red.omega2, red.invariants.arrays(),
-                 {n: f.position for n, f in red.interfaces.items()}, {n: f.modal for n, f in red.interfaces.items()},
-                 [mp.matrix for mp in probes]).save(tmp / "body.npz")
+        data.save(tmp / "body.npz")
         script = tmp / f"{module_name(body, key)}.py"
         shutil.copy2(slave, script)
         built = FmuBuilder.build_FMU(script, dest=tmp, project_files=[tmp / "body.npz"],

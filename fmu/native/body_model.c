@@ -1,0 +1,617 @@
+/* The reduced flexible body in C: see body_model.h.  Each function names the Python it mirrors;
+ * the results agree with it to rounding (tests/test_native_fmu.py). */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "body_model.h"
+
+#define MAX_NEWTON 25
+
+static void skew(const double *w, double *W) {
+    W[0] = 0.0;   W[1] = -w[2]; W[2] = w[1];
+    W[3] = w[2];  W[4] = 0.0;   W[5] = -w[0];
+    W[6] = -w[1]; W[7] = w[0];  W[8] = 0.0;
+}
+
+static void cross(const double *a, const double *b, double *c) {
+    double x = a[1] * b[2] - a[2] * b[1], y = a[2] * b[0] - a[0] * b[2], z = a[0] * b[1] - a[1] * b[0];
+    c[0] = x; c[1] = y; c[2] = z;
+}
+
+static void matvec3(const double *A, const double *x, double *y) {   /* y = A x */
+    double r[3];
+    for (int i = 0; i < 3; i++) r[i] = A[3 * i] * x[0] + A[3 * i + 1] * x[1] + A[3 * i + 2] * x[2];
+    memcpy(y, r, sizeof r);
+}
+
+static void matTvec3(const double *A, const double *x, double *y) {  /* y = A^T x */
+    double r[3];
+    for (int i = 0; i < 3; i++) r[i] = A[i] * x[0] + A[3 + i] * x[1] + A[6 + i] * x[2];
+    memcpy(y, r, sizeof r);
+}
+
+static void matmul3(const double *A, const double *B, double *C) {
+    double r[9];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) r[3 * i + j] = A[3 * i] * B[j] + A[3 * i + 1] * B[3 + j] + A[3 * i + 2] * B[6 + j];
+    memcpy(C, r, sizeof r);
+}
+
+/* exp(skew(theta)) by Rodrigues' formula (flexible_body.rotation_matrix). */
+static void rotation_matrix(const double *theta, double *Rm) {
+    double angle = sqrt(theta[0] * theta[0] + theta[1] * theta[1] + theta[2] * theta[2]), W[9], W2[9], c1, c2;
+    skew(theta, W);
+    matmul3(W, W, W2);
+    if (angle < 1e-8) { c1 = 1.0; c2 = 0.5; }
+    else { c1 = sin(angle) / angle; c2 = (1 - cos(angle)) / (angle * angle); }
+    for (int k = 0; k < 9; k++) Rm[k] = (k % 4 == 0 ? 1.0 : 0.0) + c1 * W[k] + c2 * W2[k];
+}
+
+/* Solve A X = B (A n x n, B n x k, both row-major; A is destroyed) by Gaussian elimination with
+ * partial pivoting, as LAPACK's gesv.  Returns 0 when A is singular. */
+static int solve(int n, double *A, double *B, int k) {
+    for (int c = 0; c < n; c++) {
+        int p = c;
+        for (int r = c + 1; r < n; r++)
+            if (fabs(A[r * n + c]) > fabs(A[p * n + c])) p = r;
+        if (A[p * n + c] == 0.0) return 0;
+        if (p != c) {
+            for (int j = 0; j < n; j++) { double t = A[c * n + j]; A[c * n + j] = A[p * n + j]; A[p * n + j] = t; }
+            for (int j = 0; j < k; j++) { double t = B[c * k + j]; B[c * k + j] = B[p * k + j]; B[p * k + j] = t; }
+        }
+        for (int r = c + 1; r < n; r++) {
+            double f = A[r * n + c] / A[c * n + c];
+            if (f == 0.0) continue;
+            for (int j = c + 1; j < n; j++) A[r * n + j] -= f * A[c * n + j];
+            for (int j = 0; j < k; j++) B[r * k + j] -= f * B[c * k + j];
+        }
+    }
+    for (int r = n - 1; r >= 0; r--)
+        for (int j = 0; j < k; j++) {
+            double s = B[r * k + j];
+            for (int c = r + 1; c < n; c++) s -= A[r * n + c] * B[c * k + j];
+            B[r * k + j] = s / A[r * n + r];
+        }
+    return 1;
+}
+
+static double maxabs(const double *x, int n) {
+    double m = 0.0;
+    for (int i = 0; i < n; i++) {
+        if (isnan(x[i])) return NAN;
+        if (fabs(x[i]) > m) m = fabs(x[i]);
+    }
+    return m;
+}
+
+/* --- state --------------------------------------------------------------------------------- */
+int body_state_size(const BodyData *d) { return 13 + d->m + 3 * (6 + d->m); }
+
+void body_state_bind(BodyState *s, double *x, int m) {
+    int n = 6 + m;
+    s->x = x; s->R = x + 1; s->A = x + 4; s->q = x + 13; s->v = s->q + m; s->vdot = s->v + n; s->a = s->vdot + n;
+    s->t = x[0];
+}
+
+static void state_set_time(BodyState *s, double t) { s->t = t; s->x[0] = t; }
+
+/* Scratch: M, S (n^2 each), 8 vectors of n, a trial state, and the interface Jacobians with the
+ * mobility's right-hand sides (6 ni x n each). */
+int body_model_work_size(const BodyData *d) {
+    int n = 6 + d->m;
+    return 2 * n * n + 8 * n + body_state_size(d) + 12 * d->ni * n;
+}
+
+void body_model_init(BodyModel *b, const BodyData *d, double *u, double *damping, double *work) {
+    b->d = d; b->n = 6 + d->m; b->u = u; b->damping = damping; b->work = work; b->t_input = 0.0;
+    b->error[0] = '\0';
+}
+
+void body_update_damping(BodyModel *b) {   /* slave._system: 2 zeta omega */
+    for (int k = 0; k < b->d->m; k++) b->damping[k] = 2 * b->params[P_DAMPING_RATIO] * sqrt(b->d->omega2[k]);
+}
+
+/* --- inertia (InertiaInvariants.S, J, Ib) ---------------------------------------------------- */
+static void inv_S(const BodyData *d, const double *q, double *S) {
+    for (int c = 0; c < 9; c++) {
+        double s = 0.0;
+        for (int k = 0; k < d->m; k++) s += q[k] * d->S1[9 * k + c];
+        S[c] = d->S0[c] + s;
+    }
+}
+
+static void inv_J(const BodyData *d, const double *q, double *J) {
+    int m = d->m;
+    for (int c = 0; c < 9; c++) {
+        double lin = 0.0, quad = 0.0;
+        for (int k = 0; k < m; k++) {
+            double w = 0.0;
+            lin += q[k] * d->J1[9 * k + c];
+            for (int l = 0; l < m; l++) w += q[l] * d->J2[(l * m + k) * 9 + c];
+            quad += q[k] * w;
+        }
+        J[c] = d->J0[c] + (lin + quad);
+    }
+}
+
+/* FloatingBody.mass_matrix: the upper triangle, mirrored. */
+static void mass_matrix(const BodyData *d, const double *A, const double *q, double *M) {
+    int m = d->m, n = 6 + m;
+    double S[9], J[9], AS[9];
+    memset(M, 0, sizeof(double) * n * n);
+    inv_S(d, q, S);
+    inv_J(d, q, J);
+    matmul3(A, S, AS);
+    for (int i = 0; i < 3; i++) {
+        M[i * n + i] = d->mass;
+        for (int j = 0; j < 3; j++) {
+            M[i * n + 3 + j] = AS[3 * i + j];
+            M[(3 + i) * n + 3 + j] = J[3 * i + j];
+        }
+        for (int k = 0; k < m; k++) {
+            M[i * n + 6 + k] = A[3 * i] * d->Et[k] + A[3 * i + 1] * d->Et[m + k] + A[3 * i + 2] * d->Et[2 * m + k];
+            double s = 0.0;
+            for (int l = 0; l < m; l++) s += q[l] * d->Ib1[3 * m * l + i * m + k];
+            M[(3 + i) * n + 6 + k] = d->Ib0[i * m + k] + s;
+        }
+    }
+    for (int k = 0; k < m; k++)
+        for (int l = 0; l < m; l++) M[(6 + k) * n + 6 + l] = d->Mqq[k * m + l];
+    for (int i = 1; i < n; i++)
+        for (int j = 0; j < i; j++) M[i * n + j] = M[j * n + i];
+}
+
+/* FloatingBody.quadratic_forces, for m >= 0 (m = 0: the rigid Newton-Euler terms). */
+static void quadratic_forces(const BodyModel *b, const double *A, const double *q, const double *v, double *h) {
+    const BodyData *d = b->d;
+    int m = d->m;
+    const double *Rd = v, *Om = v + 3, *qd = v + 6;
+    double Vb[3], S[9], J[9], Wo[9], Wv[9], t1[3], t2[3], t3[3];
+    double Ibq[3], SOm[3], Etqd[3], Sd[9], Jd[9], Ibdqd[3];
+    matTvec3(A, Rd, Vb);
+    inv_S(d, q, S);
+    inv_J(d, q, J);
+    skew(Om, Wo);
+    skew(Vb, Wv);
+    for (int i = 0; i < 3; i++) {
+        Ibq[i] = 0.0; Etqd[i] = 0.0; Ibdqd[i] = 0.0;
+        for (int k = 0; k < m; k++) {
+            double ib = d->Ib0[i * m + k], ibd = 0.0;
+            for (int l = 0; l < m; l++) {
+                ib += q[l] * d->Ib1[3 * m * l + i * m + k];
+                ibd += qd[l] * d->Ib1[3 * m * l + i * m + k];
+            }
+            Ibq[i] += ib * qd[k];
+            Ibdqd[i] += ibd * qd[k];
+            Etqd[i] += d->Et[i * m + k] * qd[k];
+        }
+    }
+    matvec3(S, Om, SOm);
+    if (m == 0) {
+        double WoSOm[3], WoVb[3], STVb[3], JOm[3];
+        matvec3(Wo, SOm, WoSOm);
+        matvec3(A, WoSOm, h);
+        matvec3(Wo, Vb, WoVb);
+        matTvec3(S, WoVb, t1);
+        matTvec3(S, Vb, STVb);
+        matvec3(J, Om, JOm);
+        for (int i = 0; i < 3; i++) t2[i] = STVb[i] + JOm[i];
+        matvec3(Wo, t2, t2);
+        matvec3(Wv, SOm, t3);
+        for (int i = 0; i < 3; i++) h[3 + i] = -t1[i] + t2[i] + t3[i];
+        return;
+    }
+    for (int c = 0; c < 9; c++) {
+        double s = 0.0, jd = 0.0;
+        for (int k = 0; k < m; k++) {
+            double jk = d->J1[9 * k + c];   /* dJ/dq_k = J1_k + sum_l q_l (J2_kl + J2_lk) */
+            for (int l = 0; l < m; l++) jk += q[l] * (d->J2[(k * m + l) * 9 + c] + d->J2[(l * m + k) * 9 + c]);
+            s += qd[k] * d->S1[9 * k + c];
+            jd += qd[k] * jk;
+        }
+        Sd[c] = s; Jd[c] = jd;
+    }
+    /* h[:3] = A (Sd Om + Wo S Om + Wo Et qd) */
+    double SdOm[3], WoSOm[3], WoEtqd[3];
+    matvec3(Sd, Om, SdOm);
+    matvec3(Wo, SOm, WoSOm);
+    matvec3(Wo, Etqd, WoEtqd);
+    for (int i = 0; i < 3; i++) t1[i] = SdOm[i] + WoSOm[i] + WoEtqd[i];
+    matvec3(A, t1, h);
+    /* h[3:6] = Sd^T Vb - S^T (Wo Vb) + Jd Om + Ibd qd + Wo (S^T Vb + J Om + Ib qd) + Wv (S Om + Et qd) */
+    double SdTVb[3], WoVb[3], STWoVb[3], JdOm[3], STVb[3], JOm[3], inner[3], WoInner[3], outer[3], WvOuter[3];
+    matTvec3(Sd, Vb, SdTVb);
+    matvec3(Wo, Vb, WoVb);
+    matTvec3(S, WoVb, STWoVb);
+    matvec3(Jd, Om, JdOm);
+    matTvec3(S, Vb, STVb);
+    matvec3(J, Om, JOm);
+    for (int i = 0; i < 3; i++) { inner[i] = STVb[i] + JOm[i] + Ibq[i]; outer[i] = SOm[i] + Etqd[i]; }
+    matvec3(Wo, inner, WoInner);
+    matvec3(Wv, outer, WvOuter);
+    for (int i = 0; i < 3; i++)
+        h[3 + i] = SdTVb[i] - STWoVb[i] + JdOm[i] + Ibdqd[i] + WoInner[i] + WvOuter[i];
+    /* h[6:] = -Et^T (Wo Vb) + Ibd^T Om - dT/dq + omega2 q + damping qd */
+    for (int k = 0; k < m; k++) {
+        double etw = 0.0, ibdOm = 0.0, dS = 0.0, dJ = 0.0, dIb = 0.0;
+        for (int i = 0; i < 3; i++) {
+            etw += d->Et[i * m + k] * WoVb[i];
+            double ibd = 0.0;
+            for (int l = 0; l < m; l++) ibd += qd[l] * d->Ib1[3 * m * l + i * m + k];
+            ibdOm += ibd * Om[i];
+            for (int j = 0; j < 3; j++) {
+                int c = 3 * i + j;
+                double jk = d->J1[9 * k + c];
+                for (int l = 0; l < m; l++) jk += q[l] * (d->J2[(k * m + l) * 9 + c] + d->J2[(l * m + k) * 9 + c]);
+                dS += d->S1[9 * k + c] * Vb[i] * Om[j];
+                dJ += jk * Om[i] * Om[j];
+            }
+            for (int l = 0; l < m; l++) dIb += d->Ib1[3 * m * k + i * m + l] * Om[i] * qd[l];
+        }
+        h[6 + k] = -etw + ibdOm - (dS + 0.5 * dJ + dIb) + d->omega2[k] * q[k] + b->damping[k] * qd[k];
+    }
+}
+
+/* Interface i's point x in the floating frame and its rotation Phi_r q. */
+static void interface_point(const BodyData *d, int i, const double *q, double *x, double *theta) {
+    const double *pos = d->if_pos + 3 * i, *phi = d->if_modal + 6 * d->m * i;
+    for (int r = 0; r < 3; r++) {
+        double s = 0.0, t = 0.0;
+        for (int k = 0; k < d->m; k++) { s += phi[r * d->m + k] * q[k]; t += phi[(3 + r) * d->m + k] * q[k]; }
+        x[r] = pos[r] + s;
+        theta[r] = t;
+    }
+}
+
+/* Q - h (MultibodySystem.forces): gravity, interface loads at time t, minus the inertia, elastic and damping forces. */
+static void forces(const BodyModel *b, const double *A, const double *q, const double *v, double t, double *f) {
+    const BodyData *d = b->d;
+    int m = d->m;
+    double g[3] = {b->params[P_GX], b->params[P_GY], b->params[P_GZ]}, ga[3], S[9], STga[3];
+    quadratic_forces(b, A, q, v, f);
+    matTvec3(A, g, ga);
+    inv_S(d, q, S);
+    matTvec3(S, ga, STga);
+    for (int i = 0; i < 3; i++) { f[i] = d->mass * g[i] - f[i]; f[3 + i] = STga[i] - f[3 + i]; }
+    for (int k = 0; k < m; k++) {
+        double s = 0.0;
+        for (int i = 0; i < 3; i++) s += d->Et[i * m + k] * ga[i];
+        f[6 + k] = s - f[6 + k];
+    }
+    for (int i = 0; i < d->ni; i++) {   /* G^T [F; M] with F = F0 + (t - t_set) dF */
+        const double *u = b->u + 12 * i, *phi = d->if_modal + 6 * m * i;
+        double F[3], Mo[3], Fb[3], Mb[3], x[3], theta[3], xF[3];
+        for (int c = 0; c < 3; c++) {
+            F[c] = u[c] + (t - b->t_input) * u[6 + c];
+            Mo[c] = u[3 + c] + (t - b->t_input) * u[9 + c];
+        }
+        interface_point(d, i, q, x, theta);
+        matTvec3(A, F, Fb);
+        matTvec3(A, Mo, Mb);
+        cross(x, Fb, xF);
+        for (int c = 0; c < 3; c++) { f[c] += F[c]; f[3 + c] += xF[c] + Mb[c]; }
+        for (int k = 0; k < m; k++) {
+            double s = 0.0;
+            for (int c = 0; c < 3; c++) s += phi[c * m + k] * Fb[c] + phi[(3 + c) * m + k] * Mb[c];
+            f[6 + k] += s;
+        }
+    }
+}
+
+/* consistent_accelerations of a free body: M vdot = Q - h. */
+static int accelerations(BodyModel *b, const double *A, const double *q, const double *v, double t, double *vdot) {
+    double *M = b->work;
+    mass_matrix(b->d, A, q, M);
+    forces(b, A, q, v, t, vdot);
+    if (!solve(b->n, M, vdot, 1)) {
+        snprintf(b->error, sizeof b->error, "t = %.6g: the mass matrix is singular", t);
+        return 0;
+    }
+    return 1;
+}
+
+int body_restart(BodyModel *b, BodyState *s) {   /* GeneralizedAlpha.start */
+    if (!accelerations(b, s->A, s->q, s->v, s->t, s->vdot)) return 0;
+    memcpy(s->a, s->vdot, sizeof(double) * b->n);
+    return 1;
+}
+
+int body_reset(BodyModel *b, BodyState *s, double t0) {   /* slave._reset */
+    double rv[3] = {b->params[P_RX0], b->params[P_RY0], b->params[P_RZ0]};
+    double w[3] = {b->params[P_WX0], b->params[P_WY0], b->params[P_WZ0]};
+    memset(s->x, 0, sizeof(double) * body_state_size(b->d));
+    state_set_time(s, t0);
+    rotation_matrix(rv, s->A);
+    for (int i = 0; i < 3; i++) { s->R[i] = b->params[P_X0 + i]; s->v[i] = b->params[P_VX0 + i]; }
+    matTvec3(s->A, w, s->v + 3);
+    b->t_input = t0;
+    body_update_damping(b);
+    return body_restart(b, s);
+}
+
+/* --- generalized-alpha (GeneralizedAlpha.step, adaptive_step) ---------------------------------- */
+typedef struct { double am, af, gamma, beta; } Alpha;
+
+static Alpha alpha_parameters(double rho) {   /* AlphaParameters.from_rho */
+    Alpha p;
+    rho = rho < 0.0 ? 0.0 : rho > 1.0 ? 1.0 : rho;
+    p.am = (2 * rho - 1) / (rho + 1);
+    p.af = rho / (rho + 1);
+    p.gamma = 0.5 + p.af - p.am;
+    p.beta = 0.25 * (p.gamma + 0.5) * (p.gamma + 0.5);
+    return p;
+}
+
+/* The trial state for accelerations vdot: a1, and the configuration moved by dx with velocities v1. */
+static void trial(const BodyModel *b, const Alpha *p, const BodyState *s, double h, const double *vdot, BodyState *o) {
+    int n = b->n;
+    double dx[6], Rm[9];
+    for (int k = 0; k < n; k++) {
+        double a1 = (p->af * s->vdot[k] - p->am * s->a[k] + (1 - p->af) * vdot[k]) / (1 - p->am);
+        double d = h * s->v[k] + h * h * ((0.5 - p->beta) * s->a[k] + p->beta * a1);
+        o->a[k] = a1;
+        o->v[k] = s->v[k] + h * ((1 - p->gamma) * s->a[k] + p->gamma * a1);
+        o->vdot[k] = vdot[k];
+        if (k < 6) dx[k] = d;
+        else o->q[k - 6] = s->q[k - 6] + d;
+    }
+    for (int i = 0; i < 3; i++) o->R[i] = s->R[i] + dx[i];
+    rotation_matrix(dx + 3, Rm);
+    matmul3(s->A, Rm, o->A);
+    state_set_time(o, s->t + h);
+}
+
+static int alpha_step(BodyModel *b, const Alpha *p, const BodyState *s, double h, BodyState *out) {
+    int n = b->n, m = b->d->m;
+    double *M = b->work, *S = M + n * n, *r = S + n * n, *vdot = r + n, *f = vdot + n;
+    double beta_p = (1 - p->am) / (h * h * p->beta * (1 - p->af)), gamma_p = p->gamma / (h * p->beta);
+    double tol = b->params[P_NEWTON_TOLERANCE], scale = 1.0, t1 = s->t + h;
+    memcpy(vdot, s->vdot, sizeof(double) * n);
+    for (int it = 1; it <= MAX_NEWTON; it++) {
+        trial(b, p, s, h, vdot, out);
+        mass_matrix(b->d, out->A, out->q, M);
+        forces(b, out->A, out->q, out->v, t1, f);
+        double Mv_max = 0.0;
+        for (int i = 0; i < n; i++) {
+            double Mv = 0.0;
+            for (int j = 0; j < n; j++) Mv += M[i * n + j] * vdot[j];
+            r[i] = Mv - f[i];
+            if (fabs(Mv) > Mv_max) Mv_max = fabs(Mv);
+        }
+        double rmax = maxabs(r, n);
+        if (it == 1) scale = fmax(fmax(Mv_max, rmax), 1.0);
+        if (it > 1 && rmax <= tol * scale) return it - 1;
+        memcpy(S, M, sizeof(double) * n * n);
+        for (int k = 0; k < m; k++) S[(6 + k) * n + 6 + k] += (gamma_p * b->damping[k] + b->d->omega2[k]) / beta_p;
+        for (int i = 0; i < n; i++) r[i] = -r[i];
+        if (!solve(n, S, r, 1)) {
+            snprintf(b->error, sizeof b->error, "t = %.6g: the iteration matrix is singular", t1);
+            return -1;
+        }
+        int finite = 1;
+        for (int i = 0; i < n; i++) { vdot[i] += r[i]; finite = finite && isfinite(vdot[i]); }
+        if (!finite) break;
+        if (it > 1 && maxabs(r, n) <= tol * fmax(maxabs(vdot, n), 1.0)) {
+            trial(b, p, s, h, vdot, out);
+            return it;
+        }
+    }
+    snprintf(b->error, sizeof b->error, "t = %.6g: Newton did not converge in %d iterations with h = %g; "
+             "take a smaller step", t1, MAX_NEWTON, h);
+    return -1;
+}
+
+/* adaptive_step: one accepted step of at most h_max to the local error tol; h is updated to the next step. */
+static int adaptive_step(BodyModel *b, const Alpha *p, BodyState *s, BodyState *trial_state, double *h, double tol,
+                         double h_min, double h_max, double *h_taken) {
+    int size = body_state_size(b->d);
+    double step = *h;
+    for (;;) {
+        step = fmin(step, h_max);
+        if (alpha_step(b, p, s, step, trial_state) < 0) {
+            if (step / 2 < h_min) return 0;
+            step /= 2;
+            continue;
+        }
+        double err = 0.0;
+        for (int k = 0; k < b->n; k++) err = fmax(err, fabs(trial_state->vdot[k] - s->vdot[k]));
+        err *= step * step * fabs(p->beta - 1.0 / 6.0);
+        double factor = err > 0 ? 0.9 * pow(tol / err, 1.0 / 3.0) : 2.0;
+        if (err <= tol) {
+            memcpy(s->x, trial_state->x, sizeof(double) * size);
+            s->t = trial_state->t;
+            *h_taken = step;
+            *h = fmin(h_max, step * fmin(2.0, fmax(0.2, factor)));
+            return 1;
+        }
+        if (step * fmax(0.2, factor) < h_min) {
+            snprintf(b->error, sizeof b->error, "t = %.6g: the step needed for tolerance %g is below min_step %g",
+                     s->t, tol, h_min);
+            return 0;
+        }
+        step *= fmax(0.2, factor);
+    }
+}
+
+int body_advance(BodyModel *b, BodyState *s, double H, int substeps) {   /* slave.do_step */
+    Alpha p = alpha_parameters(b->params[P_RHO_INF]);
+    int n = b->n, size = body_state_size(b->d);
+    double *x = b->work + 2 * n * n + 8 * n, h = H / substeps, end = s->t + H, t0 = s->t;
+    BodyState next;
+    body_state_bind(&next, x, b->d->m);
+    if (!body_restart(b, s)) return 0;
+    if (b->params[P_TOLERANCE] > 0) {
+        double h_next = h, taken;
+        while (end - s->t > 1e-12 * fmax(1.0, fabs(end)))
+            if (!adaptive_step(b, &p, s, &next, &h_next, b->params[P_TOLERANCE], 1e-12 * fmax(1.0, H), h, &taken))
+                return 0;
+    } else {
+        for (int k = 0; k < substeps; k++) {
+            if (alpha_step(b, &p, s, h, &next) < 0) return 0;
+            memcpy(s->x, next.x, sizeof(double) * size);
+            s->t = next.t;
+        }
+    }
+    for (int k = 0; k < n; k++)
+        if (!isfinite(s->v[k])) {
+            snprintf(b->error, sizeof b->error, "non-finite velocities");
+            return 0;
+        }
+    state_set_time(s, t0 + H);
+    return 1;
+}
+
+/* --- outputs --------------------------------------------------------------------------------- */
+void body_quaternion(const double *A, double *qt) {   /* slave.quaternion: w >= 0 */
+    double w = sqrt(fmax(0.0, 1.0 + A[0] + A[4] + A[8])) / 2, norm;
+    if (w > 1e-6) {
+        qt[0] = w;
+        qt[1] = (A[7] - A[5]) / (4 * w); qt[2] = (A[2] - A[6]) / (4 * w); qt[3] = (A[3] - A[1]) / (4 * w);
+    } else {
+        int i = 0;
+        if (A[4] > A[0]) i = 1;
+        if (A[8] > A[3 * i + i]) i = 2;
+        int j = (i + 1) % 3, k = (i + 2) % 3;
+        double s = sqrt(fmax(0.0, 1.0 + A[4 * i] - A[4 * j] - A[4 * k])) * 2;
+        qt[0] = (A[3 * k + j] - A[3 * j + k]) / s;
+        qt[1 + i] = s / 4; qt[1 + j] = (A[3 * j + i] + A[3 * i + j]) / s; qt[1 + k] = (A[3 * k + i] + A[3 * i + k]) / s;
+    }
+    norm = sqrt(qt[0] * qt[0] + qt[1] * qt[1] + qt[2] * qt[2] + qt[3] * qt[3]) * (qt[0] >= 0 ? 1 : -1);
+    for (int c = 0; c < 4; c++) qt[c] /= norm;
+}
+
+void body_interface_kinematics(const BodyModel *b, const BodyState *s, int i, double *p, double *quat, double *vel) {
+    const BodyData *d = b->d;
+    int m = d->m;
+    const double *phi = d->if_modal + 6 * m * i, *Om = s->v + 3, *qd = s->v + 6;
+    double x[3], theta[3], Rm[9], Af[9], t[3], w[3];
+    interface_point(d, i, s->q, x, theta);
+    matvec3(s->A, x, p);
+    for (int c = 0; c < 3; c++) p[c] += s->R[c];
+    rotation_matrix(theta, Rm);
+    matmul3(s->A, Rm, Af);
+    body_quaternion(Af, quat);
+    cross(Om, x, t);   /* G v = [Rd + A (Om x x + Phi_t qd); A (Om + Phi_r qd)] */
+    for (int c = 0; c < 3; c++) {
+        double a = 0.0, r = 0.0;
+        for (int k = 0; k < m; k++) { a += phi[c * m + k] * qd[k]; r += phi[(3 + c) * m + k] * qd[k]; }
+        t[c] += a;
+        w[c] = Om[c] + r;
+    }
+    matvec3(s->A, t, t);
+    matvec3(s->A, w, w);
+    for (int c = 0; c < 3; c++) { vel[c] = s->v[c] + t[c]; vel[3 + c] = w[c]; }
+}
+
+/* G (6 x n) of interface i (FloatingBody.frame_kinematics). */
+static void interface_jacobian(const BodyData *d, const BodyState *s, int i, double *G) {
+    int m = d->m, n = 6 + m;
+    const double *phi = d->if_modal + 6 * m * i;
+    double x[3], theta[3], X[9], AX[9];
+    interface_point(d, i, s->q, x, theta);
+    skew(x, X);
+    matmul3(s->A, X, AX);
+    memset(G, 0, sizeof(double) * 6 * n);
+    for (int r = 0; r < 3; r++) {
+        G[r * n + r] = 1.0;
+        for (int c = 0; c < 3; c++) { G[r * n + 3 + c] = -AX[3 * r + c]; G[(3 + r) * n + 3 + c] = s->A[3 * r + c]; }
+        for (int k = 0; k < m; k++) {
+            double t = 0.0, w = 0.0;
+            for (int c = 0; c < 3; c++) { t += s->A[3 * r + c] * phi[c * m + k]; w += s->A[3 * r + c] * phi[(3 + c) * m + k]; }
+            G[r * n + 6 + k] = t;
+            G[(3 + r) * n + 6 + k] = w;
+        }
+    }
+}
+
+int body_accelerations(BodyModel *b, const BodyState *s, double *acc, double *mobility) {   /* slave._extras */
+    const BodyData *d = b->d;
+    int m = d->m, n = b->n, k6 = 6 * d->ni;
+    double *vdot = b->work + 2 * n * n + 5 * n, *G = b->work + 2 * n * n + 8 * n + body_state_size(d);
+    double *X = G, *Gs = X + n * k6;   /* M^-1 G^T (n, 6 ni); the stacked G (6 ni, n) */
+    if (!accelerations(b, s->A, s->q, s->v, s->t, vdot)) return 0;
+    for (int i = 0; i < d->ni; i++) interface_jacobian(d, s, i, Gs + 6 * n * i);
+    for (int r = 0; r < n; r++)
+        for (int c = 0; c < k6; c++) X[r * k6 + c] = Gs[c * n + r];
+    mass_matrix(d, s->A, s->q, b->work);
+    if (!solve(n, b->work, X, k6)) {
+        snprintf(b->error, sizeof b->error, "the mass matrix is singular");
+        return 0;
+    }
+    for (int r = 0; r < k6; r++)
+        for (int c = 0; c < k6; c++) {
+            double v = 0.0;
+            for (int j = 0; j < n; j++) v += Gs[r * n + j] * X[j * k6 + c];
+            mobility[r * k6 + c] = v;
+        }
+    const double *Om = s->v + 3, *qd = s->v + 6;
+    for (int i = 0; i < d->ni; i++) {
+        const double *phi = d->if_modal + 6 * m * i;
+        double x[3], theta[3], t1[3], t2[3], t3[3], tq[3], rq[3], ta[3], ra[3], lin[3], ang[3];
+        interface_point(d, i, s->q, x, theta);
+        for (int c = 0; c < 3; c++) {
+            tq[c] = rq[c] = ta[c] = ra[c] = 0.0;
+            for (int k = 0; k < m; k++) {
+                tq[c] += phi[c * m + k] * qd[k]; rq[c] += phi[(3 + c) * m + k] * qd[k];
+                ta[c] += phi[c * m + k] * vdot[6 + k]; ra[c] += phi[(3 + c) * m + k] * vdot[6 + k];
+            }
+        }
+        /* a = vdot_R + A (dOm x x + Om x (Om x x) + 2 Om x Phi_t qd + Phi_t qdd); alpha = A (dOm + Om x Phi_r qd + Phi_r qdd) */
+        cross(vdot + 3, x, t1);
+        cross(Om, x, t2);
+        cross(Om, t2, t2);
+        cross(Om, tq, t3);
+        for (int c = 0; c < 3; c++) lin[c] = t1[c] + t2[c] + 2 * t3[c] + ta[c];
+        cross(Om, rq, t1);
+        for (int c = 0; c < 3; c++) ang[c] = vdot[3 + c] + t1[c] + ra[c];
+        matvec3(s->A, lin, lin);
+        matvec3(s->A, ang, ang);
+        for (int c = 0; c < 3; c++) { acc[6 * i + c] = vdot[c] + lin[c]; acc[6 * i + 3 + c] = ang[c]; }
+    }
+    return 1;
+}
+
+void body_energies(BodyModel *b, const BodyState *s, double *kinetic, double *strain, double *potential) {
+    const BodyData *d = b->d;
+    int n = b->n;
+    double *M = b->work, S[9], com[3], g[3] = {b->params[P_GX], b->params[P_GY], b->params[P_GZ]};
+    mass_matrix(d, s->A, s->q, M);
+    double T = 0.0, U = 0.0;
+    for (int i = 0; i < n; i++) {
+        double Mv = 0.0;
+        for (int j = 0; j < n; j++) Mv += M[i * n + j] * s->v[j];
+        T += s->v[i] * Mv;
+    }
+    for (int k = 0; k < d->m; k++) U += d->omega2[k] * s->q[k] * s->q[k];
+    *kinetic = 0.5 * T;
+    *strain = 0.5 * U;
+    inv_S(d, s->q, S);   /* centre of mass -[S21, S02, S10] / m in the floating frame */
+    com[0] = -S[7] / d->mass; com[1] = -S[2] / d->mass; com[2] = -S[3] / d->mass;
+    matvec3(s->A, com, com);
+    *potential = -d->mass * (g[0] * (s->R[0] + com[0]) + g[1] * (s->R[1] + com[1]) + g[2] * (s->R[2] + com[2]));
+}
+
+double body_probe(const BodyModel *b, const BodyState *s, int k) {   /* ModalProbe.value */
+    const BodyData *d = b->d;
+    int m = d->m, width = d->probe_kind[k] == PROBE_VON_MISES ? 5 : 1, offset = 0;
+    for (int j = 0; j < k; j++) offset += d->probe_rows[j] * (d->probe_kind[j] == PROBE_VON_MISES ? 5 : 1) * m;
+    const double *P = d->probe_matrix + offset;
+    double result = 0.0, best = -1.0;
+    for (int r = 0; r < d->probe_rows[k]; r++) {
+        double c[5] = {0, 0, 0, 0, 0}, value;
+        for (int w = 0; w < width; w++)
+            for (int j = 0; j < m; j++) c[w] += P[(r * width + w) * m + j] * s->q[j];
+        if (width == 5)   /* von_mises(sx, sy, txy, txz, tyz) */
+            value = sqrt(fmax(c[0] * c[0] - c[0] * c[1] + c[1] * c[1] + 3.0 * (c[2] * c[2] + c[3] * c[3] + c[4] * c[4]), 0.0));
+        else
+            value = c[0];
+        switch (d->probe_reduce[k]) {
+        case REDUCE_MEAN: result += value; break;
+        case REDUCE_MAX: if (r == 0 || value > result) result = value; break;
+        case REDUCE_MIN: if (r == 0 || value < result) result = value; break;
+        default: if (fabs(value) > best) { best = fabs(value); result = value; }
+        }
+    }
+    return d->probe_reduce[k] == REDUCE_MEAN ? result / d->probe_rows[k] : result;
+}

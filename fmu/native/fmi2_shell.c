@@ -1,0 +1,588 @@
+/* The FMI 2.0 Co-Simulation interface of a native shell-body FMU (body_model.c, model_data.c).
+ *
+ * Strict by design: every call is checked against the FMI 2.0 call sequence,
+ * the variable's causality, variability and type, and the values' ranges; a
+ * host mistake returns fmi2Error with one logged line and leaves the instance
+ * usable.  A step that cannot be taken (bad step size, wrong communication
+ * point, Newton failure) returns fmi2Discard and leaves the state at the last
+ * accepted step.  fmi2Fatal is never returned.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+#include "model_table.h"
+
+typedef enum { INSTANTIATED, INITIALIZATION, STEPPING, TERMINATED } Phase;
+
+static const char STATE_MAGIC[8] = "SHBSTAT";
+#define STATE_VERSION 1
+
+/* Everything a saved FMU state holds, apart from the body state's doubles. */
+typedef struct {
+    Phase phase;
+    int substeps, fresh_extras;
+    double params[N_PARAMS], t_input, start_time, last_successful;
+} Scalars;
+
+typedef struct {
+    Scalars s;
+    double *u, *x;     /* inputs (12 ni), body state */
+} Snapshot;
+
+typedef struct {
+    fmi2CallbackFunctions cb;
+    char *name;
+    int logging;
+    Scalars s;
+    BodyModel model;
+    BodyState state;
+    double *u, *x, *damping, *work, *trial;
+    double *acc, *mobility, energies[3];   /* the lazily computed outputs, valid while s.fresh_extras */
+} Instance;
+
+static void logf_(Instance *c, fmi2Status status, const char *category, const char *fmt, ...) {
+    char msg[512];
+    va_list ap;
+    if (!c || !c->cb.logger) return;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    c->cb.logger(c->cb.componentEnvironment, c->name, status, category, "%s", msg);
+}
+
+#define ERROR(c, ...) (logf_((c), fmi2Error, "logStatusError", __VA_ARGS__), fmi2Error)
+
+static int state_doubles(void) { return body_state_size(&BODY); }
+static int n_inputs(void) { return 12 * BODY.ni; }
+
+static const char *phase_name(Phase p) {
+    static const char *names[] = {"instantiated", "initialization mode", "step mode", "terminated"};
+    return names[p];
+}
+
+/* --- life cycle ---------------------------------------------------------------------------- */
+static void defaults(Instance *c) {
+    for (int vr = 0; vr < N_VARS; vr++) {
+        const VarInfo *v = &VARS[vr];
+        if (v->role == ROLE_PARAMETER) c->s.params[v->index] = v->start;
+        else if (v->role == ROLE_SUBSTEPS) c->s.substeps = (int)v->start;
+        else if (v->role == ROLE_INPUT) c->u[v->index] = v->start;
+    }
+    c->s.start_time = c->s.last_successful = 0.0;
+}
+
+static int reset_state(Instance *c) {   /* the state at the start time from the parameters */
+    memcpy(c->model.params, c->s.params, sizeof c->s.params);
+    int ok = body_reset(&c->model, &c->state, c->s.start_time);
+    c->s.t_input = c->model.t_input;
+    c->s.fresh_extras = 0;
+    return ok;
+}
+
+fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
+                              const fmi2CallbackFunctions *functions, fmi2Boolean visible, fmi2Boolean loggingOn) {
+    (void)resources; (void)visible;
+    Instance tmp = {0};
+    if (functions) tmp.cb = *functions;
+    tmp.name = (char *)(name ? name : "shellbody");
+    if (type != fmi2CoSimulation) {
+        logf_(&tmp, fmi2Error, "logStatusError", "fmi2Instantiate: this FMU is Co-Simulation only");
+        return NULL;
+    }
+    if (!guid || strcmp(guid, MODEL_GUID) != 0) {
+        logf_(&tmp, fmi2Error, "logStatusError", "fmi2Instantiate: GUID '%s' is not this FMU's '%s'",
+              guid ? guid : "(null)", MODEL_GUID);
+        return NULL;
+    }
+    Instance *c = calloc(1, sizeof *c);
+    int n = 6 + BODY.m, k6 = 6 * BODY.ni;
+    if (!c) return NULL;
+    c->cb = tmp.cb;
+    c->name = malloc(strlen(tmp.name) + 1);
+    c->u = calloc(n_inputs(), sizeof(double));
+    c->x = calloc(state_doubles(), sizeof(double));
+    c->damping = calloc(BODY.m + 1, sizeof(double));
+    c->work = calloc(body_model_work_size(&BODY), sizeof(double));
+    c->trial = calloc(state_doubles(), sizeof(double));
+    c->acc = calloc(k6, sizeof(double));
+    c->mobility = calloc(k6 * k6, sizeof(double));
+    if (!c->name || !c->u || !c->x || !c->damping || !c->work || !c->trial || !c->acc || !c->mobility) {
+        fmi2FreeInstance(c);
+        return NULL;
+    }
+    (void)n;
+    strcpy(c->name, tmp.name);
+    c->logging = loggingOn;
+    body_model_init(&c->model, &BODY, c->u, c->damping, c->work);
+    body_state_bind(&c->state, c->x, BODY.m);
+    defaults(c);
+    c->s.phase = INSTANTIATED;
+    if (!reset_state(c)) {
+        logf_(c, fmi2Error, "logStatusError", "fmi2Instantiate: %s", c->model.error);
+        fmi2FreeInstance(c);
+        return NULL;
+    }
+    return c;
+}
+
+void fmi2FreeInstance(fmi2Component comp) {
+    Instance *c = comp;
+    if (!c) return;
+    free(c->name); free(c->u); free(c->x); free(c->damping); free(c->work); free(c->trial);
+    free(c->acc); free(c->mobility);
+    free(c);
+}
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean on, size_t n, const fmi2String categories[]) {
+    (void)n; (void)categories;
+    if (!comp) return fmi2Error;
+    ((Instance *)comp)->logging = on;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean tolDefined, fmi2Real tol, fmi2Real start,
+                               fmi2Boolean stopDefined, fmi2Real stop) {
+    Instance *c = comp;
+    (void)tolDefined; (void)tol;
+    if (!c) return fmi2Error;
+    if (c->s.phase != INSTANTIATED)
+        return ERROR(c, "fmi2SetupExperiment is allowed only before fmi2EnterInitializationMode (now: %s)",
+                     phase_name(c->s.phase));
+    if (!isfinite(start) || (stopDefined && !(stop >= start)))
+        return ERROR(c, "fmi2SetupExperiment: startTime %g and stopTime %g are not a valid interval", start, stop);
+    c->s.start_time = c->s.last_successful = start;
+    return reset_state(c) ? fmi2OK : ERROR(c, "fmi2SetupExperiment: %s", c->model.error);
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component comp) {
+    Instance *c = comp;
+    if (!c) return fmi2Error;
+    if (c->s.phase != INSTANTIATED)
+        return ERROR(c, "fmi2EnterInitializationMode called in %s", phase_name(c->s.phase));
+    c->s.phase = INITIALIZATION;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
+    Instance *c = comp;
+    if (!c) return fmi2Error;
+    if (c->s.phase != INITIALIZATION)
+        return ERROR(c, "fmi2ExitInitializationMode called in %s", phase_name(c->s.phase));
+    if (!reset_state(c)) return ERROR(c, "fmi2ExitInitializationMode: %s", c->model.error);
+    c->s.phase = STEPPING;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Terminate(fmi2Component comp) {
+    Instance *c = comp;
+    if (!c) return fmi2Error;
+    if (c->s.phase != STEPPING && c->s.phase != INITIALIZATION)
+        return ERROR(c, "fmi2Terminate called in %s", phase_name(c->s.phase));
+    c->s.phase = TERMINATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component comp) {
+    Instance *c = comp;
+    if (!c) return fmi2Error;
+    defaults(c);
+    c->s.phase = INSTANTIATED;
+    return reset_state(c) ? fmi2OK : ERROR(c, "fmi2Reset: %s", c->model.error);
+}
+
+/* --- variables ----------------------------------------------------------------------------- */
+static fmi2Status check_refs(Instance *c, const char *call, const fmi2ValueReference vr[], size_t nvr, char type) {
+    if (nvr > 0 && !vr) return ERROR(c, "%s: no value references", call);
+    for (size_t k = 0; k < nvr; k++) {
+        if (vr[k] >= (fmi2ValueReference)N_VARS)
+            return ERROR(c, "%s: unknown value reference %u (this FMU has 0..%d)", call, vr[k], N_VARS - 1);
+        if (VARS[vr[k]].type != type)
+            return ERROR(c, "%s: variable '%s' (value reference %u) is %s", call, VARS[vr[k]].name, vr[k],
+                         VARS[vr[k]].type == 'R' ? "Real" : "Integer");
+    }
+    return fmi2OK;
+}
+
+static fmi2Status refresh_extras(Instance *c) {
+    if (c->s.fresh_extras) return fmi2OK;
+    if (!body_accelerations(&c->model, &c->state, c->acc, c->mobility))
+        return ERROR(c, "the accelerations cannot be computed: %s", c->model.error);
+    body_energies(&c->model, &c->state, &c->energies[0], &c->energies[1], &c->energies[2]);
+    c->s.fresh_extras = 1;
+    return fmi2OK;
+}
+
+static fmi2Status real_value(Instance *c, const VarInfo *v, double *out) {
+    double p[3], q[4], vel[6];
+    switch (v->role) {
+    case ROLE_INPUT: *out = c->u[v->index]; return fmi2OK;
+    case ROLE_PARAMETER: *out = c->s.params[v->index]; return fmi2OK;
+    case ROLE_KINEMATIC: {
+        int i = v->index / 13, k = v->index % 13;
+        body_interface_kinematics(&c->model, &c->state, i, p, q, vel);
+        *out = k < 3 ? p[k] : k < 7 ? q[k - 3] : vel[k - 7];
+        return fmi2OK;
+    }
+    case ROLE_MODAL: *out = c->state.q[v->index]; return fmi2OK;
+    case ROLE_FRAME_POSE:
+        if (v->index < 3) *out = c->state.R[v->index];
+        else { body_quaternion(c->state.A, q); *out = q[v->index - 3]; }
+        return fmi2OK;
+    case ROLE_PROBE: *out = body_probe(&c->model, &c->state, v->index); return fmi2OK;
+    default: break;
+    }
+    if (refresh_extras(c) != fmi2OK) return fmi2Error;
+    switch (v->role) {
+    case ROLE_ACCELERATION: *out = c->acc[v->index]; break;
+    case ROLE_MOBILITY: *out = c->mobility[v->index]; break;
+    case ROLE_KINETIC: *out = c->energies[0]; break;
+    case ROLE_STRAIN: *out = c->energies[1]; break;
+    default: *out = c->energies[2]; break;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
+    Instance *c = comp;
+    if (!c) return fmi2Error;
+    if (c->s.phase == INSTANTIATED) return ERROR(c, "fmi2GetReal is not allowed before fmi2EnterInitializationMode");
+    if (check_refs(c, "fmi2GetReal", vr, nvr, 'R') != fmi2OK) return fmi2Error;
+    if (nvr > 0 && !value) return ERROR(c, "fmi2GetReal: no value array");
+    for (size_t k = 0; k < nvr; k++)
+        if (real_value(c, &VARS[vr[k]], &value[k]) != fmi2OK) return fmi2Error;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
+    Instance *c = comp;
+    if (!c) return fmi2Error;
+    if (c->s.phase == INSTANTIATED) return ERROR(c, "fmi2GetInteger is not allowed before fmi2EnterInitializationMode");
+    if (check_refs(c, "fmi2GetInteger", vr, nvr, 'I') != fmi2OK) return fmi2Error;
+    if (nvr > 0 && !value) return ERROR(c, "fmi2GetInteger: no value array");
+    for (size_t k = 0; k < nvr; k++) value[k] = c->s.substeps;
+    return fmi2OK;
+}
+
+/* Why a parameter value is out of its range, or NULL. */
+static const char *parameter_problem(const VarInfo *v, double x) {
+    if (!isfinite(x)) return "must be finite";
+    switch (v->index) {
+    case P_DAMPING_RATIO: return x >= 0 ? NULL : "must be >= 0";
+    case P_RHO_INF: return x >= 0 && x <= 1 ? NULL : "must be in [0, 1]";
+    case P_TOLERANCE: return x >= 0 ? NULL : "must be >= 0";
+    case P_NEWTON_TOLERANCE: return x > 0 ? NULL : "must be > 0";
+    default: return NULL;
+    }
+}
+
+static fmi2Status check_settable(Instance *c, const char *call, const VarInfo *v) {
+    if (v->causality != 'i' && v->causality != 'p')
+        return ERROR(c, "%s: '%s' is %s and cannot be set", call, v->name, v->causality == 'o' ? "an output" : "a local");
+    if (c->s.phase == TERMINATED) return ERROR(c, "%s('%s') after fmi2Terminate", call, v->name);
+    if (v->variability == 'f' && c->s.phase == STEPPING)
+        return ERROR(c, "%s: the fixed parameter '%s' cannot be set after initialization", call, v->name);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
+    Instance *c = comp;
+    int fixed_changed = 0;
+    if (!c) return fmi2Error;
+    if (check_refs(c, "fmi2SetReal", vr, nvr, 'R') != fmi2OK) return fmi2Error;
+    if (nvr > 0 && !value) return ERROR(c, "fmi2SetReal: no value array");
+    for (size_t k = 0; k < nvr; k++) {   /* all checked before any is set */
+        const VarInfo *v = &VARS[vr[k]];
+        const char *problem = v->role == ROLE_INPUT ? (isfinite(value[k]) ? NULL : "must be finite")
+                                                    : parameter_problem(v, value[k]);
+        if (check_settable(c, "fmi2SetReal", v) != fmi2OK) return fmi2Error;
+        if (problem) return ERROR(c, "fmi2SetReal: '%s' %s, got %g; the value is unchanged", v->name, problem, value[k]);
+    }
+    for (size_t k = 0; k < nvr; k++) {
+        const VarInfo *v = &VARS[vr[k]];
+        if (v->role == ROLE_INPUT) {
+            c->u[v->index] = value[k];
+            c->s.t_input = c->model.t_input = c->state.t;   /* a load ramps from when it was set */
+        } else {
+            c->s.params[v->index] = value[k];
+            fixed_changed = fixed_changed || v->variability == 'f';
+        }
+    }
+    memcpy(c->model.params, c->s.params, sizeof c->s.params);
+    body_update_damping(&c->model);
+    c->s.fresh_extras = 0;
+    if (fixed_changed && !reset_state(c)) return ERROR(c, "fmi2SetReal: %s", c->model.error);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
+    Instance *c = comp;
+    if (!c) return fmi2Error;
+    if (check_refs(c, "fmi2SetInteger", vr, nvr, 'I') != fmi2OK) return fmi2Error;
+    if (nvr > 0 && !value) return ERROR(c, "fmi2SetInteger: no value array");
+    for (size_t k = 0; k < nvr; k++) {
+        if (check_settable(c, "fmi2SetInteger", &VARS[vr[k]]) != fmi2OK) return fmi2Error;
+        if (value[k] < 1) return ERROR(c, "fmi2SetInteger: 'substeps' must be >= 1, got %d; the value is unchanged", value[k]);
+    }
+    for (size_t k = 0; k < nvr; k++) c->s.substeps = value[k];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
+    (void)vr; (void)value;
+    return nvr == 0 ? fmi2OK : ERROR((Instance *)c, "fmi2GetBoolean: this FMU has no Boolean variables");
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
+    (void)vr; (void)value;
+    return nvr == 0 ? fmi2OK : ERROR((Instance *)c, "fmi2SetBoolean: this FMU has no Boolean variables");
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
+    (void)vr; (void)value;
+    return nvr == 0 ? fmi2OK : ERROR((Instance *)c, "fmi2GetString: this FMU has no String variables");
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
+    (void)vr; (void)value;
+    return nvr == 0 ? fmi2OK : ERROR((Instance *)c, "fmi2SetString: this FMU has no String variables");
+}
+
+/* --- stepping ------------------------------------------------------------------------------ */
+fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+    Instance *c = comp;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!c) return fmi2Error;
+    if (c->s.phase != STEPPING) return ERROR(c, "fmi2DoStep called in %s", phase_name(c->s.phase));
+    double now = c->state.t;
+    const char *problem = NULL;
+    char why[300];
+    if (!(isfinite(h) && h > 0)) problem = "the step size must be > 0 and finite";
+    else if (!(fabs(t - now) <= 1e-9 * fmax(1.0, fabs(now)))) problem = "currentCommunicationPoint is not the FMU's time";
+    if (problem) {
+        logf_(c, fmi2Discard, "logStatusDiscard", "doStep refused at t = %.17g with h = %g: %s (the FMU is at t = %.17g)",
+              t, h, problem, now);
+        return fmi2Discard;
+    }
+    memcpy(c->trial, c->x, sizeof(double) * state_doubles());
+    if (!body_advance(&c->model, &c->state, h, c->s.substeps)) {
+        snprintf(why, sizeof why, "%s", c->model.error);
+        memcpy(c->x, c->trial, sizeof(double) * state_doubles());   /* back to the last accepted step */
+        body_state_bind(&c->state, c->x, BODY.m);
+        logf_(c, fmi2Discard, "logStatusDiscard", "doStep from t = %.17g with h = %g failed: %s", now, h, why);
+        return fmi2Discard;
+    }
+    c->s.last_successful = c->state.t;
+    c->s.fresh_extras = 0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) {
+    return ERROR((Instance *)c, "fmi2CancelStep: doStep is never asynchronous here");
+}
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
+    if (!c || !value) return fmi2Error;
+    if (s != fmi2DoStepStatus) return ERROR((Instance *)c, "fmi2GetStatus: status kind %d is not a fmi2Status", s);
+    *value = fmi2OK;   /* doStep is synchronous: never pending */
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Real *value) {
+    Instance *c = comp;
+    if (!c || !value) return fmi2Error;
+    if (s != fmi2LastSuccessfulTime) return ERROR(c, "fmi2GetRealStatus: only fmi2LastSuccessfulTime is a Real status");
+    *value = c->s.last_successful;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
+    (void)s; (void)value;
+    return ERROR((Instance *)c, "fmi2GetIntegerStatus: there is no Integer status");
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
+    if (!c || !value) return fmi2Error;
+    if (s != fmi2Terminated) return ERROR((Instance *)c, "fmi2GetBooleanStatus: only fmi2Terminated is a Boolean status");
+    *value = fmi2False;   /* a discarded step can always be retried: the FMU never ends the simulation */
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
+    if (!c || !value) return fmi2Error;
+    if (s != fmi2PendingStatus) return ERROR((Instance *)c, "fmi2GetStringStatus: only fmi2PendingStatus is a String status");
+    *value = "";
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[]) {
+    (void)vr; (void)nvr; (void)order; (void)value;
+    return ERROR((Instance *)c, "fmi2SetRealInputDerivatives: canInterpolateInputs is false; set the rate inputs d<F|M> instead");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[]) {
+    (void)vr; (void)nvr; (void)order; (void)value;
+    return ERROR((Instance *)c, "fmi2GetRealOutputDerivatives: maxOutputDerivativeOrder is 0");
+}
+
+/* d(accelerations)/d(loads) from the mobility; a rate input dF acts through (t - t_set). */
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference unknown[], size_t nu,
+                                        const fmi2ValueReference known[], size_t nk, const fmi2Real dknown[],
+                                        fmi2Real dunknown[]) {
+    Instance *c = comp;
+    if (!c) return fmi2Error;
+    if (c->s.phase == INSTANTIATED) return ERROR(c, "fmi2GetDirectionalDerivative before initialization");
+    if (check_refs(c, "fmi2GetDirectionalDerivative", unknown, nu, 'R') != fmi2OK ||
+        check_refs(c, "fmi2GetDirectionalDerivative", known, nk, 'R') != fmi2OK) return fmi2Error;
+    if ((nu && !dunknown) || (nk && !dknown)) return ERROR(c, "fmi2GetDirectionalDerivative: missing arrays");
+    for (size_t k = 0; k < nk; k++)
+        if (VARS[known[k]].causality != 'i')
+            return ERROR(c, "fmi2GetDirectionalDerivative: '%s' is not an input", VARS[known[k]].name);
+    for (size_t k = 0; k < nu; k++)
+        if (VARS[unknown[k]].causality != 'o')
+            return ERROR(c, "fmi2GetDirectionalDerivative: '%s' is not an output", VARS[unknown[k]].name);
+    if (refresh_extras(c) != fmi2OK) return fmi2Error;
+    int k6 = 6 * BODY.ni;
+    for (size_t r = 0; r < nu; r++) {
+        const VarInfo *v = &VARS[unknown[r]];
+        double s = 0.0;
+        if (v->role == ROLE_ACCELERATION)
+            for (size_t k = 0; k < nk; k++) {
+                int in = VARS[known[k]].index, i = in / 12, comp6 = in % 12;
+                double w = comp6 < 6 ? 1.0 : c->state.t - c->s.t_input;
+                s += c->mobility[v->index * k6 + 6 * i + comp6 % 6] * w * dknown[k];
+            }
+        dunknown[r] = s;
+    }
+    return fmi2OK;
+}
+
+/* --- FMU states ---------------------------------------------------------------------------- */
+static Snapshot *snapshot_new(void) {
+    Snapshot *s = calloc(1, sizeof *s);
+    if (!s) return NULL;
+    s->u = calloc(n_inputs(), sizeof(double));
+    s->x = calloc(state_doubles(), sizeof(double));
+    if (!s->u || !s->x) { free(s->u); free(s->x); free(s); return NULL; }
+    return s;
+}
+
+static void snapshot_take(Instance *c, Snapshot *s) {
+    s->s = c->s;
+    memcpy(s->u, c->u, sizeof(double) * n_inputs());
+    memcpy(s->x, c->x, sizeof(double) * state_doubles());
+}
+
+static void snapshot_apply(Instance *c, const Snapshot *s) {
+    c->s = s->s;
+    c->s.fresh_extras = 0;
+    memcpy(c->u, s->u, sizeof(double) * n_inputs());
+    memcpy(c->x, s->x, sizeof(double) * state_doubles());
+    body_state_bind(&c->state, c->x, BODY.m);
+    memcpy(c->model.params, c->s.params, sizeof c->s.params);
+    c->model.t_input = c->s.t_input;
+    body_update_damping(&c->model);
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state) {
+    Instance *c = comp;
+    if (!c || !state) return fmi2Error;
+    Snapshot *s = *state ? (Snapshot *)*state : snapshot_new();   /* an existing state is overwritten */
+    if (!s) return ERROR(c, "fmi2GetFMUstate: out of memory");
+    snapshot_take(c, s);
+    *state = s;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state) {
+    Instance *c = comp;
+    if (!c) return fmi2Error;
+    if (!state) return ERROR(c, "fmi2SetFMUstate: no state");
+    snapshot_apply(c, state);
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *state) {
+    (void)comp;
+    if (!state || !*state) return fmi2OK;
+    Snapshot *s = *state;
+    free(s->u); free(s->x); free(s);
+    *state = NULL;
+    return fmi2OK;
+}
+
+/* Serialized: magic, version, the GUID, the scalars, inputs and body state, and a checksum. */
+static size_t serialized_size(void) {
+    return sizeof STATE_MAGIC + sizeof(int) + strlen(MODEL_GUID) + 1 + sizeof(Scalars) +
+           sizeof(double) * (n_inputs() + state_doubles()) + sizeof(unsigned long long);
+}
+
+static unsigned long long checksum(const unsigned char *p, size_t n) {   /* FNV-1a */
+    unsigned long long h = 1469598103934665603ULL;
+    for (size_t k = 0; k < n; k++) h = (h ^ p[k]) * 1099511628211ULL;
+    return h;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size) {
+    if (!c || !size) return fmi2Error;
+    if (!state) return ERROR((Instance *)c, "fmi2SerializedFMUstateSize: no state");
+    *size = serialized_size();
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate state, fmi2Byte bytes[], size_t size) {
+    Instance *c = comp;
+    if (!c) return fmi2Error;
+    if (!state || !bytes) return ERROR(c, "fmi2SerializeFMUstate: no state or no buffer");
+    if (size < serialized_size())
+        return ERROR(c, "fmi2SerializeFMUstate: the buffer holds %zu bytes, the state needs %zu", size, serialized_size());
+    const Snapshot *s = state;
+    unsigned char *p = (unsigned char *)bytes;
+    int version = STATE_VERSION;
+    memcpy(p, STATE_MAGIC, sizeof STATE_MAGIC); p += sizeof STATE_MAGIC;
+    memcpy(p, &version, sizeof version); p += sizeof version;
+    memcpy(p, MODEL_GUID, strlen(MODEL_GUID) + 1); p += strlen(MODEL_GUID) + 1;
+    memcpy(p, &s->s, sizeof s->s); p += sizeof s->s;
+    memcpy(p, s->u, sizeof(double) * n_inputs()); p += sizeof(double) * n_inputs();
+    memcpy(p, s->x, sizeof(double) * state_doubles()); p += sizeof(double) * state_doubles();
+    unsigned long long h = checksum((unsigned char *)bytes, (size_t)(p - (unsigned char *)bytes));
+    memcpy(p, &h, sizeof h);
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state) {
+    Instance *c = comp;
+    if (!c) return fmi2Error;
+    if (!bytes || !state) return ERROR(c, "fmi2DeSerializeFMUstate: no bytes or no state pointer");
+    const unsigned char *p = (const unsigned char *)bytes;
+    size_t need = serialized_size(), guid = strlen(MODEL_GUID) + 1;
+    unsigned long long h;
+    if (size != need || memcmp(p, STATE_MAGIC, sizeof STATE_MAGIC) != 0)
+        return ERROR(c, "fmi2DeSerializeFMUstate: %zu bytes that are no state of a shellbody FMU (one is %zu bytes)",
+                     size, need);
+    if (memcmp(p + sizeof STATE_MAGIC + sizeof(int), MODEL_GUID, guid) != 0)
+        return ERROR(c, "fmi2DeSerializeFMUstate: the state belongs to another FMU");
+    memcpy(&h, p + need - sizeof h, sizeof h);
+    if (h != checksum(p, need - sizeof h)) return ERROR(c, "fmi2DeSerializeFMUstate: the bytes are corrupt (checksum)");
+    Snapshot *s = snapshot_new();
+    if (!s) return ERROR(c, "fmi2DeSerializeFMUstate: out of memory");
+    p += sizeof STATE_MAGIC + sizeof(int) + guid;
+    memcpy(&s->s, p, sizeof s->s); p += sizeof s->s;
+    memcpy(s->u, p, sizeof(double) * n_inputs()); p += sizeof(double) * n_inputs();
+    memcpy(s->x, p, sizeof(double) * state_doubles());
+    if (s->s.phase > TERMINATED || s->s.substeps < 1) {
+        fmi2FreeFMUstate(c, (fmi2FMUstate *)&s);
+        return ERROR(c, "fmi2DeSerializeFMUstate: the state's values are invalid");
+    }
+    if (*state) fmi2FreeFMUstate(c, state);
+    *state = s;
+    return fmi2OK;
+}

@@ -1,0 +1,36 @@
+/* What fmu/native_builder.py generates per FMU (model_data.c): the body's data and its variable
+ * table, one entry per value reference, in the order of shellbody.fmu.variables.body_variables. */
+#ifndef SHELLBODY_MODEL_TABLE_H
+#define SHELLBODY_MODEL_TABLE_H
+
+#include "body_model.h"
+
+typedef enum {
+    ROLE_INPUT,        /* index: into the inputs (per interface F, M, dF, dM) */
+    ROLE_PARAMETER,    /* index: into BodyModel.params */
+    ROLE_SUBSTEPS,
+    ROLE_KINEMATIC,    /* index: 13 i + (x, y, z, qw, qx, qy, qz, vx, vy, vz, wx, wy, wz) */
+    ROLE_ACCELERATION, /* index: 6 i + (ax, ay, az, alphax, alphay, alphaz) */
+    ROLE_KINETIC, ROLE_STRAIN, ROLE_POTENTIAL,
+    ROLE_MODAL,        /* index: mode */
+    ROLE_FRAME_POSE,   /* index: x, y, z, qw, qx, qy, qz */
+    ROLE_PROBE,        /* index: probe */
+    ROLE_MOBILITY      /* index: row (acceleration) * 6 ni + column (load) */
+} Role;
+
+typedef struct {
+    const char *name;
+    char causality;    /* 'i' input, 'p' parameter, 'o' output, 'l' local */
+    char variability;  /* 'c' continuous, 'f' fixed, 't' tunable */
+    char type;         /* 'R' Real, 'I' Integer */
+    Role role;
+    int index;
+    double start;
+} VarInfo;
+
+extern const BodyData BODY;
+extern const VarInfo VARS[];
+extern const int N_VARS;
+extern const char MODEL_GUID[];   /* also the key of this body's serialized states */
+
+#endif
