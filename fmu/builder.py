@@ -54,7 +54,7 @@ def scene_fmu(scene_path: Path, body: str, modal_outputs: bool) -> Path:
     """The FMU of a scene's body for co-simulation (with energies), built once into the cache."""
     h = hashlib.sha256()
     for part in FMU_SOURCES:
-        h.update(Path(__file__).with_name(part).read_bytes())
+        h.update((Path(__file__).parent / part).read_bytes())
     h.update(Path(scene_path).read_bytes())
     kind = default_kind()
     h.update(f"{body}|{modal_outputs}|{kind}".encode())

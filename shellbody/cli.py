@@ -130,14 +130,18 @@ def cmd_run(args) -> int:
 
 
 def cmd_build_fmu(args) -> int:
-    from .fmu.builder import build_fmu
+    from .fmu.builder import build_fmu, default_kind
 
+    kind = args.kind or default_kind()
+    if args.kind is None and kind == "python":
+        print("no C compiler found ($CC or cc): building the python kind, which needs this Python "
+              "environment on the host", file=sys.stderr)
     path = build_fmu(_scene_path(args.scene, "double_pendulum"), args.body, args.output,
-                     modal_outputs=args.modal_outputs, energies=args.energies)
+                     modal_outputs=args.modal_outputs, energies=args.energies, kind=kind)
     if args.json:
-        print(json.dumps({"fmu": str(path)}))
+        print(json.dumps({"fmu": str(path), "kind": kind}))
     else:
-        print(f"wrote {path}")
+        print(f"wrote {path} ({kind})")
     return 0
 
 
@@ -239,6 +243,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also expose the modal coordinates and the floating frame's pose")
     f.add_argument("--energies", action="store_true",
                    help="also expose the kinetic, strain and gravity potential energies")
+    f.add_argument("--kind", choices=["native", "python"],
+                   help="native: the body in C, self-contained (default where a C compiler is found); "
+                        "python: pythonfmu, needs this Python environment on the host")
     f.add_argument("--json", action="store_true", help="print a JSON summary only")
     f.set_defaults(func=cmd_build_fmu)
     c = sub.add_parser("cosim", help="co-simulation of shell FMUs and rigid bodies through the joint constraints")
