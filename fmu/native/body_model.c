@@ -96,11 +96,11 @@ void body_state_bind(BodyState *s, double *x, int m) {
 
 static void state_set_time(BodyState *s, double t) { s->t = t; s->x[0] = t; }
 
-/* Scratch: M, S (n^2 each), 8 vectors of n, a trial state, and the interface Jacobians with the
- * mobility's right-hand sides (6 ni x n each). */
+/* Scratch: M, S (n^2 each), 8 vectors of n, a trial state, the interface Jacobians with the
+ * mobility's right-hand sides (6 ni x n each), and dJ/dq (9 m) last. */
 int body_model_work_size(const BodyData *d) {
     int n = 6 + d->m;
-    return 2 * n * n + 8 * n + body_state_size(d) + 12 * d->ni * n;
+    return 2 * n * n + 8 * n + body_state_size(d) + 12 * d->ni * n + 9 * d->m;
 }
 
 void body_model_init(BodyModel *b, const BodyData *d, double *u, double *damping, double *work) {
@@ -202,13 +202,18 @@ static void quadratic_forces(const BodyModel *b, const double *A, const double *
         for (int i = 0; i < 3; i++) h[3 + i] = -t1[i] + t2[i] + t3[i];
         return;
     }
+    double *Jk = b->work + body_model_work_size(d) - 9 * m;   /* dJ/dq_k = J1_k + sum_l q_l (J2_kl + J2_lk) */
+    for (int k = 0; k < m; k++)
+        for (int c = 0; c < 9; c++) {
+            double jk = d->J1[9 * k + c];
+            for (int l = 0; l < m; l++) jk += q[l] * (d->J2[(k * m + l) * 9 + c] + d->J2[(l * m + k) * 9 + c]);
+            Jk[9 * k + c] = jk;
+        }
     for (int c = 0; c < 9; c++) {
         double s = 0.0, jd = 0.0;
         for (int k = 0; k < m; k++) {
-            double jk = d->J1[9 * k + c];   /* dJ/dq_k = J1_k + sum_l q_l (J2_kl + J2_lk) */
-            for (int l = 0; l < m; l++) jk += q[l] * (d->J2[(k * m + l) * 9 + c] + d->J2[(l * m + k) * 9 + c]);
             s += qd[k] * d->S1[9 * k + c];
-            jd += qd[k] * jk;
+            jd += qd[k] * Jk[9 * k + c];
         }
         Sd[c] = s; Jd[c] = jd;
     }
@@ -242,10 +247,8 @@ static void quadratic_forces(const BodyModel *b, const double *A, const double *
             ibdOm += ibd * Om[i];
             for (int j = 0; j < 3; j++) {
                 int c = 3 * i + j;
-                double jk = d->J1[9 * k + c];
-                for (int l = 0; l < m; l++) jk += q[l] * (d->J2[(k * m + l) * 9 + c] + d->J2[(l * m + k) * 9 + c]);
                 dS += d->S1[9 * k + c] * Vb[i] * Om[j];
-                dJ += jk * Om[i] * Om[j];
+                dJ += Jk[9 * k + c] * Om[i] * Om[j];
             }
             for (int l = 0; l < m; l++) dIb += d->Ib1[3 * m * k + i * m + l] * Om[i] * qd[l];
         }

@@ -1,0 +1,245 @@
+"""The native shell FMU: the same answers as the Python FMU, strict FMI 2.0 under host mistakes,
+a C host with an empty environment, and a rebuild from its sources."""
+import os
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+
+from shellbody.fmu import fmus
+from shellbody.fmu.builder import build_fmu
+from shellbody.fmu.cosim_run import CosimRun
+from shellbody.fmu.native_builder import c_compiler
+from shellbody.fmu.variables import input_names
+from shellbody.scene.loader import load_scene, shipped_scene
+
+pytestmark = pytest.mark.skipif(c_compiler() is None, reason="needs a C compiler")
+FMI_ERROR, FMI_DISCARD = 3, 2
+HOST = Path(__file__).with_name("c_host") / "host.c"
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    d = tmp_path_factory.mktemp("native")
+    scene = shipped_scene("double_pendulum")
+    return {kind: build_fmu(scene, "shell", d / f"{kind}.fmu", energies=True, kind=kind) for kind in ("native", "python")}
+
+
+class Slave:
+    """One FMU instance through fmpy, initialised with ``start`` (name -> value)."""
+
+    def __init__(self, path, start=None, start_time=0.0):
+        self.md = read_model_description(path)
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(path),
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="shell")
+        self.fmu.instantiate()
+        self.fmu.setupExperiment(startTime=start_time)
+        self.fmu.enterInitializationMode()
+        for name, value in (start or {}).items():
+            (self.fmu.setInteger if name == "substeps" else self.fmu.setReal)([self.vr[name]], [value])
+        self.fmu.exitInitializationMode()
+
+    def refs(self, names):
+        return [self.vr[n] for n in names]
+
+    def replay(self, history, inputs):
+        """Outputs after every step of ``history``: (t, H, input values)."""
+        rows = []
+        for t, H, values in history:
+            self.fmu.setReal(self.refs(inputs), list(values))
+            self.fmu.doStep(t, H)
+            rows.append(self.fmu.getReal(self.refs(self.outputs)))
+        return np.array(rows)
+
+
+def recorded_cosim_loads(end):
+    """The loads the double pendulum's co-simulation gave its shell FMU at each accepted step."""
+    history, original = {}, fmus.ShellFmu.step
+
+    def step(self, t, H):
+        history[t] = (t, H, self.fmu.getReal(self.inputs))   # the last doStep from t is the accepted one
+        return original(self, t, H)
+
+    fmus.ShellFmu.step = step
+    try:
+        scene = load_scene(shipped_scene("double_pendulum"))
+        run = CosimRun(scene, end=end, macro_step=1e-3)
+        start = {"substeps": 1, **{f"g{c}": float(v) for c, v in zip("xyz", scene.simulation.gravity)}}   # as the coupling's
+        for _ in run.steps():
+            pass
+    finally:
+        fmus.ShellFmu.step = original
+    return [history[t] for t in sorted(history)], start
+
+
+def torque_step_loads(end, H=1e-3):
+    names = input_names(["hinge", "tip"])
+    values = np.zeros(len(names))
+    out = []
+    for k in range(int(round(end / H))):
+        values[names.index("hinge.Mz")] = 200.0 if k * H >= 0.25 else 0.0
+        values[names.index("tip.Fy")] = -50.0 * np.sin(6 * k * H)
+        values[names.index("tip.dFy")] = -300.0 * np.cos(6 * k * H)   # the rate input, held over the step
+        out.append((k * H, H, values.copy()))
+    return out, {"gy": -9.81}
+
+
+@pytest.mark.parametrize("loads", ["cosim", "torque step"])
+def test_native_and_python_fmus_agree_to_1e_9_over_one_second(built, loads):
+    history, start = recorded_cosim_loads(1.0) if loads == "cosim" else torque_step_loads(1.0)
+    assert len(history) == 1000
+    inputs = input_names(["hinge", "tip"])
+    native, python = Slave(built["native"], start), Slave(built["python"], start)
+    assert native.outputs == python.outputs
+    a, b = native.replay(history, inputs), python.replay(history, inputs)
+    # relative to the largest magnitude, over the run, of the outputs of the same unit: a pinned point's
+    # coordinate that stays within 5e-8 m of zero is measured against the body's positions
+    unit = {v.name: v.unit for v in native.md.modelVariables}
+    units = np.array([unit[n] for n in native.outputs])
+    family = {u: np.abs(b[:, units == u]).max() for u in set(units)}
+    scale = np.array([family[u] for u in units])
+    rel = np.abs(a - b).max(axis=0) / np.where(scale > 0, scale, 1.0)
+    worst = int(np.argmax(rel))
+    print(f"\n{loads}: worst output {native.outputs[worst]}, relative difference {rel[worst]:.1e}, "
+          f"its largest magnitude {scale[worst]:.2e}")
+    assert np.ptp(b[:, native.outputs.index("hinge.wz")]) > 0.1   # the shell really moves
+    assert rel.max() <= 1e-9
+
+
+def expect_error(call, *args, status=FMI_ERROR):
+    with pytest.raises(FMICallException) as err:
+        call(*args)
+    assert err.value.status == status
+
+
+def test_host_mistakes_return_fmi2error_and_leave_the_instance_usable(built):
+    s = Slave(built["native"])
+    f, vr = s.fmu, s.vr
+    expect_error(f.getReal, [10 ** 6])                                     # unknown value reference
+    expect_error(f.setReal, [vr["hinge.x"]], [1.0])                         # an output
+    expect_error(f.setReal, [vr["mobility.hinge.ax.hinge.Fx"]], [1.0])      # a local
+    expect_error(f.setInteger, [vr["hinge.Fx"]], [1])                       # the wrong type
+    expect_error(f.getInteger, [vr["hinge.Fx"]])
+    expect_error(f.getBoolean, [vr["hinge.Fx"]])
+    expect_error(f.setReal, [vr["damping_ratio"]], [0.1])                   # fixed, after initialization
+    expect_error(f.setReal, [vr["newton_tolerance"]], [float("nan")])       # tunable, NaN
+    expect_error(f.setReal, [vr["tolerance"]], [-1.0])                      # tunable, out of range
+    expect_error(f.setInteger, [vr["substeps"]], [0])
+    expect_error(f.setReal, [vr["hinge.Fx"]], [float("inf")])               # a non-finite input
+    state = f.getFMUstate()
+    good = f.serializeFMUstate(state)
+    for garbage in (b"garbage", good[:-3], good[:40] + bytes(len(good) - 40)):
+        expect_error(f.deSerializeFMUstate, garbage)
+    expect_error(f.doStep, 0.0, 0.0, status=FMI_DISCARD)                   # h = 0: discarded, not fatal
+    expect_error(f.doStep, 0.5, 1e-3, status=FMI_DISCARD)                  # not the FMU's time
+    f.doStep(0.0, 1e-3)                                                     # and still usable
+    f.setFMUstate(f.deSerializeFMUstate(good))
+    f.doStep(0.0, 1e-3)
+    assert np.isfinite(f.getReal(s.refs(s.outputs))).all()
+    f.terminate()
+    expect_error(f.doStep, 1e-3, 1e-3)                                      # after terminate
+    f.freeInstance()
+
+
+def test_a_state_from_another_fmu_is_refused(built, tmp_path, monkeypatch):
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path))
+    other = build_fmu(shipped_scene("double_pendulum"), "shell", tmp_path / "other.fmu", modes=4, kind="native")
+    a, b = Slave(built["native"]), Slave(other)
+    bytes_b = b.fmu.serializeFMUstate(b.fmu.getFMUstate())
+    expect_error(a.fmu.deSerializeFMUstate, bytes_b)
+    a.fmu.doStep(0.0, 1e-3)
+
+
+def test_calls_out_of_sequence_and_nan_fixed_parameters(built):
+    md = read_model_description(built["native"])
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    f = FMU2Slave(guid=md.guid, unzipDirectory=extract(built["native"]),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="s")
+    f.instantiate()
+    expect_error(f.doStep, 0.0, 1e-3)                                      # before initialization
+    expect_error(f.getReal, [vr["hinge.x"]])
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    expect_error(f.setReal, [vr["x0"]], [float("nan")])                     # x0 = NaN is refused
+    expect_error(f.setReal, [vr["rho_inf"]], [2.0])
+    expect_error(f.setupExperiment, 0.0)                                    # too late
+    f.exitInitializationMode()
+    f.doStep(0.0, 1e-3)
+    assert np.isfinite(f.getReal([vr["hinge.x"]])).all()
+    f.terminate()
+    f.freeInstance()
+
+
+def test_start_time_and_statuses(built):
+    s = Slave(built["native"], start_time=2.0)
+    expect_error(s.fmu.doStep, 0.0, 1e-3, status=FMI_DISCARD)
+    s.fmu.doStep(2.0, 1e-3)
+    assert s.fmu.getRealStatus(2) == pytest.approx(2.001)   # fmi2LastSuccessfulTime
+    expect_error(s.fmu.doStep, 2.001, -1.0, status=FMI_DISCARD)
+    assert s.fmu.getRealStatus(2) == pytest.approx(2.001)   # still the last accepted step
+    assert not s.fmu.getBooleanStatus(3)                     # fmi2Terminated: a discard is not the end
+    md = s.md
+    assert md.defaultExperiment is not None and md.defaultExperiment.stepSize == "0.001"
+
+
+def test_model_structure_lists_only_the_accelerations_as_direct_dependants(built):
+    md = read_model_description(built["native"])
+    inputs = {v for v in md.modelVariables if v.causality == "input"}
+    for unknown in md.outputs:
+        if unknown.variable.name.rpartition(".")[2] in ("ax", "ay", "az", "alphax", "alphay", "alphaz"):
+            assert set(unknown.dependencies) == inputs
+        else:
+            assert unknown.dependencies == []
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(built["native"])) == []   # what `fmpy validate` checks
+
+
+def test_native_fmu_runs_in_a_c_host_with_an_empty_environment(built, tmp_path):
+    import fmpy
+
+    host = tmp_path / "host"
+    subprocess.run([c_compiler(), "-O1", f"-I{Path(fmpy.__file__).parent / 'c-code'}", "-o", str(host), str(HOST),
+                    "-ldl"], check=True)
+    unpacked = tmp_path / "fmu"
+    zipfile.ZipFile(built["native"]).extractall(unpacked)
+    md = read_model_description(str(built["native"]))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    binary = unpacked / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+    proc = subprocess.run(["env", "-i", str(host), str(binary), md.guid, (unpacked / "resources").as_uri(),
+                           str(vr["hinge.Mz"]), str(vr["strain_energy"]), str(vr["damping_ratio"])],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    words = proc.stdout.split()
+    assert words[0] == "strain_energy" and float(words[1]) > 0
+    assert words[2:] == ["bad_step_status", "2", "late_parameter_status", "3"]
+    assert "fixed parameter 'damping_ratio' cannot be set after initialization" in proc.stderr
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="fmpy builds source FMUs with cmake")
+def test_fmpy_rebuilds_the_binary_from_the_sources(built, tmp_path):
+    from fmpy.build import build_platform_binary
+
+    unpacked = tmp_path / "fmu"
+    zipfile.ZipFile(built["native"]).extractall(unpacked)
+    shutil.rmtree(unpacked / "binaries")
+    (tmp_path / "build").mkdir()
+    build_platform_binary(unpacked, build_dir=tmp_path / "build")
+    rebuilt = tmp_path / "rebuilt.fmu"
+    with zipfile.ZipFile(rebuilt, "w") as z:
+        for path in unpacked.rglob("*"):
+            z.write(path, path.relative_to(unpacked).as_posix())
+    history, start = torque_step_loads(0.05)
+    inputs = input_names(["hinge", "tip"])
+    a = Slave(rebuilt, start).replay(history, inputs)
+    b = Slave(built["native"], start).replay(history, inputs)
+    np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12 * np.abs(b).max())
+    assert os.path.getsize(rebuilt) > 0
