@@ -1,9 +1,10 @@
 """Wall time of the co-simulated double pendulum against `shellbody run` on the same reduced model.
 
 Both integrate 1 s at h = H = 1 ms in this process, alternating, best of ``--repeats``, the
-co-simulation once per coupling tolerance of ``--tol``; the reduced body and the FMU are built
-(and cached) before the clock starts.  Prints a table.
-Usage:  python benchmarks/cosim_overhead.py [--end 1.0] [--repeats 2] [--tol 1e-4 ...] [--out FILE]
+co-simulation once per FMU kind of ``--kind`` and coupling tolerance of ``--tol``; the reduced body
+and the FMUs are built (and cached) before the clock starts.  Prints a table.
+Usage:  python benchmarks/cosim_overhead.py [--end 1.0] [--repeats 2] [--tol 1e-4 ...]
+        [--kind native python] [--out FILE]
 """
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ def main() -> None:
     ap.add_argument("--end", type=float, default=1.0)
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--tol", type=float, nargs="+", default=[1e-4], help="coupling tolerances (m/s)")
+    ap.add_argument("--kind", nargs="+", default=["native", "python"], choices=["native", "python"])
     ap.add_argument("--out")
     args = ap.parse_args()
     os.environ.setdefault("SHELLBODY_CACHE", tempfile.mkdtemp())
@@ -33,33 +35,38 @@ def main() -> None:
     scene = load_scene(shipped_scene("double_pendulum"))
     H = 1e-3
     n = int(round(args.end / H))
-    ConstraintCoupling(scene).close()   # builds and caches the FMU and the reduced body
-    walls = {"run": [], **{tol: [] for tol in args.tol}}
+    cases = [(kind, tol) for kind in args.kind for tol in args.tol]
+    for kind in args.kind:   # builds and caches the FMUs and the reduced body
+        os.environ["SHELLBODY_FMU_KIND"] = kind
+        ConstraintCoupling(scene).close()
+    walls = {"run": [], **{case: [] for case in cases}}
     results = {}
     for _ in range(args.repeats):
         start = time.perf_counter()
         mono = [(r.values["shell_angle"], r.values["plate_angle"]) for r in Transient(scene, args.end, H).steps()][1:]
         walls["run"].append(time.perf_counter() - start)
-        for tol in args.tol:
+        for kind, tol in cases:
+            os.environ["SHELLBODY_FMU_KIND"] = kind
             start = time.perf_counter()
             co = ConstraintCoupling(scene, tol=tol)
             angles = []
             for _ in range(n):
                 advance(co, H)
                 angles.append((co.joint_angle("ground_hinge"), co.joint_angle("plate_hinge")))
-            walls[tol].append(time.perf_counter() - start)
-            results[tol] = (co.fmu_calls() / n, float(np.abs(np.array(angles) - np.array(mono)).max()))
+            walls[(kind, tol)].append(time.perf_counter() - start)
+            results[(kind, tol)] = (co.fmu_calls() / n, float(np.abs(np.array(angles) - np.array(mono)).max()))
             co.close()
     run = min(walls["run"])
     lines = [
         f"Machine: {os.cpu_count()} cores. `python benchmarks/cosim_overhead.py --end {args.end} --tol "
-        f"{' '.join(f'{t:g}' for t in args.tol)}`: the double pendulum, {args.end} s at h = H = 1 ms, best of "
+        f"{' '.join(f'{t:g}' for t in args.tol)} --kind {' '.join(args.kind)}`: the double pendulum, {args.end} s at h = H = 1 ms, best of "
         f"{args.repeats}, in one process. `shellbody run`: {run:.2f} s.",
         "",
-        "| coupling tolerance (m/s) | cosim (s) | ratio to run | FMU doSteps per macro step | max joint-angle difference (rad) |",
-        "|---:|---:|---:|---:|---:|",
-    ] + [f"| {tol:g} | {min(walls[tol]):.2f} | {min(walls[tol]) / run:.2f} | {results[tol][0]:.2f} | "
-         f"{results[tol][1]:.1e} |" for tol in args.tol]
+        "| FMU kind | coupling tolerance (m/s) | cosim (s) | ratio to run | FMU doSteps per macro step | "
+        "max joint-angle difference (rad) |",
+        "|---|---:|---:|---:|---:|---:|",
+    ] + [f"| {kind} | {tol:g} | {min(walls[case]):.2f} | {min(walls[case]) / run:.2f} | {results[case][0]:.2f} | "
+         f"{results[case][1]:.1e} |" for case in cases for kind, tol in [case]]
     publish(lines, args.out, "Co-simulation overhead: results")
 
 

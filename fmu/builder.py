@@ -38,8 +38,11 @@ KINDS = ("native", "python")
 
 
 def default_kind() -> str:
-    """native where a C compiler is found, else python."""
-    return "native" if c_compiler() else "python"
+    """``$SHELLBODY_FMU_KIND`` if set, else native where a C compiler is found, else python."""
+    kind = os.environ.get("SHELLBODY_FMU_KIND") or ("native" if c_compiler() else "python")
+    if kind not in KINDS:
+        raise SceneError(f"SHELLBODY_FMU_KIND is '{kind}'; it must be one of {list(KINDS)}")
+    return kind
 
 
 def module_name(body: str, key: str) -> str:

@@ -11,6 +11,7 @@ host on another platform builds its binary.  Only the ``linux64`` (or
 """
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -75,10 +76,6 @@ def _array(name: str, values, kind: str = "double") -> str:
     return f"static const {kind} {name}[{flat.size}] = {{{body}}};\n"
 
 
-def _c_string(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
-
-
 def model_data(data: BodyFile, variables: list[Variable]) -> str:
     """model_data.c: the body's arrays and the variable table (model_table.h)."""
     L, inv = data.layout, data.invariants
@@ -104,11 +101,11 @@ def model_data(data: BodyFile, variables: list[Variable]) -> str:
         role, index = _role(v, L.interfaces, m)
         if role == "ROLE_PROBE":
             index, probe = probe, probe + 1
-        rows.append(f"    {{{_c_string(v.name)}, '{v.causality[0]}', '{v.variability[0]}', '{v.type[0]}', {role}, "
+        rows.append(f"    {{{json.dumps(v.name)}, '{v.causality[0]}', '{v.variability[0]}', '{v.type[0]}', {role}, "
                     f"{index}, {float(v.start)!r}}}")
     parts.append("const VarInfo VARS[] = {\n" + ",\n".join(rows) + "\n};\n")
     parts.append(f"const int N_VARS = {len(variables)};\n")
-    parts.append(f"const char MODEL_GUID[] = {_c_string(data.key)};\n")
+    parts.append(f"const char MODEL_GUID[] = {json.dumps(data.key)};\n")
     return "".join(parts)
 
 

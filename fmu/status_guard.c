@@ -119,10 +119,36 @@ static struct {
 #undef POINTER
 } inner;
 static int inner_loaded;
+static char load_error[1024];   /* why the inner library could not be loaded */
 static pthread_once_t inner_once = PTHREAD_ONCE_INIT;
+
+/* In a host that is not Python: load the libpython the FMU was built with (RTLD_GLOBAL, so that the
+ * pythonfmu binary finds its symbols) and put the recorded import path first on PYTHONPATH, so the
+ * host needs no LD_PRELOAD or PYTHONPATH.  OPENBLAS_NUM_THREADS=1: a C host that finalises Python
+ * with OpenBLAS threads alive aborts at exit. */
+static int start_python(void) {
+    int (*initialized)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    if (initialized && initialized()) return 1;   /* a Python host: its interpreter runs the slave */
+    if (!dlopen(PYTHON_LIBRARY, RTLD_NOW | RTLD_GLOBAL)) {
+        snprintf(load_error, sizeof load_error, "cannot load the Python library " PYTHON_LIBRARY
+                 " that built this FMU (%s); run the host where that Python is installed, or build the FMU "
+                 "with --kind native", dlerror());
+        return 0;
+    }
+    const char *old = getenv("PYTHONPATH");
+    size_t n = strlen(PYTHON_PATH) + (old ? strlen(old) + 1 : 0) + 1;
+    char *path = malloc(n);
+    if (!path) return 0;
+    snprintf(path, n, "%s%s%s", PYTHON_PATH, old && *old ? ":" : "", old && *old ? old : "");
+    setenv("PYTHONPATH", path, 1);
+    free(path);
+    setenv("OPENBLAS_NUM_THREADS", "1", 0);
+    return 1;
+}
 
 static void load_inner(void) {
     Dl_info self;
+    if (!start_python()) return;
     if (!dladdr((void *)&fmi2Instantiate, &self) || !self.dli_fname) return;
     size_t n = strlen(self.dli_fname) + strlen(INNER_LIBRARY) + 2;
     char *path = malloc(n);
@@ -134,12 +160,17 @@ static void load_inner(void) {
      * from here made later Python code in the host crash) */
     void *handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     free(path);
-    if (!handle) return;
+    if (!handle) {
+        snprintf(load_error, sizeof load_error, "cannot load the FMU's inner library " INNER_LIBRARY ": %s",
+                 dlerror());
+        return;
+    }
     int ok = 1;
 #define RESOLVE(f) ok &= (inner.f = (__typeof__(f) *)dlsym(handle, #f)) != NULL;
     FUNCTIONS(RESOLVE)
 #undef RESOLVE
     inner_loaded = ok;
+    if (!ok) snprintf(load_error, sizeof load_error, "the FMU's inner library " INNER_LIBRARY " lacks FMI functions");
 }
 
 static int ready(void) {
@@ -228,8 +259,8 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
                               const fmi2CallbackFunctions *callbacks, fmi2Boolean visible, fmi2Boolean logging) {
     if (!ready()) {
         if (callbacks && callbacks->logger)
-            callbacks->logger(callbacks->componentEnvironment, name, fmi2Fatal, "logStatusFatal",
-                              "cannot load the FMU's inner library " INNER_LIBRARY);
+            callbacks->logger(callbacks->componentEnvironment, name, fmi2Error, "logStatusError", "%s",
+                              load_error[0] ? load_error : "cannot load the FMU's inner library " INNER_LIBRARY);
         return NULL;
     }
     Instance *g = calloc(1, sizeof *g);

@@ -10,6 +10,7 @@ same calls but can only report it at the next doStep (fmi2Discard).
 """
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -25,9 +26,21 @@ SOURCE = Path(__file__).with_name("status_guard.c")
 PLATFORMS = {"linux": ("linux64", ".so"), "darwin": ("darwin64", ".dylib")}
 
 
+def python_runtime() -> tuple[str, str]:
+    """This Python's shared libpython and the import path that has shellbody and its dependencies,
+    recorded in the guard so that a C host needs no environment variables."""
+    import site
+    import sysconfig
+
+    library = Path(sysconfig.get_config_var("LIBDIR") or "") / (sysconfig.get_config_var("LDLIBRARY") or "")
+    checkout = Path(__file__).resolve().parent.parent   # the package root, or a source checkout
+    return str(library), os.pathsep.join(site.getsitepackages() + [str(checkout)])
+
+
 def _config(model_description: bytes, inner: str) -> str:
-    """guard_config.h: the inner library's file name, the fixed parameters per type, and the
-    direct-feedthrough derivatives the slave exposes as locals ``mobility.<output>.<input>``."""
+    """guard_config.h: the inner library's file name, this Python's libpython and import path, the
+    fixed parameters per type, and the direct-feedthrough derivatives the slave exposes as locals
+    ``mobility.<output>.<input>``."""
     root = ET.fromstring(model_description)
     variables = list(root.iter("ScalarVariable"))
     fixed = {"Real": [], "Integer": []}
@@ -36,7 +49,10 @@ def _config(model_description: bytes, inner: str) -> str:
             for kind in fixed:
                 if var.find(kind) is not None:
                     fixed[kind].append((int(var.get("valueReference")), var.get("name")))
-    lines = [f'#define INNER_LIBRARY "{inner}"']
+    library, path = python_runtime()
+    # JSON strings of ASCII text are C string literals
+    lines = [f'#define INNER_LIBRARY "{inner}"', f"#define PYTHON_LIBRARY {json.dumps(library)}",
+             f"#define PYTHON_PATH {json.dumps(path)}"]
     for kind, entries in fixed.items():
         items = "".join(f'{{{vr}u, "{name}"}}, ' for vr, name in entries)
         lines.append(f"static const Parameter {kind.upper()}_PARAMETERS[] = {{{items}{{0u, NULL}}}};")
