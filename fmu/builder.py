@@ -28,7 +28,8 @@ from ..errors import SceneError
 from ..scene.loader import load_scene
 from .native_builder import HAND_WRITTEN, NATIVE, build_native_fmu, c_compiler
 from .status_guard import add_status_guard
-from .variables import BodyFile, Layout, ProbeOutput, body_variables, units
+from .description import apply_table
+from .variables import BodyFile, Layout, ProbeOutput, Variable, body_variables
 
 SLAVE = Path(__file__).with_name("slave.py")
 # what goes into an FMU besides the scene: a change to any of them builds cached FMUs anew
@@ -116,7 +117,7 @@ def build_fmu(scene_path: str | Path, body: str, out: str | Path | None = None, 
         shutil.copy2(slave, script)
         built = FmuBuilder.build_FMU(script, dest=tmp, project_files=[tmp / "body.npz"],
                                      canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-        finish_fmu(Path(built), units(body_variables(layout)), guard)
+        finish_fmu(Path(built), body_variables(layout), guard)
         try:
             shutil.copyfile(built, out)
         except OSError as exc:
@@ -124,35 +125,16 @@ def build_fmu(scene_path: str | Path, body: str, out: str | Path | None = None, 
     return out
 
 
-def finish_fmu(fmu: Path, unit_of: dict[str, str], guard: bool = True) -> None:
-    """Rewrite the archive pythonfmu built: the units of the variable table on every Real, and the
-    C status guard (:mod:`.status_guard`) in front of the binary unless ``guard`` is False."""
+def finish_fmu(fmu: Path, variables: list[Variable], guard: bool = True) -> None:
+    """Rewrite the archive pythonfmu built: what the variable table says of every variable
+    (:func:`.description.apply_table`), and the C status guard (:mod:`.status_guard`) in front of
+    the binary unless ``guard`` is False."""
     with zipfile.ZipFile(fmu) as z:
         entries = {i.filename: z.read(i.filename) for i in z.infolist()}
-    entries["modelDescription.xml"] = add_units(entries["modelDescription.xml"], unit_of)
+    entries["modelDescription.xml"] = apply_table(entries["modelDescription.xml"], variables)
     if guard:
         model_id = ET.fromstring(entries["modelDescription.xml"]).find("CoSimulation").get("modelIdentifier")
         add_status_guard(entries, model_id)
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
         for name, data in entries.items():
             z.writestr(name, data)
-
-
-def add_units(model_description: bytes, unit_of: dict[str, str]) -> bytes:
-    """Give every Real variable its unit from ``unit_of`` (pythonfmu writes none): a
-    UnitDefinitions section and unit attributes."""
-    root = ET.fromstring(model_description)
-    used = set()
-    for var in root.iter("ScalarVariable"):
-        real, unit = var.find("Real"), unit_of.get(var.get("name"))
-        if real is not None and unit:
-            real.set("unit", unit)
-            used.add(unit)
-    definitions = ET.Element("UnitDefinitions")
-    for u in sorted(used):
-        ET.SubElement(definitions, "Unit", name=u)
-    # UnitDefinitions comes before TypeDefinitions/LogCategories/DefaultExperiment/ModelVariables
-    anchor = next(i for i, child in enumerate(root) if child.tag in
-                  ("TypeDefinitions", "LogCategories", "DefaultExperiment", "ModelVariables"))
-    root.insert(anchor, definitions)
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SceneError
+from .description import apply_table
 from .variables import (ACCELERATIONS, FRAME_POSE, INPUT_COMPONENTS, KINEMATICS, LOADS, MOBILITY, PROBE,
                         BodyFile, Variable, body_variables, modal_names)
 
@@ -101,8 +102,10 @@ def model_data(data: BodyFile, variables: list[Variable]) -> str:
         role, index = _role(v, L.interfaces, m)
         if role == "ROLE_PROBE":
             index, probe = probe, probe + 1
+        low = "-HUGE_VAL" if v.minimum is None else repr(float(v.minimum))
+        high = "HUGE_VAL" if v.maximum is None else repr(float(v.maximum))
         rows.append(f"    {{{json.dumps(v.name)}, '{v.causality[0]}', '{v.variability[0]}', '{v.type[0]}', {role}, "
-                    f"{index}, {float(v.start)!r}}}")
+                    f"{index}, {float(v.start)!r}, {low}, {high}}}")
     parts.append("const VarInfo VARS[] = {\n" + ",\n".join(rows) + "\n};\n")
     parts.append(f"const int N_VARS = {len(variables)};\n")
     parts.append(f"const char MODEL_GUID[] = {json.dumps(data.key)};\n")
@@ -110,8 +113,8 @@ def model_data(data: BodyFile, variables: list[Variable]) -> str:
 
 
 def model_description(data: BodyFile, variables: list[Variable], model_identifier: str) -> bytes:
-    """modelDescription.xml from the variable table: units, start values, the true dependencies (only
-    the accelerations depend on the inputs directly), a default experiment and the source files."""
+    """modelDescription.xml: the variables of the table with their start values, the capabilities
+    this binary has, the source files, and what :func:`.description.apply_table` adds."""
     root = ET.Element("fmiModelDescription", fmiVersion="2.0", modelName=data.model_name, guid=data.key,
                       description="A flexible Reissner-Mindlin shell in the floating frame of reference (native)",
                       generationTool="shellbody", variableNamingConvention="structured",
@@ -123,38 +126,20 @@ def model_description(data: BodyFile, variables: list[Variable], model_identifie
     files = ET.SubElement(cs, "SourceFiles")
     for name in SOURCE_FILES:
         ET.SubElement(files, "File", name=name)
-    units = ET.SubElement(root, "UnitDefinitions")
-    for unit in sorted({v.unit for v in variables if v.type == "Real" and v.unit}):
-        ET.SubElement(units, "Unit", name=unit)
     categories = ET.SubElement(root, "LogCategories")
     for name in ("logStatusError", "logStatusDiscard"):
         ET.SubElement(categories, "Category", name=name)
-    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime="1.0", stepSize="0.001")
     mv = ET.SubElement(root, "ModelVariables")
     for vr, v in enumerate(variables):
         sv = ET.SubElement(mv, "ScalarVariable", name=v.name, valueReference=str(vr), description=v.description,
                            causality=v.causality, variability=v.variability)
-        attrs = {}
         if v.causality == "parameter":
             sv.set("initial", "exact")
-        if v.causality in ("input", "parameter"):
-            attrs["start"] = repr(v.start) if v.type == "Integer" else repr(float(v.start))
-        if v.type == "Real" and v.unit:
-            attrs["unit"] = v.unit
-        ET.SubElement(sv, v.type, **attrs)
-    structure = ET.SubElement(root, "ModelStructure")
-    outputs = ET.SubElement(structure, "Outputs")
-    inputs = " ".join(str(k + 1) for k, v in enumerate(variables) if v.causality == "input")
-    for k, v in enumerate(variables):
-        if v.causality == "output":
-            direct = v.name.rpartition(".")[2] in ACCELERATIONS
-            ET.SubElement(outputs, "Unknown", index=str(k + 1), dependencies=inputs if direct else "")
-    initial = ET.SubElement(structure, "InitialUnknowns")
-    for k, v in enumerate(variables):
-        if v.causality == "output":
-            ET.SubElement(initial, "Unknown", index=str(k + 1))
-    ET.indent(root)
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+        start = {"start": repr(v.start) if v.type == "Integer" else repr(float(v.start))} \
+            if v.causality in ("input", "parameter") else {}
+        ET.SubElement(sv, v.type, **start)
+    ET.SubElement(root, "ModelStructure")
+    return apply_table(ET.tostring(root, encoding="UTF-8"), variables)
 
 
 def fmi_headers() -> Path:

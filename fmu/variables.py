@@ -44,6 +44,8 @@ class Variable:
     start: float | int = 0.0
     type: str = "Real"
     lazy: bool = False
+    minimum: float | None = None   # the FMI min and max: a value outside is refused with fmi2Error
+    maximum: float | None = None
 
 
 def _input(iface: str, comp: str) -> Variable:
@@ -63,7 +65,7 @@ def _kinematic(iface: str, comp: str, lazy: bool = False) -> Variable:
                     f"interface '{iface}' {what} ({comp[-1]}), global frame", lazy=lazy)
 
 
-# name, unit, description, default, tunable (the integrator settings may change between steps)
+# name, unit, description, default, tunable (the integrator settings may change between steps), range
 _PARAMETERS = (
     ("x0", "m", "initial frame origin x", None, False), ("y0", "m", "initial frame origin y", None, False),
     ("z0", "m", "initial frame origin z", None, False),
@@ -76,23 +78,26 @@ _PARAMETERS = (
     ("wz0", "rad/s", "initial angular velocity z, global", 0.0, False),
     ("gx", "m/s2", "gravity x", 0.0, False), ("gy", "m/s2", "gravity y", 0.0, False),
     ("gz", "m/s2", "gravity z", 0.0, False),
-    ("damping_ratio", "1", "modal damping ratio of every mode", 0.0, False),
-    ("rho_inf", "1", "generalized-alpha spectral radius at infinity", 0.9, False),
-    ("tolerance", "1", "local error tolerance per integration step; 0 = fixed substeps", 0.0, True),
+    ("damping_ratio", "1", "modal damping ratio of every mode", 0.0, False, (0.0, None)),
+    ("rho_inf", "1", "generalized-alpha spectral radius at infinity", 0.9, False, (0.0, 1.0)),
+    ("tolerance", "1", "local error tolerance per integration step; 0 = fixed substeps", 0.0, True, (0.0, None)),
+    # below machine precision a Newton tolerance means nothing: the smallest accepted is 1e-16
     ("newton_tolerance", "1", "relative residual at which each step's Newton iteration stops", NEWTON_TOLERANCE,
-     True),
+     True, (1e-16, None)),
 )
 SUBSTEPS = Variable("substeps", "parameter", "tunable", "1", "integration steps per communication step", 10,
-                    "Integer")
-TUNABLE = tuple(name for name, *_, tunable in _PARAMETERS if tunable) + ("substeps",)
+                    "Integer", minimum=1)
+TUNABLE = tuple(name for name, _, _, _, tunable, *_ in _PARAMETERS if tunable) + ("substeps",)
 
 
 def parameters(origin) -> list[Variable]:
     """The parameters; the initial frame origin defaults to the body's ``origin``."""
     out = []
-    for name, unit, text, default, tunable in _PARAMETERS:
+    for name, unit, text, default, tunable, *limits in _PARAMETERS:
         start = float(origin["xyz".index(name[0])]) if default is None else default
-        out.append(Variable(name, "parameter", "tunable" if tunable else "fixed", unit, text, start))
+        low, high = limits[0] if limits else (None, None)
+        out.append(Variable(name, "parameter", "tunable" if tunable else "fixed", unit, text, start,
+                            minimum=low, maximum=high))
     return out + [SUBSTEPS]
 
 

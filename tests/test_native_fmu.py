@@ -120,8 +120,9 @@ def expect_error(call, *args, status=FMI_ERROR):
     assert err.value.status == status
 
 
-def test_host_mistakes_return_fmi2error_and_leave_the_instance_usable(built):
-    s = Slave(built["native"])
+@pytest.mark.parametrize("kind", ["native", "python"])
+def test_host_mistakes_return_fmi2error_and_leave_the_instance_usable(built, kind):
+    s = Slave(built[kind])
     f, vr = s.fmu, s.vr
     expect_error(f.getReal, [10 ** 6])                                     # unknown value reference
     expect_error(f.setReal, [vr["hinge.x"]], [1.0])                         # an output
@@ -158,10 +159,11 @@ def test_a_state_from_another_fmu_is_refused(built, tmp_path, monkeypatch):
     a.fmu.doStep(0.0, 1e-3)
 
 
-def test_calls_out_of_sequence_and_nan_fixed_parameters(built):
-    md = read_model_description(built["native"])
+@pytest.mark.parametrize("kind", ["native", "python"])
+def test_calls_out_of_sequence_and_nan_fixed_parameters(built, kind):
+    md = read_model_description(built[kind])
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    f = FMU2Slave(guid=md.guid, unzipDirectory=extract(built["native"]),
+    f = FMU2Slave(guid=md.guid, unzipDirectory=extract(built[kind]),
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName="s")
     f.instantiate()
     expect_error(f.doStep, 0.0, 1e-3)                                      # before initialization
@@ -178,8 +180,9 @@ def test_calls_out_of_sequence_and_nan_fixed_parameters(built):
     f.freeInstance()
 
 
-def test_start_time_and_statuses(built):
-    s = Slave(built["native"], start_time=2.0)
+@pytest.mark.parametrize("kind", ["native", "python"])
+def test_start_time_and_statuses(built, kind):
+    s = Slave(built[kind], start_time=2.0)
     expect_error(s.fmu.doStep, 0.0, 1e-3, status=FMI_DISCARD)
     s.fmu.doStep(2.0, 1e-3)
     assert s.fmu.getRealStatus(2) == pytest.approx(2.001)   # fmi2LastSuccessfulTime
@@ -190,8 +193,9 @@ def test_start_time_and_statuses(built):
     assert md.defaultExperiment is not None and md.defaultExperiment.stepSize == "0.001"
 
 
-def test_model_structure_lists_only_the_accelerations_as_direct_dependants(built):
-    md = read_model_description(built["native"])
+@pytest.mark.parametrize("kind", ["native", "python"])
+def test_model_structure_lists_only_the_accelerations_as_direct_dependants(built, kind):
+    md = read_model_description(built[kind])
     inputs = {v for v in md.modelVariables if v.causality == "input"}
     for unknown in md.outputs:
         if unknown.variable.name.rpartition(".")[2] in ("ax", "ay", "az", "alphax", "alphay", "alphaz"):
@@ -200,7 +204,7 @@ def test_model_structure_lists_only_the_accelerations_as_direct_dependants(built
             assert unknown.dependencies == []
     from fmpy.validation import validate_fmu
 
-    assert validate_fmu(str(built["native"])) == []   # what `fmpy validate` checks
+    assert validate_fmu(str(built[kind])) == []   # what `fmpy validate` checks
 
 
 def test_native_fmu_runs_in_a_c_host_with_an_empty_environment(built, tmp_path):

@@ -270,16 +270,12 @@ fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
     return fmi2OK;
 }
 
-/* Why a parameter value is out of its range, or NULL. */
-static const char *parameter_problem(const VarInfo *v, double x) {
+/* Why a value is outside the variable's range, or NULL (``why`` holds the text). */
+static const char *range_problem(const VarInfo *v, double x, char *why, size_t n) {
     if (!isfinite(x)) return "must be finite";
-    switch (v->index) {
-    case P_DAMPING_RATIO: return x >= 0 ? NULL : "must be >= 0";
-    case P_RHO_INF: return x >= 0 && x <= 1 ? NULL : "must be in [0, 1]";
-    case P_TOLERANCE: return x >= 0 ? NULL : "must be >= 0";
-    case P_NEWTON_TOLERANCE: return x > 0 ? NULL : "must be > 0";
-    default: return NULL;
-    }
+    if (x < v->min) { snprintf(why, n, "must be >= %g", v->min); return why; }
+    if (x > v->max) { snprintf(why, n, "must be <= %g", v->max); return why; }
+    return NULL;
 }
 
 static fmi2Status check_settable(Instance *c, const char *call, const VarInfo *v) {
@@ -299,8 +295,8 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     if (nvr > 0 && !value) return ERROR(c, "fmi2SetReal: no value array");
     for (size_t k = 0; k < nvr; k++) {   /* all checked before any is set */
         const VarInfo *v = &VARS[vr[k]];
-        const char *problem = v->role == ROLE_INPUT ? (isfinite(value[k]) ? NULL : "must be finite")
-                                                    : parameter_problem(v, value[k]);
+        char why[64];
+        const char *problem = range_problem(v, value[k], why, sizeof why);
         if (check_settable(c, "fmi2SetReal", v) != fmi2OK) return fmi2Error;
         if (problem) return ERROR(c, "fmi2SetReal: '%s' %s, got %g; the value is unchanged", v->name, problem, value[k]);
     }
@@ -327,8 +323,11 @@ fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
     if (check_refs(c, "fmi2SetInteger", vr, nvr, 'I') != fmi2OK) return fmi2Error;
     if (nvr > 0 && !value) return ERROR(c, "fmi2SetInteger: no value array");
     for (size_t k = 0; k < nvr; k++) {
-        if (check_settable(c, "fmi2SetInteger", &VARS[vr[k]]) != fmi2OK) return fmi2Error;
-        if (value[k] < 1) return ERROR(c, "fmi2SetInteger: 'substeps' must be >= 1, got %d; the value is unchanged", value[k]);
+        const VarInfo *v = &VARS[vr[k]];
+        char why[64];
+        const char *problem = range_problem(v, value[k], why, sizeof why);
+        if (check_settable(c, "fmi2SetInteger", v) != fmi2OK) return fmi2Error;
+        if (problem) return ERROR(c, "fmi2SetInteger: '%s' %s, got %d; the value is unchanged", v->name, problem, value[k]);
     }
     for (size_t k = 0; k < nvr; k++) c->s.substeps = value[k];
     return fmi2OK;

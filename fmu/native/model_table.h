@@ -3,6 +3,8 @@
 #ifndef SHELLBODY_MODEL_TABLE_H
 #define SHELLBODY_MODEL_TABLE_H
 
+#include <math.h>
+
 #include "body_model.h"
 
 typedef enum {
@@ -26,6 +28,7 @@ typedef struct {
     Role role;
     int index;
     double start;
+    double min, max;   /* the FMI range (-HUGE_VAL, HUGE_VAL: none) */
 } VarInfo;
 
 extern const BodyData BODY;
