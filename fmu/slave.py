@@ -100,6 +100,7 @@ class ShellBodySlave(Fmi2Slave):
         self.params = {v.name: v.start for v in self.variables if v.causality == "parameter" and v.type == "Real"}
         self.substeps = next(v.start for v in self.variables if v.name == "substeps")
         self.initialized = False
+        self.start_time = 0.0
         self.pending_error = ""
         self.t = self.t_input = 0.0
         self.out = {v.name: 0.0 for v in self.variables if v.causality in ("output", "local")}
@@ -185,8 +186,9 @@ class ShellBodySlave(Fmi2Slave):
         v[:3] = [p["vx0"], p["vy0"], p["vz0"]]
         v[3:6] = A.T @ np.array([p["wx0"], p["wy0"], p["wz0"]])   # body-frame angular velocity
         self.system, self.solver = self._system()
-        self.state = self.solver.start(0.0, [BodyState(np.array([p["x0"], p["y0"], p["z0"]]), A, np.zeros(m), v)])
-        self.t = self.t_input = 0.0
+        self.state = self.solver.start(self.start_time, [BodyState(np.array([p["x0"], p["y0"], p["z0"]]), A,
+                                                                   np.zeros(m), v)])
+        self.t = self.t_input = self.start_time
         self._outputs()
 
     def _outputs(self):
@@ -238,6 +240,10 @@ class ShellBodySlave(Fmi2Slave):
             self.out[spec.variable().name] = probe.value(b.q)
 
     # --- FMI calls -----------------------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self.start_time = float(start_time)
+        self._reset()
+
     def exit_initialization_mode(self):
         self._reset()
         self.initialized = True

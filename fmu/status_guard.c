@@ -1,27 +1,37 @@
 /* FMI 2.0 Co-Simulation status guard around a pythonfmu binary.
  *
- * pythonfmu turns an exception in a setter into fmi2Fatal and has no way to
- * return fmi2Error from fmi2SetReal or fmi2SetFMUstate (FMI-NOTES.md).  This
+ * pythonfmu turns an exception in a setter into fmi2Fatal, cannot return
+ * fmi2Error from fmi2SetReal or fmi2SetFMUstate, lacks
+ * fmi2GetDirectionalDerivative, and follows no FMI call sequence.  This
  * library is the FMU's binary; it loads the pythonfmu binary beside it
- * (INNER_LIBRARY) and forwards every call, except that it answers fmi2Error,
- * with a logged reason, to
- *   - fmi2SetReal / fmi2SetInteger of a fixed parameter after
- *     fmi2ExitInitializationMode (FMI 2.0, section 4.2.4: fixed parameters
- *     may only be set before the end of initialisation), and
- *   - fmi2SetFMUstate and the other state calls given a state that this FMU
- *     did not create (each state handed out is registered here).
- * It also provides fmi2GetDirectionalDerivative, which pythonfmu lacks: the
- * slave exposes each direct-feedthrough derivative d(output)/d(input) as a
- * local variable (for the shell: the interface mobility, accelerations
- * against loads), and the guard sums entry * seed over the pairs asked for;
- * pairs with no such entry have no direct dependence and give 0.
- * The builder generates guard_config.h (INNER_LIBRARY, the fixed parameters,
- * the derivative entries) from the FMU's modelDescription.xml and compiles
- * this file with it.
+ * (INNER_LIBRARY) and forwards every call, after checking it the way the
+ * native FMU does (fmi2_shell.c): a host mistake gets fmi2Error with a logged
+ * reason and leaves the instance usable:
+ *   - an unknown value reference, a call of the wrong type, setting an output
+ *     or a local, a non-finite value or one outside the variable's min/max,
+ *     a fixed parameter after fmi2ExitInitializationMode (FMI 2.0, 4.2.4);
+ *   - calls out of the FMI call sequence (doStep before initialization or
+ *     after fmi2Terminate, fmi2SetupExperiment after it, ...);
+ *   - a state this FMU did not create (each state handed out is registered),
+ *     and serialized bytes that are garbage, truncated, or another FMU's
+ *     (the guard frames the slave's bytes with this FMU's GUID, their length
+ *     and a checksum).
+ * fmi2LastSuccessfulTime is the end of the last accepted step, and
+ * fmi2Terminated is true only after fmi2Fatal.  The guard also provides
+ * fmi2GetDirectionalDerivative: the slave exposes each direct-feedthrough
+ * derivative d(output)/d(input) as a local variable (for the shell: the
+ * interface mobility, accelerations against loads), and the guard sums
+ * entry * seed over the pairs asked for; pairs with no such entry have no
+ * direct dependence and give 0.  In a host that is not Python it first loads
+ * the libpython the FMU was built with and its import path (start_python).
+ * The builder generates guard_config.h from the FMU's modelDescription.xml
+ * and compiles this file with it.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <math.h>
 #include <pthread.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -49,16 +59,19 @@ typedef struct {
 } fmi2CallbackFunctions;
 
 typedef struct {
-    fmi2ValueReference vr;
+    char causality;   /* 'i' input, 'p' parameter, 'o' output, 'l' local, 0: no such value reference */
+    char variability; /* 'c' continuous, 'd' discrete, 'f' fixed, 't' tunable */
+    char type;        /* 'R' Real, 'I' Integer, 'B' Boolean, 'S' String */
+    double min, max;
     const char *name;
-} Parameter;
+} Variable;
 
 typedef struct {
     fmi2ValueReference unknown, known, entry; /* d(unknown)/d(known) is the local variable `entry` */
 } Sensitivity;
 
-#include "guard_config.h" /* INNER_LIBRARY, REAL_PARAMETERS[], INTEGER_PARAMETERS[] (name NULL ends each),
-                             SENSITIVITIES[N_SENSITIVITIES] */
+#include "guard_config.h" /* INNER_LIBRARY, PYTHON_LIBRARY, PYTHON_PATH, MODEL_GUID,
+                             VARIABLES[N_VARIABLES], SENSITIVITIES[N_SENSITIVITIES] */
 
 #define EXPORT __attribute__((visibility("default")))
 
@@ -179,24 +192,42 @@ static int ready(void) {
 }
 
 /* --- instances and states -------------------------------------------------------------------- */
+typedef enum { INSTANTIATED, INITIALIZATION, STEPPING, TERMINATED } Phase;
+static const char *const PHASES[] = {"instantiated", "initialization mode", "step mode", "terminated"};
+
 typedef struct {
     fmi2Component inner;
     fmi2CallbackFunctions callbacks;
     char *name;
-    int initialized; /* fixed parameters are frozen after fmi2ExitInitializationMode */
+    Phase phase;
+    double last_successful; /* the end of the last accepted step */
+    int fatal;              /* the slave failed fatally: it cannot continue */
 } Instance;
 
 typedef struct State {
     fmi2FMUstate inner;
+    Phase phase;
+    double last_successful;
     struct State *next;
 } State;
 
 static State *states; /* every state this FMU handed out and has not freed */
 static pthread_mutex_t states_lock = PTHREAD_MUTEX_INITIALIZER;
 
-static void refuse(Instance *g, const char *message) {
-    if (g->callbacks.logger) g->callbacks.logger(g->callbacks.componentEnvironment, g->name, fmi2Error,
-                                                 "logStatusError", message);
+static fmi2Status refuse(Instance *g, const char *fmt, ...) {
+    char message[400];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(message, sizeof message, fmt, ap);
+    va_end(ap);
+    if (g && g->callbacks.logger)
+        g->callbacks.logger(g->callbacks.componentEnvironment, g->name, fmi2Error, "logStatusError", "%s", message);
+    return fmi2Error;
+}
+
+static fmi2Status forwarded(Instance *g, fmi2Status s) {
+    if (s == fmi2Fatal) g->fatal = 1;
+    return s;
 }
 
 static State *registered(fmi2FMUstate s) {
@@ -208,7 +239,7 @@ static State *registered(fmi2FMUstate s) {
 }
 
 static State *register_state(fmi2FMUstate s) {
-    State *p = malloc(sizeof *p);
+    State *p = calloc(1, sizeof *p);
     if (!p) return NULL;
     p->inner = s;
     pthread_mutex_lock(&states_lock);
@@ -229,26 +260,52 @@ static void unregister_state(State *s) {
 
 static State *own_state(Instance *g, fmi2FMUstate s, const char *call) {
     State *p = registered(s);
-    if (!p) {
-        char message[200];
-        snprintf(message, sizeof message, "%s: the FMU state was not created by this FMU; it is refused", call);
-        refuse(g, message);
-    }
+    if (!p) refuse(g, "%s: the FMU state was not created by this FMU; it is refused", call);
     return p;
 }
 
-static int frozen_parameter(Instance *g, const Parameter *fixed, const fmi2ValueReference vr[], size_t nvr) {
-    if (!g->initialized) return 0;
-    for (size_t i = 0; i < nvr; i++)
-        for (const Parameter *p = fixed; p->name; p++)
-            if (p->vr == vr[i]) {
-                char message[300];
-                snprintf(message, sizeof message,
-                         "parameter '%s' is fixed and cannot be set after initialization; nothing was set", p->name);
-                refuse(g, message);
-                return 1;
-            }
+/* Every value reference known and of the call's type. */
+static int bad_refs(Instance *g, const char *call, const fmi2ValueReference vr[], size_t n, char type) {
+    if (n && !vr) return refuse(g, "%s: no value references", call), 1;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] >= N_VARIABLES || !VARIABLES[vr[i]].causality)
+            return refuse(g, "%s: unknown value reference %u", call, vr[i]), 1;
+        if (VARIABLES[vr[i]].type != type)
+            return refuse(g, "%s: variable '%s' (value reference %u) is not of this type", call,
+                          VARIABLES[vr[i]].name, vr[i]), 1;
+    }
     return 0;
+}
+
+static int bad_get(Instance *g, const char *call, const fmi2ValueReference vr[], size_t n, char type) {
+    if (g->phase == INSTANTIATED) return refuse(g, "%s is not allowed before fmi2EnterInitializationMode", call), 1;
+    return bad_refs(g, call, vr, n, type);
+}
+
+/* Settable now, and the value finite and within the variable's range. */
+static int bad_set(Instance *g, const char *call, const fmi2ValueReference vr[], size_t n, char type,
+                   const double *values) {
+    if (bad_refs(g, call, vr, n, type)) return 1;
+    for (size_t i = 0; i < n; i++) {
+        const Variable *v = &VARIABLES[vr[i]];
+        if (v->causality != 'i' && v->causality != 'p')
+            return refuse(g, "%s: '%s' is %s and cannot be set", call, v->name,
+                          v->causality == 'o' ? "an output" : "a local"), 1;
+        if (g->phase == TERMINATED) return refuse(g, "%s('%s') after fmi2Terminate", call, v->name), 1;
+        if (v->variability == 'f' && g->phase == STEPPING)
+            return refuse(g, "%s: parameter '%s' is fixed and cannot be set after initialization; nothing was set",
+                          call, v->name), 1;
+        if (values && !(isfinite(values[i]) && values[i] >= v->min && values[i] <= v->max))
+            return refuse(g, "%s: '%s' must be finite and in [%g, %g], got %g; nothing was set", call, v->name,
+                          v->min, v->max, values[i]), 1;
+    }
+    return 0;
+}
+
+static int wrong_phase(Instance *g, const char *call, int allowed) {
+    if (allowed) return 0;
+    refuse(g, "%s called in %s", call, PHASES[g->phase]);
+    return 1;
 }
 
 /* --- the exported functions ------------------------------------------------------------------ */
@@ -286,33 +343,120 @@ void fmi2FreeInstance(fmi2Component c) {
 
 #define G ((Instance *)c)
 
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real tol, fmi2Real start,
+                               fmi2Boolean stopDefined, fmi2Real stop) {
+    if (wrong_phase(G, "fmi2SetupExperiment", G->phase == INSTANTIATED)) return fmi2Error;
+    if (!isfinite(start) || (stopDefined && !(stop >= start)))
+        return refuse(G, "fmi2SetupExperiment: startTime %g and stopTime %g are not a valid interval", start, stop);
+    fmi2Status s = forwarded(G, inner.fmi2SetupExperiment(G->inner, tolDefined, tol, start, stopDefined, stop));
+    if (s <= fmi2Warning) G->last_successful = start;
+    return s;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    if (wrong_phase(G, "fmi2EnterInitializationMode", G->phase == INSTANTIATED)) return fmi2Error;
+    fmi2Status s = forwarded(G, inner.fmi2EnterInitializationMode(G->inner));
+    if (s <= fmi2Warning) G->phase = INITIALIZATION;
+    return s;
+}
+
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    fmi2Status s = inner.fmi2ExitInitializationMode(G->inner);
-    if (s <= fmi2Warning) G->initialized = 1;
+    if (wrong_phase(G, "fmi2ExitInitializationMode", G->phase == INITIALIZATION)) return fmi2Error;
+    fmi2Status s = forwarded(G, inner.fmi2ExitInitializationMode(G->inner));
+    if (s <= fmi2Warning) G->phase = STEPPING;
+    return s;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) {
+    if (wrong_phase(G, "fmi2Terminate", G->phase == STEPPING || G->phase == INITIALIZATION)) return fmi2Error;
+    fmi2Status s = forwarded(G, inner.fmi2Terminate(G->inner));
+    if (s <= fmi2Warning) G->phase = TERMINATED;
     return s;
 }
 
 fmi2Status fmi2Reset(fmi2Component c) {
-    fmi2Status s = inner.fmi2Reset(G->inner);
-    if (s <= fmi2Warning) G->initialized = 0;
+    fmi2Status s = forwarded(G, inner.fmi2Reset(G->inner));
+    if (s <= fmi2Warning) G->phase = INSTANTIATED, G->last_successful = 0.0;
     return s;
 }
 
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real v[]) {
-    if (frozen_parameter(G, REAL_PARAMETERS, vr, nvr)) return fmi2Error;
-    return inner.fmi2SetReal(G->inner, vr, nvr, v);
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
+    if (bad_get(G, "fmi2GetReal", vr, n, 'R')) return fmi2Error;
+    return forwarded(G, inner.fmi2GetReal(G->inner, vr, n, v));
 }
 
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer v[]) {
-    if (frozen_parameter(G, INTEGER_PARAMETERS, vr, nvr)) return fmi2Error;
-    return inner.fmi2SetInteger(G->inner, vr, nvr, v);
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
+    if (bad_get(G, "fmi2GetInteger", vr, n, 'I')) return fmi2Error;
+    return forwarded(G, inner.fmi2GetInteger(G->inner, vr, n, v));
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
+    if (bad_get(G, "fmi2GetBoolean", vr, n, 'B')) return fmi2Error;
+    return forwarded(G, inner.fmi2GetBoolean(G->inner, vr, n, v));
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
+    if (bad_get(G, "fmi2GetString", vr, n, 'S')) return fmi2Error;
+    return forwarded(G, inner.fmi2GetString(G->inner, vr, n, v));
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
+    if (n && !v) return refuse(G, "fmi2SetReal: no values");
+    if (bad_set(G, "fmi2SetReal", vr, n, 'R', v)) return fmi2Error;
+    return forwarded(G, inner.fmi2SetReal(G->inner, vr, n, v));
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) {
+    double values[64];
+    if (n && !v) return refuse(G, "fmi2SetInteger: no values");
+    for (size_t i = 0; i < n; i++) {   /* checked in batches of 64 */
+        size_t k = i % 64;
+        values[k] = v[i];
+        if (k == 63 || i == n - 1) {
+            size_t first = i - k;
+            if (bad_set(G, "fmi2SetInteger", vr + first, k + 1, 'I', values)) return fmi2Error;
+        }
+    }
+    return forwarded(G, inner.fmi2SetInteger(G->inner, vr, n, v));
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]) {
+    if (bad_set(G, "fmi2SetBoolean", vr, n, 'B', NULL)) return fmi2Error;
+    return forwarded(G, inner.fmi2SetBoolean(G->inner, vr, n, v));
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
+    if (bad_set(G, "fmi2SetString", vr, n, 'S', NULL)) return fmi2Error;
+    return forwarded(G, inner.fmi2SetString(G->inner, vr, n, v));
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
+    if (wrong_phase(G, "fmi2DoStep", G->phase == STEPPING)) return fmi2Error;
+    fmi2Status s = forwarded(G, inner.fmi2DoStep(G->inner, t, h, noSetPrior));
+    if (s <= fmi2Warning) G->last_successful = t + h;
+    return s;
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
+    if (!v) return refuse(G, "fmi2GetRealStatus: no value pointer");
+    if (k != fmi2LastSuccessfulTime) return refuse(G, "fmi2GetRealStatus: only fmi2LastSuccessfulTime is a Real status");
+    *v = G->last_successful;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) {
+    if (!v) return refuse(G, "fmi2GetBooleanStatus: no value pointer");
+    if (k != fmi2Terminated) return refuse(G, "fmi2GetBooleanStatus: only fmi2Terminated is a Boolean status");
+    *v = G->fatal;   /* a discarded step can be retried: only a fatal failure ends the simulation */
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
+    if (!s) return refuse(G, "fmi2GetFMUstate: no state pointer");
     State *p = *s ? own_state(G, *s, "fmi2GetFMUstate") : NULL;
     if (*s && !p) return fmi2Error;
     fmi2FMUstate in = p ? p->inner : NULL;
-    fmi2Status status = inner.fmi2GetFMUstate(G->inner, &in);
+    fmi2Status status = forwarded(G, inner.fmi2GetFMUstate(G->inner, &in));
     if (status > fmi2Warning) return status;
     if (p) {
         p->inner = in;
@@ -320,13 +464,18 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
         inner.fmi2FreeFMUstate(G->inner, &in);
         return fmi2Error;
     }
+    p->phase = G->phase;
+    p->last_successful = G->last_successful;
     *s = p;
     return status;
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
     State *p = own_state(G, s, "fmi2SetFMUstate");
-    return p ? inner.fmi2SetFMUstate(G->inner, p->inner) : fmi2Error;
+    if (!p) return fmi2Error;
+    fmi2Status status = forwarded(G, inner.fmi2SetFMUstate(G->inner, p->inner));
+    if (status <= fmi2Warning) G->phase = p->phase, G->last_successful = p->last_successful;
+    return status;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) {
@@ -339,68 +488,88 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) {
     return status;
 }
 
+/* Serialized states: MAGIC, the GUID with its NUL, the phase and last successful time, the slave's
+ * byte count, its bytes, and an FNV-1a checksum of everything before it. */
+static const char MAGIC[8] = "SHBGUARD";
+#define HEADER (sizeof MAGIC + sizeof MODEL_GUID + sizeof(int) + sizeof(double) + sizeof(size_t))
+#define TRAILER sizeof(unsigned long long)
+
+static unsigned long long checksum(const unsigned char *p, size_t n) {
+    unsigned long long h = 1469598103934665603ULL;
+    for (size_t k = 0; k < n; k++) h = (h ^ p[k]) * 1099511628211ULL;
+    return h;
+}
+
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size) {
     State *p = own_state(G, s, "fmi2SerializedFMUstateSize");
-    return p ? inner.fmi2SerializedFMUstateSize(G->inner, p->inner, size) : fmi2Error;
+    if (!p || !size) return fmi2Error;
+    fmi2Status status = forwarded(G, inner.fmi2SerializedFMUstateSize(G->inner, p->inner, size));
+    if (status <= fmi2Warning) *size += HEADER + TRAILER;
+    return status;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte bytes[], size_t size) {
     State *p = own_state(G, s, "fmi2SerializeFMUstate");
-    return p ? inner.fmi2SerializeFMUstate(G->inner, p->inner, bytes, size) : fmi2Error;
+    if (!p) return fmi2Error;
+    if (!bytes || size < HEADER + TRAILER) return refuse(G, "fmi2SerializeFMUstate: the buffer is too small");
+    size_t payload = size - HEADER - TRAILER;
+    unsigned char *b = (unsigned char *)bytes;
+    int phase = p->phase;
+    memcpy(b, MAGIC, sizeof MAGIC);
+    memcpy(b + sizeof MAGIC, MODEL_GUID, sizeof MODEL_GUID);
+    memcpy(b + sizeof MAGIC + sizeof MODEL_GUID, &phase, sizeof phase);
+    memcpy(b + sizeof MAGIC + sizeof MODEL_GUID + sizeof phase, &p->last_successful, sizeof(double));
+    memcpy(b + HEADER - sizeof(size_t), &payload, sizeof payload);
+    fmi2Status status = forwarded(G, inner.fmi2SerializeFMUstate(G->inner, p->inner, bytes + HEADER, payload));
+    if (status > fmi2Warning) return status;
+    unsigned long long h = checksum(b, HEADER + payload);
+    memcpy(b + HEADER + payload, &h, sizeof h);
+    return status;
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *s) {
+    const unsigned char *b = (const unsigned char *)bytes;
+    size_t payload;
+    unsigned long long h;
+    int phase;
+    if (!bytes || !s) return refuse(G, "fmi2DeSerializeFMUstate: no bytes or no state pointer");
+    if (size < HEADER + TRAILER || memcmp(b, MAGIC, sizeof MAGIC) != 0)
+        return refuse(G, "fmi2DeSerializeFMUstate: %zu bytes that are no state of a shellbody FMU", size);
+    if (memcmp(b + sizeof MAGIC, MODEL_GUID, sizeof MODEL_GUID) != 0)
+        return refuse(G, "fmi2DeSerializeFMUstate: the state belongs to another FMU");
+    memcpy(&payload, b + HEADER - sizeof(size_t), sizeof payload);
+    if (payload != size - HEADER - TRAILER) return refuse(G, "fmi2DeSerializeFMUstate: the bytes are truncated");
+    memcpy(&h, b + HEADER + payload, sizeof h);
+    if (h != checksum(b, HEADER + payload)) return refuse(G, "fmi2DeSerializeFMUstate: the bytes are corrupt (checksum)");
+    memcpy(&phase, b + sizeof MAGIC + sizeof MODEL_GUID, sizeof phase);
+    if (phase < INSTANTIATED || phase > TERMINATED) return refuse(G, "fmi2DeSerializeFMUstate: invalid state");
     fmi2FMUstate in = NULL;
-    fmi2Status status = inner.fmi2DeSerializeFMUstate(G->inner, bytes, size, &in);
+    fmi2Status status = forwarded(G, inner.fmi2DeSerializeFMUstate(G->inner, bytes + HEADER, payload, &in));
     if (status > fmi2Warning) return status;
     State *p = register_state(in);
     if (!p) {
         inner.fmi2FreeFMUstate(G->inner, &in);
         return fmi2Error;
     }
+    p->phase = (Phase)phase;
+    memcpy(&p->last_successful, b + sizeof MAGIC + sizeof MODEL_GUID + sizeof phase, sizeof(double));
     *s = p;
     return status;
 }
 
-/* Everything else is forwarded unchanged. */
-fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String categories[]) {
-    return inner.fmi2SetDebugLogging(G->inner, on, n, categories);
-}
-fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real tol, fmi2Real start,
-                               fmi2Boolean stopDefined, fmi2Real stop) {
-    return inner.fmi2SetupExperiment(G->inner, tolDefined, tol, start, stopDefined, stop);
-}
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) { return inner.fmi2EnterInitializationMode(G->inner); }
-fmi2Status fmi2Terminate(fmi2Component c) { return inner.fmi2Terminate(G->inner); }
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
-    return inner.fmi2GetReal(G->inner, vr, n, v);
-}
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
-    return inner.fmi2GetInteger(G->inner, vr, n, v);
-}
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
-    return inner.fmi2GetBoolean(G->inner, vr, n, v);
-}
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
-    return inner.fmi2GetString(G->inner, vr, n, v);
-}
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]) {
-    return inner.fmi2SetBoolean(G->inner, vr, n, v);
-}
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
-    return inner.fmi2SetString(G->inner, vr, n, v);
-}
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
                                         const fmi2ValueReference k[], size_t nk, const fmi2Real dk[],
                                         fmi2Real du[]) {
-    if (N_SENSITIVITIES == 0) return inner.fmi2GetDirectionalDerivative(G->inner, u, nu, k, nk, dk, du);
+    if (bad_get(G, "fmi2GetDirectionalDerivative", u, nu, 'R') ||
+        bad_refs(G, "fmi2GetDirectionalDerivative", k, nk, 'R')) return fmi2Error;
+    if ((nu && !du) || (nk && !dk)) return refuse(G, "fmi2GetDirectionalDerivative: missing arrays");
     for (size_t i = 0; i < nu; i++) {
         du[i] = 0.0;
         for (size_t j = 0; j < nk; j++)
             for (size_t e = 0; e < N_SENSITIVITIES; e++)
                 if (SENSITIVITIES[e].unknown == u[i] && SENSITIVITIES[e].known == k[j]) {
                     fmi2Real value;
-                    fmi2Status s = inner.fmi2GetReal(G->inner, &SENSITIVITIES[e].entry, 1, &value);
+                    fmi2Status s = forwarded(G, inner.fmi2GetReal(G->inner, &SENSITIVITIES[e].entry, 1, &value));
                     if (s > fmi2Warning) return s;
                     du[i] += value * dk[j];
                     break;
@@ -408,30 +577,26 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     }
     return fmi2OK;
 }
+
+/* Everything else is forwarded unchanged. */
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String categories[]) {
+    return forwarded(G, inner.fmi2SetDebugLogging(G->inner, on, n, categories));
+}
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                        const fmi2Integer order[], const fmi2Real v[]) {
-    return inner.fmi2SetRealInputDerivatives(G->inner, vr, n, order, v);
+    return forwarded(G, inner.fmi2SetRealInputDerivatives(G->inner, vr, n, order, v));
 }
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                         const fmi2Integer order[], fmi2Real v[]) {
-    return inner.fmi2GetRealOutputDerivatives(G->inner, vr, n, order, v);
+    return forwarded(G, inner.fmi2GetRealOutputDerivatives(G->inner, vr, n, order, v));
 }
-fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
-    return inner.fmi2DoStep(G->inner, t, h, noSetPrior);
-}
-fmi2Status fmi2CancelStep(fmi2Component c) { return inner.fmi2CancelStep(G->inner); }
+fmi2Status fmi2CancelStep(fmi2Component c) { return forwarded(G, inner.fmi2CancelStep(G->inner)); }
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v) {
-    return inner.fmi2GetStatus(G->inner, k, v);
-}
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
-    return inner.fmi2GetRealStatus(G->inner, k, v);
+    return forwarded(G, inner.fmi2GetStatus(G->inner, k, v));
 }
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) {
-    return inner.fmi2GetIntegerStatus(G->inner, k, v);
-}
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) {
-    return inner.fmi2GetBooleanStatus(G->inner, k, v);
+    return forwarded(G, inner.fmi2GetIntegerStatus(G->inner, k, v));
 }
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) {
-    return inner.fmi2GetStringStatus(G->inner, k, v);
+    return forwarded(G, inner.fmi2GetStringStatus(G->inner, k, v));
 }

@@ -37,25 +37,35 @@ def python_runtime() -> tuple[str, str]:
     return str(library), os.pathsep.join(site.getsitepackages() + [str(checkout)])
 
 
+def _variables(variables) -> str:
+    """VARIABLES[vr]: causality, variability, type, range and name of every value reference (a
+    causality of 0 marks a value reference the FMU does not have)."""
+    by_vr = {int(v.get("valueReference")): v for v in variables}
+    rows = []
+    for vr in range(max(by_vr) + 1):
+        v = by_vr.get(vr)
+        if v is None:
+            rows.append("{0, 0, 0, 0.0, 0.0, NULL}")
+            continue
+        typed = next(child for child in v if child.tag in ("Real", "Integer", "Boolean", "String"))
+        low, high = (typed.get(k) for k in ("min", "max"))
+        rows.append(f"{{'{v.get('causality', 'local')[0]}', '{v.get('variability', 'continuous')[0]}', "
+                    f"'{typed.tag[0]}', {low or '-HUGE_VAL'}, {high or 'HUGE_VAL'}, {json.dumps(v.get('name'))}}}")
+    return (f"#define N_VARIABLES {len(rows)}u\nstatic const Variable VARIABLES[] = {{\n    "
+            + ",\n    ".join(rows) + "\n};")
+
+
 def _config(model_description: bytes, inner: str) -> str:
     """guard_config.h: the inner library's file name, this Python's libpython and import path, the
-    fixed parameters per type, and the direct-feedthrough derivatives the slave exposes as locals
-    ``mobility.<output>.<input>``."""
+    FMU's GUID, its variables (:func:`_variables`), and the direct-feedthrough derivatives the
+    slave exposes as locals ``mobility.<output>.<input>``."""
     root = ET.fromstring(model_description)
     variables = list(root.iter("ScalarVariable"))
-    fixed = {"Real": [], "Integer": []}
-    for var in variables:
-        if var.get("causality") == "parameter" and var.get("variability") == "fixed":
-            for kind in fixed:
-                if var.find(kind) is not None:
-                    fixed[kind].append((int(var.get("valueReference")), var.get("name")))
     library, path = python_runtime()
     # JSON strings of ASCII text are C string literals
     lines = [f'#define INNER_LIBRARY "{inner}"', f"#define PYTHON_LIBRARY {json.dumps(library)}",
-             f"#define PYTHON_PATH {json.dumps(path)}"]
-    for kind, entries in fixed.items():
-        items = "".join(f'{{{vr}u, "{name}"}}, ' for vr, name in entries)
-        lines.append(f"static const Parameter {kind.upper()}_PARAMETERS[] = {{{items}{{0u, NULL}}}};")
+             f"#define PYTHON_PATH {json.dumps(path)}", f"#define MODEL_GUID {json.dumps(root.get('guid'))}",
+             _variables(variables)]
     sensitivities = _sensitivities(variables)
     items = "".join(f"{{{u}u, {k}u, {e}u}}, " for u, k, e in sensitivities) or "{0u, 0u, 0u}"
     lines.append(f"#define N_SENSITIVITIES {len(sensitivities)}u")

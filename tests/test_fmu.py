@@ -149,18 +149,16 @@ def test_bad_calls_return_error_or_discard_and_never_crash(fmus):
     assert s.status_of(lambda: s.fmu.doStep(s.t, 0.0)) == "discard"
     assert s.status_of(lambda: s.fmu.doStep(s.t, -1e-3)) == "discard"
     assert s.status_of(lambda: s.fmu.doStep(s.t + 0.5, 1e-3)) == "discard"      # not the FMU's time
-    s.set(hinge__Fx=float("nan"))
-    assert s.status_of(lambda: s.fmu.doStep(s.t, 1e-3)) == "discard"
-    s.set(hinge__Fx=float("inf"))
-    assert s.status_of(lambda: s.fmu.doStep(s.t, 1e-3)) == "discard"
-    s.set(hinge__Fx=0.0)
+    # a non-finite input: fmi2Error on the call (the C status guard, as the native FMU), nothing set
+    assert s.status_of(lambda: s.set(hinge__Fx=float("nan"))) == "error"
+    assert s.status_of(lambda: s.set(hinge__Fx=float("inf"))) == "error"
+    assert s.fmu.getReal([s.vr["hinge.Fx"]]) == [0.0]
     # a fixed parameter after initialisation: fmi2Error on the call (the C status guard), nothing set
     assert s.status_of(lambda: s.set(damping_ratio=0.5)) == "error"
     assert s.status_of(lambda: s.fmu.setReal([s.vr["hinge.Fx"], s.vr["gx"]], [1.0, 9.81])) == "error"
     assert s.fmu.getReal([s.vr["damping_ratio"], s.vr["hinge.Fx"], s.vr["gx"]]) == [0.0, 0.0, 0.0]
     s.set(tolerance=0.0)   # a tunable integrator setting may change between steps
-    s.set(newton_tolerance=-1.0)   # ... but not to a value that cannot work: refused, the next doStep says so
-    assert s.status_of(lambda: s.fmu.doStep(s.t, 1e-3)) == "discard"
+    assert s.status_of(lambda: s.set(newton_tolerance=-1.0)) == "error"   # ... but not outside its range
     assert s.fmu.getReal([s.vr["newton_tolerance"]]) == [1e-8]
     # a state of another FMU: fmi2Error, the state is untouched
     other = Slave(fmus["manipulator"], "other")
@@ -185,7 +183,8 @@ def test_without_the_status_guard_the_slave_refuses_and_the_next_step_discards(f
     s.set(damping_ratio=0.5)
     assert s.fmu.getReal([s.vr["damping_ratio"]]) == [0.0]
     assert s.status_of(lambda: s.fmu.doStep(s.t, 1e-3)) == "discard"
-    other = Slave(fmus["manipulator"], "other")
+    other = Slave(build_fmu(shipped_scene("double_pendulum"), "shell", tmp_path / "other.fmu", modes=4, guard=False),
+                  "other")
     foreign = other.fmu.serializeFMUstate(other.fmu.getFMUstate())
     before = s.outputs()
     s.fmu.setFMUstate(s.fmu.deSerializeFMUstate(foreign))
