@@ -128,13 +128,18 @@ def build_fmu(scene_path: str | Path, body: str, out: str | Path | None = None, 
 def finish_fmu(fmu: Path, variables: list[Variable], guard: bool = True) -> None:
     """Rewrite the archive pythonfmu built: what the variable table says of every variable
     (:func:`.description.apply_table`), and the C status guard (:mod:`.status_guard`) in front of
-    the binary unless ``guard`` is False."""
+    the binary unless ``guard`` is False.  With the guard, only this platform's binary stays: the
+    FMU declares what the guard provides (directional derivatives, strict calls), which pythonfmu's
+    stock binaries for other platforms do not."""
     with zipfile.ZipFile(fmu) as z:
         entries = {i.filename: z.read(i.filename) for i in z.infolist()}
     entries["modelDescription.xml"] = apply_table(entries["modelDescription.xml"], variables)
     if guard:
         model_id = ET.fromstring(entries["modelDescription.xml"]).find("CoSimulation").get("modelIdentifier")
-        add_status_guard(entries, model_id)
+        folder = add_status_guard(entries, model_id)
+        if folder:   # pythonfmu's stock binaries for other platforms lack what the guard provides
+            for name in [n for n in entries if n.startswith("binaries/") and not n.startswith(f"binaries/{folder}/")]:
+                del entries[name]
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
         for name, data in entries.items():
             z.writestr(name, data)

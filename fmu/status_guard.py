@@ -90,9 +90,10 @@ def _sensitivities(variables) -> list[tuple[int, int, int]]:
     return out
 
 
-def add_status_guard(entries: dict[str, bytes], model_identifier: str) -> bool:
+def add_status_guard(entries: dict[str, bytes], model_identifier: str) -> str | None:
     """Compile the guard into ``entries`` (the FMU archive's files) and, when the slave exposes
-    derivative entries, declare providesDirectionalDerivative; False if it cannot be built here."""
+    derivative entries, declare providesDirectionalDerivative; returns the platform folder it was
+    built for, or None if it cannot be built here."""
     platform = PLATFORMS.get(sys.platform)
     compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     folder, ext = platform if platform else (None, None)
@@ -100,7 +101,7 @@ def add_status_guard(entries: dict[str, bytes], model_identifier: str) -> bool:
     if not platform or not compiler or binary not in entries:
         warnings.warn("no C compiler or unsupported platform: the FMU keeps the bare pythonfmu binary, which "
                       "reports a late parameter or a foreign state at the next doStep (fmi2Discard)")
-        return False
+        return None
     inner = f"{model_identifier}_pythonfmu{ext}"
     with tempfile.TemporaryDirectory(prefix="shellbody_guard_") as tmp:
         tmp = Path(tmp)
@@ -113,11 +114,11 @@ def add_status_guard(entries: dict[str, bytes], model_identifier: str) -> bool:
         if proc.returncode:
             warnings.warn(f"the FMU status guard did not compile ({proc.stderr.strip()[:500]}); the FMU keeps "
                           "the bare pythonfmu binary")
-            return False
+            return None
         entries[f"binaries/{folder}/{inner}"] = entries.pop(binary)
         entries[binary] = out.read_bytes()
     root = ET.fromstring(entries["modelDescription.xml"])
     if _sensitivities(list(root.iter("ScalarVariable"))):
         root.find("CoSimulation").set("providesDirectionalDerivative", "true")
         entries["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-    return True
+    return folder

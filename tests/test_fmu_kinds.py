@@ -1,5 +1,6 @@
-"""The native shell FMU: the same answers as the Python FMU, strict FMI 2.0 under host mistakes,
-a C host with an empty environment, and a rebuild from its sources."""
+"""The two kinds of shell FMU: the native one gives the same answers as the Python one; both are
+strict FMI 2.0 under host mistakes; the native one runs in a C host with an empty environment and
+rebuilds from its sources."""
 import os
 import shutil
 import subprocess
@@ -112,6 +113,28 @@ def test_native_and_python_fmus_agree_to_1e_9_over_one_second(built, loads):
           f"its largest magnitude {scale[worst]:.2e}")
     assert np.ptp(b[:, native.outputs.index("hinge.wz")]) > 0.1   # the shell really moves
     assert rel.max() <= 1e-9
+
+
+def test_adaptive_steps_and_directional_derivatives_agree(built):
+    history, start = torque_step_loads(0.1)
+    start = {**start, "tolerance": 1e-8}
+    inputs = input_names(["hinge", "tip"])
+    native, python = Slave(built["native"], start), Slave(built["python"], start)
+    a, b = native.replay(history, inputs), python.replay(history, inputs)
+    np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9 * np.abs(b).max())
+    acc = [f"{i}.{c}" for i in ("hinge", "tip") for c in ("ax", "ay", "az", "alphax", "alphay", "alphaz")]
+    loads = [f"{i}.{c}" for i in ("hinge", "tip") for c in ("Fx", "Fy", "Fz", "Mx", "My", "Mz")]
+    mobility = {kind: np.column_stack([s.fmu.getDirectionalDerivative(s.refs(acc), [s.vr[k]], [1.0]) for k in loads])
+                for kind, s in (("native", native), ("python", python))}
+    np.testing.assert_allclose(mobility["native"], mobility["python"], rtol=1e-9, atol=1e-9 * np.abs(mobility["python"]).max())
+
+
+@pytest.mark.parametrize("kind", ["native", "python"])
+def test_every_declared_capability_is_in_every_binary(built, kind):
+    names = zipfile.ZipFile(built[kind]).namelist()
+    folders = {n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") == 2}
+    assert folders == {"linux64"}   # pythonfmu's stock win64 binary has no directional derivatives: left out
+    assert read_model_description(built[kind]).coSimulation.providesDirectionalDerivative
 
 
 def expect_error(call, *args, status=FMI_ERROR):
