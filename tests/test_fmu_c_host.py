@@ -38,15 +38,25 @@ def run_in_c_host(tmp_path, fmu):
                           capture_output=True, text=True, timeout=120)
 
 
+MISTAKES = ("step_before_initialization", "get_before_initialization", "unknown_reference", "set_output",
+            "wrong_type", "get_boolean", "nan_input", "garbage_state", "step_after_terminate")
+
+
+def assert_host_run(proc) -> None:
+    """A clean exit, a result, fmi2Discard for h = 0 and fmi2Error for each host mistake."""
+    assert proc.returncode == 0, proc.stderr       # no crash, and a clean exit
+    status = dict(line.split(" ", 1) for line in proc.stdout.splitlines() if not line.startswith("strain"))
+    words = next(line for line in proc.stdout.splitlines() if line.startswith("strain")).split()
+    assert words[0] == "strain_energy" and float(words[1]) > 0
+    assert words[2:] == ["bad_step_status", "2", "late_parameter_status", "3"]   # fmi2Discard, fmi2Error
+    assert {case: status[case] for case in MISTAKES} == {case: "3" for case in MISTAKES}
+
+
 @needs_host
 def test_python_shell_fmu_runs_in_a_c_host_with_an_empty_environment(tmp_path, monkeypatch):
     monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
     proc = run_in_c_host(tmp_path, build_fmu(shipped_scene("double_pendulum"), "shell", tmp_path / "shell.fmu"))
-    assert proc.returncode == 0, proc.stderr       # no crash, and a clean exit
-    words = proc.stdout.split()
-    assert words[0] == "strain_energy" and float(words[1]) > 0
-    assert words[2:4] == ["bad_step_status", "2"]    # h = 0 answers fmi2Discard
-    assert words[4:] == ["late_parameter_status", "3"]   # fmi2Error from the status guard
+    assert_host_run(proc)
     assert "parameter 'damping_ratio' is fixed" in proc.stderr
 
 

@@ -3,15 +3,15 @@ strict FMI 2.0 under host mistakes; the native one runs in a C host with an empt
 rebuilds from its sources."""
 import os
 import shutil
-import subprocess
 import zipfile
-from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
+
+from test_fmu_c_host import assert_host_run, run_in_c_host
 
 from shellbody.fmu import fmus
 from shellbody.fmu.builder import build_fmu
@@ -22,7 +22,6 @@ from shellbody.scene.loader import load_scene, shipped_scene
 
 pytestmark = pytest.mark.skipif(c_compiler() is None, reason="needs a C compiler")
 FMI_ERROR, FMI_DISCARD = 3, 2
-HOST = Path(__file__).with_name("c_host") / "host.c"
 
 
 @pytest.fixture(scope="module")
@@ -231,23 +230,8 @@ def test_model_structure_lists_only_the_accelerations_as_direct_dependants(built
 
 
 def test_native_fmu_runs_in_a_c_host_with_an_empty_environment(built, tmp_path):
-    import fmpy
-
-    host = tmp_path / "host"
-    subprocess.run([c_compiler(), "-O1", f"-I{Path(fmpy.__file__).parent / 'c-code'}", "-o", str(host), str(HOST),
-                    "-ldl"], check=True)
-    unpacked = tmp_path / "fmu"
-    zipfile.ZipFile(built["native"]).extractall(unpacked)
-    md = read_model_description(str(built["native"]))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    binary = unpacked / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
-    proc = subprocess.run(["env", "-i", str(host), str(binary), md.guid, (unpacked / "resources").as_uri(),
-                           str(vr["hinge.Mz"]), str(vr["strain_energy"]), str(vr["damping_ratio"])],
-                          capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 0, proc.stderr
-    words = proc.stdout.split()
-    assert words[0] == "strain_energy" and float(words[1]) > 0
-    assert words[2:] == ["bad_step_status", "2", "late_parameter_status", "3"]
+    proc = run_in_c_host(tmp_path, built["native"])
+    assert_host_run(proc)
     assert "fixed parameter 'damping_ratio' cannot be set after initialization" in proc.stderr
 
 

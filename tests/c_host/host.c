@@ -1,4 +1,5 @@
-/* A minimal FMI 2.0 Co-Simulation host: load, initialise, step, read, free. */
+/* A minimal FMI 2.0 Co-Simulation host: load, initialise, step, read, free; on the way it makes
+ * the host mistakes of docs/fmu.md and prints each call's status ("<case> <status>"). */
 #include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -19,14 +20,29 @@ int main(int argc, char **argv) {
     if (!lib) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 2; }
     LOAD(fmi2Instantiate) LOAD(fmi2SetupExperiment) LOAD(fmi2EnterInitializationMode)
     LOAD(fmi2ExitInitializationMode) LOAD(fmi2DoStep) LOAD(fmi2GetReal) LOAD(fmi2SetReal)
-    LOAD(fmi2Terminate) LOAD(fmi2FreeInstance)
+    LOAD(fmi2Terminate) LOAD(fmi2FreeInstance) LOAD(fmi2SetInteger) LOAD(fmi2GetBoolean) LOAD(fmi2GetFMUstate)
+    LOAD(fmi2DeSerializeFMUstate) LOAD(fmi2FreeFMUstate)
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     fmi2Component c = fmi2Instantiate("shell", fmi2CoSimulation, argv[2], argv[3], &cb, fmi2False, fmi2False);
     if (!c) { fprintf(stderr, "instantiate failed\n"); return 3; }
+    fmi2ValueReference in = (fmi2ValueReference)atoi(argv[4]), out = (fmi2ValueReference)atoi(argv[5]);
+    fmi2Real nan = 0.0 / 0.0, one = 1.0;
+    printf("step_before_initialization %d\n", (int)fmi2DoStep(c, 0.0, 1e-3, fmi2True));
+    printf("get_before_initialization %d\n", (int)fmi2GetReal(c, &out, 1, &one));
     if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK) return 4;
     if (fmi2EnterInitializationMode(c) != fmi2OK || fmi2ExitInitializationMode(c) != fmi2OK) return 5;
-    fmi2ValueReference in = (fmi2ValueReference)atoi(argv[4]), out = (fmi2ValueReference)atoi(argv[5]);
     fmi2Real torque = -200.0, value = 0.0;
+    fmi2ValueReference unknown = 1000000u;
+    fmi2Integer integer = 1;
+    fmi2Boolean boolean;
+    printf("unknown_reference %d\n", (int)fmi2GetReal(c, &unknown, 1, &value));
+    printf("set_output %d\n", (int)fmi2SetReal(c, &out, 1, &one));
+    printf("wrong_type %d\n", (int)fmi2SetInteger(c, &in, 1, &integer));
+    printf("get_boolean %d\n", (int)fmi2GetBoolean(c, &in, 1, &boolean));
+    printf("nan_input %d\n", (int)fmi2SetReal(c, &in, 1, &nan));
+    fmi2FMUstate state = NULL;
+    printf("garbage_state %d\n", (int)fmi2DeSerializeFMUstate(c, "garbage-bytes", 13, &state));
+    if (state) fmi2FreeFMUstate(c, &state);
     fmi2SetReal(c, &in, 1, &torque);
     double t = 0.0;
     for (int k = 0; k < 10; ++k, t += 1e-3)
@@ -40,6 +56,7 @@ int main(int argc, char **argv) {
     fmi2Status late_status = fmi2SetReal(c, &param, 1, &late);
     printf("strain_energy %.12g bad_step_status %d late_parameter_status %d\n", value, (int)bad, (int)late_status);
     fmi2Terminate(c);
+    printf("step_after_terminate %d\n", (int)fmi2DoStep(c, t, 1e-3, fmi2True));
     fmi2FreeInstance(c);
     return 0;
 }
