@@ -172,10 +172,11 @@ def test_host_mistakes_return_fmi2error_and_leave_the_instance_usable(built, kin
     f.freeInstance()
 
 
-def test_a_state_from_another_fmu_is_refused(built, tmp_path, monkeypatch):
+@pytest.mark.parametrize("kind", ["native", "python"])
+def test_a_state_from_another_fmu_is_refused(built, tmp_path, monkeypatch, kind):
     monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path))
-    other = build_fmu(shipped_scene("double_pendulum"), "shell", tmp_path / "other.fmu", modes=4, kind="native")
-    a, b = Slave(built["native"]), Slave(other)
+    other = build_fmu(shipped_scene("double_pendulum"), "shell", tmp_path / "other.fmu", modes=4, kind=kind)
+    a, b = Slave(built[kind]), Slave(other)
     bytes_b = b.fmu.serializeFMUstate(b.fmu.getFMUstate())
     expect_error(a.fmu.deSerializeFMUstate, bytes_b)
     a.fmu.doStep(0.0, 1e-3)

@@ -162,12 +162,12 @@ static void mass_matrix(const BodyData *d, const double *A, const double *q, dou
         for (int j = 0; j < i; j++) M[i * n + j] = M[j * n + i];
 }
 
-/* FloatingBody.quadratic_forces, for m >= 0 (m = 0: the rigid Newton-Euler terms). */
+/* FloatingBody.quadratic_forces; with m = 0 its terms reduce to the rigid Newton-Euler ones. */
 static void quadratic_forces(const BodyModel *b, const double *A, const double *q, const double *v, double *h) {
     const BodyData *d = b->d;
     int m = d->m;
     const double *Rd = v, *Om = v + 3, *qd = v + 6;
-    double Vb[3], S[9], J[9], Wo[9], Wv[9], t1[3], t2[3], t3[3];
+    double Vb[3], S[9], J[9], Wo[9], Wv[9], t1[3];
     double Ibq[3], SOm[3], Etqd[3], Sd[9], Jd[9], Ibdqd[3];
     matTvec3(A, Rd, Vb);
     inv_S(d, q, S);
@@ -188,20 +188,6 @@ static void quadratic_forces(const BodyModel *b, const double *A, const double *
         }
     }
     matvec3(S, Om, SOm);
-    if (m == 0) {
-        double WoSOm[3], WoVb[3], STVb[3], JOm[3];
-        matvec3(Wo, SOm, WoSOm);
-        matvec3(A, WoSOm, h);
-        matvec3(Wo, Vb, WoVb);
-        matTvec3(S, WoVb, t1);
-        matTvec3(S, Vb, STVb);
-        matvec3(J, Om, JOm);
-        for (int i = 0; i < 3; i++) t2[i] = STVb[i] + JOm[i];
-        matvec3(Wo, t2, t2);
-        matvec3(Wv, SOm, t3);
-        for (int i = 0; i < 3; i++) h[3 + i] = -t1[i] + t2[i] + t3[i];
-        return;
-    }
     double *Jk = b->work + body_model_work_size(d) - 9 * m;   /* dJ/dq_k = J1_k + sum_l q_l (J2_kl + J2_lk) */
     for (int k = 0; k < m; k++)
         for (int c = 0; c < 9; c++) {
