@@ -134,13 +134,14 @@ class CosimRun:
         return v
 
     def deformed_bodies(self):
-        """(name, reduced body, R, A, q) of every shell FMU that outputs its floating frame and modes."""
+        """(name, reduced body, R, A, q, interface loads) of every shell FMU that outputs its floating
+        frame and modes."""
         for name, fmu in self.coupling.fmus.items():
             state = fmu.frame_state()   # None for a ready FMU without these outputs
             if state is not None:
                 if name not in self._reduced:   # from the cache, once per body
                     self._reduced[name] = reduce_scene_body(self.scene, name)
-                yield (name, self._reduced[name], *state)
+                yield (name, self._reduced[name], *state, fmu.end_loads(state[1]))
 
     def summary(self) -> dict:
         return {"macro_steps": self.macro_steps, "fmu_calls": self.coupling.fmu_calls()}

@@ -150,6 +150,8 @@ class ShellFmu(FmuInstance):
         super().__init__(name, path, start, f"shell-body FMU of this scene's body (interfaces {interfaces})",
                          input_names(interfaces) + [f"{i}.{k}" for i in interfaces for k in KINEMATICS])
         self.interfaces = interfaces
+        self.loads: dict[str, np.ndarray] = {}   # the last loads set (F, M and their rates), per interface
+        self.step_size = 0.0
         self.inputs = [self.vr[n] for n in input_names(interfaces)]
         self.kin = [self.vr[f"{i}.{k}"] for i in interfaces for k in KINEMATICS]
         self.directional = bool(self.description.coSimulation.providesDirectionalDerivative)
@@ -157,8 +159,22 @@ class ShellFmu(FmuInstance):
         self.modal = list(takewhile(self.vr.__contains__, modal_names(len(self.vr))))   # q1 .. qM, if output
 
     def set_loads(self, loads: dict[str, np.ndarray]) -> None:
+        self.loads = {i: np.asarray(loads[i], float) for i in self.interfaces}
         self._call("fmi2SetReal(loads)", self.fmu.setReal, self.inputs,
                    [float(v) for i in self.interfaces for v in loads[i]])
+
+    def step(self, t: float, H: float) -> None:
+        self.step_size = H
+        super().step(t, H)
+
+    def end_loads(self, A: np.ndarray) -> np.ndarray:
+        """The interface loads at the end of the last step, F + H dF, in the body axes of A (6 per
+        interface): what the static correction of stresses needs (:mod:`shellbody.analysis.modal_probes`)."""
+        out = []
+        for i in self.interfaces:
+            w = self.loads[i][:6] + self.step_size * self.loads[i][6:] if self.loads else np.zeros(6)
+            out.append(np.concatenate([A.T @ w[:3], A.T @ w[3:]]))
+        return np.concatenate(out)
 
     def poses(self) -> dict[str, tuple[FramePose, np.ndarray]]:
         vals = np.array(self._call("fmi2GetReal(kinematics)", self.fmu.getReal, self.kin)).reshape(-1, 13)

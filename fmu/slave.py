@@ -236,8 +236,10 @@ class ShellBodySlave(Fmi2Slave):
         if self.layout.modal_outputs:
             self.out.update(zip(modal_names(len(b.q)), b.q.tolist()))
             self.out.update(zip(FRAME_POSE, np.concatenate([b.R, quaternion(b.A)]).tolist()))
+        if self.probes:   # the interface loads now, in body axes (the probes' static correction)
+            loads = np.concatenate([b.A.T @ self._load(n, kind, self.t) for n in self.iface for kind in "FM"])
         for probe, spec in zip(self.probes, self.layout.probes):
-            self.out[spec.variable().name] = probe.value(b.q)
+            self.out[spec.variable().name] = probe.value(b.q, loads)
 
     # --- FMI calls -----------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):

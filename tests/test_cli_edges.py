@@ -70,7 +70,10 @@ def test_run_with_no_modes_works(capsys, tmp_path):
                          "--out", str(tmp_path))
     assert code == 0, err
     summary = json.loads(out)
-    assert summary["probes_final"]["shell_stress"] == 0.0 and summary["steps"] == 10
+    # no modes: the stress is the quasi-static one of the interface loads (the residual flexibility),
+    # 15.0 MPa at 10 ms against 14.4 MPa with 5 modes and 14.4 with 20
+    assert summary["steps"] == 10
+    assert summary["probes_final"]["shell_stress"] == pytest.approx(14.4e6, rel=0.06)
 
 
 def test_run_refuses_supports_and_static_loads(capsys, tmp_path):

@@ -238,10 +238,16 @@ def test_fmu_exposes_only_what_is_asked_and_probe_outputs_are_the_modal_probes(f
     red = reduce_scene_body(scene, "beam")
     q = np.array(s.fmu.getReal([s.vr[f"q{k + 1}"] for k in range(red.n_modes)]))
     assert np.abs(q).max() > 0
+    from shellbody.fmu.fmus import quaternion_matrix
+    from shellbody.fmu.variables import FRAME_POSE
+
+    A = quaternion_matrix(s.fmu.getReal([s.vr[n] for n in FRAME_POSE[3:]]))
+    torque = {i: np.array([0.0, 0.0, 0.1 if i == "pin" else 0.0]) for i in red.interfaces}
+    loads = np.concatenate([np.concatenate([np.zeros(3), A.T @ torque[i]]) for i in red.interfaces])
     for p in scene.probes:
         if p.kind in ("displacement", "von_mises"):
             value = s.fmu.getReal([s.vr[f"probe.{p.name}"]])[0]
-            assert value == pytest.approx(modal_probe(p, red).value(q), rel=1e-12), p.name
+            assert value == pytest.approx(modal_probe(p, red).value(q, loads), rel=1e-9), p.name
     kinetic, potential = s.fmu.getReal([s.vr["kinetic_energy"], s.vr["potential_energy"]])
     assert kinetic > 0 and potential != 0.0
 

@@ -134,14 +134,15 @@ def test_reduced_body_is_cached_on_disk(tmp_path):
 def test_modal_probes_equal_the_full_stress_recovery_of_phi_q():
     scene = load_scene(shipped_scene("single_pendulum"))
     red = reduce_scene_body(scene, "beam")
-    q = np.random.default_rng(3).normal(size=red.n_modes) * 1e-4
-    u = red.nodal_displacement(q)
+    rng = np.random.default_rng(3)
+    q, f = rng.normal(size=red.n_modes) * 1e-4, rng.normal(size=6 * len(red.interfaces))
+    u = red.nodal_displacement(q) + red.residual @ f   # with the static correction of the interface loads
     stress = recover_stress(red.operators(), u)
     probes = [p for p in scene.probes if p.kind in MODAL_PROBE_KINDS]
     assert {p.kind for p in probes} == set(MODAL_PROBE_KINDS)
     for p in probes:
         expected = evaluate_probe(p, u, 0.0, stress, red.mesh.triangles)
-        assert modal_probe(p, red).value(q) == pytest.approx(expected, rel=1e-12), p.name
+        assert modal_probe(p, red).value(q, f) == pytest.approx(expected, rel=1e-12), p.name
 
 
 def test_deflating_the_rigid_modes_gives_the_same_modes_as_plain_lanczos():

@@ -583,14 +583,26 @@ void body_energies(BodyModel *b, const BodyState *s, double *kinetic, double *st
 
 double body_probe(const BodyModel *b, const BodyState *s, int k) {   /* ModalProbe.value */
     const BodyData *d = b->d;
-    int m = d->m, width = d->probe_kind[k] == PROBE_VON_MISES ? 5 : 1, offset = 0;
-    for (int j = 0; j < k; j++) offset += d->probe_rows[j] * (d->probe_kind[j] == PROBE_VON_MISES ? 5 : 1) * m;
+    int m = d->m, cols = m + 6 * d->ni, width = d->probe_kind[k] == PROBE_VON_MISES ? 5 : 1, offset = 0;
+    for (int j = 0; j < k; j++) offset += d->probe_rows[j] * (d->probe_kind[j] == PROBE_VON_MISES ? 5 : 1) * cols;
     const double *P = d->probe_matrix + offset;
-    double result = 0.0, best = -1.0;
+    /* [q; f], f the interface loads in body axes, in the Jacobians' scratch (12 ni n >= m + 6 ni) */
+    double result = 0.0, best = -1.0, *x = b->work + 2 * b->n * b->n + 8 * b->n + body_state_size(d);
+    memcpy(x, s->q, sizeof(double) * m);
+    for (int i = 0; i < d->ni; i++) {
+        const double *u = b->u + 12 * i;
+        double F[3], Mo[3];
+        for (int c = 0; c < 3; c++) {
+            F[c] = u[c] + (s->t - b->t_input) * u[6 + c];
+            Mo[c] = u[3 + c] + (s->t - b->t_input) * u[9 + c];
+        }
+        matTvec3(s->A, F, x + m + 6 * i);
+        matTvec3(s->A, Mo, x + m + 6 * i + 3);
+    }
     for (int r = 0; r < d->probe_rows[k]; r++) {
         double c[5] = {0, 0, 0, 0, 0}, value;
         for (int w = 0; w < width; w++)
-            for (int j = 0; j < m; j++) c[w] += P[(r * width + w) * m + j] * s->q[j];
+            for (int j = 0; j < cols; j++) c[w] += P[(r * width + w) * cols + j] * x[j];
         if (width == 5)   /* von_mises(sx, sy, txy, txz, tyz) */
             value = sqrt(fmax(c[0] * c[0] - c[0] * c[1] + c[1] * c[1] + 3.0 * (c[2] * c[2] + c[3] * c[3] + c[4] * c[4]), 0.0));
         else

@@ -59,16 +59,17 @@ class AngleUnwrap:
 @dataclass(frozen=True)
 class ModalProbe:
     """A displacement or von Mises probe of a reduced body as a linear map of its modal
-    coordinates (built by :mod:`shellbody.analysis.modal_probes`)."""
+    coordinates q and interface loads f (built by :mod:`shellbody.analysis.modal_probes`)."""
 
     name: str
     kind: str            # 'displacement' or 'von_mises'
     reduce: str
     unit: str            # m, rad or Pa
-    matrix: np.ndarray   # displacement: (P, M); von_mises: (P, 5, M)
+    matrix: np.ndarray   # displacement: (P, M + 6F); von_mises: (P, 5, M + 6F)
 
-    def value(self, q: np.ndarray) -> float:
-        v = self.matrix @ q
+    def value(self, q: np.ndarray, loads: np.ndarray) -> float:
+        """At modal coordinates q and interface loads (6F,) in body axes."""
+        v = self.matrix @ np.concatenate([q, loads])
         if self.kind == "von_mises":
             v = von_mises(*v.T)
         return float(REDUCE[self.reduce](v))

@@ -64,11 +64,11 @@ class Transient:
         self.n_steps = 0
 
     def deformed_bodies(self):
-        """(name, reduced body, R, A, q) of every flexible body at the last step."""
+        """(name, reduced body, R, A, q, interface loads) of every flexible body at the last step."""
         system = self.built.system
         for name, red in self.built.reduced.items():
             b = self.state.bodies[system.index[name]]
-            yield name, red, b.R, b.A, b.q
+            yield name, red, b.R, b.A, b.q, system.interface_loads(self.state.bodies, self.state.lam, self.state.t, name)
 
     def summary(self) -> dict:
         return {"steps": self.n_steps, "reduction_seconds": self.built.reduction_seconds}
@@ -99,8 +99,9 @@ class Transient:
             i = system.index[p.body]
             frame = system.bodies[i].frames[p.frame]
             return float((s.bodies[i].A @ (frame.modal[:3] @ s.bodies[i].q))[p.component])
-        if p.name in self.modal:  # displacement or von Mises, elastic, from the modal coordinates
-            return self.modal[p.name].value(s.bodies[system.index[p.body]].q)
+        if p.name in self.modal:  # displacement or von Mises, elastic, from q and the interface loads
+            return self.modal[p.name].value(s.bodies[system.index[p.body]].q,
+                                            system.interface_loads(s.bodies, s.lam, s.t, p.body))
         if p.kind == "strain_energy":
             i = system.index[p.body]
             return system.bodies[i].strain_energy(s.bodies[i].q)

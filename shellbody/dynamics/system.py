@@ -131,6 +131,30 @@ class MultibodySystem:
             f[self.block(c.body)] += pose.G.T @ np.concatenate([np.zeros(3), self.controller_torque(c, states, t)])
         return f
 
+    def interface_loads(self, states: list[BodyState], lam: np.ndarray, t: float, body: str) -> np.ndarray:
+        """Force and torque on each frame of ``body`` (6 per frame, in its frame order), in the body's
+        floating-frame axes: the applied loads, the controllers' torques and the joint reactions
+        -r^T lambda, r the joint's rows for the frame's own (velocity, angular velocity)."""
+        i = self.index[body]
+        frames = list(self.bodies[i].frames)
+        total = np.zeros((len(frames), 6))
+        for load in self.loads:
+            if load.body == body:
+                total[frames.index(load.frame)] += np.concatenate([load.force(t), load.torque(t)])
+        for c in self.controllers:
+            if c.body == body:
+                total[frames.index(c.frame)][3:] += self.controller_torque(c, states, t)
+        row = 0
+        for j in self.joints:
+            a, b = self.pose(states, j.body_a, j.frame_a), self.pose(states, j.body_b, j.frame_b)
+            _, ra, rb, _ = j.evaluate(FramePose(a.p, a.A, np.eye(6)), FramePose(b.p, b.A, np.eye(6)), t)
+            for side, frame, r in ((j.body_a, j.frame_a, ra), (j.body_b, j.frame_b, rb)):
+                if side == body:
+                    total[frames.index(frame)] -= r.T @ lam[row:row + j.size]
+            row += j.size
+        A = states[i].A
+        return np.concatenate([np.concatenate([A.T @ w[:3], A.T @ w[3:]]) for w in total]) if frames else np.zeros(0)
+
     def joint_angle_and_rate(self, states: list[BodyState], name: str) -> tuple[float, float]:
         j = next(j for j in self.joints if j.name == name)
         a, b = self.pose(states, j.body_a, j.frame_a), self.pose(states, j.body_b, j.frame_b)

@@ -42,8 +42,8 @@ def write_run(run, out: Path, prefix: str = "", quiet: bool = False, plot: bool 
                     e_scale = max(e_scale, v["kinetic_energy"] + v["strain_energy"])
                 while snapshots and rec.t >= snapshots[0] - 1e-12:
                     snap_t = snapshots.pop(0)
-                    for name, red, R, A, q in run.deformed_bodies():
-                        write_body_snapshot(out / f"{prefix}{name}_t{snap_t:.4f}.vtu", red, R, A, q)
+                    for name, red, R, A, q, loads in run.deformed_bodies():
+                        write_body_snapshot(out / f"{prefix}{name}_t{snap_t:.4f}.vtu", red, R, A, q, loads)
                 final = {p: v[p] for p in run.probe_names}
                 bar.update(rec.t - bar.n)
                 n, last_t = n + 1, rec.t

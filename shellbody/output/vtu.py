@@ -48,10 +48,12 @@ def write_deformed(path: Path, mesh: TriMesh, positions: np.ndarray, elastic: np
     return _write(path, deformed, point)
 
 
-def write_body_snapshot(path: Path, body: ReducedBody, R: np.ndarray, A: np.ndarray, q: np.ndarray) -> Path:
-    """The deformed shell of a reduced body with its floating frame at (R, A) and modal coordinates q:
-    node positions R + A (X - origin + u), the elastic displacement in global axes, nodal von Mises."""
-    u = body.nodal_displacement(q)
+def write_body_snapshot(path: Path, body: ReducedBody, R: np.ndarray, A: np.ndarray, q: np.ndarray,
+                        loads: np.ndarray) -> Path:
+    """The deformed shell of a reduced body with its floating frame at (R, A), modal coordinates q and
+    interface loads (body axes): node positions R + A (X - origin + u), the elastic displacement in
+    global axes, nodal von Mises, with u = Phi q + residual loads (:mod:`shellbody.analysis.modal_probes`)."""
+    u = body.nodal_displacement(q) + body.residual @ loads
     ut = u.reshape(-1, 6)[:, :3]
     positions = R + (body.mesh.nodes - body.origin + ut) @ A.T
     stress = recover_stress(body.operators(), u)

@@ -19,6 +19,7 @@ from scipy.sparse.linalg import spsolve
 
 from ..assembly import DEFAULT_DRILLING, DEFAULT_SHEAR_STABILIZATION, ShellOperators, mass_parts
 from ..elements import get_element
+from ..linalg import factorize_symmetric
 from ..errors import SceneError
 from ..material import Material, Section
 from ..mesh.trimesh import TriMesh
@@ -27,7 +28,7 @@ from .interfaces import Interface, average_operator, rigid_tie
 from .invariants import InertiaInvariants, inertia_invariants
 from .modal_basis import craig_bampton_basis, free_basis
 
-CACHE_VERSION = "reduced-body-2"   # 2: deterministic mode signs
+CACHE_VERSION = "reduced-body-3"   # 2: deterministic mode signs; 3: residual flexibility
 BASES = ("free", "craig-bampton")
 
 
@@ -52,6 +53,7 @@ class ReducedBody:
     omega2: np.ndarray          # (M,) squared circular frequencies (K_qq = diag(omega2))
     invariants: InertiaInvariants
     interfaces: dict[str, InterfaceFrame]
+    residual: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))   # (6n, 6F), see residual_flexibility
     key: str = ""
     _operators: ShellOperators | None = field(default=None, repr=False)
 
@@ -86,7 +88,7 @@ class ReducedBody:
         np.savez(path, basis=self.basis, origin=self.origin, nodes=self.mesh.nodes, triangles=self.mesh.triangles,
                  material=np.array([m.E, m.nu, m.rho]), thickness=self.section.thickness, element=self.element,
                  drilling=self.drilling, shear_stabilization=self.shear_stabilization, phi=self.phi,
-                 omega2=self.omega2, key=self.key, **inv, **ifc)
+                 omega2=self.omega2, residual=self.residual, key=self.key, **inv, **ifc)
 
     @staticmethod
     def load(path: Path) -> "ReducedBody":
@@ -99,7 +101,29 @@ class ReducedBody:
                            section=Section(Material(float(E), float(nu), float(rho)), float(d["thickness"])),
                            element=str(d["element"]), drilling=float(d["drilling"]),
                            shear_stabilization=float(d["shear_stabilization"]), phi=d["phi"], omega2=d["omega2"],
-                           invariants=inv, interfaces=interfaces, key=str(d["key"]))
+                           invariants=inv, interfaces=interfaces, residual=d["residual"], key=str(d["key"]))
+
+
+def residual_flexibility(K: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, phi: np.ndarray, omega2: np.ndarray,
+                         loads: np.ndarray) -> np.ndarray:
+    """The part of the static response to each interface load that the modes miss (the modal
+    acceleration method's static correction, e.g. Craig & Kurdila, Fundamentals of Structural
+    Dynamics, Sect. 14.6): with the load balanced by the rigid-body inertia it causes,
+    P f = f - M R (R^T M R)^-1 R^T f, the elastic static response u (R^T M u = 0, K u = P f) less
+    its modal part Phi Omega^-2 Phi^T f.  ``loads`` (n, k): nodal loads of unit interface loads.
+    The full static response of a free body to interface loads is then Phi q + residual f, for
+    every basis (for Craig-Bampton the residual is small: its constraint modes span most of it)."""
+    if loads.shape[1] == 0:
+        return np.zeros((K.shape[0], 0))
+    MR = M @ rigid
+    mass = rigid.T @ MR
+    relieved = loads - MR @ np.linalg.solve(mass, rigid.T @ loads)
+    held = np.arange(6, K.shape[0])   # any 6 DOFs of one node hold the rigid motion; the load is balanced
+    Kc = sp.csr_matrix(K)[held][:, held]
+    u = np.zeros_like(relieved)
+    u[held] = factorize_symmetric(Kc, "residual flexibility").solve(relieved[held])
+    u -= rigid @ np.linalg.solve(mass, MR.T @ u)   # the elastic part, R^T M u = 0
+    return u - phi @ ((phi.T @ loads) / omega2[:, None])
 
 
 def cache_dir() -> Path:
@@ -157,16 +181,23 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
     else:
         phi_r, omega2 = craig_bampton_basis(Kr, Mr, rigid_r, np.concatenate(frame_dofs), n_modes)
     phi = G @ phi_r
-    frames = {}
+    frames, maps = {}, []   # maps: each interface frame's motion from the reduced DOFs, (6, n_red)
     rigid_iter = iter(frame_dofs)
     for f in interfaces:
-        modal = phi_r[next(rigid_iter)] if f.kind == "rigid" else \
-            average_operator(mesh.nodes[f.nodes], f.point, f.nodes, mesh.n_nodes, f.name) @ phi
-        frames[f.name] = InterfaceFrame(np.asarray(f.point, float) - origin, np.asarray(modal))
+        if f.kind == "rigid":
+            dofs = next(rigid_iter)
+            W = sp.csr_matrix((np.ones(6), (np.arange(6), dofs)), shape=(6, G.shape[1]))
+        else:
+            W = average_operator(mesh.nodes[f.nodes], f.point, f.nodes, mesh.n_nodes, f.name) @ G
+        maps.append(W)
+        frames[f.name] = InterfaceFrame(np.asarray(f.point, float) - origin, np.asarray((W @ phi_r)))
+    # a frame load w does the work w . (W u): its nodal load is W^T w
+    loads = sp.vstack(maps).T.toarray() if maps else np.zeros((G.shape[1], 0))
+    residual = G @ residual_flexibility(Kr, Mr, rigid_r, phi_r, omega2, loads)
     body = ReducedBody(basis=basis, origin=origin, mesh=mesh, section=section, element=element, drilling=drilling,
                        shear_stabilization=shear_stabilization, phi=phi, omega2=omega2,
                        invariants=inertia_invariants(M_t, M_r, mesh.nodes, origin, phi),
-                       interfaces=frames, key=key, _operators=ops)
+                       interfaces=frames, residual=residual, key=key, _operators=ops)
     if use_cache:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(".tmp.npz")

@@ -1,0 +1,60 @@
+"""Stress recovery of reduced bodies: the static correction of the interface loads (modal
+acceleration method) makes the probes of free and Craig-Bampton bases agree with full FE."""
+import numpy as np
+import pytest
+
+from shellbody.analysis.build import reduce_body
+from shellbody.analysis.interface_statics import full_static, reduced_static
+from shellbody.analysis.modal_probes import modal_probe
+from shellbody.analysis.probes import evaluate_probe
+from shellbody.analysis.stress import recover_stress
+from shellbody.analysis.transient import Transient
+from shellbody.scene.loader import load_scene, shipped_scene
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
+
+
+@pytest.fixture(scope="module")
+def pendulum():
+    scene = load_scene(shipped_scene("double_pendulum"))
+    return scene, next(p for p in scene.probes if p.name == "shell_stress")
+
+
+@pytest.mark.parametrize("load", [np.array([0, 100.0, 0, 0, 0, 0]), np.array([0, 0, 0, 0, 0, 10.0])])
+def test_static_peak_stress_of_both_bases_equals_full_fe(pendulum, load):
+    scene, probe = pendulum
+    body = scene.bodies["shell"]
+    u = full_static(body, "hinge", {"tip": load})
+    full = evaluate_probe(probe, u, 0.0, recover_stress(reduce_body(body, 5, "free").operators(), u),
+                          body.mesh.triangles)
+    plain = {}
+    for basis, modes in (("free", 5), ("free", 20), ("craig-bampton", 5)):
+        red = reduce_body(body, modes, basis)
+        q, f = reduced_static(red, "hinge", {"tip": load})
+        mp = modal_probe(probe, red)
+        assert mp.value(q, f) == pytest.approx(full, rel=1e-8), (basis, modes)
+        plain[(basis, modes)] = mp.value(q, 0 * f) / full
+    # without the correction a free basis misreads the stress, and more modes do not help
+    assert abs(plain[("free", 5)] - 1) > 0.1 and abs(plain[("free", 20)] - 1) > 0.1
+    assert plain[("craig-bampton", 5)] == pytest.approx(1.0, rel=1e-6)
+
+
+def test_double_pendulum_peak_stress_converges_for_both_bases(pendulum):
+    scene, probe = pendulum
+    peaks, plain = {}, {}
+    for basis, modes in (("free", 5), ("free", 20), ("craig-bampton", 5), ("craig-bampton", 20)):
+        run = Transient(scene, end=0.3, modes=modes, basis=basis)
+        system, mp = run.built.system, run.modal[probe.name]
+        peaks[(basis, modes)] = max(rec.values[probe.name] for rec in run.steps())
+        s = run.state   # the last state: the probe is the corrected recovery, plain is Phi q alone
+        f = system.interface_loads(s.bodies, s.lam, s.t, "shell")
+        plain[(basis, modes)] = mp.value(s.bodies[system.index["shell"]].q, 0 * f) / mp.value(
+            s.bodies[system.index["shell"]].q, f)
+    reference = peaks[("craig-bampton", 20)]
+    print("\npeak von Mises over 0.3 s (MPa):", {k: round(v / 1e6, 2) for k, v in peaks.items()})
+    for key, peak in peaks.items():
+        assert peak == pytest.approx(reference, rel=0.01), key
+    assert abs(plain[("free", 20)] - 1) > 0.02   # the uncorrected free basis reads another stress
