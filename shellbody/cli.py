@@ -11,10 +11,11 @@ import difflib
 import json
 import math
 import sys
+import warnings
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-from .errors import SceneError, ShellbodyError
+from .errors import SceneError, ShellbodyError, ShellbodyWarning
 
 DEFAULT_SCENE = "scordelis_lo"
 COMMANDS = ("static", "modes", "run", "build-fmu", "cosim", "scenes")
@@ -280,7 +281,15 @@ def _with_command(argv: list[str], parser: argparse.ArgumentParser) -> list[str]
     return ["static"] + argv
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    if issubclass(category, ShellbodyWarning):
+        print(f"shellbody: warning: {message}", file=sys.stderr)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+
 def main(argv: list[str] | None = None) -> int:
+    warnings.showwarning = _show_warning
     parser = build_parser()
     argv = _with_command(list(sys.argv[1:] if argv is None else argv), parser)
     args = parser.parse_args(argv)

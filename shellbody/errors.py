@@ -19,3 +19,7 @@ class SceneError(ShellbodyError):
 
 class SolveError(ShellbodyError):
     """A solve that cannot proceed, such as a singular stiffness."""
+
+
+class ShellbodyWarning(UserWarning):
+    """A result that holds but is degraded; the CLI prints it as one ``shellbody: warning:`` line."""

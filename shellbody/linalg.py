@@ -10,13 +10,19 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import warnings
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
-from .errors import SolveError
+from .errors import ShellbodyWarning, SolveError
 
+
+# Conditioning of the Jacobi-scaled matrix: beyond 1/eps the solution has no correct digit (a
+# shell of thickness/size 5e-7 reached 1.3e17 and gave a wrong deflection with exit 0); from
+# 1e12 on it may have lost more than 4 (docs/limits.md)
+REFUSED_CONDITION, WARNED_CONDITION = 1e15, 1e12
 
 # Below this size SuperLU wins: PARDISO's set-up and threads cost more than they save.
 PARDISO_MIN_SIZE = 20_000
@@ -55,6 +61,16 @@ def factorize_symmetric(A: sp.spmatrix, what: str):
                          "check supports and mesh") from None
 
 
+def scaled_condition(A: sp.spmatrix, lu) -> float:
+    """The 1-norm condition number of D^-1/2 A D^-1/2, D = diag(A), estimated with the factorisation
+    (Higham's estimator, scipy's onenormest): the scaling removes the DOFs' mixed units."""
+    d = 1.0 / np.sqrt(np.abs(A.diagonal()))
+    scaled = sp.diags(d) @ A @ sp.diags(d)
+    solve = lambda v: d * lu.solve(d * np.ravel(v))
+    inverse = sla.LinearOperator(A.shape, matvec=solve, rmatvec=solve, dtype=float)
+    return float(sla.onenormest(inverse) * abs(scaled).sum(axis=0).max())
+
+
 def solve_symmetric(A: sp.spmatrix, b: np.ndarray, what: str) -> np.ndarray:
     """Solve A x = b, with two steps of iterative refinement.
 
@@ -63,6 +79,14 @@ def solve_symmetric(A: sp.spmatrix, b: np.ndarray, what: str) -> np.ndarray:
     (rotational) DOFs, typically from 1e-10 to 1e-15 relative.
     """
     lu = factorize_symmetric(A, what)
+    condition = scaled_condition(A, lu)
+    if condition > REFUSED_CONDITION:
+        raise SolveError(f"{what}: the matrix is too ill-conditioned to trust any digit of the solution "
+                         f"(scaled condition number {condition:.1e} > {REFUSED_CONDITION:.0e}); a very thin "
+                         "shell (thickness/size) or extreme stiffness ratios cause this")
+    if condition > WARNED_CONDITION:
+        warnings.warn(f"{what}: scaled condition number {condition:.1e}; the solution may have lost about "
+                      f"{np.log10(condition):.0f} of its 16 significant digits", ShellbodyWarning, stacklevel=2)
     x = lu.solve(b)
     for _ in range(2):
         x += lu.solve(b - A @ x)

@@ -56,7 +56,7 @@ def write_scene(tmp_path: Path, text: str) -> str:
      "'bodies.roof.colour' is not a known key"),
     (lambda s: s.replace('material = "roof"', 'material = "steel"'), "undefined material 'steel'"),
     (lambda s: s.replace("thickness = 0.25", "thickness = -0.25"), "'bodies.roof.thickness' must be > 0"),
-    (lambda s: s.replace("nu = 0.0", "nu = 0.5"), "'materials.roof.nu' must be in [0, 0.5)"),
+    (lambda s: s.replace("nu = 0.0", "nu = 0.5"), "'materials.roof.nu' must be in (-1, 0.5)"),
     (lambda s: s.replace('crown = { set = "v0" }', 'crown = { box = { min = [90, 90, 90], max = [99, 99, 99] } }'),
      "selection 'bodies.roof.sets.crown' selects no node"),
     (lambda s: s.replace('fix = ["uy", "uz"]', 'fix = ["uy"]'), "rigid-body motion"),
@@ -131,3 +131,18 @@ component = "uz"
     # cantilever under uniform load q b: w = q b L^4 / (8 E I) plus shear, I = b t^3 / 12
     w_beam = 100.0 * 0.2 / (8 * 2.0e11 * 0.2 * 0.01**3 / 12)
     assert tip == pytest.approx(-w_beam, rel=0.02)
+
+
+def test_a_negative_poissons_ratio_is_accepted_and_gives_the_plate_its_deflection(capsys, tmp_path):
+    # Navier: the centre deflection of the simply supported square plate, 4.062e-3 q a^4 / D, does not
+    # depend on nu; E is chosen for D = 1 at nu = -0.5 as the shipped scene does at nu = 0.3
+    text = shipped_scene("plate_simply_supported").read_text()
+    path = tmp_path / "auxetic.toml"
+    path.write_text(text.replace("E = 1.092e10\nnu = 0.3", "E = 9.0e9\nnu = -0.5"))
+    deflections = []
+    for scene in (shipped_scene("plate_simply_supported"), path):
+        code, out, err = run(capsys, "static", str(scene), "--json", "--out", str(tmp_path / "out"))
+        assert code == 0, err
+        deflections.append(abs(next(iter(json.loads(out)["probes"].values()))))
+    assert deflections[1] == pytest.approx(4.062e-3, rel=0.02)
+    assert deflections[1] == pytest.approx(deflections[0], rel=0.01)

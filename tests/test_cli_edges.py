@@ -107,3 +107,18 @@ def test_version_scene_list_and_plain_help():
     assert code == 0 and "``" not in out and ":class:" not in out
     code, out, err = cli("static", "no_such_scene")
     assert code == 2 and "shipped scenes:" in err and "double_pendulum" in err
+
+
+@pytest.mark.parametrize("scale,code,message", [
+    (3e-4, 0, "shellbody: warning: static solve of body 'roof': scaled condition number"),
+    (1e-4, 2, "too ill-conditioned to trust any digit"),
+])
+def test_an_ill_conditioned_static_solve_warns_or_is_refused(capsys, tmp_path, scale, code, message):
+    # the Scordelis-Lo roof made thinner, the load scaled with the bending stiffness: the scaled
+    # condition number grows as thickness^-6 (1.3e11, 1.8e14 and 1.3e17 at 1e-3, 3e-4 and 1e-4)
+    text = shipped_scene("scordelis_lo").read_text()
+    path = tmp_path / "thin_roof.toml"
+    path.write_text(text.replace("thickness = 0.25", f"thickness = {0.25 * scale:g}")
+                    .replace("value = [0.0, 0.0, -90.0]", f"value = [0.0, 0.0, {-90.0 * scale ** 3:g}]"))
+    result, out, err = run(capsys, "static", str(path), "--json", "--out", str(tmp_path / "out"))
+    assert result == code and message in err and "Traceback" not in err

@@ -212,3 +212,11 @@ def test_an_unused_node_is_named_by_its_abaqus_label(tmp_path):
     path.write_text(ABAQUS_ZERO_AREA.replace("9, 101, 102, 105\n", ""))
     with pytest.raises(MeshError, match="node 105 is used by no element"):
         validate_mesh(read_mesh(path))
+
+
+def test_a_triangle_folded_over_its_neighbour_is_refused_with_its_label():
+    mesh = generators.rectangular_plate(1.0, N=8, distortion=0.45, seed=0)   # the generator folds one here
+    with pytest.raises(MeshError, match=r"element 27 \(0-based\) is folded over its neighbour element 28 "
+                                        r"\(0-based\): their normals differ by 180 degrees"):
+        validate_mesh(mesh)
+    validate_mesh(generators.box_beam(1.0, 0.5, 4.0, N=8))   # a real 90-degree fold is not refused

@@ -15,13 +15,19 @@ def triangle_areas(nodes: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
 
 
+# neighbours whose normals differ by more than 150 degrees overlap: a real fold (a box beam's
+# 90-degree corner) stays far below
+FOLD_COSINE = np.cos(np.radians(150.0))
+
+
 def validate_mesh(mesh: TriMesh, allow_junctions: bool = False, area_tol: float = 1e-10) -> None:
     """Raise :class:`MeshError` for the first defect found.
 
     Checks, in order: shape of the arrays, node indices in range, NaN or Inf
     coordinates, unused nodes, duplicate nodes, zero-area triangles, edges
-    shared by more than two triangles (unless ``allow_junctions``), and
-    inconsistent orientation (an inverted triangle) across a manifold edge.
+    shared by more than two triangles (unless ``allow_junctions``),
+    inconsistent orientation (an inverted triangle) across a manifold edge, and
+    triangles folded over a neighbour (normals more than 150 degrees apart).
     """
     where = f"mesh '{mesh.name}'"
     nodes, tris = mesh.nodes, mesh.triangles
@@ -72,4 +78,17 @@ def validate_mesh(mesh: TriMesh, allow_junctions: bool = False, area_tol: float 
             f"{where}: {mesh.element_name(e)} is inverted relative to its neighbour "
             f"{mesh.element_name(topo.neighbour[e, m])} "
             "(inconsistent node order across their shared edge)"
+        )
+    cross = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    normals = cross / np.linalg.norm(cross, axis=1, keepdims=True)
+    e, m = np.nonzero(topo.neighbour >= 0)
+    cosine = np.einsum("ij,ij->i", normals[e], normals[topo.neighbour[e, m]])
+    folded = np.flatnonzero(cosine < FOLD_COSINE)
+    if folded.size:
+        k = folded[np.argmin(cosine[folded])]
+        angle = np.degrees(np.arccos(np.clip(cosine[k], -1, 1)))
+        raise MeshError(
+            f"{where}: {mesh.element_name(e[k])} is folded over its neighbour "
+            f"{mesh.element_name(topo.neighbour[e[k], m[k]])}: their normals differ by {angle:.0f} degrees "
+            "(the mesh overlaps itself there; a distortion of 0.4 cells or more does this)"
         )

@@ -75,7 +75,7 @@ def load_scene(path: str | Path, element: str | None = None, mesh_density: int |
     mats = root.table("materials")
     for mname in mats.keys():
         m = mats.table(mname)
-        nu = m.get("nu", float, check=lambda v: None if 0 <= v < 0.5 else f"must be in [0, 0.5), got {v}")
+        nu = m.get("nu", float, check=lambda v: None if -1 < v < 0.5 else f"must be in (-1, 0.5), got {v}")
         materials[mname] = Material(E=m.get("E", float, check=positive), nu=nu,
                                     rho=m.get("rho", float, 0.0, non_negative), name=mname)
         m.finish()
