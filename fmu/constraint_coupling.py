@@ -23,11 +23,13 @@ per step without accumulating.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SceneError, SolveError
+from ..dynamics.redundancy import redundant_equations, solve_min_norm
+from ..errors import SceneError, ShellbodyWarning, SolveError
 from ..scene.model import Scene
 from .coupling import Coupling, CosimStep
 from .interface_jacobian import FD_STEP, InterfaceJacobian, response_from_mobility, step_geometry
@@ -65,6 +67,29 @@ class ConstraintCoupling(Coupling):
                 if body is not None and frame not in self.coupled_frames.setdefault(body, []):
                     self.coupled_frames[body].append(frame)
         self.tol, self.max_iter = tol, max_iter
+        self.redundant = self._find_redundant_joints()
+
+    def _find_redundant_joints(self) -> bool:
+        """Redundant joints at the start (frame-level constraint rows); warn naming them."""
+        _, _, rows = self.constraint_values(self.frame_poses(), self.t)
+        columns = {key: 6 * k for k, key in enumerate(
+            dict.fromkeys((b, f) for j in self.joints for b, f in ((j.body_a, j.frame_a), (j.body_b, j.frame_b))
+                          if b is not None))}
+        C = np.zeros((self.m, 6 * len(columns)))
+        start = 0
+        for j, ra, rb in rows:
+            for body, frame, r in ((j.body_a, j.frame_a, ra), (j.body_b, j.frame_b, rb)):
+                if body is not None:
+                    C[start:start + j.size, columns[(body, frame)]:columns[(body, frame)] + 6] += r
+            start += j.size
+        rank, groups = redundant_equations(C)
+        if groups:
+            owner = [j.name for j in self.joints for _ in range(j.size)]
+            names = sorted({owner[row] for group in groups for row in group})
+            warnings.warn(f"joints {', '.join(repr(n) for n in names)} are redundant: {len(groups)} of their "
+                          f"constraint equations repeat others (rank {rank} of {self.m}); the motion is determined, "
+                          "and their reactions are the minimum-norm ones", ShellbodyWarning, stacklevel=3)
+        return bool(groups)
 
     def _scheme_state(self) -> dict:
         return {"history": list(self.history)}
@@ -138,6 +163,15 @@ class ConstraintCoupling(Coupling):
         weights = PREDICTOR_WEIGHTS[min(len(same), PREDICTOR_ORDER + 1)]
         return sum(w * x for w, x in zip(weights, same))
 
+    def _newton_step(self, J: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """J^-1 r, or with redundant joints (J singular) the minimum-norm least-squares step."""
+        if self.redundant:
+            return solve_min_norm(J, r)
+        try:
+            return np.linalg.solve(J, r)
+        except np.linalg.LinAlgError:
+            raise SolveError(f"t = {self.t:.6g}: the coupling's Jacobian is singular (conflicting joints?)") from None
+
     def _solve(self, H, rows0, saved, geometry):
         """Newton on (lambda_start, lambda_end) with the Jacobian assembled from the bodies'
         interface responses (:mod:`.interface_jacobian`); the bodies end at the result."""
@@ -151,7 +185,7 @@ class ConstraintCoupling(Coupling):
         for it in range(self.max_iter + 1):
             if np.abs(tr.r).max(initial=0.0) <= self.tol:
                 return tr, it, rebuilt
-            dx = -np.linalg.solve(jac.assemble(geometry), tr.r)
+            dx = -self._newton_step(jac.assemble(geometry), tr.r)
             new = self._trial(tr.x + dx, rows0, saved, H)
             if np.abs(new.r).max() > REBUILD_RATIO * np.abs(tr.r).max() and not measured:
                 self._measure_responses(jac, tr, saved, H, geometry, exact=True)

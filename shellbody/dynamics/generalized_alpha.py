@@ -21,11 +21,13 @@ and halves the step when Newton fails.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SolveError
+from ..errors import ShellbodyWarning, SolveError
+from .redundancy import redundant_equations, solve_min_norm
 from .system import BodyState, MultibodySystem
 
 
@@ -81,8 +83,10 @@ def project_velocities(system: MultibodySystem, t: float, bodies: list[BodyState
     return _with_velocities(system, bodies, v)
 
 
-def consistent_accelerations(system: MultibodySystem, t: float, bodies: list[BodyState], eps: float = 1e-7):
-    """vdot and lambda at t from M vdot + C^T lam = Q - h and the acceleration-level constraints (Eq. 92).
+def consistent_accelerations(system: MultibodySystem, t: float, bodies: list[BodyState], eps: float = 1e-7,
+                             min_norm: bool = False):
+    """vdot and lambda at t from M vdot + C^T lam = Q - h and the acceleration-level constraints (Eq. 92);
+    with ``min_norm`` (redundant joints) the minimum-norm multipliers.
 
     The constraint term Q_c = -d/dt (C v + g_t) at fixed velocity is taken by a
     central difference along the motion.
@@ -101,7 +105,11 @@ def consistent_accelerations(system: MultibodySystem, t: float, bodies: list[Bod
     _, C, _ = system.constraints(bodies, t)
     n, m = system.n_vel, system.n_constraints
     A = np.block([[M, C.T], [C, np.zeros((m, m))]])
-    sol = np.linalg.solve(A, np.concatenate([system.forces(bodies, t), qc]))
+    rhs = np.concatenate([system.forces(bodies, t), qc])
+    try:
+        sol = solve_min_norm(A, rhs) if min_norm else np.linalg.solve(A, rhs)
+    except np.linalg.LinAlgError:
+        raise SolveError(f"t = {t:.6g}: the initial accelerations are undetermined (conflicting joints?)") from None
     return sol[:n], sol[n:]
 
 
@@ -111,6 +119,7 @@ class GeneralizedAlpha:
         self.p = AlphaParameters.from_rho(rho_inf)
         self.tol, self.max_iter = tol, max_iter
         self.k, self.c = system.stiffness_damping()
+        self.min_norm = False   # set by start() when joints are redundant
 
     def start(self, t0: float, bodies: list[BodyState]) -> StepState:
         """The initial state with velocities made consistent with the joints, then its accelerations.
@@ -121,8 +130,24 @@ class GeneralizedAlpha:
         inconsistent state.
         """
         bodies = project_velocities(self.system, t0, bodies)
-        vdot, lam = consistent_accelerations(self.system, t0, bodies)
+        self._check_redundancy(t0, bodies)
+        vdot, lam = consistent_accelerations(self.system, t0, bodies, min_norm=self.min_norm)
         return StepState(t0, bodies, vdot, vdot.copy(), lam)
+
+    def _check_redundancy(self, t: float, bodies: list[BodyState]) -> None:
+        """Find redundant joints once, warn naming them, and switch to minimum-norm multipliers."""
+        if self.min_norm or self.system.n_constraints == 0:
+            return
+        _, C, _ = self.system.constraints(bodies, t)
+        rank, groups = redundant_equations(C)
+        if not groups:
+            return
+        self.min_norm = True
+        owner = [j.name for j in self.system.joints for _ in range(j.size)]
+        names = sorted({owner[row] for group in groups for row in group})
+        warnings.warn(f"joints {', '.join(repr(n) for n in names)} are redundant: {len(groups)} of their constraint "
+                      f"equations repeat others (rank {rank} of {len(owner)}); the motion is determined, and their "
+                      "reactions are the minimum-norm ones", ShellbodyWarning, stacklevel=3)
 
     def step(self, s: StepState, h: float) -> tuple[StepState, int]:
         """One step of size h; returns the new state and the Newton iterations it took."""
@@ -158,7 +183,8 @@ class GeneralizedAlpha:
             S = M + np.diag((gamma_p * self.c + self.k) / beta_p)
             A = np.block([[S, C.T], [C, np.zeros((m, m))]])
             try:
-                delta = np.linalg.solve(A, -np.concatenate([r, beta_p * g]))
+                rhs = -np.concatenate([r, beta_p * g])
+                delta = solve_min_norm(A, rhs) if self.min_norm else np.linalg.solve(A, rhs)
             except np.linalg.LinAlgError:
                 raise SolveError(f"t = {t1:.6g}: the iteration matrix is singular (redundant or "
                                  "conflicting joints?)") from None
