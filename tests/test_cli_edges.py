@@ -122,3 +122,10 @@ def test_an_ill_conditioned_static_solve_warns_or_is_refused(capsys, tmp_path, s
                     .replace("value = [0.0, 0.0, -90.0]", f"value = [0.0, 0.0, {-90.0 * scale ** 3:g}]"))
     result, out, err = run(capsys, "static", str(path), "--json", "--out", str(tmp_path / "out"))
     assert result == code and message in err and "Traceback" not in err
+
+
+def test_a_newton_failure_names_what_failed(capsys, tmp_path):
+    code, out, err = run(capsys, "run", "double_pendulum", "--end", "1.0", "--step", "0.2", "--no-plot",
+                         "--out", str(tmp_path))
+    assert code == 2 and "Newton did not converge" in err
+    assert "joint 'plate_hinge' is open by" in err and "take a smaller step" in err

@@ -197,8 +197,21 @@ class GeneralizedAlpha:
                     and np.abs(g).max(initial=0.0) <= self.tol:
                 a1, bodies = iterate(vdot)
                 return StepState(t1, bodies, vdot, a1, lam), it
-        raise SolveError(f"t = {t1:.6g}: Newton did not converge in {self.max_iter} iterations with h = {h:g}; "
-                         "take a smaller step")
+        raise SolveError(f"t = {t1:.6g}: Newton did not converge in {self.max_iter} iterations with h = {h:g}: "
+                         f"{self._worst_residual(r, g, scale)}; take a smaller step")
+
+    def _worst_residual(self, r: np.ndarray, g: np.ndarray, scale: float) -> str:
+        """Which equation failed: a body's equations of motion or a joint's constraint, and by how much."""
+        sys_ = self.system
+        force = np.abs(r) / scale
+        gap = np.abs(g) if g.size else np.zeros(0)
+        if gap.size and (not np.isfinite(force).all() or gap.max() / self.tol > force.max() / self.tol):
+            row = int(np.nanargmax(gap))
+            joint = [j.name for j in sys_.joints for _ in range(j.size)][row]
+            return f"joint '{joint}' is open by {gap[row]:.1e} (m or rad)"
+        k = int(np.nanargmax(force)) if np.isfinite(force).any() else 0
+        body = next(b.name for i, b in enumerate(sys_.bodies) if sys_.offsets[i] <= k < sys_.offsets[i + 1])
+        return f"the equations of motion of body '{body}' keep a relative residual of {force[k]:.1e}"
 
 
 def local_error(p: AlphaParameters, h: float, old: StepState, new: StepState) -> float:
