@@ -129,3 +129,13 @@ def test_a_newton_failure_names_what_failed(capsys, tmp_path):
                          "--out", str(tmp_path))
     assert code == 2 and "Newton did not converge" in err
     assert "joint 'plate_hinge' is open by" in err and "take a smaller step" in err
+
+
+def test_a_large_elastic_rotation_is_warned_once(capsys, tmp_path):
+    soft = tmp_path / "soft.toml"   # E x 1e-3: the shell bends far beyond the linear model
+    soft.write_text(shipped_scene("double_pendulum").read_text().replace("E = 210.0e9", "E = 210.0e6"))
+    code, out, err = run(capsys, "run", str(soft), "--end", "0.03", "--no-plot", "--out", str(tmp_path / "soft"))
+    assert code == 0, err
+    assert err.count("shellbody: warning: body 'shell': its elastic rotation reached") == 1
+    code, out, err = run(capsys, "run", "double_pendulum", "--end", "0.03", "--no-plot", "--out", str(tmp_path / "a"))
+    assert code == 0 and "warning" not in err

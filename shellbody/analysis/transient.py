@@ -8,16 +8,21 @@ zero for an exact solution, driven or not.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..dynamics.generalized_alpha import GeneralizedAlpha, StepState, adaptive_step
-from ..errors import SceneError
+from ..errors import SceneError, ShellbodyWarning
 from ..scene.model import Probe, Scene
 from .build import BuiltSystem, build_system
 from .modal_probes import body_modal_probes
 from .probes import AngleUnwrap, column_units
+
+# The floating frame's elastic model is linear: beyond about 0.2 rad (11 degrees) of elastic
+# rotation its strains and inertia coupling err by more than 2% (theta^2 / 2); a run warns once
+ELASTIC_ROTATION_LIMIT = 0.2
 
 
 def net(power: tuple[float, float, float]) -> float:
@@ -62,6 +67,9 @@ class Transient:
         self.snapshot_times, self.output_every = list(sim.snapshots), sim.output_every
         self.state: StepState | None = None
         self.n_steps = 0
+        # the nodal rotation DOFs of each flexible body's modes, for the elastic-rotation check
+        self.rotations = {name: red.phi.reshape(red.mesh.n_nodes, 6, -1)[:, 3:] for name, red in self.built.reduced.items()}
+        self.warned_rotation: set[str] = set()
 
     def deformed_bodies(self):
         """(name, reduced body, R, A, q, interface loads) of every flexible body at the last step."""
@@ -107,6 +115,19 @@ class Transient:
             return system.bodies[i].strain_energy(s.bodies[i].q)
         return state_values[p.kind]  # kinetic_energy, potential_energy or constraint_residual
 
+    def _check_elastic_rotation(self, s: StepState) -> None:
+        system = self.built.system
+        for name, rot in self.rotations.items():
+            if name in self.warned_rotation:
+                continue
+            theta = float(np.linalg.norm(rot @ s.bodies[system.index[name]].q, axis=1).max(initial=0.0))
+            if theta > ELASTIC_ROTATION_LIMIT:
+                self.warned_rotation.add(name)
+                warnings.warn(f"body '{name}': its elastic rotation reached {theta:.2f} rad ({np.degrees(theta):.0f} "
+                              f"degrees) at t = {s.t:.4g}; the floating frame's linear elastic model holds below about "
+                              f"{ELASTIC_ROTATION_LIMIT} rad, so the results from here on are degraded (stiffen the "
+                              "body or split it into several bodies)", ShellbodyWarning, stacklevel=2)
+
     def steps(self):
         system = self.built.system
         s = self.solver.start(0.0, self.built.states)
@@ -139,6 +160,7 @@ class Transient:
             for p in self.probes:
                 v = self._probe(p, s, values)
                 values[p.name] = unwrap(p.name, v) if p.kind == "joint_angle" else v
+            self._check_elastic_rotation(s)
             self.state, self.n_steps = s, n
             yield StepRecord(s.t, s, its, values)
             n += 1
