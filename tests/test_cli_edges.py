@@ -139,3 +139,10 @@ def test_a_large_elastic_rotation_is_warned_once(capsys, tmp_path):
     assert err.count("shellbody: warning: body 'shell': its elastic rotation reached") == 1
     code, out, err = run(capsys, "run", "double_pendulum", "--end", "0.03", "--no-plot", "--out", str(tmp_path / "a"))
     assert code == 0 and "warning" not in err
+
+
+def test_rho_inf_one_with_joints_is_refused_with_the_reason(capsys, tmp_path):
+    path = tmp_path / "undamped.toml"
+    path.write_text(shipped_scene("double_pendulum").read_text().replace("rho_inf = 0.9", "rho_inf = 1.0"))
+    code, out, err = run(capsys, "run", str(path), "--end", "0.01", "--no-plot", "--out", str(tmp_path / "out"))
+    assert code == 2 and "rho_inf = 1 (no numerical dissipation) is unstable with joints" in err

@@ -49,6 +49,11 @@ class Transient:
         if not (0 < self.h <= self.end < np.inf):
             raise SceneError(f"step {self.h} and end {self.end} must satisfy 0 < step <= end < inf")
         self.rho_inf, self.adaptive = sim.rho_inf, sim.adaptive
+        if self.rho_inf >= 1.0 and scene.joints:
+            raise SceneError(f"{scene.path}: rho_inf = 1 (no numerical dissipation) is unstable with joints in this "
+                             "index-3 scheme over long runs: on the double pendulum with the torque off the energy "
+                             "held for 11 s, then rose by 4% and Newton failed at 12 s (docs/limits.md); use "
+                             "rho_inf <= 0.95")
         self.tolerance, self.min_step = sim.tolerance, sim.min_step
         self.scene = scene
         self.built: BuiltSystem = build_system(scene, modes, basis)
