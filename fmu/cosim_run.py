@@ -8,13 +8,15 @@ shell FMU (built FMUs have them; a ready FMU may not, and then it is left out).
 """
 from __future__ import annotations
 
+import warnings
+
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..analysis.build import reduce_scene_body
 from ..analysis.probes import AngleUnwrap, column_units
-from ..errors import SceneError
+from ..errors import SceneError, ShellbodyWarning
 from ..scene.model import Scene
 from .constraint_coupling import ConstraintCoupling
 from .coupling import PROBE_KINDS, Coupling, CosimStep
@@ -93,6 +95,7 @@ class CosimRun:
         self.snapshot_times, self.output_every = list(scene.simulation.snapshots), 1
         self._reduced = {}
         self.macro_steps = 0
+        self.split_steps = 0   # fixed macro steps that discards split into smaller ones
 
     def steps(self):
         """Records at t = 0 and after every accepted macro step; the FMUs are closed at the end."""
@@ -108,6 +111,7 @@ class CosimRun:
                     steps, H_next = adaptive_advance(co, min(H_next, self.end - co.t), self.control)
                 else:
                     steps = advance(co, min(self.H, self.end - co.t))
+                    self.split_steps += len(steps) > 1
                 self.macro_steps += len(steps)
                 new_power = co.applied_power()
                 work += 0.5 * (co.t - t_before) * (power + new_power) + co.drive_work - drive_work
@@ -144,4 +148,8 @@ class CosimRun:
                 yield (name, self._reduced[name], *state, fmu.end_loads(state[1]))
 
     def summary(self) -> dict:
-        return {"macro_steps": self.macro_steps, "fmu_calls": self.coupling.fmu_calls()}
+        if self.split_steps:
+            warnings.warn(f"{self.split_steps} macro steps of {self.H:g} s were split into smaller ones after an FMU "
+                          "discarded them; a smaller --macro-step avoids the retries", ShellbodyWarning, stacklevel=2)
+        return {"macro_steps": self.macro_steps, "split_macro_steps": self.split_steps,
+                "fmu_calls": self.coupling.fmu_calls()}

@@ -39,7 +39,8 @@ def test_cosim_command_writes_results_and_a_summary(capsys, tmp_path):
                          "--out", str(tmp_path))
     assert code == 0, err
     summary = json.loads(out)
-    assert set(summary) == {"probes_final", "constraint_drift", "energy_drift", "macro_steps", "fmu_calls",
+    assert set(summary) == {"probes_final", "constraint_drift", "energy_drift", "macro_steps", "split_macro_steps",
+                            "fmu_calls",
                             "seconds"}
     assert summary["macro_steps"] == 20 and summary["constraint_drift"] <= 1e-6
     assert summary["energy_drift"] is not None and summary["energy_drift"] < 1e-2
@@ -91,6 +92,8 @@ def test_a_discarded_step_is_retried_with_smaller_steps(capsys, tmp_path):
     assert code == 0, err
     summary = json.loads(out)
     assert summary["macro_steps"] > 10      # the steps near the fault were split, down to H/4
+    assert summary["split_macro_steps"] >= 1   # and the summary says so, with a warning
+    assert "macro steps of 0.001 s were split into smaller ones" in err
     rows = (tmp_path / "out" / "cosim_timeseries.csv").read_text().splitlines()
     assert float(rows[-1].split(",")[0]) == pytest.approx(0.01)
 

@@ -11,9 +11,10 @@ and :class:`shellbody.fmu.cosim_run.CosimRun` are.
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 
-from ..errors import SceneError, ShellbodyError
+from ..errors import SceneError, ShellbodyError, ShellbodyWarning
 from .timeseries import TimeSeriesWriter, plot_timeseries
 
 
@@ -53,7 +54,10 @@ def write_run(run, out: Path, prefix: str = "", quiet: bool = False, plot: bool 
     if plot:
         plot_timeseries(csv_path, run.plotted, out / f"{prefix}timeseries.png", run.name, run.units)
     energy_known = "energy_error" in run.columns
-    summary = {"probes_final": final, "constraint_drift": drift,
-               "energy_drift": (e_err / e_scale if e_scale > 0 else 0.0) if energy_known else None,
-               "seconds": seconds, **run.summary()}
-    return summary
+    energy_drift = (e_err / e_scale if e_scale > 0 else 0.0) if energy_known else None
+    if energy_drift is not None and energy_drift > 1.0:
+        warnings.warn(f"{run.name}: the energy balance error reached {energy_drift:.1f} times the peak kinetic + "
+                      "strain energy; the motion is not to be trusted (take a smaller step)", ShellbodyWarning,
+                      stacklevel=2)
+    return {"probes_final": final, "constraint_drift": drift, "energy_drift": energy_drift, "seconds": seconds,
+            **run.summary()}
