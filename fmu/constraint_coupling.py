@@ -23,13 +23,12 @@ per step without accumulating.
 """
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..dynamics.redundancy import redundant_equations, solve_min_norm
-from ..errors import SceneError, ShellbodyWarning, SolveError
+from ..dynamics.redundancy import redundant_equations, solve_min_norm, warn_redundant
+from ..errors import SceneError, SolveError
 from ..scene.model import Scene
 from .coupling import Coupling, CosimStep
 from .interface_jacobian import FD_STEP, InterfaceJacobian, response_from_mobility, step_geometry
@@ -84,11 +83,7 @@ class ConstraintCoupling(Coupling):
             start += j.size
         rank, groups = redundant_equations(C)
         if groups:
-            owner = [j.name for j in self.joints for _ in range(j.size)]
-            names = sorted({owner[row] for group in groups for row in group})
-            warnings.warn(f"joints {', '.join(repr(n) for n in names)} are redundant: {len(groups)} of their "
-                          f"constraint equations repeat others (rank {rank} of {self.m}); the motion is determined, "
-                          "and their reactions are the minimum-norm ones", ShellbodyWarning, stacklevel=3)
+            warn_redundant(self.joints, rank, groups)
         return bool(groups)
 
     def _scheme_state(self) -> dict:

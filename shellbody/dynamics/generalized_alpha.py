@@ -21,13 +21,12 @@ and halves the step when Newton fails.
 """
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ShellbodyWarning, SolveError
-from .redundancy import redundant_equations, solve_min_norm
+from ..errors import SolveError
+from .redundancy import redundant_equations, solve_min_norm, warn_redundant
 from .system import BodyState, MultibodySystem
 
 
@@ -143,11 +142,7 @@ class GeneralizedAlpha:
         if not groups:
             return
         self.min_norm = True
-        owner = [j.name for j in self.system.joints for _ in range(j.size)]
-        names = sorted({owner[row] for group in groups for row in group})
-        warnings.warn(f"joints {', '.join(repr(n) for n in names)} are redundant: {len(groups)} of their constraint "
-                      f"equations repeat others (rank {rank} of {len(owner)}); the motion is determined, and their "
-                      "reactions are the minimum-norm ones", ShellbodyWarning, stacklevel=3)
+        warn_redundant(self.system.joints, rank, groups)
 
     def step(self, s: StepState, h: float) -> tuple[StepState, int]:
         """One step of size h; returns the new state and the Newton iterations it took."""

@@ -10,8 +10,12 @@ joints are the minimum-norm ones, not the physical split, which a rigid model ca
 """
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import scipy.linalg as sla
+
+from ..errors import ShellbodyWarning
 
 RANK_TOLERANCE = 1e-9   # relative to the largest diagonal entry of R
 
@@ -31,6 +35,15 @@ def redundant_equations(C: np.ndarray) -> tuple[int, list[np.ndarray]]:
         involved = independent[np.abs(weights) > 1e-9 * max(np.abs(weights).max(), 1e-300)]
         groups.append(np.concatenate([[row], involved]))
     return rank, groups
+
+
+def warn_redundant(joints, rank: int, groups: list[np.ndarray]) -> None:
+    """One warning naming the joints whose equations are redundant (``joints`` in row order)."""
+    owner = [j.name for j in joints for _ in range(j.size)]
+    names = sorted({owner[row] for group in groups for row in group})
+    warnings.warn(f"joints {', '.join(repr(n) for n in names)} are redundant: {len(groups)} of their constraint "
+                  f"equations repeat others (rank {rank} of {len(owner)}); the motion is determined, and their "
+                  "reactions are the minimum-norm ones", ShellbodyWarning, stacklevel=4)
 
 
 def solve_min_norm(A: np.ndarray, b: np.ndarray) -> np.ndarray:
