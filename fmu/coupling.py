@@ -208,10 +208,15 @@ class Coupling:
         self.signals.release(snap["signals"])
 
     # --- what a run reads ------------------------------------------------------------------------
-    def interface_kinematics(self) -> np.ndarray:
-        """Positions and velocities of every frame, and the signal outputs, for step-size control."""
+    def interface_kinematics(self) -> tuple[np.ndarray, np.ndarray]:
+        """For step-size control: (k, 9) positions, velocities and angular velocities of every frame
+        and of the master's rigid bodies (:meth:`.master_bodies.MasterBodies.marker_states`), and the
+        signal outputs."""
         frames = [np.concatenate([pose.p, vel]) for pose, vel in self.frame_poses().values()]
-        return np.concatenate(frames + [self.signals.output_values()])
+        points = np.array(frames).reshape(-1, 9)
+        if self.master is not None:
+            points = np.vstack([points, self.master.marker_states()])
+        return points, self.signals.output_values()
 
     def joint_angle_and_rate(self, name: str) -> tuple[float, float]:
         j = next(j for j in self.joints if j.name == name)

@@ -62,5 +62,19 @@ class MasterBodies:
         return np.concatenate([vdot[:3] + s.A @ (np.cross(vdot[3:], x) + np.cross(om, np.cross(om, x))),
                                s.A @ vdot[3:]])
 
+    def marker_states(self) -> np.ndarray:
+        """(4 per body, 9): each rigid body's centre and three points one radius of gyration from it
+        along its axes, with their velocities and the body's angular velocity: its whole motion
+        (orientation included) for the adaptive error estimate (its frames may sit on its axis of
+        rotation)."""
+        out = []
+        for body, s in zip(self.system.bodies, self.state.bodies):
+            inv, omega = body.invariants, s.A @ s.v[3:6]
+            radius = np.sqrt(np.trace(inv.J0) / (2 * inv.mass))
+            for k in range(4):
+                arm = radius * s.A[:, k - 1] if k else np.zeros(3)
+                out.append(np.concatenate([s.R + arm, s.v[:3] + np.cross(omega, arm), omega]))
+        return np.array(out).reshape(-1, 9)
+
     def energies(self) -> np.ndarray:
         return np.array(self.system.energies(self.state.bodies))

@@ -36,7 +36,8 @@ class StepControl:
     """Adaptive macro steps by step doubling: one step of H and two of H/2 from the same state.
 
     The local error estimate is the largest difference, between the two, of the
-    frames' positions (m), of their velocities times H (m, rad) and of the signal
+    positions (m) of the frames and of marker points on the master's rigid bodies
+    (their orientation too), of their velocities times H (m, rad) and of the signal
     FMUs' connected outputs, divided by 2^p - 1 with p = 2 (the measured order is
     about 2, docs/cosim.md).  The two half steps are kept when it is at most
     ``tolerance``; otherwise the step is retried with H/2.  Step sizes are dyadic,
@@ -63,18 +64,18 @@ class StepControl:
         return self.max_step / 2**k
 
 
-def error_estimate(single: np.ndarray, double: np.ndarray, n_frames: int, H: float, order: int) -> float:
+def error_estimate(single: tuple[np.ndarray, np.ndarray], double: tuple[np.ndarray, np.ndarray], H: float,
+                   order: int) -> float:
     """Step-doubling error of positions, velocities times H and signal outputs (see StepControl)."""
-    diff = np.abs(double - single)
-    frames = diff[:9 * n_frames].reshape(-1, 9)
-    kinematic = np.maximum(frames[:, :3].max(axis=1), H * frames[:, 3:].max(axis=1)).max(initial=0.0)
-    return float(max(kinematic, diff[9 * n_frames:].max(initial=0.0))) / (2**order - 1)
+    points = np.abs(double[0] - single[0])
+    kinematic = np.maximum(points[:, :3].max(axis=1, initial=0.0),
+                           H * points[:, 3:].max(axis=1, initial=0.0)).max(initial=0.0)
+    return float(max(kinematic, np.abs(double[1] - single[1]).max(initial=0.0))) / (2**order - 1)
 
 
 def adaptive_advance(coupling: Coupling, H: float, control: StepControl) -> tuple[list[CosimStep], float]:
     """Macro steps covering one accepted step of at most H; returns them and the next step size."""
     H = control.dyadic(H)
-    n_frames = len(coupling.frame_poses())
     while True:
         snap = coupling.snapshot()
         try:
@@ -86,7 +87,7 @@ def adaptive_advance(coupling: Coupling, H: float, control: StepControl) -> tupl
             coupling.restore(snap)
             coupling.release(snap)
             raise
-        error = error_estimate(single, coupling.interface_kinematics(), n_frames, H, control.order)
+        error = error_estimate(single, coupling.interface_kinematics(), H, control.order)
         H_next = control.next_step(H, error)
         if error <= control.tolerance or H / 2 < control.min_step:
             coupling.release(snap)
