@@ -17,6 +17,7 @@ import numpy as np
 from ..analysis.build import reduce_scene_body
 from ..analysis.probes import AngleUnwrap, column_units
 from ..errors import SceneError, ShellbodyWarning
+from ..mesh.validate import triangle_areas
 from ..scene.model import Scene
 from .constraint_coupling import ConstraintCoupling
 from .coupling import PROBE_KINDS, Coupling, CosimStep
@@ -40,12 +41,41 @@ def _check_positive(name: str, value, integer: bool = False) -> None:
         raise SceneError(f"{name} must be {'an integer >= 1' if integer else 'a finite number > 0'}, got {value}")
 
 
+# A rigid body lighter than this fraction of a flexible body it is jointed to follows that body's
+# vibration, which one integration step per macro step does not resolve: the double pendulum's
+# plate at density x 1e-3 ended 0.54 rad off `run` (h = 1e-4) over 1 s at H = 1 ms with one
+# substep, 0.0058 rad with 4 and 0.0053 with 10 (docs/limits.md)
+LIGHT_BODY_RATIO, LIGHT_BODY_SUBSTEPS = 1e-2, 4
+
+
+def light_body_substeps(scene: Scene, substeps: int | None) -> int:
+    """``substeps``, or by default 1, or LIGHT_BODY_SUBSTEPS where a rigid body is light against a
+    flexible body it is jointed to (said in a warning); a light body with 1 substep asked is warned."""
+    flexible = {name: b.section.material.rho * b.section.thickness * float(triangle_areas(b.mesh.nodes,
+                b.mesh.triangles).sum()) for name, b in scene.bodies.items()}
+    light = [(r, f, scene.rigid_bodies[r].mass / flexible[f]) for j in scene.joints
+             for r, f in ((j.body_a, j.body_b), (j.body_b, j.body_a))
+             if r in scene.rigid_bodies and f in flexible and scene.rigid_bodies[r].mass < LIGHT_BODY_RATIO * flexible[f]]
+    if not light or (substeps is not None and substeps > 1):
+        return 1 if substeps is None else substeps
+    r, f, ratio = light[0]
+    if substeps is None:
+        warnings.warn(f"rigid body '{r}' weighs {ratio:.1e} of the flexible body '{f}' it is jointed to: using "
+                      f"{LIGHT_BODY_SUBSTEPS} substeps per macro step, which a light body needs to follow the "
+                      "flexible body's vibration (--substeps sets another number)", ShellbodyWarning, stacklevel=3)
+        return LIGHT_BODY_SUBSTEPS
+    warnings.warn(f"rigid body '{r}' weighs {ratio:.1e} of the flexible body '{f}' it is jointed to: with one substep "
+                  "per macro step it does not follow the flexible body's vibration and the result is degraded "
+                  f"(use --substeps {LIGHT_BODY_SUBSTEPS} or more)", ShellbodyWarning, stacklevel=3)
+    return substeps
+
+
 class CosimRun:
     """The co-simulation of ``scene`` from t = 0 to ``end`` with macro steps of ``macro_step``
     (the largest step when ``adaptive``), by the coupling scheme ``coupling`` of :data:`COUPLINGS`."""
 
     def __init__(self, scene: Scene, end: float | None = None, macro_step: float | None = None,
-                 coupling: str = "constraint", substeps: int = 1, adaptive: bool | None = None,
+                 coupling: str = "constraint", substeps: int | None = None, adaptive: bool | None = None,
                  tolerance: float | None = None, **options):
         sim = scene.simulation
         self.scene, self.name = scene, f"{scene.name} (cosim)"
@@ -56,6 +86,7 @@ class CosimRun:
                              "step, or --end and --macro-step")
         _check_positive("the end time", self.end)
         _check_positive("the macro step", self.H)
+        substeps = light_body_substeps(scene, substeps)
         _check_positive("substeps", substeps, integer=True)
         if self.H > self.end:
             raise SceneError(f"the macro step {self.H} must not exceed the end time {self.end}")

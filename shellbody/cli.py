@@ -256,8 +256,10 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--stiffness", type=POSITIVE, default=1e6, help="penalty stiffness k (N/m, N m/rad; default 1e6)")
     c.add_argument("--damping-time", type=NON_NEGATIVE, default=1e-3,
                    help="penalty damping c = k * this (s; default 1e-3)")
-    c.add_argument("--substeps", type=COUNT, default=1,
-                   help="integration steps per macro step inside each FMU (default 1)")
+    c.add_argument("--substeps", type=COUNT,
+                   help="integration steps per macro step inside each FMU and for the master's rigid bodies "
+                        "(default 1, or 4 where a rigid body weighs less than 1e-2 of a flexible body it is "
+                        "jointed to)")
     c.add_argument("--adaptive", action="store_true",
                    help="adapt the macro step by step doubling ([simulation] adaptive = true does the same); "
                         "--macro-step is then the largest step")

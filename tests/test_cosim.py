@@ -452,3 +452,31 @@ def test_a_signal_fmu_whose_get_or_set_fails_stops_the_run_in_one_line(capsys, t
     assert code == 2 and len(err.strip().splitlines()) == 1, err
     assert "FMU 'b' returned fmi2" in err and f"fmi2{call[:3].capitalize()}Real('{'x' if call == 'setReal' else 'y'}')" in err
     assert "results up to t = " in err and "Traceback" not in err
+
+
+def light_plate_scene(tmp_path, factor=1e-3):
+    text = shipped_scene("double_pendulum").read_text().replace(
+        "[bodies.shell]", f"[materials.light]\nE = 210.0e9\nnu = 0.3\nrho = {7850.0 * factor}\n\n[bodies.shell]")
+    path = tmp_path / "light_plate.toml"
+    path.write_text(text.replace('box = { material = "steel"', 'box = { material = "light"'))
+    return load_scene(path)
+
+
+def test_a_light_rigid_body_gets_substeps_and_the_accuracy_of_run(tmp_path):
+    from shellbody.errors import ShellbodyWarning
+    from shellbody.fmu.cosim_run import CosimRun
+
+    scene = light_plate_scene(tmp_path)
+    reference = np.array([(r.values["shell_angle"], r.values["plate_angle"])
+                          for r in Transient(scene, end=0.3, step=1e-4).steps()][::10])
+    errors = {}
+    for substeps in (None, 1):
+        with pytest.warns(ShellbodyWarning, match="rigid body 'plate' weighs 6.4e-04 of the flexible body 'shell'"):
+            run = CosimRun(scene, end=0.3, macro_step=1e-3, substeps=substeps)
+        angles = np.unwrap(np.array([(r.values["shell_angle"], r.values["plate_angle"]) for r in run.steps()]), axis=0)
+        errors[substeps] = np.abs(angles - reference[:len(angles)]).max()
+    monolithic = np.array([(r.values["shell_angle"], r.values["plate_angle"]) for r in Transient(scene, end=0.3).steps()])
+    print(f"\nlight plate over 0.3 s: cosim error {errors[None]:.1e} rad with 4 substeps, {errors[1]:.1e} with 1; "
+          f"run at h = 1 ms {np.abs(monolithic - reference[:len(monolithic)]).max():.1e}")
+    assert errors[None] <= np.abs(monolithic - reference[:len(monolithic)]).max()   # at least run's accuracy
+    assert errors[None] < errors[1] / 5
