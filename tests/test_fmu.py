@@ -10,7 +10,7 @@ from shellbody.dynamics.flexible_body import FloatingBody
 from shellbody.dynamics.generalized_alpha import GeneralizedAlpha
 from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
 from shellbody.analysis.build import reduce_scene_body
-from shellbody.fmu.builder import build_fmu
+from shellbody.fmu.builder import SLAVE, build_fmu
 from shellbody.analysis.modal_probes import modal_probe
 from shellbody.scene.loader import load_scene, shipped_scene
 
@@ -290,3 +290,15 @@ def test_accelerations_after_a_step_are_those_at_its_end(fmus):
     at_start_load = s.fmu.getReal(names)
     np.testing.assert_allclose(after_step, at_end_load, rtol=1e-12)
     assert np.abs(np.subtract(at_start_load, at_end_load)).max() > 1e-3 * np.abs(at_end_load).max()
+
+
+def test_the_slave_loads_no_scipy_linalg():
+    # scipy.linalg's bundled libgfortran aborted C hosts at exit behind the status guard (docs/fmu.md)
+    import subprocess
+    import sys
+
+    code = ("import sys; import importlib.util as u; spec = u.spec_from_file_location('slave', "
+            f"{str(SLAVE)!r}); m = u.module_from_spec(spec); spec.loader.exec_module(m); "
+            "bad = sorted(k for k in sys.modules if k.startswith('scipy.linalg')); print(bad); sys.exit(bool(bad))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout + proc.stderr

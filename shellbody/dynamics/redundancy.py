@@ -1,9 +1,10 @@
 """Redundant joints: constraint equations that repeat others (a duplicated hinge, two hinges on
 one axis, a rigid closed four-bar's out-of-plane equations).
 
-They are found once, at the start, by a rank-revealing QR factorisation (column pivoting) of the
-constraint Jacobian's transpose; the equations outside the pivoted independent set are
-redundant, and the joints named are those whose equations they combine.  A redundant but
+They are found once, at the start, from the singular value decomposition of the constraint
+Jacobian: its rank, and its left null space, whose vectors say which equations combine to zero;
+the joints named are those equations' joints.  (numpy only: the FMU slave imports this module,
+and scipy.linalg's libgfortran aborted C hosts at exit, docs/fmu.md.)  A redundant but
 consistent system is then solved with minimum-norm multipliers (:func:`solve_min_norm`), as
 the major multibody codes do: the motion is unique, and the reactions shared between redundant
 joints are the minimum-norm ones, not the physical split, which a rigid model cannot determine.
@@ -13,27 +14,23 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-import scipy.linalg as sla
 
 from ..errors import ShellbodyWarning
 
-RANK_TOLERANCE = 1e-9   # relative to the largest diagonal entry of R
+RANK_TOLERANCE = 1e-9   # relative to the largest singular value
 
 
 def redundant_equations(C: np.ndarray) -> tuple[int, list[np.ndarray]]:
-    """The rank of C (m, n) and, per redundant equation, the equations it combines (itself included)."""
+    """The rank of C (m, n) and, per redundant equation, the equations that combine to it: the
+    nonzero entries of each vector y of C's left null space (y^T C = 0), from its SVD."""
     m = C.shape[0]
     if m == 0:
         return 0, []
-    _, R, pivots = sla.qr(C.T, mode="economic", pivoting=True)
-    diagonal = np.abs(np.diag(R))
-    rank = int(np.sum(diagonal > RANK_TOLERANCE * diagonal.max())) if diagonal.size else 0
-    independent = pivots[:rank]
+    U, s, _ = np.linalg.svd(C)
+    rank = int(np.sum(s > RANK_TOLERANCE * s.max())) if s.size and s.max() > 0 else 0
     groups = []
-    for row in pivots[rank:]:
-        weights = np.linalg.lstsq(C[independent].T, C[row], rcond=None)[0]
-        involved = independent[np.abs(weights) > 1e-9 * max(np.abs(weights).max(), 1e-300)]
-        groups.append(np.concatenate([[row], involved]))
+    for y in U[:, rank:].T:
+        groups.append(np.flatnonzero(np.abs(y) > 1e-9 * np.abs(y).max()))
     return rank, groups
 
 
