@@ -146,3 +146,11 @@ def test_rho_inf_one_with_joints_is_refused_with_the_reason(capsys, tmp_path):
     path.write_text(shipped_scene("double_pendulum").read_text().replace("rho_inf = 0.9", "rho_inf = 1.0"))
     code, out, err = run(capsys, "run", str(path), "--end", "0.01", "--no-plot", "--out", str(tmp_path / "out"))
     assert code == 2 and "rho_inf = 1 (no numerical dissipation) is unstable with joints" in err
+
+
+def test_a_spin_that_needs_geometric_stiffening_is_warned(capsys, tmp_path):
+    # the paper's single pendulum spins up under a constant torque: at 0.18 s its spin squared is
+    # 5% of its softest mode's frequency squared (times Southwell's 1.19), which the model lacks
+    code, out, err = run(capsys, "run", "single_pendulum", "--end", "0.3", "--no-plot", "--out", str(tmp_path))
+    assert code == 0, err
+    assert err.count("shellbody: warning: body 'beam' spins at") == 1 and "geometric) stiffening" in err

@@ -23,6 +23,10 @@ from .probes import AngleUnwrap, column_units
 # The floating frame's elastic model is linear: beyond about 0.2 rad (11 degrees) of elastic
 # rotation its strains and inertia coupling err by more than 2% (theta^2 / 2); a run warns once
 ELASTIC_ROTATION_LIMIT = 0.2
+# The model has no geometric (centrifugal) stiffening: a body spinning at Omega stiffens its softest
+# mode by about 1.19 Omega^2 / omega_1^2 (Southwell's coefficient of a cantilever's first mode,
+# tests/test_geometric_stiffness.py); above 5% the run warns once
+SOUTHWELL, STIFFENING_LIMIT = 1.19, 0.05
 
 
 def net(power: tuple[float, float, float]) -> float:
@@ -75,6 +79,7 @@ class Transient:
         # the nodal rotation DOFs of each flexible body's modes, for the elastic-rotation check
         self.rotations = {name: red.phi.reshape(red.mesh.n_nodes, 6, -1)[:, 3:] for name, red in self.built.reduced.items()}
         self.warned_rotation: set[str] = set()
+        self.warned_spin: set[str] = set()
 
     def deformed_bodies(self):
         """(name, reduced body, R, A, q, interface loads) of every flexible body at the last step."""
@@ -133,6 +138,21 @@ class Transient:
                               f"{ELASTIC_ROTATION_LIMIT} rad, so the results from here on are degraded (stiffen the "
                               "body or split it into several bodies)", ShellbodyWarning, stacklevel=2)
 
+    def _check_spin(self, s: StepState) -> None:
+        system = self.built.system
+        for name, red in self.built.reduced.items():
+            if name in self.warned_spin or not red.n_modes:
+                continue
+            spin2 = float(np.sum(s.bodies[system.index[name]].v[3:6] ** 2))
+            change = SOUTHWELL * spin2 / float(red.omega2.min())
+            if change > STIFFENING_LIMIT:
+                self.warned_spin.add(name)
+                warnings.warn(f"body '{name}' spins at {np.sqrt(spin2):.3g} rad/s at t = {s.t:.4g}, against its softest "
+                              f"elastic mode's {np.sqrt(red.omega2.min()):.3g} rad/s: centrifugal (geometric) "
+                              f"stiffening, which this model does not have, would stiffen that mode by about "
+                              f"{100 * change:.0f}%; the elastic response from here on is degraded",
+                              ShellbodyWarning, stacklevel=2)
+
     def steps(self):
         system = self.built.system
         s = self.solver.start(0.0, self.built.states)
@@ -166,6 +186,7 @@ class Transient:
                 v = self._probe(p, s, values)
                 values[p.name] = unwrap(p.name, v) if p.kind == "joint_angle" else v
             self._check_elastic_rotation(s)
+            self._check_spin(s)
             self.state, self.n_steps = s, n
             yield StepRecord(s.t, s, its, values)
             n += 1
