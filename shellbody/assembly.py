@@ -103,6 +103,11 @@ class ShellOperators:
             sp.diags(np.sqrt(drill_w)) @ self.drilling_strain,
         ], format="csr")
 
+    def corner_membrane_strains(self, u: np.ndarray) -> np.ndarray:
+        """(E, 3, 3) smoothed membrane strains (eps_x, eps_y, gamma_xy) at the element corners, element frames."""
+        sm = self.smoothing
+        return (sm.corners @ (sm.S @ (self.membrane @ u))).reshape(self.mesh.n_elements, 3, 3)
+
     def stiffness(self) -> sp.csr_matrix:
         """The free (unsupported) stiffness matrix."""
         G = self.energy_operator()

@@ -1,7 +1,7 @@
 """Geometric (stress) stiffness of a prestressed shell: the first step of geometric stiffening.
 
 Under membrane stress resultants N (per element, 2x2 in the element frame;
-:func:`shellbody.analysis.stress.membrane_resultants` recovers them from a displacement), the second-order
+:func:`membrane_resultants` recovers them from a displacement), the second-order
 work of the translations is (1/2) sum_e A_e sum_c (grad u_c)^T N (grad u_c), c = x, y, z, with
 the in-plane gradients of the linear shape functions of each flat facet (the sum over the three
 global components is the same in any frame).  Its matrix K_sigma adds to K: a tension stiffens
@@ -14,8 +14,17 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from .assembly import ShellOperators
 from .elements.geometry import ElementGeometry
 from .mesh.trimesh import TriMesh
+
+
+def membrane_resultants(ops: ShellOperators, u: np.ndarray) -> np.ndarray:
+    """(E, 2, 2) membrane stress resultants N = t D0 eps of the displacement u, element frames
+    (the mean of the element's corner strains)."""
+    eps = ops.corner_membrane_strains(u).mean(axis=1)                  # (E, 3): eps_x, eps_y, gamma_xy
+    n = ops.section.thickness * eps @ ops.section.material.plane_stress().T
+    return np.stack([np.stack([n[:, 0], n[:, 2]], -1), np.stack([n[:, 2], n[:, 1]], -1)], -2)
 
 
 def geometric_stiffness(mesh: TriMesh, resultants: np.ndarray) -> sp.csr_matrix:

@@ -3,11 +3,10 @@ first flapwise mode by Southwell's coefficient, omega^2 = omega_0^2 + 1.193 Omeg
 import numpy as np
 import pytest
 
-from shellbody.analysis.stress import membrane_resultants
 from shellbody.assembly import ShellOperators, mass_parts
 from shellbody.eigen import lowest_modes
 from shellbody.elements import get_element
-from shellbody.geometric_stiffness import geometric_stiffness
+from shellbody.geometric_stiffness import geometric_stiffness, membrane_resultants
 from shellbody.linalg import solve_symmetric
 from shellbody.material import Material, Section
 from shellbody.mesh.generators import rectangular_plate

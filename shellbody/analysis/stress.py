@@ -42,10 +42,8 @@ def von_mises(sx, sy, txy, txz=0.0, tyz=0.0):
 def corner_strains(ops: ShellOperators, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(E, 3, 3) membrane strains and curvatures at element corners, in element frames."""
     sm = ops.smoothing
-    n_el = ops.mesh.n_elements
-    eps = sm.corners @ (sm.S @ (ops.membrane @ u))
     kap = sm.corners @ (sm.S @ (ops.bending @ u))
-    return eps.reshape(n_el, 3, 3), kap.reshape(n_el, 3, 3)
+    return ops.corner_membrane_strains(u), kap.reshape(ops.mesh.n_elements, 3, 3)
 
 
 def surface_stresses(ops: ShellOperators, u: np.ndarray, eps: np.ndarray, kap: np.ndarray) -> dict[str, np.ndarray]:
@@ -73,11 +71,3 @@ def surface_von_mises(ops: ShellOperators, u: np.ndarray, eps: np.ndarray, kap: 
 def recover_stress(ops: ShellOperators, u: np.ndarray) -> SurfaceStress:
     eps, kap = corner_strains(ops, u)
     return SurfaceStress(surface_von_mises(ops, u, eps, kap))
-
-
-def membrane_resultants(ops: ShellOperators, u: np.ndarray) -> np.ndarray:
-    """(E, 2, 2) membrane stress resultants N = t D0 eps of the displacement u, element frames
-    (the mean of the element's corner strains)."""
-    eps = corner_strains(ops, u)[0].mean(axis=1)                       # (E, 3): eps_x, eps_y, gamma_xy
-    n = ops.section.thickness * eps @ ops.section.material.plane_stress().T
-    return np.stack([np.stack([n[:, 0], n[:, 2]], -1), np.stack([n[:, 2], n[:, 1]], -1)], -2)
