@@ -55,7 +55,7 @@ def reduce_body(b: ShellBody, modes: int | None = None, basis: str | None = None
     """The reduced (modal) body of one shell body of a scene; ``modes`` and ``basis`` override the scene's."""
     return reduce_shell(b.mesh, b.section, b.element.name, b.modes if modes is None else modes, basis or b.basis,
                         [Interface(i.name, i.nodes, i.point, i.kind) for i in b.interfaces.values()],
-                        b.drilling, b.shear_stabilization)
+                        b.drilling, b.shear_stabilization, geometric=b.geometric_stiffening)
 
 
 def reduce_scene_body(scene: Scene, body: str, modes: int | None = None, basis: str | None = None) -> ReducedBody:
@@ -64,6 +64,9 @@ def reduce_scene_body(scene: Scene, body: str, modes: int | None = None, basis: 
         raise SceneError(f"{scene.path}: no flexible body named '{body}' (flexible bodies: {sorted(scene.bodies)})")
     if not scene.bodies[body].interfaces:
         raise SceneError(f"{scene.path}: body '{body}' has no interfaces; an FMU needs at least one")
+    if scene.bodies[body].geometric_stiffening:
+        raise SceneError(f"{scene.path}: body '{body}' asks for geometric_stiffening, which `shellbody run` has "
+                         "but the FMUs do not yet")
     return reduce_body(scene.bodies[body], modes, basis)
 
 

@@ -141,7 +141,7 @@ class Transient:
     def _check_spin(self, s: StepState) -> None:
         system = self.built.system
         for name, red in self.built.reduced.items():
-            if name in self.warned_spin or not red.n_modes:
+            if name in self.warned_spin or not red.n_modes or red.geometric_spin.size:
                 continue
             spin2 = float(np.sum(s.bodies[system.index[name]].v[3:6] ** 2))
             change = SOUTHWELL * spin2 / float(red.omega2.min())

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..reduction.invariants import InertiaInvariants
+from ..reduction.reduced_body import spin_weights
 from ..rigid_motion import skew
 
 _I3 = np.eye(3)
@@ -46,6 +47,21 @@ class FloatingBody:
     omega2: np.ndarray                       # (M,) modal stiffness K_qq = diag(omega2)
     damping: np.ndarray                      # (M,) modal damping C_qq = diag(damping)
     frames: dict[str, BodyFrame] = field(default_factory=dict)
+    # geometric stiffening (empty: off): modal K_sigma per unit spin component and per unit frame load
+    geometric_spin: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    geometric_loads: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
+
+    @property
+    def stiffened(self) -> bool:
+        return self.geometric_spin.size > 0
+
+    def geometric_matrix(self, omega: np.ndarray, loads: np.ndarray | None) -> np.ndarray:
+        """(M, M) geometric stiffness of the modes for the body-axes angular velocity ``omega`` and
+        the frame loads (6 per frame, body axes; None: the spin alone)."""
+        Kg = np.tensordot(spin_weights(omega), self.geometric_spin, axes=1)
+        if loads is not None and self.geometric_loads.size:
+            Kg = Kg + np.tensordot(loads, self.geometric_loads, axes=1)
+        return Kg
 
     @property
     def n_modes(self) -> int:
@@ -60,7 +76,8 @@ class FloatingBody:
         """The floating body of a :class:`~shellbody.reduction.reduced_body.ReducedBody`, frames = interfaces."""
         return FloatingBody(name, reduced.invariants, reduced.omega2,
                             np.zeros(reduced.n_modes) if damping is None else np.asarray(damping, float),
-                            {k: BodyFrame(f.position, f.modal) for k, f in reduced.interfaces.items()})
+                            {k: BodyFrame(f.position, f.modal) for k, f in reduced.interfaces.items()},
+                            reduced.geometric_spin, reduced.geometric_loads)
 
     @staticmethod
     def rigid(name: str, mass: float, inertia: np.ndarray, frames: dict[str, np.ndarray]) -> "FloatingBody":

@@ -170,12 +170,16 @@ class GeneralizedAlpha:
             a1, bodies = iterate(vdot)
             M = sys_.mass(bodies)
             g, C, _ = sys_.constraints(bodies, t1)
-            r = M @ vdot + C.T @ lam - sys_.forces(bodies, t1)
+            r = M @ vdot + C.T @ lam - sys_.forces(bodies, t1, lam)
             if it == 1:
                 scale = max(np.abs(M @ vdot).max(), np.abs(r).max(), 1.0)
             if it > 1 and np.abs(r).max() <= self.tol * scale and np.abs(g).max(initial=0.0) <= self.tol:
                 return StepState(t1, bodies, vdot, a1, lam), it - 1
             S = M + np.diag((gamma_p * self.c + self.k) / beta_p)
+            for i, Kg in enumerate(sys_.geometric_stiffness(bodies, lam, t1)):
+                if Kg is not None:   # stiffened modes: their geometric stiffness joins the modal one
+                    modal = slice(sys_.offsets[i] + 6, sys_.offsets[i + 1])
+                    S[modal, modal] += Kg / beta_p
             A = np.block([[S, C.T], [C, np.zeros((m, m))]])
             try:
                 rhs = -np.concatenate([r, beta_p * g])

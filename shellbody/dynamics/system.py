@@ -117,12 +117,28 @@ class MultibodySystem:
             M[sl, sl] = b.mass_matrix(s.A, s.q)
         return M
 
-    def forces(self, states: list[BodyState], t: float) -> np.ndarray:
-        """Q - h: applied and gravity forces minus quadratic-velocity, elastic and damping forces."""
+    def geometric_stiffness(self, states: list[BodyState], lam: np.ndarray | None, t: float) -> list[np.ndarray | None]:
+        """Per body, the modes' geometric stiffness under its spin and, given the multipliers, its
+        frame loads (None for a body without geometric stiffening)."""
+        out = []
+        for b, s in zip(self.bodies, states):
+            if not b.stiffened:
+                out.append(None)
+                continue
+            loads = self.interface_loads(states, lam, t, b.name) if lam is not None else None
+            out.append(b.geometric_matrix(s.v[3:6], loads))
+        return out
+
+    def forces(self, states: list[BodyState], t: float, lam: np.ndarray | None = None) -> np.ndarray:
+        """Q - h: applied and gravity forces minus quadratic-velocity, elastic and damping forces, and
+        minus the geometric stiffness forces of stiffened bodies (their frame loads from ``lam``)."""
         f = np.zeros(self.n_vel)
+        geometric = self.geometric_stiffness(states, lam, t)
         for i, (b, s) in enumerate(zip(self.bodies, states)):
             sl = slice(self.offsets[i], self.offsets[i + 1])
             f[sl] = b.gravity_forces(s.A, s.q, self.gravity) - b.quadratic_forces(s.A, s.q, s.v)
+            if geometric[i] is not None:
+                f[sl][6:] -= geometric[i] @ s.q
         for load in self.loads:
             pose = self.pose(states, load.body, load.frame)
             f[self.block(load.body)] += pose.G.T @ np.concatenate([load.force(t), load.torque(t)])

@@ -19,6 +19,7 @@ from scipy.sparse.linalg import spsolve
 
 from ..assembly import DEFAULT_DRILLING, DEFAULT_SHEAR_STABILIZATION, ShellOperators, mass_parts
 from ..elements import get_element
+from ..geometric_stiffness import geometric_stiffness, membrane_resultants
 from ..linalg import factorize_symmetric
 from ..errors import SceneError
 from ..material import Material, Section
@@ -54,6 +55,10 @@ class ReducedBody:
     invariants: InertiaInvariants
     interfaces: dict[str, InterfaceFrame]
     residual: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))   # (6n, 6F), see residual_flexibility
+    # geometric stiffening (empty unless asked): Phi^T K_sigma Phi per unit spin component w_k
+    # (spin_weights) and per unit interface load, (6, M, M) and (6F, M, M)
+    geometric_spin: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    geometric_loads: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
     key: str = ""
     _operators: ShellOperators | None = field(default=None, repr=False)
 
@@ -88,7 +93,8 @@ class ReducedBody:
         np.savez(path, basis=self.basis, origin=self.origin, nodes=self.mesh.nodes, triangles=self.mesh.triangles,
                  material=np.array([m.E, m.nu, m.rho]), thickness=self.section.thickness, element=self.element,
                  drilling=self.drilling, shear_stabilization=self.shear_stabilization, phi=self.phi,
-                 omega2=self.omega2, residual=self.residual, key=self.key, **inv, **ifc)
+                 omega2=self.omega2, residual=self.residual, geometric_spin=self.geometric_spin,
+                 geometric_loads=self.geometric_loads, key=self.key, **inv, **ifc)
 
     @staticmethod
     def load(path: Path) -> "ReducedBody":
@@ -101,18 +107,14 @@ class ReducedBody:
                            section=Section(Material(float(E), float(nu), float(rho)), float(d["thickness"])),
                            element=str(d["element"]), drilling=float(d["drilling"]),
                            shear_stabilization=float(d["shear_stabilization"]), phi=d["phi"], omega2=d["omega2"],
-                           invariants=inv, interfaces=interfaces, residual=d["residual"], key=str(d["key"]))
+                           invariants=inv, interfaces=interfaces, residual=d["residual"],
+                           geometric_spin=d["geometric_spin"], geometric_loads=d["geometric_loads"], key=str(d["key"]))
 
 
-def residual_flexibility(K: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, phi: np.ndarray, omega2: np.ndarray,
-                         loads: np.ndarray) -> np.ndarray:
-    """The part of the static response to each interface load that the modes miss (the modal
-    acceleration method's static correction, e.g. Craig & Kurdila, Fundamentals of Structural
-    Dynamics, Sect. 14.6): with the load balanced by the rigid-body inertia it causes,
-    P f = f - M R (R^T M R)^-1 R^T f, the elastic static response u (R^T M u = 0, K u = P f) less
-    its modal part Phi Omega^-2 Phi^T f.  ``loads`` (n, k): nodal loads of unit interface loads.
-    The full static response of a free body to interface loads is then Phi q + residual f, for
-    every basis (for Craig-Bampton the residual is small: its constraint modes span most of it)."""
+def relieved_static_response(K: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, loads: np.ndarray) -> np.ndarray:
+    """The elastic static response of the free body to each load (columns of ``loads``), balanced by
+    the rigid-body inertia it causes: P f = f - M R (R^T M R)^-1 R^T f, then u with K u = P f and
+    R^T M u = 0 (inertia relief)."""
     if loads.shape[1] == 0:
         return np.zeros((K.shape[0], 0))
     MR = M @ rigid
@@ -121,9 +123,47 @@ def residual_flexibility(K: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, phi:
     held = np.arange(6, K.shape[0])   # any 6 DOFs of one node hold the rigid motion; the load is balanced
     Kc = sp.csr_matrix(K)[held][:, held]
     u = np.zeros_like(relieved)
-    u[held] = factorize_symmetric(Kc, "residual flexibility").solve(relieved[held])
-    u -= rigid @ np.linalg.solve(mass, MR.T @ u)   # the elastic part, R^T M u = 0
-    return u - phi @ ((phi.T @ loads) / omega2[:, None])
+    u[held] = factorize_symmetric(Kc, "inertia-relieved static response").solve(relieved[held])
+    return u - rigid @ np.linalg.solve(mass, MR.T @ u)   # the elastic part, R^T M u = 0
+
+
+def residual_flexibility(phi: np.ndarray, omega2: np.ndarray, loads: np.ndarray, response: np.ndarray) -> np.ndarray:
+    """The part of the static response to each interface load that the modes miss (the modal
+    acceleration method's static correction, e.g. Craig & Kurdila, Fundamentals of Structural
+    Dynamics, Sect. 14.6): the :func:`relieved_static_response` less its modal part
+    Phi Omega^-2 Phi^T f.  ``loads`` (n, k): nodal loads of unit interface loads.  The full static
+    response of a free body to interface loads is then Phi q + residual f, for every basis (for
+    Craig-Bampton the residual is small: its constraint modes span most of it)."""
+    return response - phi @ ((phi.T @ loads) / omega2[:, None])
+
+
+# The six components w of Omega Omega^T = sum_k w_k W_k: (xx, yy, zz, xy, xz, yz)
+SPIN_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+
+
+def spin_weights(omega: np.ndarray) -> np.ndarray:
+    """w of the body-axes angular velocity: Omega_i Omega_j for the pairs of SPIN_PAIRS."""
+    return np.array([omega[i] * omega[j] for i, j in SPIN_PAIRS])
+
+
+def centrifugal_loads(mass_t: sp.spmatrix, nodes: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """(6n, 6) nodal centrifugal loads per unit w_k: the field (tr W I - W)(x - origin) on the
+    translational mass, W = e_i e_j^T + e_j e_i^T (halved on the diagonal)."""
+    x = nodes - origin
+    out = np.zeros((6 * len(nodes), 6))
+    for k, (i, j) in enumerate(SPIN_PAIRS):
+        W = np.zeros((3, 3))
+        W[i, j] = W[j, i] = 1.0
+        field = np.zeros((len(nodes), 6))
+        field[:, :3] = x @ (np.trace(W) * np.eye(3) - W).T
+        out[:, k] = mass_t @ field.ravel()
+    return out
+
+
+def modal_geometric_stiffness(ops: ShellOperators, phi: np.ndarray, responses: np.ndarray) -> np.ndarray:
+    """(k, M, M): Phi^T K_sigma Phi of the membrane prestress of each static response (6n, k)."""
+    return np.array([phi.T @ (geometric_stiffness(ops.mesh, membrane_resultants(ops, u)) @ phi)
+                     for u in responses.T]).reshape(responses.shape[1], phi.shape[1], phi.shape[1])
 
 
 def cache_dir() -> Path:
@@ -131,12 +171,13 @@ def cache_dir() -> Path:
 
 
 def input_key(mesh: TriMesh, section: Section, element: str, n_modes: int, basis: str,
-              interfaces: list[Interface], drilling: float, stabilization: float) -> str:
+              interfaces: list[Interface], drilling: float, stabilization: float, geometric: bool = False) -> str:
     h = hashlib.sha256(CACHE_VERSION.encode())
     for a in (mesh.nodes, mesh.triangles):
         h.update(np.ascontiguousarray(a).tobytes())
     m = section.material
-    h.update(repr((m.E, m.nu, m.rho, section.thickness, element, n_modes, basis, drilling, stabilization)).encode())
+    h.update(repr((m.E, m.nu, m.rho, section.thickness, element, n_modes, basis, drilling, stabilization,
+                   geometric)).encode())
     for f in interfaces:
         h.update(repr((f.name, f.kind, np.asarray(f.point, float).tolist())).encode())
         h.update(np.ascontiguousarray(f.nodes, dtype=np.int64).tobytes())
@@ -145,8 +186,10 @@ def input_key(mesh: TriMesh, section: Section, element: str, n_modes: int, basis
 
 def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, basis: str = "free",
                  interfaces: list[Interface] = (), drilling: float = DEFAULT_DRILLING,
-                 shear_stabilization: float = DEFAULT_SHEAR_STABILIZATION, use_cache: bool = True) -> ReducedBody:
-    """Reduce a shell to ``n_modes`` modes (see :mod:`.modal_basis` for what M means per basis)."""
+                 shear_stabilization: float = DEFAULT_SHEAR_STABILIZATION, use_cache: bool = True,
+                 geometric: bool = False) -> ReducedBody:
+    """Reduce a shell to ``n_modes`` modes (see :mod:`.modal_basis` for what M means per basis); with
+    ``geometric``, also the modes' geometric stiffness under unit preloads (geometric stiffening)."""
     if basis not in BASES:
         raise SceneError(f"unknown modal basis '{basis}', expected one of {list(BASES)}")
     if section.material.rho <= 0:
@@ -155,7 +198,7 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
     rigid_ifc = [f for f in interfaces if f.kind == "rigid"]
     if basis == "craig-bampton" and (not rigid_ifc or len(rigid_ifc) != len(interfaces)):
         raise SceneError("the craig-bampton basis needs at least one interface, all of kind 'rigid'")
-    key = input_key(mesh, section, element, n_modes, basis, interfaces, drilling, shear_stabilization)
+    key = input_key(mesh, section, element, n_modes, basis, interfaces, drilling, shear_stabilization, geometric)
     path = cache_dir() / f"{key}.npz"
     if use_cache and path.exists():
         return ReducedBody.load(path)
@@ -193,11 +236,18 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
         frames[f.name] = InterfaceFrame(np.asarray(f.point, float) - origin, np.asarray((W @ phi_r)))
     # a frame load w does the work w . (W u): its nodal load is W^T w
     loads = sp.vstack(maps).T.toarray() if maps else np.zeros((G.shape[1], 0))
-    residual = G @ residual_flexibility(Kr, Mr, rigid_r, phi_r, omega2, loads)
+    response = relieved_static_response(Kr, Mr, rigid_r, loads)
+    residual = G @ residual_flexibility(phi_r, omega2, loads, response)
+    spin_kg = load_kg = np.zeros((0, n_modes, n_modes))
+    if geometric:   # the modes' geometric stiffness under unit centrifugal and interface preloads
+        spin = G @ relieved_static_response(Kr, Mr, rigid_r, G.T @ centrifugal_loads(M_t, mesh.nodes, origin))
+        spin_kg = modal_geometric_stiffness(ops, phi, spin)
+        load_kg = modal_geometric_stiffness(ops, phi, G @ response)
     body = ReducedBody(basis=basis, origin=origin, mesh=mesh, section=section, element=element, drilling=drilling,
                        shear_stabilization=shear_stabilization, phi=phi, omega2=omega2,
                        invariants=inertia_invariants(M_t, M_r, mesh.nodes, origin, phi),
-                       interfaces=frames, residual=residual, key=key, _operators=ops)
+                       interfaces=frames, residual=residual, geometric_spin=spin_kg, geometric_loads=load_kg,
+                       key=key, _operators=ops)
     if use_cache:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(".tmp.npz")

@@ -181,6 +181,7 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
     fmu = t.get("fmu", str, None)
     if fmu is not None and not (base / fmu).is_file():
         raise t.error("fmu", f"names a missing file '{base / fmu}'")
+    stiffening = t.get("geometric_stiffening", bool, False)
     rayleigh = t.vector("rayleigh", 2, [0.0, 0.0])
     if min(rayleigh) < 0:
         raise t.error("rayleigh", f"must be two coefficients [a, b] >= 0 of C = a M + b K, got {rayleigh}")
@@ -196,7 +197,7 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
     t.finish()
     return ShellBody(name, mesh, Section(materials[mat], thickness), el, drilling, stabilization, selections,
                      modes=modes, basis=basis, damping=damping, rayleigh=tuple(rayleigh), interfaces=interfaces,
-                     fmu=(base / fmu) if fmu is not None else None)
+                     fmu=(base / fmu) if fmu is not None else None, geometric_stiffening=stiffening)
 
 
 def _rigid_body(t: Table, name: str, materials) -> RigidBody:

@@ -41,6 +41,7 @@ class ShellBody:
     rayleigh: tuple[float, float] = (0.0, 0.0)           # C = a M + b K, i.e. c_k = a + b omega_k^2
     interfaces: dict[str, InterfaceSpec] = field(default_factory=dict)
     fmu: Path | None = None      # a ready FMU that stands in for this body in co-simulation
+    geometric_stiffening: bool = False   # the modes' geometric stiffness under spin and joint loads
 
 
 @dataclass

@@ -1,0 +1,35 @@
+"""Geometric stiffening in `run`: the spin-up of an 8 m strip against a rotating Euler-Bernoulli
+beam (docs/limits.md has the full 20 s table from benchmarks/spin_up.py)."""
+import pytest
+
+from shellbody.analysis.spin_up import compare_spin_up
+from shellbody.errors import SceneError, ShellbodyWarning
+from shellbody.fmu.builder import build_fmu
+from shellbody.scene.loader import shipped_scene
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
+
+
+def test_with_geometric_stiffening_the_peak_matches_the_stiffened_beam():
+    result = compare_spin_up(True, end=10.0)
+    model, beam = result["model"], result["reference"]
+    print(f"\nstiffened: peak {model['peak']:.4f} m at {model['peak_time']:.2f} s; beam {beam['peak']:.4f} m at "
+          f"{beam['peak_time']:.2f} s")
+    assert model["peak"] == pytest.approx(beam["peak"], rel=0.01)      # 0.7526 against 0.7523 m
+    assert model["peak_time"] == pytest.approx(beam["peak_time"], abs=0.1)
+
+
+def test_without_it_the_strip_is_too_soft_and_a_warning_says_so():
+    with pytest.warns(ShellbodyWarning, match="body 'strip' spins at .* centrifugal \\(geometric\\) stiffening"):
+        result = compare_spin_up(False, end=10.0)
+    stiffened = compare_spin_up(True, end=10.0)["reference"]
+    assert result["model"]["peak"] > 1.2 * stiffened["peak"]           # 1.013 against 0.752 m
+    assert result["model"]["peak_time"] > stiffened["peak_time"] + 1.0  # 8.71 against 6.54 s
+
+
+def test_an_fmu_of_a_stiffened_body_is_refused(tmp_path):
+    with pytest.raises(SceneError, match="geometric_stiffening, which `shellbody run` has but the FMUs do not yet"):
+        build_fmu(shipped_scene("spin_up"), "strip", tmp_path / "strip.fmu")
