@@ -37,3 +37,12 @@ def rigid_body_modes(points: np.ndarray, origin: np.ndarray | None = None) -> np
     """(6n, 6) unit translations, then unit rotations about ``origin`` (default: the centroid)."""
     origin = points.mean(axis=0) if origin is None else origin
     return rigid_link(points, origin)
+
+
+# The six components w of Omega Omega^T = sum_k w_k W_k: (xx, yy, zz, xy, xz, yz)
+SPIN_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+
+
+def spin_weights(omega: np.ndarray) -> np.ndarray:
+    """w of the body-axes angular velocity: Omega_i Omega_j for the pairs of SPIN_PAIRS."""
+    return np.array([omega[i] * omega[j] for i, j in SPIN_PAIRS])

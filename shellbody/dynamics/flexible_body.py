@@ -26,8 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..reduction.invariants import InertiaInvariants
-from ..reduction.reduced_body import spin_weights
-from ..rigid_motion import skew
+from ..rigid_motion import skew, spin_weights
 
 _I3 = np.eye(3)
 

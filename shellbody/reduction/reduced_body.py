@@ -24,7 +24,7 @@ from ..linalg import factorize_symmetric
 from ..errors import SceneError
 from ..material import Material, Section
 from ..mesh.trimesh import TriMesh
-from ..rigid_motion import rigid_link
+from ..rigid_motion import SPIN_PAIRS, rigid_link
 from .interfaces import Interface, average_operator, rigid_tie
 from .invariants import InertiaInvariants, inertia_invariants
 from .modal_basis import craig_bampton_basis, free_basis
@@ -56,7 +56,7 @@ class ReducedBody:
     interfaces: dict[str, InterfaceFrame]
     residual: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))   # (6n, 6F), see residual_flexibility
     # geometric stiffening (empty unless asked): Phi^T K_sigma Phi per unit spin component w_k
-    # (spin_weights) and per unit interface load, (6, M, M) and (6F, M, M)
+    # (shellbody.rigid_motion.spin_weights) and per unit interface load, (6, M, M) and (6F, M, M)
     geometric_spin: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
     geometric_loads: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
     key: str = ""
@@ -135,15 +135,6 @@ def residual_flexibility(phi: np.ndarray, omega2: np.ndarray, loads: np.ndarray,
     response of a free body to interface loads is then Phi q + residual f, for every basis (for
     Craig-Bampton the residual is small: its constraint modes span most of it)."""
     return response - phi @ ((phi.T @ loads) / omega2[:, None])
-
-
-# The six components w of Omega Omega^T = sum_k w_k W_k: (xx, yy, zz, xy, xz, yz)
-SPIN_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
-
-
-def spin_weights(omega: np.ndarray) -> np.ndarray:
-    """w of the body-axes angular velocity: Omega_i Omega_j for the pairs of SPIN_PAIRS."""
-    return np.array([omega[i] * omega[j] for i, j in SPIN_PAIRS])
 
 
 def centrifugal_loads(mass_t: sp.spmatrix, nodes: np.ndarray, origin: np.ndarray) -> np.ndarray:
