@@ -94,9 +94,11 @@ def model_data(data: BodyFile, variables: list[Variable]) -> str:
     parts.append(_array("PROBE_ROWS", [len(matrix) for matrix in data.probe_matrices], "int"))
     parts.append(_array("PROBE_MATRIX", np.concatenate([np.ravel(x) for x in data.probe_matrices])
                         if data.probe_matrices else []))
+    parts.append(_array("KG_SPIN", data.geometric_spin))
+    parts.append(_array("KG_LOADS", data.geometric_loads))
     parts.append(f"\nconst BodyData BODY = {{{m}, {len(L.interfaces)}, {len(L.probes)}, {float(inv['mass'])!r}, "
                  "S0, S1, Et, J0, J1, J2, Ib0, Ib1, Mqq, OMEGA2, IF_POS, IF_MODAL, PROBE_KIND, PROBE_REDUCE, "
-                 "PROBE_ROWS, PROBE_MATRIX};\n\n")
+                 f"PROBE_ROWS, PROBE_MATRIX, {int(data.geometric_spin.size > 0)}, KG_SPIN, KG_LOADS}};\n\n")
     rows, probe = [], 0
     for v in variables:
         role, index = _role(v, L.interfaces, m)

@@ -89,7 +89,8 @@ class ShellBodySlave(Fmi2Slave):
         self.iface = list(self.layout.interfaces)
         frames = {n: BodyFrame(data.interface_positions[n], data.interface_modal[n]) for n in self.iface}
         self.omega2 = data.omega2
-        self.body = FloatingBody("shell", inv, self.omega2, np.zeros(len(self.omega2)), frames)
+        self.body = FloatingBody("shell", inv, self.omega2, np.zeros(len(self.omega2)), frames,
+                                 data.geometric_spin, data.geometric_loads)
         self.probes = [ModalProbe(p.name, p.kind, p.reduce, p.unit, m)
                        for p, m in zip(self.layout.probes, data.probe_matrices)]
         # inputs as one vector: per interface F, M, dF, dM (12 values), in the order of INPUT_COMPONENTS

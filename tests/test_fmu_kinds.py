@@ -255,3 +255,29 @@ def test_fmpy_rebuilds_the_binary_from_the_sources(built, tmp_path):
     b = Slave(built["native"], start).replay(history, inputs)
     np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12 * np.abs(b).max())
     assert os.path.getsize(rebuilt) > 0
+
+
+def test_geometric_stiffening_in_both_kinds(tmp_path, monkeypatch):
+    """The spin-up strip as FMUs: spinning at 6 rad/s under a hub torque, native and python agree,
+    and the stiffening changes the answer."""
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
+    scene = shipped_scene("spin_up")
+    plain = tmp_path / "plain.toml"
+    plain.write_text(scene.read_text().replace("geometric_stiffening = true", "geometric_stiffening = false"))
+    paths = {kind: build_fmu(scene, "strip", tmp_path / f"{kind}.fmu", kind=kind) for kind in ("native", "python")}
+    paths["plain"] = build_fmu(plain, "strip", tmp_path / "plain.fmu", kind="native")
+    names = input_names(["hub", "tip"])
+    history = []
+    for k in range(300):
+        values = np.zeros(len(names))
+        values[names.index("hub.My")] = 50.0 * np.sin(3 * k * 1e-3)
+        values[names.index("hub.Fx")] = -40.0    # a centripetal pull at the hub
+        history.append((k * 1e-3, 1e-3, values))
+    start = {"wy0": 6.0, "substeps": 4}
+    out = {kind: Slave(path, start).replay(history, names) for kind, path in paths.items()}
+    scale = np.abs(out["python"]).max(axis=0)
+    assert (np.abs(out["native"] - out["python"]).max(axis=0) <= 1e-9 * np.where(scale > 0, scale, 1)).all()
+    wy = Slave(paths["native"], start).outputs.index("tip.wy")
+    change = np.abs(out["native"][:, wy] - out["plain"][:, wy]).max()
+    print(f"\nstiffening changes the tip's angular velocity by up to {change:.2e} rad/s")   # 5.1e-3
+    assert change > 1e-3   # the stiffening acts

@@ -3,9 +3,7 @@ beam (docs/limits.md has the full 20 s table from benchmarks/spin_up.py)."""
 import pytest
 
 from shellbody.analysis.spin_up import compare_spin_up
-from shellbody.errors import SceneError, ShellbodyWarning
-from shellbody.fmu.builder import build_fmu
-from shellbody.scene.loader import shipped_scene
+from shellbody.errors import ShellbodyWarning
 
 
 @pytest.fixture(autouse=True)
@@ -28,8 +26,3 @@ def test_without_it_the_strip_is_too_soft_and_a_warning_says_so():
     stiffened = compare_spin_up(True, end=10.0)["reference"]
     assert result["model"]["peak"] > 1.2 * stiffened["peak"]           # 1.013 against 0.752 m
     assert result["model"]["peak_time"] > stiffened["peak_time"] + 1.0  # 8.71 against 6.54 s
-
-
-def test_an_fmu_of_a_stiffened_body_is_refused(tmp_path):
-    with pytest.raises(SceneError, match="geometric_stiffening, which `shellbody run` has but the FMUs do not yet"):
-        build_fmu(shipped_scene("spin_up"), "strip", tmp_path / "strip.fmu")

@@ -97,10 +97,10 @@ void body_state_bind(BodyState *s, double *x, int m) {
 static void state_set_time(BodyState *s, double t) { s->t = t; s->x[0] = t; }
 
 /* Scratch: M, S (n^2 each), 8 vectors of n, a trial state, the interface Jacobians with the
- * mobility's right-hand sides (6 ni x n each), and dJ/dq (9 m) last. */
+ * mobility's right-hand sides (6 ni x n each), the geometric stiffness (m^2) and dJ/dq (9 m) last. */
 int body_model_work_size(const BodyData *d) {
     int n = 6 + d->m;
-    return 2 * n * n + 8 * n + body_state_size(d) + 12 * d->ni * n + 9 * d->m;
+    return 2 * n * n + 8 * n + body_state_size(d) + 12 * d->ni * n + d->m * d->m + 9 * d->m;
 }
 
 void body_model_init(BodyModel *b, const BodyData *d, double *u, double *damping, double *work) {
@@ -253,6 +253,40 @@ static void interface_point(const BodyData *d, int i, const double *q, double *x
     }
 }
 
+/* The interface loads at time t, F + (t - t_set) dF, in the body axes of A: 6 per interface. */
+static void body_axes_loads(const BodyModel *b, const double *A, double t, double *f) {
+    for (int i = 0; i < b->d->ni; i++) {
+        const double *u = b->u + 12 * i;
+        double F[3], Mo[3];
+        for (int c = 0; c < 3; c++) {
+            F[c] = u[c] + (t - b->t_input) * u[6 + c];
+            Mo[c] = u[3 + c] + (t - b->t_input) * u[9 + c];
+        }
+        matTvec3(A, F, f + 6 * i);
+        matTvec3(A, Mo, f + 6 * i + 3);
+    }
+}
+
+/* FloatingBody.geometric_matrix: K_geo (m x m) = sum_k w_k K_spin,k + sum_j f_j K_load,j, w the spin
+ * components of the body-axes angular velocity, f the interface loads (body axes); in the scratch. */
+static double *geometric_matrix(const BodyModel *b, const double *A, const double *v, double t) {
+    const BodyData *d = b->d;
+    int m = d->m, mm = m * m, nf = 6 * d->ni;
+    double *Kg = b->work + body_model_work_size(d) - 9 * m - mm, w[6];
+    double *f = b->work + 2 * b->n * b->n + 8 * b->n + body_state_size(d);   /* the Jacobians' scratch */
+    const double *Om = v + 3;
+    w[0] = Om[0] * Om[0]; w[1] = Om[1] * Om[1]; w[2] = Om[2] * Om[2];
+    w[3] = Om[0] * Om[1]; w[4] = Om[0] * Om[2]; w[5] = Om[1] * Om[2];
+    body_axes_loads(b, A, t, f);
+    for (int c = 0; c < mm; c++) {
+        double spin = 0.0, load = 0.0;
+        for (int k = 0; k < 6; k++) spin += w[k] * d->kg_spin[k * mm + c];
+        for (int j = 0; j < nf; j++) load += f[j] * d->kg_loads[j * mm + c];
+        Kg[c] = spin + load;
+    }
+    return Kg;
+}
+
 /* Q - h (MultibodySystem.forces): gravity, interface loads at time t, minus the inertia, elastic and damping forces. */
 static void forces(const BodyModel *b, const double *A, const double *q, const double *v, double t, double *f) {
     const BodyData *d = b->d;
@@ -267,6 +301,14 @@ static void forces(const BodyModel *b, const double *A, const double *q, const d
         double s = 0.0;
         for (int i = 0; i < 3; i++) s += d->Et[i * m + k] * ga[i];
         f[6 + k] = s - f[6 + k];
+    }
+    if (d->stiffened) {   /* minus the geometric stiffness forces K_geo q */
+        const double *Kg = geometric_matrix(b, A, v, t);
+        for (int k = 0; k < m; k++) {
+            double s = 0.0;
+            for (int l = 0; l < m; l++) s += Kg[k * m + l] * q[l];
+            f[6 + k] -= s;
+        }
     }
     for (int i = 0; i < d->ni; i++) {   /* G^T [F; M] with F = F0 + (t - t_set) dF */
         const double *u = b->u + 12 * i, *phi = d->if_modal + 6 * m * i;
@@ -373,6 +415,11 @@ static int alpha_step(BodyModel *b, const Alpha *p, const BodyState *s, double h
         if (it > 1 && rmax <= tol * scale) return it - 1;
         memcpy(S, M, sizeof(double) * n * n);
         for (int k = 0; k < m; k++) S[(6 + k) * n + 6 + k] += (gamma_p * b->damping[k] + b->d->omega2[k]) / beta_p;
+        if (b->d->stiffened) {   /* stiffened modes: their geometric stiffness joins the modal one */
+            const double *Kg = geometric_matrix(b, out->A, out->v, t1);
+            for (int k = 0; k < m; k++)
+                for (int l = 0; l < m; l++) S[(6 + k) * n + 6 + l] += Kg[k * m + l] / beta_p;
+        }
         for (int i = 0; i < n; i++) r[i] = -r[i];
         if (!solve(n, S, r, 1)) {
             snprintf(b->error, sizeof b->error, "t = %.6g: the iteration matrix is singular", t1);
@@ -589,16 +636,7 @@ double body_probe(const BodyModel *b, const BodyState *s, int k) {   /* ModalPro
     /* [q; f], f the interface loads in body axes, in the Jacobians' scratch (12 ni n >= m + 6 ni) */
     double result = 0.0, best = -1.0, *x = b->work + 2 * b->n * b->n + 8 * b->n + body_state_size(d);
     memcpy(x, s->q, sizeof(double) * m);
-    for (int i = 0; i < d->ni; i++) {
-        const double *u = b->u + 12 * i;
-        double F[3], Mo[3];
-        for (int c = 0; c < 3; c++) {
-            F[c] = u[c] + (s->t - b->t_input) * u[6 + c];
-            Mo[c] = u[3 + c] + (s->t - b->t_input) * u[9 + c];
-        }
-        matTvec3(s->A, F, x + m + 6 * i);
-        matTvec3(s->A, Mo, x + m + 6 * i + 3);
-    }
+    body_axes_loads(b, s->A, s->t, x + m);
     for (int r = 0; r < d->probe_rows[k]; r++) {
         double c[5] = {0, 0, 0, 0, 0}, value;
         for (int w = 0; w < width; w++)

@@ -21,7 +21,10 @@ typedef struct {
     const double *if_pos;          /* (ni, 3) */
     const double *if_modal;        /* (ni, 6, m) */
     const int *probe_kind, *probe_reduce, *probe_rows;   /* per probe; rows P */
-    const double *probe_matrix;    /* concatenated: displacement (P, m), von Mises (P, 5, m) */
+    const double *probe_matrix;    /* concatenated: displacement (P, m + 6 ni), von Mises (P, 5, m + 6 ni) */
+    int stiffened;                 /* geometric stiffening: */
+    const double *kg_spin;         /* (6, m, m) modal K_sigma per unit spin component (xx, yy, zz, xy, xz, yz) */
+    const double *kg_loads;        /* (6 ni, m, m) per unit interface load, body axes */
 } BodyData;
 
 /* The integrator's parameters (the FMU's Real parameters, in the variable table's order). */

@@ -64,9 +64,6 @@ def reduce_scene_body(scene: Scene, body: str, modes: int | None = None, basis: 
         raise SceneError(f"{scene.path}: no flexible body named '{body}' (flexible bodies: {sorted(scene.bodies)})")
     if not scene.bodies[body].interfaces:
         raise SceneError(f"{scene.path}: body '{body}' has no interfaces; an FMU needs at least one")
-    if scene.bodies[body].geometric_stiffening:
-        raise SceneError(f"{scene.path}: body '{body}' asks for geometric_stiffening, which `shellbody run` has "
-                         "but the FMUs do not yet")
     return reduce_body(scene.bodies[body], modes, basis)
 
 

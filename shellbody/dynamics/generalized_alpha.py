@@ -90,8 +90,8 @@ def consistent_accelerations(system: MultibodySystem, t: float, bodies: list[Bod
     The constraint term Q_c = -d/dt (C v + g_t) at fixed velocity is taken by a
     central difference along the motion.
     """
-    if system.n_constraints == 0:   # free bodies (an FMU's body, the co-simulation master's)
-        return np.linalg.solve(system.mass(bodies), system.forces(bodies, t)), np.zeros(0)
+    if system.n_constraints == 0:   # free bodies (an FMU's body, the co-simulation master's): no multipliers
+        return np.linalg.solve(system.mass(bodies), system.forces(bodies, t, np.zeros(0))), np.zeros(0)
     v = system.velocities(bodies)
 
     def gdot(step: float) -> np.ndarray:
