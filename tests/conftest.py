@@ -4,6 +4,25 @@ import pytest
 from shellbody.material import Material, Section
 
 
+OPEN_FMUS = []   # FMU instances (fmpy FMU2Slave) a test made; freed when it ends
+
+
+@pytest.fixture(autouse=True)
+def free_fmu_instances():
+    """Terminate and free every registered FMU instance after each test: a python FMU left alive
+    until interpreter exit can corrupt the heap there (measured once in a full run)."""
+    yield
+    from fmpy.fmi1 import FMICallException
+
+    while OPEN_FMUS:
+        fmu = OPEN_FMUS.pop()
+        try:
+            fmu.terminate()
+        except FMICallException:
+            pass
+        fmu.freeInstance()
+
+
 @pytest.fixture
 def section() -> Section:
     return Section(Material(E=1.0e6, nu=0.3, rho=1.0), thickness=0.05)

@@ -5,6 +5,7 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
+from conftest import OPEN_FMUS
 
 from shellbody.dynamics.flexible_body import FloatingBody
 from shellbody.dynamics.generalized_alpha import GeneralizedAlpha
@@ -37,6 +38,7 @@ class Slave:
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(path),
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
         self.fmu.instantiate()
+        OPEN_FMUS.append(self.fmu)
         self.fmu.setupExperiment(startTime=0.0)
         for key, value in (parameters or {}).items():
             if isinstance(value, int):
@@ -139,6 +141,7 @@ def test_state_round_trips_bitwise_and_into_a_fresh_instance(fmus):
     assert b.outputs() == first
     a.fmu.freeFMUstate(state)
     for s in (a, b):
+        OPEN_FMUS.remove(s.fmu)
         s.fmu.terminate()
         s.fmu.freeInstance()
 

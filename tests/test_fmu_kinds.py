@@ -11,6 +11,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
+from conftest import OPEN_FMUS
 from test_fmu_c_host import assert_host_run, run_in_c_host
 
 from shellbody.fmu import fmus
@@ -41,6 +42,7 @@ class Slave:
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(path),
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="shell")
         self.fmu.instantiate()
+        OPEN_FMUS.append(self.fmu)
         self.fmu.setupExperiment(startTime=start_time)
         self.fmu.enterInitializationMode()
         for name, value in (start or {}).items():
@@ -169,6 +171,7 @@ def test_host_mistakes_return_fmi2error_and_leave_the_instance_usable(built, kin
     assert np.isfinite(f.getReal(s.refs(s.outputs))).all()
     f.terminate()
     expect_error(f.doStep, 1e-3, 1e-3)                                      # after terminate
+    OPEN_FMUS.remove(f)
     f.freeInstance()
 
 
