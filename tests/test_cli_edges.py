@@ -149,8 +149,8 @@ def test_rho_inf_one_with_joints_is_refused_with_the_reason(capsys, tmp_path):
 
 
 def test_a_spin_that_needs_geometric_stiffening_is_warned(capsys, tmp_path):
-    # the paper's single pendulum (its scene runs 20 ms) spins on under its constant torque: at 0.18 s
-    # 1.19 spin^2 reaches 5% of its softest mode's frequency squared, and the model lacks the stiffening
+    # the paper's single pendulum (its scene runs 20 ms) spins on under its constant torque: at 29 ms
+    # 1.19 spin^2 reaches 5% of its pinned beam's frequency squared, and the model lacks the stiffening
     code, out, err = run(capsys, "run", "single_pendulum", "--end", "0.2", "--step", "2e-4", "--no-plot",
                          "--out", str(tmp_path))
     assert code == 0, err

@@ -23,9 +23,9 @@ from .probes import AngleUnwrap, column_units
 # The floating frame's elastic model is linear: beyond about 0.2 rad (11 degrees) of elastic
 # rotation its strains and inertia coupling err by more than 2% (theta^2 / 2); a run warns once
 ELASTIC_ROTATION_LIMIT = 0.2
-# The model has no geometric (centrifugal) stiffening: a body spinning at Omega stiffens its softest
-# mode by about 1.19 Omega^2 / omega_1^2 (Southwell's coefficient of a cantilever's first mode,
-# tests/test_geometric_stiffness.py); above 5% the run warns once
+# Without geometric (centrifugal) stiffening: a body spinning at Omega stiffens its softest mode
+# (with its joints held) by about 1.19 Omega^2 / omega_1^2 (Southwell's coefficient of a
+# cantilever's first mode, tests/test_geometric_stiffness.py); above 5% the run warns once
 SOUTHWELL, STIFFENING_LIMIT = 1.19, 0.05
 
 
@@ -80,6 +80,7 @@ class Transient:
         self.rotations = {name: red.phi.reshape(red.mesh.n_nodes, 6, -1)[:, 3:] for name, red in self.built.reduced.items()}
         self.warned_rotation: set[str] = set()
         self.warned_spin: set[str] = set()
+        self.softest = {name: self._held_frequency(name) for name in self.built.reduced}
 
     def deformed_bodies(self):
         """(name, reduced body, R, A, q, interface loads) of every flexible body at the last step."""
@@ -138,17 +139,49 @@ class Transient:
                               f"{ELASTIC_ROTATION_LIMIT} rad, so the results from here on are degraded (stiffen the "
                               "body or split it into several bodies)", ShellbodyWarning, stacklevel=2)
 
+    def _held_frequency(self, name: str) -> float:
+        """The body's softest frequency with its joints held (their constraint rows at t = 0 applied to
+        its frames, the other side fixed): the frequency that centrifugal stiffening competes with."""
+        system, states = self.built.system, self.built.states
+        i = system.index[name]
+        body = system.bodies[i]
+        rows = []
+        for j in system.joints:
+            for side, frame in ((j.body_a, j.frame_a), (j.body_b, j.frame_b)):
+                if side == name:
+                    pose = system.pose(states, side, frame)
+                    other = system.pose(states, j.body_b if side == j.body_a else j.body_a,
+                                        j.frame_b if side == j.body_a else j.frame_a)
+                    a, b = (pose, other) if side == j.body_a else (other, pose)
+                    _, ra, rb, _ = j.evaluate(a, b, 0.0)
+                    rows.append(ra if side == j.body_a else rb)
+        if not self.built.reduced[name].n_modes:
+            return np.inf
+        free = float(np.sqrt(self.built.reduced[name].omega2.min()))
+        if not rows:
+            return free
+        C = np.vstack(rows)   # (k, n_vel of the body): the joints' constraint directions on its velocities
+        null = np.linalg.svd(C)[2][np.linalg.matrix_rank(C):].T
+        if null.shape[1] == 0:
+            return free
+        M = body.mass_matrix(states[i].A, states[i].q)
+        K = np.diag(np.concatenate([np.zeros(6), body.omega2]))
+        Mh, Kh = null.T @ M @ null, null.T @ K @ null
+        values = np.linalg.eigvals(np.linalg.solve(Mh, Kh)).real
+        elastic = values[values > 1e-9 * max(values.max(initial=0.0), 1.0)]
+        return float(np.sqrt(elastic.min())) if elastic.size else free
+
     def _check_spin(self, s: StepState) -> None:
         system = self.built.system
         for name, red in self.built.reduced.items():
             if name in self.warned_spin or not red.n_modes or red.geometric_spin.size:
                 continue
             spin2 = float(np.sum(s.bodies[system.index[name]].v[3:6] ** 2))
-            change = SOUTHWELL * spin2 / float(red.omega2.min())
+            change = SOUTHWELL * spin2 / self.softest[name] ** 2
             if change > STIFFENING_LIMIT:
                 self.warned_spin.add(name)
-                warnings.warn(f"body '{name}' spins at {np.sqrt(spin2):.3g} rad/s at t = {s.t:.4g}, against its softest "
-                              f"elastic mode's {np.sqrt(red.omega2.min()):.3g} rad/s: centrifugal (geometric) "
+                warnings.warn(f"body '{name}' spins at {np.sqrt(spin2):.3g} rad/s at t = {s.t:.4g}, against the "
+                              f"{self.softest[name]:.3g} rad/s of its softest mode with its joints held: centrifugal (geometric) "
                               f"stiffening, which this model does not have, would stiffen that mode by about "
                               f"{100 * change:.0f}%; the elastic response from here on is degraded",
                               ShellbodyWarning, stacklevel=2)
