@@ -170,13 +170,14 @@ class GeneralizedAlpha:
             a1, bodies = iterate(vdot)
             M = sys_.mass(bodies)
             g, C, _ = sys_.constraints(bodies, t1)
-            r = M @ vdot + C.T @ lam - sys_.forces(bodies, t1, lam)
+            geometric = sys_.geometric_stiffness(bodies, lam, t1)   # once per iteration: residual and matrix
+            r = M @ vdot + C.T @ lam - sys_.forces(bodies, t1, lam, geometric)
             if it == 1:
                 scale = max(np.abs(M @ vdot).max(), np.abs(r).max(), 1.0)
             if it > 1 and np.abs(r).max() <= self.tol * scale and np.abs(g).max(initial=0.0) <= self.tol:
                 return StepState(t1, bodies, vdot, a1, lam), it - 1
             S = M + np.diag((gamma_p * self.c + self.k) / beta_p)
-            for i, Kg in enumerate(sys_.geometric_stiffness(bodies, lam, t1)):
+            for i, Kg in enumerate(geometric):
                 if Kg is not None:   # stiffened modes: their geometric stiffness joins the modal one
                     modal = slice(sys_.offsets[i] + 6, sys_.offsets[i + 1])
                     S[modal, modal] += Kg / beta_p

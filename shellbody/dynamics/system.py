@@ -129,11 +129,14 @@ class MultibodySystem:
             out.append(b.geometric_matrix(s.v[3:6], loads))
         return out
 
-    def forces(self, states: list[BodyState], t: float, lam: np.ndarray | None = None) -> np.ndarray:
+    def forces(self, states: list[BodyState], t: float, lam: np.ndarray | None = None,
+               geometric: list[np.ndarray | None] | None = None) -> np.ndarray:
         """Q - h: applied and gravity forces minus quadratic-velocity, elastic and damping forces, and
-        minus the geometric stiffness forces of stiffened bodies (their frame loads from ``lam``)."""
+        minus the geometric stiffness forces of stiffened bodies (their frame loads from ``lam``;
+        ``geometric``: :meth:`geometric_stiffness` already evaluated for these states)."""
         f = np.zeros(self.n_vel)
-        geometric = self.geometric_stiffness(states, lam, t)
+        if geometric is None:
+            geometric = self.geometric_stiffness(states, lam, t)
         for i, (b, s) in enumerate(zip(self.bodies, states)):
             sl = slice(self.offsets[i], self.offsets[i + 1])
             f[sl] = b.gravity_forces(s.A, s.q, self.gravity) - b.quadratic_forces(s.A, s.q, s.v)

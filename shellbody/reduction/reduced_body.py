@@ -227,12 +227,14 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
         frames[f.name] = InterfaceFrame(np.asarray(f.point, float) - origin, np.asarray((W @ phi_r)))
     # a frame load w does the work w . (W u): its nodal load is W^T w
     loads = sp.vstack(maps).T.toarray() if maps else np.zeros((G.shape[1], 0))
-    response = relieved_static_response(Kr, Mr, rigid_r, loads)
+    # one factorisation for the interface loads and, for geometric stiffening, the unit centrifugal fields
+    spin_loads = G.T @ centrifugal_loads(M_t, mesh.nodes, origin) if geometric else np.zeros((G.shape[1], 0))
+    responses = relieved_static_response(Kr, Mr, rigid_r, np.hstack([loads, spin_loads]))
+    response, spin = responses[:, :loads.shape[1]], responses[:, loads.shape[1]:]
     residual = G @ residual_flexibility(phi_r, omega2, loads, response)
     spin_kg = load_kg = np.zeros((0, n_modes, n_modes))
     if geometric:   # the modes' geometric stiffness under unit centrifugal and interface preloads
-        spin = G @ relieved_static_response(Kr, Mr, rigid_r, G.T @ centrifugal_loads(M_t, mesh.nodes, origin))
-        spin_kg = modal_geometric_stiffness(ops, phi, spin)
+        spin_kg = modal_geometric_stiffness(ops, phi, G @ spin)
         load_kg = modal_geometric_stiffness(ops, phi, G @ response)
     body = ReducedBody(basis=basis, origin=origin, mesh=mesh, section=section, element=element, drilling=drilling,
                        shear_stabilization=shear_stabilization, phi=phi, omega2=omega2,
