@@ -107,7 +107,7 @@ def build_fmu(scene_path: str | Path, body: str, out: str | Path | None = None, 
     key = h.hexdigest()
     data = BodyFile(key, f"shell_{body}", layout, red.omega2, red.invariants.arrays(),
                     {n: f.position for n, f in red.interfaces.items()}, {n: f.modal for n, f in red.interfaces.items()},
-                    [mp.matrix for mp in probes], red.geometric_spin, red.geometric_loads)
+                    [mp.matrix for mp in probes], red.geometric_spin, red.geometric_loads, red.geometric_accel)
     if kind == "native":
         return build_native_fmu(data, module_name(body, key), out)
     with tempfile.TemporaryDirectory(prefix="shellbody_fmu_") as tmp:

@@ -96,9 +96,11 @@ def model_data(data: BodyFile, variables: list[Variable]) -> str:
                         if data.probe_matrices else []))
     parts.append(_array("KG_SPIN", data.geometric_spin))
     parts.append(_array("KG_LOADS", data.geometric_loads))
+    parts.append(_array("KG_ACCEL", data.geometric_accel))
     parts.append(f"\nconst BodyData BODY = {{{m}, {len(L.interfaces)}, {len(L.probes)}, {float(inv['mass'])!r}, "
                  "S0, S1, Et, J0, J1, J2, Ib0, Ib1, Mqq, OMEGA2, IF_POS, IF_MODAL, PROBE_KIND, PROBE_REDUCE, "
-                 f"PROBE_ROWS, PROBE_MATRIX, {int(data.geometric_spin.size > 0)}, KG_SPIN, KG_LOADS}};\n\n")
+                 f"PROBE_ROWS, PROBE_MATRIX, {int(data.geometric_spin.size > 0)}, KG_SPIN, KG_LOADS, "
+                 f"{int(data.geometric_accel.size > 0)}, KG_ACCEL}};\n\n")
     rows, probe = [], 0
     for v in variables:
         role, index = _role(v, L.interfaces, m)

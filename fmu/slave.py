@@ -90,7 +90,7 @@ class ShellBodySlave(Fmi2Slave):
         frames = {n: BodyFrame(data.interface_positions[n], data.interface_modal[n]) for n in self.iface}
         self.omega2 = data.omega2
         self.body = FloatingBody("shell", inv, self.omega2, np.zeros(len(self.omega2)), frames,
-                                 data.geometric_spin, data.geometric_loads)
+                                 data.geometric_spin, data.geometric_loads, data.geometric_accel)
         self.probes = [ModalProbe(p.name, p.kind, p.reduce, p.unit, m)
                        for p, m in zip(self.layout.probes, data.probe_matrices)]
         # inputs as one vector: per interface F, M, dF, dM (12 values), in the order of INPUT_COMPONENTS

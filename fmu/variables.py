@@ -200,9 +200,11 @@ class BodyFile:
     interface_positions: dict[str, np.ndarray]      # interface -> (3,) position in body axes
     interface_modal: dict[str, np.ndarray]          # interface -> (6, M) modal participation
     probe_matrices: list[np.ndarray] = field(default_factory=list)
-    # geometric stiffening (empty: off): modal K_sigma per unit spin component and unit interface load
+    # geometric stiffening (empty: off): modal K_sigma per unit spin component, unit interface load
+    # and (an attached frame) unit frame acceleration
     geometric_spin: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
     geometric_loads: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    geometric_accel: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
 
     def save(self, path: Path) -> None:
         L = self.layout
@@ -215,7 +217,7 @@ class BodyFile:
         np.savez(path, key=self.key, model_name=self.model_name, origin=np.asarray(L.origin), omega2=self.omega2,
                  interfaces=np.array(L.interfaces), modal_outputs=L.modal_outputs, energy_outputs=L.energies,
                  strain_output=L.strain, probes=len(L.probes), geometric_spin=self.geometric_spin,
-                 geometric_loads=self.geometric_loads, **arrays)
+                 geometric_loads=self.geometric_loads, geometric_accel=self.geometric_accel, **arrays)
 
     @classmethod
     def load(cls, path: Path) -> BodyFile:
@@ -228,4 +230,5 @@ class BodyFile:
         return cls(str(d["key"]), str(d["model_name"]), layout, d["omega2"],
                    {k[4:]: d[k] for k in d.files if k.startswith("inv_")},
                    {n: d[f"ifpos_{n}"] for n in interfaces}, {n: d[f"ifmod_{n}"] for n in interfaces},
-                   [d[f"probe{k}_matrix"] for k in range(len(probes))], d["geometric_spin"], d["geometric_loads"])
+                   [d[f"probe{k}_matrix"] for k in range(len(probes))], d["geometric_spin"], d["geometric_loads"],
+                   d["geometric_accel"])

@@ -155,3 +155,12 @@ def test_a_spin_that_needs_geometric_stiffening_is_warned(capsys, tmp_path):
                          "--out", str(tmp_path))
     assert code == 0, err
     assert err.count("shellbody: warning: body 'beam' spins at") == 1 and "geometric) stiffening" in err
+
+
+def test_a_frame_on_a_missing_interface_is_refused_naming_the_key(capsys, tmp_path):
+    scene = tmp_path / "spin.toml"
+    scene.write_text(shipped_scene("spin_up").read_text().replace('frame = "hub"', 'frame = "rim"'))
+    code, out, err = run(capsys, "run", str(scene), "--end", "0.01", "--out", str(tmp_path))
+    assert code == 2
+    assert "'bodies.strip.frame' must be 'mean' (mean axes) or a rigid interface of the body ['hub', 'tip'], " \
+           "got 'rim'" in err

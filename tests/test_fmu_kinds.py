@@ -260,11 +260,14 @@ def test_fmpy_rebuilds_the_binary_from_the_sources(built, tmp_path):
     assert os.path.getsize(rebuilt) > 0
 
 
-def test_geometric_stiffening_in_both_kinds(tmp_path, monkeypatch):
-    """The spin-up strip as FMUs: spinning at 6 rad/s under a hub torque, native and python agree,
-    and the stiffening changes the answer."""
+@pytest.mark.parametrize("frame", ["mean", "hub"])
+def test_geometric_stiffening_in_both_kinds(tmp_path, monkeypatch, frame):
+    """The spin-up strip as FMUs: spinning at 6 rad/s under a hub torque, native and python agree
+    (with the frame on the hub their K_geo has the frame-acceleration terms), and the stiffening
+    changes the answer."""
     monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
-    scene = shipped_scene("spin_up")
+    scene = tmp_path / "spin_up.toml"
+    scene.write_text(shipped_scene("spin_up").read_text().replace('frame = "hub"', f'frame = "{frame}"'))
     plain = tmp_path / "plain.toml"
     plain.write_text(scene.read_text().replace("geometric_stiffening = true", "geometric_stiffening = false"))
     paths = {kind: build_fmu(scene, "strip", tmp_path / f"{kind}.fmu", kind=kind) for kind in ("native", "python")}
@@ -282,5 +285,7 @@ def test_geometric_stiffening_in_both_kinds(tmp_path, monkeypatch):
     assert (np.abs(out["native"] - out["python"]).max(axis=0) <= 1e-9 * np.where(scale > 0, scale, 1)).all()
     wy = Slave(paths["native"], start).outputs.index("tip.wy")
     change = np.abs(out["native"][:, wy] - out["plain"][:, wy]).max()
-    print(f"\nstiffening changes the tip's angular velocity by up to {change:.2e} rad/s")   # 5.1e-3
-    assert change > 1e-3   # the stiffening acts
+    print(f"\nframe {frame}: stiffening changes the tip's angular velocity by up to {change:.2e} rad/s")
+    # mean axes 5.1e-3; on the hub 1.05, where the plain model, spun above its softest clamped
+    # frequency (2.91 rad/s), is unstable
+    assert change > 1e-3

@@ -89,6 +89,29 @@ def test_modal_basis_has_no_rigid_motion(basis, n_modes, expected):
     np.testing.assert_allclose(phi[6 * node:6 * node + 3], tip.modal[:3] - skew(arm) @ tip.modal[3:], atol=1e-10)
 
 
+@pytest.mark.parametrize("basis,n_modes,expected", [("free", 6, 6), ("craig-bampton", 4, 10)])
+def test_a_frame_attached_to_an_interface_moves_with_it(basis, n_modes, expected):
+    mesh = quarter_cylinder(16, 4)
+    ends = [Interface("hinge", mesh.node_sets["u0"], np.array([R, 0.0, W / 2]), "rigid"),
+            Interface("tip", mesh.node_sets["u1"], np.array([0.0, R, W / 2]), "rigid")]
+    attached = reduce_shell(mesh, SECTION, "mitc3", n_modes, basis, ends, frame="hinge")
+    assert attached.phi.shape[1] == expected and attached.frame == "hinge"
+    np.testing.assert_array_equal(attached.interfaces["hinge"].modal, 0.0)
+    assert np.abs(attached.phi[6 * mesh.node_sets["u0"]]).max() == 0.0
+    M = mass_matrix(mesh, SECTION)
+    np.testing.assert_allclose(attached.phi.T @ (M @ attached.phi), np.eye(expected), atol=1e-9)
+    rigid = rigid_link(mesh.nodes, attached.origin)
+    if basis == "free":   # the cantilever's modes: the lowest clamped at the hinge
+        K = ShellOperators.build(mesh, SECTION, ELEMENTS["mitc3"]).stiffness()
+        held = np.setdiff1d(np.arange(6 * mesh.n_nodes), (6 * mesh.node_sets["u0"][:, None] + np.arange(6)).ravel())
+        w2, _ = lowest_modes(K[held][:, held], M[held][:, held], n_modes, "clamped modes")
+        assert attached.omega2[0] == pytest.approx(w2[0], rel=0.05)   # the RBE2 tie stiffens the edge a little
+    else:   # the same space as the mean-axis Craig-Bampton basis, once the rigid motions join either
+        mean = reduce_shell(mesh, SECTION, "mitc3", n_modes, basis, ends)
+        both = np.hstack([rigid, mean.phi, attached.phi])
+        assert np.linalg.matrix_rank(both, tol=1e-8 * np.abs(both).max()) == 6 + expected
+
+
 def test_free_basis_frequencies_are_the_free_free_elastic_frequencies():
     from shellbody.analysis.modes import solve_modes
     from shellbody.scene.loader import load_scene, shipped_scene

@@ -1,5 +1,7 @@
 """Stress recovery of reduced bodies: the static correction of the interface loads (modal
 acceleration method) makes the probes of free and Craig-Bampton bases agree with full FE."""
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -31,15 +33,16 @@ def test_static_peak_stress_of_both_bases_equals_full_fe(pendulum, load):
     full = evaluate_probe(probe, u, 0.0, recover_stress(reduce_body(body, 5, "free").operators(), u),
                           body.mesh.triangles)
     plain = {}
-    for basis, modes in (("free", 5), ("free", 20), ("craig-bampton", 5)):
-        red = reduce_body(body, modes, basis)
+    for basis, modes, frame in (("free", 5, None), ("free", 20, None), ("craig-bampton", 5, None),
+                                ("free", 5, "hinge"), ("craig-bampton", 5, "hinge")):
+        red = reduce_body(dataclasses.replace(body, frame=frame), modes, basis)
         q, f = reduced_static(red, "hinge", {"tip": load})
         mp = modal_probe(probe, red)
-        assert mp.value(q, f) == pytest.approx(full, rel=1e-8), (basis, modes)
-        plain[(basis, modes)] = mp.value(q, 0 * f) / full
-    # without the correction a free basis misreads the stress, and more modes do not help
-    assert abs(plain[("free", 5)] - 1) > 0.1 and abs(plain[("free", 20)] - 1) > 0.1
-    assert plain[("craig-bampton", 5)] == pytest.approx(1.0, rel=1e-6)
+        assert mp.value(q, f) == pytest.approx(full, rel=1e-8), (basis, modes, frame)
+        plain[(basis, modes, frame)] = mp.value(q, 0 * f) / full
+    # without the correction a free basis on mean axes misreads the stress, and more modes do not help
+    assert abs(plain[("free", 5, None)] - 1) > 0.1 and abs(plain[("free", 20, None)] - 1) > 0.1
+    assert plain[("craig-bampton", 5, None)] == pytest.approx(1.0, rel=1e-6)
 
 
 def test_double_pendulum_peak_stress_converges_for_both_bases(pendulum):

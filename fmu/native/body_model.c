@@ -267,28 +267,38 @@ static void body_axes_loads(const BodyModel *b, const double *A, double t, doubl
     }
 }
 
-/* FloatingBody.geometric_matrix: K_geo (m x m) = sum_k w_k K_spin,k + sum_j f_j K_load,j, w the spin
- * components of the body-axes angular velocity, f the interface loads (body axes); in the scratch. */
-static double *geometric_matrix(const BodyModel *b, const double *A, const double *v, double t) {
+/* FloatingBody.geometric_matrix: K_geo (m x m) = sum_k w_k K_spin,k + sum_j f_j K_load,j
+ * (+ sum_k a_k K_accel,k), w the spin components of the body-axes angular velocity, f the interface
+ * loads (body axes), a = (Omega_dot, A^T (a - g)) from the accelerations vdot (NULL: left out);
+ * in the scratch. */
+static double *geometric_matrix(const BodyModel *b, const double *A, const double *v, const double *vdot, double t) {
     const BodyData *d = b->d;
-    int m = d->m, mm = m * m, nf = 6 * d->ni;
-    double *Kg = b->work + body_model_work_size(d) - 9 * m - mm, w[6];
+    int m = d->m, mm = m * m, nf = 6 * d->ni, accel = d->accel_terms && vdot;
+    double *Kg = b->work + body_model_work_size(d) - 9 * m - mm, w[6], a[6];
     double *f = b->work + 2 * b->n * b->n + 8 * b->n + body_state_size(d);   /* the Jacobians' scratch */
     const double *Om = v + 3;
     w[0] = Om[0] * Om[0]; w[1] = Om[1] * Om[1]; w[2] = Om[2] * Om[2];
     w[3] = Om[0] * Om[1]; w[4] = Om[0] * Om[2]; w[5] = Om[1] * Om[2];
+    if (accel) {
+        double lin[3] = {vdot[0] - b->params[P_GX], vdot[1] - b->params[P_GY], vdot[2] - b->params[P_GZ]};
+        for (int i = 0; i < 3; i++) a[i] = vdot[3 + i];
+        matTvec3(A, lin, a + 3);
+    }
     body_axes_loads(b, A, t, f);
     for (int c = 0; c < mm; c++) {
-        double spin = 0.0, load = 0.0;
+        double spin = 0.0, load = 0.0, acc = 0.0;
         for (int k = 0; k < 6; k++) spin += w[k] * d->kg_spin[k * mm + c];
         for (int j = 0; j < nf; j++) load += f[j] * d->kg_loads[j * mm + c];
-        Kg[c] = spin + load;
+        if (accel) for (int k = 0; k < 6; k++) acc += a[k] * d->kg_accel[k * mm + c];
+        Kg[c] = spin + load + acc;
     }
     return Kg;
 }
 
-/* Q - h (MultibodySystem.forces): gravity, interface loads at time t, minus the inertia, elastic and damping forces. */
-static void forces(const BodyModel *b, const double *A, const double *q, const double *v, double t, double *f) {
+/* Q - h (MultibodySystem.forces): gravity, interface loads at time t, minus the inertia, elastic and damping
+ * forces; vdot (or NULL) for the geometric stiffness of an attached frame. */
+static void forces(const BodyModel *b, const double *A, const double *q, const double *v, const double *vdot,
+                   double t, double *f) {
     const BodyData *d = b->d;
     int m = d->m;
     double g[3] = {b->params[P_GX], b->params[P_GY], b->params[P_GZ]}, ga[3], S[9], STga[3];
@@ -303,7 +313,7 @@ static void forces(const BodyModel *b, const double *A, const double *q, const d
         f[6 + k] = s - f[6 + k];
     }
     if (d->stiffened) {   /* minus the geometric stiffness forces K_geo q */
-        const double *Kg = geometric_matrix(b, A, v, t);
+        const double *Kg = geometric_matrix(b, A, v, vdot, t);
         for (int k = 0; k < m; k++) {
             double s = 0.0;
             for (int l = 0; l < m; l++) s += Kg[k * m + l] * q[l];
@@ -334,7 +344,7 @@ static void forces(const BodyModel *b, const double *A, const double *q, const d
 static int accelerations(BodyModel *b, const double *A, const double *q, const double *v, double t, double *vdot) {
     double *M = b->work;
     mass_matrix(b->d, A, q, M);
-    forces(b, A, q, v, t, vdot);
+    forces(b, A, q, v, NULL, t, vdot);
     if (!solve(b->n, M, vdot, 1)) {
         snprintf(b->error, sizeof b->error, "t = %.6g: the mass matrix is singular", t);
         return 0;
@@ -402,7 +412,7 @@ static int alpha_step(BodyModel *b, const Alpha *p, const BodyState *s, double h
     for (int it = 1; it <= MAX_NEWTON; it++) {
         trial(b, p, s, h, vdot, out);
         mass_matrix(b->d, out->A, out->q, M);
-        forces(b, out->A, out->q, out->v, t1, f);
+        forces(b, out->A, out->q, out->v, vdot, t1, f);
         double Mv_max = 0.0;
         for (int i = 0; i < n; i++) {
             double Mv = 0.0;
@@ -416,7 +426,7 @@ static int alpha_step(BodyModel *b, const Alpha *p, const BodyState *s, double h
         memcpy(S, M, sizeof(double) * n * n);
         for (int k = 0; k < m; k++) S[(6 + k) * n + 6 + k] += (gamma_p * b->damping[k] + b->d->omega2[k]) / beta_p;
         if (b->d->stiffened) {   /* stiffened modes: their geometric stiffness joins the modal one */
-            const double *Kg = geometric_matrix(b, out->A, out->v, t1);
+            const double *Kg = geometric_matrix(b, out->A, out->v, vdot, t1);
             for (int k = 0; k < m; k++)
                 for (int l = 0; l < m; l++) S[(6 + k) * n + 6 + l] += Kg[k * m + l] / beta_p;
         }

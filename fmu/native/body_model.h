@@ -25,6 +25,8 @@ typedef struct {
     int stiffened;                 /* geometric stiffening: */
     const double *kg_spin;         /* (6, m, m) modal K_sigma per unit spin component (xx, yy, zz, xy, xz, yz) */
     const double *kg_loads;        /* (6 ni, m, m) per unit interface load, body axes */
+    int accel_terms;               /* a frame attached to an interface: */
+    const double *kg_accel;        /* (6, m, m) per unit frame acceleration (Omega_dot, A^T (a - g)) */
 } BodyData;
 
 /* The integrator's parameters (the FMU's Real parameters, in the variable table's order). */

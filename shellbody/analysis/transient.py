@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..dynamics.generalized_alpha import GeneralizedAlpha, StepState, adaptive_step
-from ..errors import SceneError, ShellbodyWarning
+from ..errors import SceneError, ShellbodyWarning, SolveError
 from ..scene.model import Probe, Scene
 from .build import BuiltSystem, build_system
 from .modal_probes import body_modal_probes
@@ -186,6 +186,16 @@ class Transient:
                               f"{100 * change:.0f}%; the elastic response from here on is degraded",
                               ShellbodyWarning, stacklevel=2)
 
+    def _spin_hint(self, s: StepState) -> str:
+        """Why a spinning body without geometric stiffening can make Newton fail: above its softest
+        held frequency the spin softening -Omega^2 M outweighs the modal stiffness."""
+        system = self.built.system
+        fast = [name for name in self.warned_spin
+                if float(np.sum(s.bodies[system.index[name]].v[3:6] ** 2)) > self.softest[name] ** 2]
+        return "".join(f"; body '{name}' spins faster than its softest held mode ({self.softest[name]:.3g} rad/s), "
+                       "so without geometric stiffening its linear model is unstable: set geometric_stiffening = true"
+                       for name in fast)
+
     def steps(self):
         system = self.built.system
         s = self.solver.start(0.0, self.built.states)
@@ -198,12 +208,15 @@ class Transient:
                 remaining = self.end - s.t
                 if remaining <= 1e-12 * self.end:
                     return
-                if self.adaptive:
-                    s, its, h, h_next = adaptive_step(self.solver, s, min(h_next, remaining), self.tolerance,
-                                                      self.min_step, self.h)
-                else:
-                    h = min(self.h, remaining)
-                    s, its = self.solver.step(s, h)
+                try:
+                    if self.adaptive:
+                        s, its, h, h_next = adaptive_step(self.solver, s, min(h_next, remaining), self.tolerance,
+                                                          self.min_step, self.h)
+                    else:
+                        h = min(self.h, remaining)
+                        s, its = self.solver.step(s, h)
+                except SolveError as exc:
+                    raise SolveError(f"{exc}{self._spin_hint(s)}") from None
             else:
                 its = 0
             g, _, gt = system.constraints(s.bodies, s.t)

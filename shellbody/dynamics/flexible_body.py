@@ -46,20 +46,26 @@ class FloatingBody:
     omega2: np.ndarray                       # (M,) modal stiffness K_qq = diag(omega2)
     damping: np.ndarray                      # (M,) modal damping C_qq = diag(damping)
     frames: dict[str, BodyFrame] = field(default_factory=dict)
-    # geometric stiffening (empty: off): modal K_sigma per unit spin component and per unit frame load
+    # geometric stiffening (empty: off): modal K_sigma per unit spin component, per unit frame load
+    # and (a frame attached to an interface) per unit frame acceleration (Omega_dot, A^T (a - g))
     geometric_spin: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
     geometric_loads: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    geometric_accel: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
 
     @property
     def stiffened(self) -> bool:
         return self.geometric_spin.size > 0
 
-    def geometric_matrix(self, omega: np.ndarray, loads: np.ndarray | None) -> np.ndarray:
-        """(M, M) geometric stiffness of the modes for the body-axes angular velocity ``omega`` and
-        the frame loads (6 per frame, body axes; None: the spin alone)."""
+    def geometric_matrix(self, omega: np.ndarray, loads: np.ndarray | None,
+                         accel: np.ndarray | None = None) -> np.ndarray:
+        """(M, M) geometric stiffness of the modes for the body-axes angular velocity ``omega``, the
+        frame loads (6 per frame, body axes; None: the spin alone) and the frame's acceleration
+        ``accel`` = (Omega_dot, A^T (a - g)) (None: left out; used by attached frames only)."""
         Kg = np.tensordot(spin_weights(omega), self.geometric_spin, axes=1)
         if loads is not None and self.geometric_loads.size:
             Kg = Kg + np.tensordot(loads, self.geometric_loads, axes=1)
+        if accel is not None and self.geometric_accel.size:
+            Kg = Kg + np.tensordot(accel, self.geometric_accel, axes=1)
         return Kg
 
     @property
@@ -76,7 +82,7 @@ class FloatingBody:
         return FloatingBody(name, reduced.invariants, reduced.omega2,
                             np.zeros(reduced.n_modes) if damping is None else np.asarray(damping, float),
                             {k: BodyFrame(f.position, f.modal) for k, f in reduced.interfaces.items()},
-                            reduced.geometric_spin, reduced.geometric_loads)
+                            reduced.geometric_spin, reduced.geometric_loads, reduced.geometric_accel)
 
     @staticmethod
     def rigid(name: str, mass: float, inertia: np.ndarray, frames: dict[str, np.ndarray]) -> "FloatingBody":

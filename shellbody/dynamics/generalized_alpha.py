@@ -170,7 +170,7 @@ class GeneralizedAlpha:
             a1, bodies = iterate(vdot)
             M = sys_.mass(bodies)
             g, C, _ = sys_.constraints(bodies, t1)
-            geometric = sys_.geometric_stiffness(bodies, lam, t1)   # once per iteration: residual and matrix
+            geometric = sys_.geometric_stiffness(bodies, lam, t1, vdot)   # once per iteration: residual and matrix
             r = M @ vdot + C.T @ lam - sys_.forces(bodies, t1, lam, geometric)
             if it == 1:
                 scale = max(np.abs(M @ vdot).max(), np.abs(r).max(), 1.0)

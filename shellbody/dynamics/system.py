@@ -117,16 +117,22 @@ class MultibodySystem:
             M[sl, sl] = b.mass_matrix(s.A, s.q)
         return M
 
-    def geometric_stiffness(self, states: list[BodyState], lam: np.ndarray | None, t: float) -> list[np.ndarray | None]:
+    def geometric_stiffness(self, states: list[BodyState], lam: np.ndarray | None, t: float,
+                            vdot: np.ndarray | None = None) -> list[np.ndarray | None]:
         """Per body, the modes' geometric stiffness under its spin and, given the multipliers, its
-        frame loads (None for a body without geometric stiffening)."""
+        frame loads and, given the accelerations ``vdot``, its frame's acceleration (None for a body
+        without geometric stiffening)."""
         out = []
-        for b, s in zip(self.bodies, states):
+        for i, (b, s) in enumerate(zip(self.bodies, states)):
             if not b.stiffened:
                 out.append(None)
                 continue
             loads = self.interface_loads(states, lam, t, b.name) if lam is not None else None
-            out.append(b.geometric_matrix(s.v[3:6], loads))
+            accel = None
+            if vdot is not None:
+                a = vdot[self.offsets[i]:self.offsets[i] + 6]
+                accel = np.concatenate([a[3:], s.A.T @ (a[:3] - self.gravity)])
+            out.append(b.geometric_matrix(s.v[3:6], loads, accel))
         return out
 
     def forces(self, states: list[BodyState], t: float, lam: np.ndarray | None = None,

@@ -1,17 +1,24 @@
 """Modal bases of a free flexible body, with the rigid-body motion removed.
 
-Reference conditions (how the floating frame is tied to the body): for both
-bases the elastic deformation u = Phi q is M-orthogonal to the six rigid
-motions, R^T M Phi = 0, i.e. the linearised Tisserand (mean-axis) conditions
-int rho u dV = 0 and int rho x x u dV = 0.  The frame origin is the
-undeformed centre of mass, its axes the global axes at t = 0.
+Reference conditions (how the floating frame is tied to the body), one of two:
 
-- ``free`` (paper Appendix B): the lowest M elastic free-free modes.
+- mean axes (the default): the elastic deformation u = Phi q is M-orthogonal
+  to the six rigid motions, R^T M Phi = 0, i.e. the linearised Tisserand
+  conditions int rho u dV = 0 and int rho x x u dV = 0;
+- attached to a rigid interface: u vanishes there (its 6 DOFs are clamped),
+  so the frame moves with that interface, as a root-attached frame of a
+  rotor blade or a robot link does.
+
+The frame origin is the undeformed centre of mass, its axes the global axes at t = 0.
+
+- ``free`` (paper Appendix B): the lowest M elastic free-free modes; with an
+  attached frame, the lowest M modes clamped at that interface.
 - ``craig-bampton``: the fixed-interface modes (all rigid interfaces held)
-  and the static constraint modes of the rigid interfaces, projected onto the
-  M-orthogonal complement of the rigid motions (which the constraint modes
-  contain) and re-diagonalised; M fixed-interface modes and F interfaces give
-  M + 6F - 6 elastic vectors.
+  and the static constraint modes of the rigid interfaces, re-diagonalised.
+  With mean axes they are first projected onto the M-orthogonal complement of
+  the rigid motions (which the constraint modes contain); with an attached
+  frame that interface has no constraint modes.  M fixed-interface modes and F
+  interfaces give M + 6F - 6 elastic vectors either way.
 """
 from __future__ import annotations
 
@@ -25,24 +32,25 @@ from ..linalg import factorize_symmetric
 
 def remove_rigid(basis: np.ndarray, rigid: np.ndarray, K: sp.spmatrix, M: sp.spmatrix,
                  expected_rank: int) -> tuple[np.ndarray, np.ndarray]:
-    """Project ``basis`` onto the M-complement of ``rigid`` and re-diagonalise.
-
-    Returns an M-orthonormal, K-diagonal basis of rank ``expected_rank`` and its
-    eigenvalues; the directions the projection annihilates are dropped.
-    """
+    """Project ``basis`` onto the M-complement of ``rigid`` and :func:`rediagonalise` it."""
     MR = M @ rigid
-    projected = basis - rigid @ np.linalg.solve(rigid.T @ MR, MR.T @ basis)
-    m_hat = projected.T @ (M @ projected)
-    k_hat = projected.T @ (K @ projected)
+    return rediagonalise(basis - rigid @ np.linalg.solve(rigid.T @ MR, MR.T @ basis), K, M, expected_rank)
+
+
+def rediagonalise(basis: np.ndarray, K: sp.spmatrix, M: sp.spmatrix, expected_rank: int) -> tuple[np.ndarray, np.ndarray]:
+    """An M-orthonormal, K-diagonal basis of the span of ``basis``, of rank ``expected_rank``, and its
+    eigenvalues; directions without mass are dropped."""
+    m_hat = basis.T @ (M @ basis)
+    k_hat = basis.T @ (K @ basis)
     s, v = np.linalg.eigh(0.5 * (m_hat + m_hat.T))
-    keep = s > 1e-10 * s.max()
+    keep = s > 1e-10 * s.max(initial=0.0)
     if keep.sum() != expected_rank:
-        raise SolveError(f"modal basis has rank {keep.sum()} after removing rigid motion, expected {expected_rank}; "
+        raise SolveError(f"modal basis has rank {keep.sum()}, expected {expected_rank}; "
                          "a vector without mass (such as a constraint mode of an interface on one node) "
                          "cannot be kept: tie each interface to several nodes")
     z = v[:, keep] / np.sqrt(s[keep])
     w2, q = np.linalg.eigh(z.T @ k_hat @ z)
-    return projected @ (z @ q), w2
+    return basis @ (z @ q), w2
 
 
 def free_basis(K: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, n_modes: int) -> tuple[np.ndarray, np.ndarray]:
@@ -56,16 +64,32 @@ def free_basis(K: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, n_modes: int) 
 def craig_bampton_basis(K: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, boundary: np.ndarray,
                         n_modes: int) -> tuple[np.ndarray, np.ndarray]:
     """Fixed-interface modes plus constraint modes of the ``boundary`` DOFs, rigid motion removed."""
+    basis = _fixed_interface_and_constraint_modes(K, M, np.zeros(0, int), boundary, n_modes)
+    return remove_rigid(basis, rigid, K, M, n_modes + len(boundary) - 6)
+
+
+def clamped_basis(K: sp.spmatrix, M: sp.spmatrix, clamped: np.ndarray, boundary: np.ndarray,
+                  n_modes: int) -> tuple[np.ndarray, np.ndarray]:
+    """A basis that vanishes on the ``clamped`` DOFs (a frame attached there): the modes with the
+    clamped and ``boundary`` DOFs held plus the constraint modes of the ``boundary`` DOFs."""
+    basis = _fixed_interface_and_constraint_modes(K, M, clamped, boundary, n_modes)
+    return rediagonalise(basis, K, M, n_modes + len(boundary))
+
+
+def _fixed_interface_and_constraint_modes(K: sp.spmatrix, M: sp.spmatrix, clamped: np.ndarray, boundary: np.ndarray,
+                                          n_modes: int) -> np.ndarray:
+    """(n, n_modes + len(boundary)), zero on ``clamped``: the lowest modes with ``clamped`` and
+    ``boundary`` held, then the static constraint modes (unit motion of each boundary DOF)."""
     n = K.shape[0]
-    interior = np.setdiff1d(np.arange(n), boundary)
+    interior = np.setdiff1d(np.arange(n), np.concatenate([clamped, boundary]))
     K = sp.csr_matrix(K)
-    Kii, Kib = K[interior][:, interior], K[interior][:, boundary]
-    lu = factorize_symmetric(Kii, "Craig-Bampton constraint modes")
-    psi = -lu.solve(Kib.toarray())
     basis = np.zeros((n, n_modes + len(boundary)))
     if n_modes:
-        _, fixed = lowest_modes(Kii, sp.csr_matrix(M)[interior][:, interior], n_modes, "fixed-interface modes")
+        _, fixed = lowest_modes(K[interior][:, interior], sp.csr_matrix(M)[interior][:, interior], n_modes,
+                                "fixed-interface modes")
         basis[interior, :n_modes] = fixed
-    basis[interior, n_modes:] = psi
-    basis[boundary, n_modes:] = np.eye(len(boundary))
-    return remove_rigid(basis, rigid, K, M, n_modes + len(boundary) - 6)
+    if len(boundary):
+        lu = factorize_symmetric(K[interior][:, interior], "Craig-Bampton constraint modes")
+        basis[interior, n_modes:] = -lu.solve(K[interior][:, boundary].toarray())
+        basis[boundary, n_modes:] = np.eye(len(boundary))
+    return basis

@@ -1,8 +1,9 @@
 """A shell reduced to a few modes for the floating frame of reference, with a disk cache.
 
 ``reduce_shell`` assembles K and M once, ties rigid interfaces into the model,
-computes the modal basis (``free`` or ``craig-bampton``, see
-:mod:`.modal_basis` for the reference conditions) and the inertia invariants.
+computes the modal basis (``free`` or ``craig-bampton``, with mean axes or a
+frame attached to an interface, see :mod:`.modal_basis`), the inertia
+invariants and the static responses of :mod:`.static_response`.
 The result is stored under a hash of every input, so a repeated run skips the
 assembly and the eigen-solve.
 """
@@ -19,17 +20,18 @@ from scipy.sparse.linalg import spsolve
 
 from ..assembly import DEFAULT_DRILLING, DEFAULT_SHEAR_STABILIZATION, ShellOperators, mass_parts
 from ..elements import get_element
-from ..geometric_stiffness import geometric_stiffness, membrane_resultants
-from ..linalg import factorize_symmetric
 from ..errors import SceneError
 from ..material import Material, Section
 from ..mesh.trimesh import TriMesh
-from ..rigid_motion import SPIN_PAIRS, rigid_link
+from ..rigid_motion import rigid_link
 from .interfaces import Interface, average_operator, rigid_tie
 from .invariants import InertiaInvariants, inertia_invariants
-from .modal_basis import craig_bampton_basis, free_basis
+from .modal_basis import clamped_basis, craig_bampton_basis, free_basis
+from .static_response import (anchored, centrifugal_loads, clamped_static_response, frame_acceleration_loads,
+                              modal_geometric_stiffness, relieved_loads, relieved_static_response,
+                              residual_flexibility)
 
-CACHE_VERSION = "reduced-body-3"   # 2: deterministic mode signs; 3: residual flexibility
+CACHE_VERSION = "reduced-body-4"   # 2: deterministic mode signs; 3: residual flexibility; 4: attached frames
 BASES = ("free", "craig-bampton")
 
 
@@ -56,9 +58,12 @@ class ReducedBody:
     interfaces: dict[str, InterfaceFrame]
     residual: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))   # (6n, 6F), see residual_flexibility
     # geometric stiffening (empty unless asked): Phi^T K_sigma Phi per unit spin component w_k
-    # (shellbody.rigid_motion.spin_weights) and per unit interface load, (6, M, M) and (6F, M, M)
+    # (shellbody.rigid_motion.spin_weights) and per unit interface load, (6, M, M) and (6F, M, M);
+    # with an attached frame also per unit component of (Omega_dot, A^T (a - g)), (6, M, M)
     geometric_spin: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
     geometric_loads: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    geometric_accel: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    frame: str = ""             # the interface the floating frame is attached to ("": mean axes)
     key: str = ""
     _operators: ShellOperators | None = field(default=None, repr=False)
 
@@ -94,7 +99,8 @@ class ReducedBody:
                  material=np.array([m.E, m.nu, m.rho]), thickness=self.section.thickness, element=self.element,
                  drilling=self.drilling, shear_stabilization=self.shear_stabilization, phi=self.phi,
                  omega2=self.omega2, residual=self.residual, geometric_spin=self.geometric_spin,
-                 geometric_loads=self.geometric_loads, key=self.key, **inv, **ifc)
+                 geometric_loads=self.geometric_loads, geometric_accel=self.geometric_accel, frame=self.frame,
+                 key=self.key, **inv, **ifc)
 
     @staticmethod
     def load(path: Path) -> "ReducedBody":
@@ -108,53 +114,8 @@ class ReducedBody:
                            element=str(d["element"]), drilling=float(d["drilling"]),
                            shear_stabilization=float(d["shear_stabilization"]), phi=d["phi"], omega2=d["omega2"],
                            invariants=inv, interfaces=interfaces, residual=d["residual"],
-                           geometric_spin=d["geometric_spin"], geometric_loads=d["geometric_loads"], key=str(d["key"]))
-
-
-def relieved_static_response(K: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, loads: np.ndarray) -> np.ndarray:
-    """The elastic static response of the free body to each load (columns of ``loads``), balanced by
-    the rigid-body inertia it causes: P f = f - M R (R^T M R)^-1 R^T f, then u with K u = P f and
-    R^T M u = 0 (inertia relief)."""
-    if loads.shape[1] == 0:
-        return np.zeros((K.shape[0], 0))
-    MR = M @ rigid
-    mass = rigid.T @ MR
-    relieved = loads - MR @ np.linalg.solve(mass, rigid.T @ loads)
-    held = np.arange(6, K.shape[0])   # any 6 DOFs of one node hold the rigid motion; the load is balanced
-    Kc = sp.csr_matrix(K)[held][:, held]
-    u = np.zeros_like(relieved)
-    u[held] = factorize_symmetric(Kc, "inertia-relieved static response").solve(relieved[held])
-    return u - rigid @ np.linalg.solve(mass, MR.T @ u)   # the elastic part, R^T M u = 0
-
-
-def residual_flexibility(phi: np.ndarray, omega2: np.ndarray, loads: np.ndarray, response: np.ndarray) -> np.ndarray:
-    """The part of the static response to each interface load that the modes miss (the modal
-    acceleration method's static correction, e.g. Craig & Kurdila, Fundamentals of Structural
-    Dynamics, Sect. 14.6): the :func:`relieved_static_response` less its modal part
-    Phi Omega^-2 Phi^T f.  ``loads`` (n, k): nodal loads of unit interface loads.  The full static
-    response of a free body to interface loads is then Phi q + residual f, for every basis (for
-    Craig-Bampton the residual is small: its constraint modes span most of it)."""
-    return response - phi @ ((phi.T @ loads) / omega2[:, None])
-
-
-def centrifugal_loads(mass_t: sp.spmatrix, nodes: np.ndarray, origin: np.ndarray) -> np.ndarray:
-    """(6n, 6) nodal centrifugal loads per unit w_k: the field (tr W I - W)(x - origin) on the
-    translational mass, W = e_i e_j^T + e_j e_i^T (halved on the diagonal)."""
-    x = nodes - origin
-    out = np.zeros((6 * len(nodes), 6))
-    for k, (i, j) in enumerate(SPIN_PAIRS):
-        W = np.zeros((3, 3))
-        W[i, j] = W[j, i] = 1.0
-        field = np.zeros((len(nodes), 6))
-        field[:, :3] = x @ (np.trace(W) * np.eye(3) - W).T
-        out[:, k] = mass_t @ field.ravel()
-    return out
-
-
-def modal_geometric_stiffness(ops: ShellOperators, phi: np.ndarray, responses: np.ndarray) -> np.ndarray:
-    """(k, M, M): Phi^T K_sigma Phi of the membrane prestress of each static response (6n, k)."""
-    return np.array([phi.T @ (geometric_stiffness(ops.mesh, membrane_resultants(ops, u)) @ phi)
-                     for u in responses.T]).reshape(responses.shape[1], phi.shape[1], phi.shape[1])
+                           geometric_spin=d["geometric_spin"], geometric_loads=d["geometric_loads"],
+                           geometric_accel=d["geometric_accel"], frame=str(d["frame"]), key=str(d["key"]))
 
 
 def cache_dir() -> Path:
@@ -162,13 +123,14 @@ def cache_dir() -> Path:
 
 
 def input_key(mesh: TriMesh, section: Section, element: str, n_modes: int, basis: str,
-              interfaces: list[Interface], drilling: float, stabilization: float, geometric: bool = False) -> str:
+              interfaces: list[Interface], drilling: float, stabilization: float, geometric: bool = False,
+              frame: str | None = None) -> str:
     h = hashlib.sha256(CACHE_VERSION.encode())
     for a in (mesh.nodes, mesh.triangles):
         h.update(np.ascontiguousarray(a).tobytes())
     m = section.material
     h.update(repr((m.E, m.nu, m.rho, section.thickness, element, n_modes, basis, drilling, stabilization,
-                   geometric)).encode())
+                   geometric, frame or "")).encode())
     for f in interfaces:
         h.update(repr((f.name, f.kind, np.asarray(f.point, float).tolist())).encode())
         h.update(np.ascontiguousarray(f.nodes, dtype=np.int64).tobytes())
@@ -178,8 +140,9 @@ def input_key(mesh: TriMesh, section: Section, element: str, n_modes: int, basis
 def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, basis: str = "free",
                  interfaces: list[Interface] = (), drilling: float = DEFAULT_DRILLING,
                  shear_stabilization: float = DEFAULT_SHEAR_STABILIZATION, use_cache: bool = True,
-                 geometric: bool = False) -> ReducedBody:
-    """Reduce a shell to ``n_modes`` modes (see :mod:`.modal_basis` for what M means per basis); with
+                 geometric: bool = False, frame: str | None = None) -> ReducedBody:
+    """Reduce a shell to ``n_modes`` modes (see :mod:`.modal_basis` for what M means per basis), its
+    floating frame on mean axes or, with ``frame``, attached to that rigid interface; with
     ``geometric``, also the modes' geometric stiffness under unit preloads (geometric stiffening)."""
     if basis not in BASES:
         raise SceneError(f"unknown modal basis '{basis}', expected one of {list(BASES)}")
@@ -189,7 +152,11 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
     rigid_ifc = [f for f in interfaces if f.kind == "rigid"]
     if basis == "craig-bampton" and (not rigid_ifc or len(rigid_ifc) != len(interfaces)):
         raise SceneError("the craig-bampton basis needs at least one interface, all of kind 'rigid'")
-    key = input_key(mesh, section, element, n_modes, basis, interfaces, drilling, shear_stabilization, geometric)
+    if frame is not None and frame not in [f.name for f in rigid_ifc]:
+        raise SceneError(f"the floating frame can be attached to a rigid interface only, got '{frame}' "
+                         f"(rigid interfaces: {sorted(f.name for f in rigid_ifc)})")
+    key = input_key(mesh, section, element, n_modes, basis, interfaces, drilling, shear_stabilization, geometric,
+                    frame)
     path = cache_dir() / f"{key}.npz"
     if use_cache and path.exists():
         return ReducedBody.load(path)
@@ -210,7 +177,13 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
     Kr, Mr = (G.T @ K @ G).tocsr(), (G.T @ M @ G).tocsr()
     rigid = rigid_link(mesh.nodes, origin)
     rigid_r = spsolve(sp.csc_matrix(G.T @ G), sp.csc_matrix(G.T @ rigid)).toarray()
-    if basis == "free":
+    held = dict(zip([f.name for f in rigid_ifc], frame_dofs))
+    clamped = held.pop(frame) if frame is not None else None
+    boundary = np.concatenate(list(held.values())).astype(int) if basis == "craig-bampton" and held \
+        else np.zeros(0, int)
+    if clamped is not None:
+        phi_r, omega2 = clamped_basis(Kr, Mr, clamped, boundary, n_modes)
+    elif basis == "free":
         phi_r, omega2 = free_basis(Kr, Mr, rigid_r, n_modes)
     else:
         phi_r, omega2 = craig_bampton_basis(Kr, Mr, rigid_r, np.concatenate(frame_dofs), n_modes)
@@ -227,20 +200,28 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
         frames[f.name] = InterfaceFrame(np.asarray(f.point, float) - origin, np.asarray((W @ phi_r)))
     # a frame load w does the work w . (W u): its nodal load is W^T w
     loads = sp.vstack(maps).T.toarray() if maps else np.zeros((G.shape[1], 0))
-    # one factorisation for the interface loads and, for geometric stiffening, the unit centrifugal fields
+    # one factorisation for the interface loads and, for geometric stiffening with mean axes, the unit
+    # centrifugal fields
     spin_loads = G.T @ centrifugal_loads(M_t, mesh.nodes, origin) if geometric else np.zeros((G.shape[1], 0))
-    responses = relieved_static_response(Kr, Mr, rigid_r, np.hstack([loads, spin_loads]))
-    response, spin = responses[:, :loads.shape[1]], responses[:, loads.shape[1]:]
-    residual = G @ residual_flexibility(phi_r, omega2, loads, response)
-    spin_kg = load_kg = np.zeros((0, n_modes, n_modes))
-    if geometric:   # the modes' geometric stiffness under unit centrifugal and interface preloads
-        spin_kg = modal_geometric_stiffness(ops, phi, G @ spin)
+    mean_axes = clamped is None
+    responses = relieved_static_response(Kr, Mr, rigid_r, np.hstack([loads, spin_loads] if mean_axes else [loads]))
+    response = responses[:, :loads.shape[1]]
+    if not mean_axes:
+        response = anchored(response, rigid_r, clamped)
+    residual = G @ residual_flexibility(phi_r, omega2, relieved_loads(Mr, rigid_r, loads), response)
+    spin_kg = load_kg = accel_kg = np.zeros((0, n_modes, n_modes))
+    if geometric and mean_axes:   # preloads balanced by the rigid-body inertia they cause
+        spin_kg = modal_geometric_stiffness(ops, phi, G @ responses[:, loads.shape[1]:])
         load_kg = modal_geometric_stiffness(ops, phi, G @ response)
+    elif geometric:   # preloads held at the attached interface, the frame's own inertia among them
+        accel_loads = G.T @ frame_acceleration_loads(M_t, mesh.nodes, origin)
+        held_responses = clamped_static_response(Kr, clamped, np.hstack([spin_loads, accel_loads, loads]))
+        spin_kg, accel_kg, load_kg = np.split(modal_geometric_stiffness(ops, phi, G @ held_responses), [6, 12])
     body = ReducedBody(basis=basis, origin=origin, mesh=mesh, section=section, element=element, drilling=drilling,
                        shear_stabilization=shear_stabilization, phi=phi, omega2=omega2,
                        invariants=inertia_invariants(M_t, M_r, mesh.nodes, origin, phi),
                        interfaces=frames, residual=residual, geometric_spin=spin_kg, geometric_loads=load_kg,
-                       key=key, _operators=ops)
+                       geometric_accel=accel_kg, frame=frame or "", key=key, _operators=ops)
     if use_cache:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(".tmp.npz")

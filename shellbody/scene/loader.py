@@ -194,10 +194,15 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
             kind = it.get("kind", str, "rigid", one_of("rigid", "average"))
             interfaces[iname] = InterfaceSpec(iname, select_nodes(mesh, it, selections), point, kind)
         ti.finish()
+    frame = t.get("frame", str, "mean")
+    if frame != "mean" and (frame not in interfaces or interfaces[frame].kind != "rigid"):
+        raise t.error("frame", f"must be 'mean' (mean axes) or a rigid interface of the body "
+                               f"{sorted(k for k, i in interfaces.items() if i.kind == 'rigid')}, got '{frame}'")
     t.finish()
     return ShellBody(name, mesh, Section(materials[mat], thickness), el, drilling, stabilization, selections,
                      modes=modes, basis=basis, damping=damping, rayleigh=tuple(rayleigh), interfaces=interfaces,
-                     fmu=(base / fmu) if fmu is not None else None, geometric_stiffening=stiffening)
+                     fmu=(base / fmu) if fmu is not None else None, geometric_stiffening=stiffening,
+                     frame=None if frame == "mean" else frame)
 
 
 def _rigid_body(t: Table, name: str, materials) -> RigidBody:

@@ -42,6 +42,7 @@ class ShellBody:
     interfaces: dict[str, InterfaceSpec] = field(default_factory=dict)
     fmu: Path | None = None      # a ready FMU that stands in for this body in co-simulation
     geometric_stiffening: bool = False   # the modes' geometric stiffness under spin and joint loads
+    frame: str | None = None     # the rigid interface the floating frame is attached to (None: mean axes)
 
 
 @dataclass
