@@ -25,6 +25,7 @@ import numpy as np
 from ..analysis.build import reduce_scene_body
 from ..analysis.modal_probes import body_modal_probes
 from ..errors import SceneError
+from ..reduction.elastic_rotation import rotation_check_rows
 from ..scene.loader import load_scene
 from .native_builder import HAND_WRITTEN, NATIVE, build_native_fmu, c_compiler
 from .status_guard import add_status_guard
@@ -107,7 +108,8 @@ def build_fmu(scene_path: str | Path, body: str, out: str | Path | None = None, 
     key = h.hexdigest()
     data = BodyFile(key, f"shell_{body}", layout, red.omega2, red.invariants.arrays(),
                     {n: f.position for n, f in red.interfaces.items()}, {n: f.modal for n, f in red.interfaces.items()},
-                    [mp.matrix for mp in probes], red.geometric_spin, red.geometric_loads, red.geometric_accel)
+                    [mp.matrix for mp in probes], red.geometric_spin, red.geometric_loads, red.geometric_accel,
+                    rotation_check_rows(red.phi))
     if kind == "native":
         return build_native_fmu(data, module_name(body, key), out)
     with tempfile.TemporaryDirectory(prefix="shellbody_fmu_") as tmp:

@@ -23,12 +23,13 @@ per step without accumulating.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..dynamics.redundancy import redundant_equations, solve_min_norm, warn_redundant
-from ..errors import SceneError, SolveError
+from ..dynamics.redundancy import RANK_TOLERANCE, redundant_equations, truncated_solve, warn_redundant
+from ..errors import SceneError, ShellbodyWarning, SolveError
 from ..scene.model import Scene
 from .coupling import Coupling, CosimStep
 from .interface_jacobian import FD_STEP, InterfaceJacobian, response_from_mobility, step_geometry
@@ -67,6 +68,7 @@ class ConstraintCoupling(Coupling):
                     self.coupled_frames[body].append(frame)
         self.tol, self.max_iter = tol, max_iter
         self.redundant = self._find_redundant_joints()
+        self.loop_through_bodies = False   # undetermined multipliers found by the Newton step, not at start
 
     def _find_redundant_joints(self) -> bool:
         """Redundant joints at the start (frame-level constraint rows); warn naming them."""
@@ -159,13 +161,21 @@ class ConstraintCoupling(Coupling):
         return sum(w * x for w, x in zip(weights, same))
 
     def _newton_step(self, J: np.ndarray, r: np.ndarray) -> np.ndarray:
-        """J^-1 r, or with redundant joints (J singular) the minimum-norm least-squares step."""
-        if self.redundant:
-            return solve_min_norm(J, r)
-        try:
-            return np.linalg.solve(J, r)
-        except np.linalg.LinAlgError:
-            raise SolveError(f"t = {self.t:.6g}: the coupling's Jacobian is singular (conflicting joints?)") from None
+        """J^-1 r, in the minimum-norm sense where J does not determine the multipliers: joints
+        redundant between frames, or through a body (a closed loop of hinges, whose out-of-plane
+        loop forces move no frame of the rigid bodies or of the flexible body's modes)."""
+        dx, undetermined = truncated_solve(J, r)
+        if len(undetermined) and not self.redundant:
+            self.redundant = self.loop_through_bodies = True
+            owner = [j.name for j in self.joints for _ in range(j.size)]
+            names = sorted({owner[k % self.m] for v in undetermined
+                            for k in np.flatnonzero(np.abs(v) > 1e-6 * np.abs(v).max())})
+            warnings.warn(f"joints {', '.join(repr(n) for n in names)} are redundant through the bodies: "
+                          f"{len(undetermined)} direction(s) of their multipliers over the macro step move no "
+                          f"frame (singular values of the coupling's Jacobian below {RANK_TOLERANCE:g} of its "
+                          "largest); their reactions there are the minimum-norm ones", ShellbodyWarning,
+                          stacklevel=2)
+        return dx
 
     def _solve(self, H, rows0, saved, geometry):
         """Newton on (lambda_start, lambda_end) with the Jacobian assembled from the bodies'
@@ -190,5 +200,8 @@ class ConstraintCoupling(Coupling):
                 jac.update(body, jac.inputs(new.loads, body) - jac.inputs(tr.loads, body),
                            jac.outputs_change(new.poses, tr.poses, body), geometry.rotation(body))
             tr = new
+        hint = ("; the joints close a loop whose forces out of its plane no body's modes take (docs/limits.md): "
+                "a craig-bampton basis for the flexible bodies in the loop gives them the interface "
+                "deformations that do") if self.loop_through_bodies and self.fmus else ""
         raise SolveError(f"t = {self.t:.6g}: the coupling did not converge in {self.max_iter} iterations "
-                         f"(residual {np.abs(tr.r).max():.1e}); take a smaller macro step")
+                         f"(residual {np.abs(tr.r).max():.1e}); take a smaller macro step{hint}")

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SceneError
+from ..reduction.elastic_rotation import ELASTIC_ROTATION_LIMIT
 from .description import apply_table
 from .variables import (ACCELERATIONS, FRAME_POSE, INPUT_COMPONENTS, KINEMATICS, LOADS, MOBILITY, PROBE,
                         BodyFile, Variable, body_variables, modal_names)
@@ -97,10 +98,11 @@ def model_data(data: BodyFile, variables: list[Variable]) -> str:
     parts.append(_array("KG_SPIN", data.geometric_spin))
     parts.append(_array("KG_LOADS", data.geometric_loads))
     parts.append(_array("KG_ACCEL", data.geometric_accel))
+    parts.append(_array("ROT_ROWS", data.rotation_rows))
     parts.append(f"\nconst BodyData BODY = {{{m}, {len(L.interfaces)}, {len(L.probes)}, {float(inv['mass'])!r}, "
                  "S0, S1, Et, J0, J1, J2, Ib0, Ib1, Mqq, OMEGA2, IF_POS, IF_MODAL, PROBE_KIND, PROBE_REDUCE, "
                  f"PROBE_ROWS, PROBE_MATRIX, {int(data.geometric_spin.size > 0)}, KG_SPIN, KG_LOADS, "
-                 f"{int(data.geometric_accel.size > 0)}, KG_ACCEL}};\n\n")
+                 f"{int(data.geometric_accel.size > 0)}, KG_ACCEL, {len(data.rotation_rows)}, ROT_ROWS}};\n\n")
     rows, probe = [], 0
     for v in variables:
         role, index = _role(v, L.interfaces, m)
@@ -113,6 +115,8 @@ def model_data(data: BodyFile, variables: list[Variable]) -> str:
     parts.append("const VarInfo VARS[] = {\n" + ",\n".join(rows) + "\n};\n")
     parts.append(f"const int N_VARS = {len(variables)};\n")
     parts.append(f"const char MODEL_GUID[] = {json.dumps(data.key)};\n")
+    parts.append(f"const char MODEL_NAME[] = {json.dumps(data.model_name)};\n")
+    parts.append(f"const double ELASTIC_ROTATION_LIMIT = {ELASTIC_ROTATION_LIMIT!r};\n")
     return "".join(parts)
 
 

@@ -205,6 +205,8 @@ class BodyFile:
     geometric_spin: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
     geometric_loads: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
     geometric_accel: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    # the modes' rotations at the nodes where each rotates most, (k, 3, M): the elastic-rotation check
+    rotation_rows: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 0)))
 
     def save(self, path: Path) -> None:
         L = self.layout
@@ -217,7 +219,8 @@ class BodyFile:
         np.savez(path, key=self.key, model_name=self.model_name, origin=np.asarray(L.origin), omega2=self.omega2,
                  interfaces=np.array(L.interfaces), modal_outputs=L.modal_outputs, energy_outputs=L.energies,
                  strain_output=L.strain, probes=len(L.probes), geometric_spin=self.geometric_spin,
-                 geometric_loads=self.geometric_loads, geometric_accel=self.geometric_accel, **arrays)
+                 geometric_loads=self.geometric_loads, geometric_accel=self.geometric_accel,
+                 rotation_rows=self.rotation_rows, **arrays)
 
     @classmethod
     def load(cls, path: Path) -> BodyFile:
@@ -231,4 +234,4 @@ class BodyFile:
                    {k[4:]: d[k] for k in d.files if k.startswith("inv_")},
                    {n: d[f"ifpos_{n}"] for n in interfaces}, {n: d[f"ifmod_{n}"] for n in interfaces},
                    [d[f"probe{k}_matrix"] for k in range(len(probes))], d["geometric_spin"], d["geometric_loads"],
-                   d["geometric_accel"])
+                   d["geometric_accel"], d["rotation_rows"])

@@ -35,13 +35,13 @@ def built(tmp_path_factory):
 class Slave:
     """One FMU instance through fmpy, initialised with ``start`` (name -> value)."""
 
-    def __init__(self, path, start=None, start_time=0.0):
+    def __init__(self, path, start=None, start_time=0.0, logging=False):
         self.md = read_model_description(path)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(path),
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="shell")
-        self.fmu.instantiate()
+        self.fmu.instantiate(loggingOn=logging)
         OPEN_FMUS.append(self.fmu)
         self.fmu.setupExperiment(startTime=start_time)
         self.fmu.enterInitializationMode()
@@ -289,3 +289,21 @@ def test_geometric_stiffening_in_both_kinds(tmp_path, monkeypatch, frame):
     # mean axes 5.1e-3; on the hub 1.05, where the plain model, spun above its softest clamped
     # frequency (2.91 rad/s), is unstable
     assert change > 1e-3
+
+
+@pytest.mark.parametrize("kind", ["native", "python"])
+def test_a_large_elastic_rotation_is_logged_once_as_a_warning(tmp_path, monkeypatch, capsys, kind):
+    """The spin-up strip bent by opposite torques at its ends (3 kN m: 0.42 rad between them when
+    static, M L / EI; 0.2 rad from the mean axes at 73 ms): the FMU logs one warning that its linear model no longer holds, as `run` does."""
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
+    scene = tmp_path / "spin_up.toml"   # mean axes: the attached frame's stiffening discards here (docs/limits.md)
+    scene.write_text(shipped_scene("spin_up").read_text().replace('frame = "hub"', 'frame = "mean"'))
+    path = build_fmu(scene, "strip", tmp_path / f"{kind}.fmu", kind=kind)
+    names = input_names(["hub", "tip"])
+    values = np.zeros(len(names))
+    values[names.index("hub.My")], values[names.index("tip.My")] = 3000.0, -3000.0
+    # logging on: pythonfmu passes a slave's messages to the host only then
+    Slave(path, {"substeps": 2}, logging=True).replay([(k * 1e-3, 1e-3, values) for k in range(300)], names)
+    out = capsys.readouterr().out
+    assert out.count("its elastic rotation reached") == 1, out[-2000:]
+    assert "the floating frame's linear elastic model holds below about 0.2 rad" in out

@@ -56,7 +56,8 @@ def test_bad_multibody_scenes_name_the_key(capsys, tmp_path, edit, message):
     assert message in err and len(err.strip().splitlines()) == 1
 
 
-@pytest.mark.parametrize("scene,end", [("double_pendulum", 0.05), ("single_pendulum", 0.002), ("manipulator", 0.05)])
+@pytest.mark.parametrize("scene,end", [("double_pendulum", 0.05), ("single_pendulum", 0.002), ("manipulator", 0.05),
+                                       ("four_bar", 0.1), ("spin_up", 1.0)])
 def test_shipped_scenes_keep_constraints_to_1e_8(capsys, tmp_path, scene, end):
     code, out, err = run(capsys, "run", scene, "--end", str(end), "--json", "--out", str(tmp_path))
     assert code == 0, err

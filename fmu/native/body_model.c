@@ -267,6 +267,8 @@ static void body_axes_loads(const BodyModel *b, const double *A, double t, doubl
     }
 }
 
+static int d_accel(const BodyModel *b) { return b->d->accel_terms; }
+
 /* FloatingBody.geometric_matrix: K_geo (m x m) = sum_k w_k K_spin,k + sum_j f_j K_load,j
  * (+ sum_k a_k K_accel,k), w the spin components of the body-axes angular velocity, f the interface
  * loads (body axes), a = (Omega_dot, A^T (a - g)) from the accelerations vdot (NULL: left out);
@@ -429,6 +431,16 @@ static int alpha_step(BodyModel *b, const Alpha *p, const BodyState *s, double h
             const double *Kg = geometric_matrix(b, out->A, out->v, vdot, t1);
             for (int k = 0; k < m; k++)
                 for (int l = 0; l < m; l++) S[(6 + k) * n + 6 + l] += Kg[k * m + l] / beta_p;
+            /* FloatingBody.geometric_accel_jacobian: d(K_accel(a) q)/d(Rddot, Omega_dot) */
+            for (int c = 0; d_accel(b) && c < 6; c++) {
+                const double *K = b->d->kg_accel + c * m * m;
+                for (int k = 0; k < m; k++) {
+                    double Pq = 0.0;
+                    for (int l = 0; l < m; l++) Pq += K[k * m + l] * out->q[l];
+                    if (c < 3) S[(6 + k) * n + 3 + c] += Pq;                        /* a_c = Omega_dot_c */
+                    else for (int j = 0; j < 3; j++) S[(6 + k) * n + j] += Pq * out->A[3 * j + c - 3];   /* A^T Rddot */
+                }
+            }
         }
         for (int i = 0; i < n; i++) r[i] = -r[i];
         if (!solve(n, S, r, 1)) {
@@ -636,6 +648,21 @@ void body_energies(BodyModel *b, const BodyState *s, double *kinetic, double *st
     com[0] = -S[7] / d->mass; com[1] = -S[2] / d->mass; com[2] = -S[3] / d->mass;
     matvec3(s->A, com, com);
     *potential = -d->mass * (g[0] * (s->R[0] + com[0]) + g[1] * (s->R[1] + com[1]) + g[2] * (s->R[2] + com[2]));
+}
+
+double body_elastic_rotation(const BodyModel *b, const BodyState *s) {
+    const BodyData *d = b->d;
+    double peak = 0.0;
+    for (int k = 0; k < d->nrot; k++) {
+        double sq = 0.0;
+        for (int c = 0; c < 3; c++) {
+            double r = 0.0;
+            for (int j = 0; j < d->m; j++) r += d->rot_rows[(3 * k + c) * d->m + j] * s->q[j];
+            sq += r * r;
+        }
+        if (sq > peak * peak) peak = sqrt(sq);
+    }
+    return peak;
 }
 
 double body_probe(const BodyModel *b, const BodyState *s, int k) {   /* ModalProbe.value */

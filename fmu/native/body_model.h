@@ -27,6 +27,8 @@ typedef struct {
     const double *kg_loads;        /* (6 ni, m, m) per unit interface load, body axes */
     int accel_terms;               /* a frame attached to an interface: */
     const double *kg_accel;        /* (6, m, m) per unit frame acceleration (Omega_dot, A^T (a - g)) */
+    int nrot;                      /* the elastic-rotation check: */
+    const double *rot_rows;        /* (nrot, 3, m) the modes' rotations where each rotates most */
 } BodyData;
 
 /* The integrator's parameters (the FMU's Real parameters, in the variable table's order). */
@@ -71,6 +73,8 @@ void body_interface_kinematics(const BodyModel *b, const BodyState *s, int i, do
 int body_accelerations(BodyModel *b, const BodyState *s, double *acc, double *mobility);
 void body_energies(BodyModel *b, const BodyState *s, double *kinetic, double *strain, double *potential);
 double body_probe(const BodyModel *b, const BodyState *s, int k);
+/* peak_rotation: the largest elastic rotation over the check rows (rad) */
+double body_elastic_rotation(const BodyModel *b, const BodyState *s);
 void body_quaternion(const double *A, double *quat);
 
 #endif

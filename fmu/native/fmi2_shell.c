@@ -36,7 +36,7 @@ typedef struct {
 typedef struct {
     fmi2CallbackFunctions cb;
     char *name;
-    int logging;
+    int logging, warned_rotation;
     Scalars s;
     BodyModel model;
     BodyState state;
@@ -379,6 +379,14 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
     }
     c->s.last_successful = c->state.t;
     c->s.fresh_extras = 0;
+    double theta = body_elastic_rotation(&c->model, &c->state);
+    if (theta > ELASTIC_ROTATION_LIMIT && !c->warned_rotation) {   /* once per instance, as the python slave */
+        c->warned_rotation = 1;
+        logf_(c, fmi2Warning, "logStatusWarning", "body '%s': its elastic rotation reached %.2f rad (%.0f degrees) "
+              "at t = %.4g; the floating frame's linear elastic model holds below about %g rad, so the results from "
+              "here on are degraded (stiffen the body or split it into several bodies)", MODEL_NAME, theta,
+              theta * 180.0 / 3.141592653589793, c->state.t, ELASTIC_ROTATION_LIMIT);
+    }
     return fmi2OK;
 }
 

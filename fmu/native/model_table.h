@@ -35,5 +35,7 @@ extern const BodyData BODY;
 extern const VarInfo VARS[];
 extern const int N_VARS;
 extern const char MODEL_GUID[];   /* also the key of this body's serialized states */
+extern const char MODEL_NAME[];
+extern const double ELASTIC_ROTATION_LIMIT;   /* rad: the linear elastic model's validity */
 
 #endif

@@ -15,14 +15,12 @@ import numpy as np
 
 from ..dynamics.generalized_alpha import GeneralizedAlpha, StepState, adaptive_step
 from ..errors import SceneError, ShellbodyWarning, SolveError
+from ..reduction.elastic_rotation import ELASTIC_ROTATION_LIMIT, nodal_rotations, peak_rotation, rotation_warning
 from ..scene.model import Probe, Scene
 from .build import BuiltSystem, build_system
 from .modal_probes import body_modal_probes
 from .probes import AngleUnwrap, column_units
 
-# The floating frame's elastic model is linear: beyond about 0.2 rad (11 degrees) of elastic
-# rotation its strains and inertia coupling err by more than 2% (theta^2 / 2); a run warns once
-ELASTIC_ROTATION_LIMIT = 0.2
 # Without geometric (centrifugal) stiffening: a body spinning at Omega stiffens its softest mode
 # (with its joints held) by about 1.19 Omega^2 / omega_1^2 (Southwell's coefficient of a
 # cantilever's first mode, tests/test_geometric_stiffness.py); above 5% the run warns once
@@ -77,7 +75,7 @@ class Transient:
         self.state: StepState | None = None
         self.n_steps = 0
         # the nodal rotation DOFs of each flexible body's modes, for the elastic-rotation check
-        self.rotations = {name: red.phi.reshape(red.mesh.n_nodes, 6, -1)[:, 3:] for name, red in self.built.reduced.items()}
+        self.rotations = {name: nodal_rotations(red.phi) for name, red in self.built.reduced.items()}
         self.warned_rotation: set[str] = set()
         self.warned_spin: set[str] = set()
         self.softest = {name: self._held_frequency(name) for name in self.built.reduced}
@@ -131,13 +129,10 @@ class Transient:
         for name, rot in self.rotations.items():
             if name in self.warned_rotation:
                 continue
-            theta = float(np.linalg.norm(rot @ s.bodies[system.index[name]].q, axis=1).max(initial=0.0))
+            theta = peak_rotation(rot, s.bodies[system.index[name]].q)
             if theta > ELASTIC_ROTATION_LIMIT:
                 self.warned_rotation.add(name)
-                warnings.warn(f"body '{name}': its elastic rotation reached {theta:.2f} rad ({np.degrees(theta):.0f} "
-                              f"degrees) at t = {s.t:.4g}; the floating frame's linear elastic model holds below about "
-                              f"{ELASTIC_ROTATION_LIMIT} rad, so the results from here on are degraded (stiffen the "
-                              "body or split it into several bodies)", ShellbodyWarning, stacklevel=2)
+                warnings.warn(rotation_warning(name, theta, s.t), ShellbodyWarning, stacklevel=2)
 
     def _held_frequency(self, name: str) -> float:
         """The body's softest frequency with its joints held (their constraint rows at t = 0 applied to

@@ -68,6 +68,12 @@ class FloatingBody:
             Kg = Kg + np.tensordot(accel, self.geometric_accel, axes=1)
         return Kg
 
+    def geometric_accel_jacobian(self, A: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """(M, 6) d(K_geo q)/d(Rddot, Omega_dot): the frame-acceleration part of the geometric stiffness
+        forces depends on the accelerations directly (a = (Omega_dot, A^T (Rddot - g)))."""
+        P = np.tensordot(self.geometric_accel, q, axes=([2], [0]))   # (6, M): K_accel,k q
+        return np.hstack([P[3:].T @ A.T, P[:3].T])
+
     @property
     def n_modes(self) -> int:
         return len(self.omega2)

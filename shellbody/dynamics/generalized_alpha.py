@@ -181,6 +181,9 @@ class GeneralizedAlpha:
                 if Kg is not None:   # stiffened modes: their geometric stiffness joins the modal one
                     modal = slice(sys_.offsets[i] + 6, sys_.offsets[i + 1])
                     S[modal, modal] += Kg / beta_p
+                    if sys_.bodies[i].geometric_accel.size:   # and, for an attached frame, its acceleration
+                        S[modal, sys_.offsets[i]:sys_.offsets[i] + 6] += \
+                            sys_.bodies[i].geometric_accel_jacobian(bodies[i].A, bodies[i].q)
             A = np.block([[S, C.T], [C, np.zeros((m, m))]])
             try:
                 rhs = -np.concatenate([r, beta_p * g])

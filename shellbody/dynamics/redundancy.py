@@ -34,6 +34,15 @@ def redundant_equations(C: np.ndarray) -> tuple[int, list[np.ndarray]]:
     return rank, groups
 
 
+def truncated_solve(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The minimum-norm least-squares solution of A x = b with the singular values below
+    RANK_TOLERANCE of the largest dropped, and the dropped right singular vectors (rows): the
+    directions of x that A does not determine (numerically: its response there is round-off)."""
+    U, s, Vt = np.linalg.svd(A)
+    keep = s > RANK_TOLERANCE * s.max(initial=0.0)
+    return Vt[keep].T @ ((U[:, keep].T @ b) / s[keep]), Vt[~keep]
+
+
 def warn_redundant(joints, rank: int, groups: list[np.ndarray]) -> None:
     """One warning naming the joints whose equations are redundant (``joints`` in row order)."""
     owner = [j.name for j in joints for _ in range(j.size)]
