@@ -18,7 +18,7 @@ from pathlib import Path
 from .errors import SceneError, ShellbodyError, ShellbodyWarning
 
 DEFAULT_SCENE = "scordelis_lo"
-COMMANDS = ("static", "modes", "run", "build-fmu", "cosim", "scenes")
+COMMANDS = ("static", "modes", "run", "build-fmu", "cosim", "study", "scenes")
 
 
 def _scene_path(arg: str | None, default: str = DEFAULT_SCENE) -> Path:
@@ -167,6 +167,27 @@ def cmd_cosim(args) -> int:
     return 0
 
 
+def cmd_study(args) -> int:
+    from .study.run_study import run_study, summary_json
+
+    summary = run_study(_scene_path(args.scene, "double_pendulum"), args.vary, args.reference, args.runner, args.end,
+                        args.probes.split(",") if args.probes else None, args.tol, args.workers, args.scheduler,
+                        Path(args.out) if args.out else None, plot_png=not args.no_plot)
+    if args.json:
+        print(summary_json(summary))
+        return 0
+    failed = [p for p in summary["points"] if p["status"] != "ok"]
+    print(f"study of {len(summary['points'])} points against {summary['reference']['settings']} "
+          f"({summary['reference']['chosen']}); {len(failed)} failed")
+    for p in summary["points"]:
+        text = f"error {p['error']:.3g}, {p['seconds']:.3g} s" if p["status"] == "ok" else p["message"]
+        print(f"  {', '.join(f'{k}={v}' for k, v in p['settings'].items()):<40s} {text}")
+    if summary["recommendation"]:
+        print(summary["recommendation"])
+    print(f"wrote {', '.join(summary['files'])}")
+    return 0
+
+
 def cmd_scenes(args) -> int:
     from .scene.loader import shipped_scenes
 
@@ -266,6 +287,24 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--tolerance", type=POSITIVE, help="local error per adaptive macro step (m; default "
                                                       "[simulation] tolerance or 1e-6)")
     c.set_defaults(func=cmd_cosim)
+    st = sub.add_parser("study", help="measure the speed-accuracy trade over a grid of settings")
+    scene_and_output(st, "double_pendulum")
+    st.add_argument("--vary", action="append", default=[], metavar="KEY=V1,V2,...",
+                    help="a setting and its values (element, mesh, modes, basis, step, tolerance, macro_step, "
+                         "coupling, substeps); the points are every combination")
+    st.add_argument("--reference", action="append", default=[], metavar="KEY=V",
+                    help="the reference's value of a varied setting (default: its finest value)")
+    st.add_argument("--runner", choices=["static", "modes", "run", "cosim"], default="run",
+                    help="what each point solves (default run)")
+    st.add_argument("--end", type=POSITIVE, help="end time (s) of run and cosim points")
+    st.add_argument("--probes", help="comma-separated probes to compare (default: the joint angles, else "
+                                     "positions and displacements; the scene's probes for static)")
+    st.add_argument("--tol", type=POSITIVE, help="name the cheapest point whose error is within this")
+    st.add_argument("--workers", type=COUNT, default=1,
+                    help="points at once on a local Dask cluster (default 1: one after another)")
+    st.add_argument("--scheduler", help="the address of a running Dask scheduler to send the points to")
+    st.add_argument("--no-plot", action="store_true", help="write no PNG")
+    st.set_defaults(func=cmd_study)
     ls = sub.add_parser("scenes", help="list the shipped scenes")
     ls.add_argument("--json", action="store_true", help="print them as JSON")
     ls.set_defaults(func=cmd_scenes)

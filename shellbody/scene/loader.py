@@ -45,17 +45,23 @@ def shipped_scene(name: str) -> Path:
     return Path(str(path))
 
 
+MESH_SCALE = "mesh scale"   # an override key no generator argument can have
+
+
 def load_scene(path: str | Path, element: str | None = None, mesh_density: int | None = None,
-               mesh_options: dict | None = None) -> Scene:
+               mesh_options: dict | None = None, mesh_scale: float | None = None) -> Scene:
     """Parse and check a scene.
 
     ``element``, ``mesh_density`` (the generator's N) and ``mesh_options``
     (other generator arguments, such as ``distortion`` and ``seed``) override
-    those of every body with a generated mesh.
+    those of every body with a generated mesh; ``mesh_scale`` multiplies the
+    generator's N and M (the number of triangles by its square).
     """
     overrides = dict(mesh_options or {})
     if mesh_density is not None:
         overrides["N"] = mesh_density
+    if mesh_scale is not None:
+        overrides[MESH_SCALE] = mesh_scale
     path = Path(path)
     source = str(path)
     try:
@@ -126,12 +132,19 @@ def load_scene(path: str | Path, element: str | None = None, mesh_density: int |
 
 
 def _mesh(t: Table, base: Path, overrides: dict) -> TriMesh:
+    overrides = dict(overrides)
+    scale = overrides.pop(MESH_SCALE, None)
     if "file" in t:
+        if scale is not None:
+            raise t.error("file", "is a mesh file: a mesh scale applies to generated meshes only")
         file = base / t.get("file", str)
         t.finish()
         return read_mesh(file)
     gen_name = t.get("generator", str, check=one_of(*generators.GENERATORS))
     kwargs = {k: t.get(k, (int, float, str, bool)) for k in t.keys() if k != "generator"}
+    for k in ("N", "M") if scale is not None else ():
+        if k in kwargs:
+            kwargs[k] = max(1, round(kwargs[k] * scale))
     kwargs.update(overrides)
     t.finish()
     try:

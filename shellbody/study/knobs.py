@@ -1,0 +1,89 @@
+"""The settings a speed-accuracy study varies ("knobs"), which runner each applies to, and the
+grid of points and the reference built from ``--vary`` and ``--reference``."""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+from ..errors import SceneError
+
+RUNNERS = ("static", "modes", "run", "cosim")
+
+
+@dataclass(frozen=True)
+class Knob:
+    name: str
+    kind: type            # int, float or str
+    runners: tuple[str, ...]
+    finest: str           # "max", "min", or "" (a category: no order)
+    meaning: str
+
+
+KNOBS = {k.name: k for k in (
+    Knob("element", str, RUNNERS, "", "the shell element of every flexible body"),
+    Knob("mesh", float, RUNNERS, "max", "a factor on the generated meshes' N and M (triangles x its square)"),
+    Knob("modes", int, ("run", "cosim"), "max", "modes of every flexible body"),
+    Knob("basis", str, ("run", "cosim"), "", "modal basis of every flexible body (free, craig-bampton)"),
+    Knob("step", float, ("run",), "min", "the time step h (s)"),
+    Knob("tolerance", float, ("run", "cosim"), "min", "adaptive stepping with this local error tolerance"),
+    Knob("macro_step", float, ("cosim",), "min", "the co-simulation's macro step H (s)"),
+    Knob("coupling", str, ("cosim",), "", "the co-simulation's coupling (constraint, penalty)"),
+    Knob("substeps", int, ("cosim",), "max", "integration steps per macro step"),
+)}
+
+
+def _value(knob: Knob, text: str, where: str):
+    try:
+        return knob.kind(text) if knob.kind is not int else int(float(text))
+    except ValueError:
+        raise SceneError(f"{where}: {knob.name} takes {knob.kind.__name__} values, got '{text}'") from None
+
+
+def _pair(text: str, where: str, runner: str) -> tuple[Knob, str]:
+    name, sep, values = text.partition("=")
+    name = name.strip()
+    valid = sorted(k for k, knob in KNOBS.items() if runner in knob.runners)
+    if not sep or not values.strip():
+        raise SceneError(f"{where}: expected KEY=VALUE[,VALUE...], got '{text}'")
+    if name not in valid:
+        raise SceneError(f"{where}: unknown key '{name}' for the {runner} runner (valid keys: {', '.join(valid)})")
+    return KNOBS[name], values
+
+
+def parse_vary(items: list[str], runner: str) -> dict[str, list]:
+    """{knob: [values]} from ``--vary KEY=V1,V2,...`` (each knob once)."""
+    out: dict[str, list] = {}
+    for text in items:
+        knob, values = _pair(text, "--vary", runner)
+        if knob.name in out:
+            raise SceneError(f"--vary: {knob.name} is given twice")
+        out[knob.name] = [_value(knob, v.strip(), "--vary") for v in values.split(",") if v.strip()]
+    if not out:
+        raise SceneError("a study needs at least one --vary KEY=V1,V2,...")
+    return out
+
+
+def parse_reference(items: list[str], runner: str, vary: dict[str, list]) -> tuple[dict, str]:
+    """The reference settings and a sentence saying how they were chosen: those stated with
+    ``--reference KEY=V``, and for the other varied knobs their finest value (the largest mesh
+    and mode count, the smallest step, tolerance and macro step; a category's first value)."""
+    stated = {}
+    for text in items:
+        knob, value = _pair(text, "--reference", runner)
+        stated[knob.name] = _value(knob, value.strip(), "--reference")
+    reference, chosen = dict(stated), []
+    for name, values in vary.items():
+        if name in reference:
+            continue
+        knob = KNOBS[name]
+        reference[name] = max(values) if knob.finest == "max" else min(values) if knob.finest == "min" else values[0]
+        chosen.append(f"{name} = {reference[name]}")
+    how = ("stated" if not chosen else "the finest value of every knob" if not stated
+           else f"stated ({', '.join(f'{k} = {v}' for k, v in stated.items())}), else the finest")
+    return reference, how
+
+
+def grid(vary: dict[str, list]) -> list[dict]:
+    """Every combination of the varied values, in the order given."""
+    names = list(vary)
+    return [dict(zip(names, combo)) for combo in itertools.product(*(vary[n] for n in names))]

@@ -1,0 +1,90 @@
+"""`shellbody study`: points, reference, resume, failures, Dask against serial, the report."""
+import json
+
+import numpy as np
+import pytest
+
+from conftest import run_cli as run
+from shellbody.errors import SceneError
+from shellbody.study.run_study import run_study
+from shellbody.scene.loader import shipped_scene
+
+PENDULUM = shipped_scene("double_pendulum")
+
+
+@pytest.fixture(autouse=True)
+def restore_cache_variable(monkeypatch, tmp_path):
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))   # run_study points it at its own folder
+
+
+def errors(summary):
+    return {json.dumps(p["settings"], sort_keys=True): p["error"] for p in summary["points"]}
+
+
+def test_points_are_measured_against_the_finest_reference_and_the_cheapest_good_one_is_named(tmp_path):
+    s = run_study(PENDULUM, ["modes=2,5", "step=2e-3,1e-3"], end=0.1, tol=1e-3, out=tmp_path / "study")
+    assert s["reference"] == {"settings": {"modes": 5, "step": 1e-3}, "chosen": "the finest value of every knob"}
+    assert len(s["points"]) == 3 and all(p["status"] == "ok" for p in s["points"])
+    by = {(p["settings"]["modes"], p["settings"]["step"]): p for p in s["points"]}
+    assert by[(5, 2e-3)]["error"] < by[(2, 2e-3)]["error"]    # 2 modes are far off; 5 at twice the step are close
+    assert all(p["error"] > 0 and p["solve_seconds"] > 0 and p["peak_memory_mb"] > 10 for p in s["points"])
+    assert "peak_strain_energy" in by[(2, 2e-3)]["errors"]
+    good = [p for p in s["points"] if p["error"] <= 1e-3]
+    cheapest = min(good, key=lambda p: p["seconds"]) if good else None
+    assert (s["recommendation"].startswith("the cheapest setting within 0.001") and
+            f"modes = {cheapest['settings']['modes']}, step = {cheapest['settings']['step']}" in s["recommendation"]) \
+        if good else s["recommendation"].startswith("no point reached")
+    assert s["pareto"] and {"points.csv", "study.md", "study.png"} <= {f.split("/")[-1] for f in s["files"]}
+    table = (tmp_path / "study" / "study.md").read_text()
+    assert "Reference: modes = 5, step = 0.001 (the finest value of every knob)" in table
+
+
+def test_a_stopped_sweep_started_again_skips_the_points_already_done(tmp_path):
+    out = tmp_path / "study"
+    first = run_study(PENDULUM, ["modes=2,5"], ["modes=5"], end=0.05, out=out)
+    lines = (out / "points.jsonl").read_text().splitlines()
+    assert len(lines) == 2                                  # the reference and modes = 2
+    second = run_study(PENDULUM, ["modes=2,3,5"], ["modes=5"], end=0.05, out=out)
+    new = (out / "points.jsonl").read_text().splitlines()[len(lines):]
+    assert [json.loads(x)["settings"] for x in new] == [{"modes": 3}]   # only the new point ran
+    assert errors(second)['{"modes": 2}'] == errors(first)['{"modes": 2}']
+
+
+def test_a_failing_point_is_reported_and_the_others_complete(tmp_path):
+    s = run_study(PENDULUM, ["step=1e-3,0.2"], ["step=1e-3"], end=0.4, out=tmp_path / "study")
+    (failed,) = [p for p in s["points"] if p["status"] != "ok"]
+    assert failed["settings"] == {"step": 0.2} and "SolveError" in failed["message"]
+    assert "\n" not in failed["message"] and np.isnan(failed["error"])
+
+
+def test_a_local_dask_cluster_gives_the_serial_table(tmp_path):
+    pytest.importorskip("dask.distributed")
+    vary = ["modes=2,3,4,5,6", "step=2e-3"]
+    serial = run_study(PENDULUM, vary, ["modes=6"], end=0.05, out=tmp_path / "serial")
+    parallel = run_study(PENDULUM, vary, ["modes=6"], end=0.05, workers=2, out=tmp_path / "dask")
+    assert errors(parallel) == errors(serial) and len(serial["points"]) == 4
+    assert parallel["at_once"] == 2 and any(p["concurrent"] for p in parallel["points"])
+    assert "at most 2 at once (concurrent points slow each other down)" in (tmp_path / "dask" / "study.md").read_text()
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--vary", "colour=red,blue"], "unknown key 'colour' for the run runner (valid keys: basis, element, mesh, modes, "
+                                    "step, tolerance)"),
+    (["--vary", "macro_step=1e-3,2e-3"], "unknown key 'macro_step' for the run runner"),
+    (["--vary", "modes=2,5", "--reference", "stepp=1e-3"], "--reference: unknown key 'stepp'"),
+    (["--vary", "modes=two"], "--vary: modes takes int values, got 'two'"),
+    ([], "a study needs at least one --vary"),
+])
+def test_bad_study_settings_are_refused_with_the_valid_keys(capsys, tmp_path, args, message):
+    code, out, err = run(capsys, "study", "double_pendulum", *args, "--out", str(tmp_path))
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1
+
+
+def test_the_static_runner_compares_elements_and_meshes(capsys, tmp_path):
+    code, out, err = run(capsys, "study", "scordelis_lo", "--runner", "static", "--vary", "element=mitc3,ecss-mitc3",
+                         "--vary", "mesh=0.5,1", "--reference", "element=ecss-mitc3", "--json", "--out", str(tmp_path))
+    assert code == 0, err
+    s = json.loads(out)
+    assert s["unit"] == "relative" and len(s["points"]) == 3
+    coarse = [p for p in s["points"] if p["settings"]["mesh"] == 0.5]
+    assert all(p["error"] > 1e-4 for p in coarse)   # a coarser mesh differs from the reference
