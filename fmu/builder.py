@@ -27,6 +27,7 @@ from ..analysis.modal_probes import body_modal_probes
 from ..errors import SceneError
 from ..reduction.elastic_rotation import rotation_check_rows
 from ..scene.loader import load_scene
+from ..scene.model import Scene
 from .native_builder import HAND_WRITTEN, NATIVE, build_native_fmu, c_compiler
 from .status_guard import add_status_guard
 from .description import apply_table
@@ -55,25 +56,30 @@ def fmu_cache() -> Path:
     return Path(os.environ.get("SHELLBODY_CACHE", Path.home() / ".cache" / "shellbody")) / "fmu"
 
 
-def scene_fmu(scene_path: Path, body: str, modal_outputs: bool) -> Path:
-    """The FMU of a scene's body for co-simulation (with energies), built once into the cache."""
+def scene_fmu(scene: Scene, body: str, modal_outputs: bool) -> Path:
+    """The FMU of a scene's body for co-simulation (with energies), built once into the cache; the
+    body as loaded, so with any override of its element, mesh, modes or basis."""
     h = hashlib.sha256()
     for part in FMU_SOURCES:
         h.update((Path(__file__).parent / part).read_bytes())
-    h.update(Path(scene_path).read_bytes())
+    h.update(Path(scene.path).read_bytes())
+    b = scene.bodies[body]
+    h.update(repr((b.element.name, b.modes, b.basis, b.frame, b.geometric_stiffening)).encode())
+    h.update(np.ascontiguousarray(b.mesh.nodes).tobytes() + np.ascontiguousarray(b.mesh.triangles).tobytes())
     kind = default_kind()
     h.update(f"{body}|{modal_outputs}|{kind}".encode())
     path = fmu_cache() / f"{body}_{h.hexdigest()[:16]}.fmu"
     if not path.exists():
         path.parent.mkdir(parents=True, exist_ok=True)
-        build_fmu(scene_path, body, path, energies=True, modal_outputs=modal_outputs, kind=kind)
+        build_fmu(scene, body, path, energies=True, modal_outputs=modal_outputs, kind=kind)
     return path
 
 
-def build_fmu(scene_path: str | Path, body: str, out: str | Path | None = None, modal_outputs: bool = False,
+def build_fmu(scene_path: str | Path | Scene, body: str, out: str | Path | None = None, modal_outputs: bool = False,
               energies: bool = False, modes: int | None = None, basis: str | None = None,
               slave: Path = SLAVE, guard: bool = True, kind: str = "python") -> Path:
-    """Build ``<out>`` (default ``<body>.fmu`` in the working folder); returns its path.
+    """Build ``<out>`` (default ``<body>.fmu`` in the working folder) from a scene file or a loaded
+    scene; returns its path.
 
     Besides the interface kinematics, the FMU exposes only what is asked for:
     the modal coordinates (``modal_outputs``), the kinetic, strain and gravity
@@ -95,7 +101,7 @@ def build_fmu(scene_path: str | Path, body: str, out: str | Path | None = None, 
     if not out.resolve().parent.is_dir():
         raise SceneError(f"cannot write the FMU '{out}': the folder '{out.parent}' does not exist")
 
-    scene = load_scene(scene_path)
+    scene = scene_path if isinstance(scene_path, Scene) else load_scene(scene_path)
     red = reduce_scene_body(scene, body, modes, basis)
     probes = body_modal_probes(scene.probes, body, red)
     strain = energies or any(p.kind == "strain_energy" and p.body == body for p in scene.probes)

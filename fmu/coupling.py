@@ -52,7 +52,7 @@ class CosimStep:
 
 def body_fmu_path(scene: Scene, body: str, modal_outputs: bool) -> Path:
     """A ready FMU named by the scene, or the body's FMU built into the cache."""
-    return scene.bodies[body].fmu or scene_fmu(scene.path, body, modal_outputs)
+    return scene.bodies[body].fmu or scene_fmu(scene, body, modal_outputs)
 
 
 class Coupling:

@@ -172,7 +172,7 @@ def cmd_study(args) -> int:
 
     summary = run_study(_scene_path(args.scene, "double_pendulum"), args.vary, args.reference, args.runner, args.end,
                         args.probes.split(",") if args.probes else None, args.tol, args.workers, args.scheduler,
-                        Path(args.out) if args.out else None, plot_png=not args.no_plot)
+                        Path(args.out) if args.out else None, plot_png=not args.no_plot, metric=args.metric)
     if args.json:
         print(summary_json(summary))
         return 0
@@ -300,6 +300,9 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--probes", help="comma-separated probes to compare (default: the joint angles, else "
                                      "positions and displacements; the scene's probes for static)")
     st.add_argument("--tol", type=POSITIVE, help="name the cheapest point whose error is within this")
+    st.add_argument("--metric", choices=["probes", "peak_strain_energy"], default="probes",
+                    help="the error of the front and of --tol: the largest probe error (default) or the peak "
+                         "strain energy's relative error")
     st.add_argument("--workers", type=COUNT, default=1,
                     help="points at once on a local Dask cluster (default 1: one after another)")
     st.add_argument("--scheduler", help="the address of a running Dask scheduler to send the points to")

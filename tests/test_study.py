@@ -88,3 +88,10 @@ def test_the_static_runner_compares_elements_and_meshes(capsys, tmp_path):
     assert s["unit"] == "relative" and len(s["points"]) == 3
     coarse = [p for p in s["points"] if p["settings"]["mesh"] == 0.5]
     assert all(p["error"] > 1e-4 for p in coarse)   # a coarser mesh differs from the reference
+
+
+def test_cosim_points_get_fmus_of_their_own_settings(tmp_path):
+    """The FMUs of a cosim point are built from the scene with the point's modes, not the file's."""
+    s = run_study(PENDULUM, ["modes=2,5"], ["modes=5"], runner="cosim", end=0.03, out=tmp_path / "study")
+    (two,) = s["points"]
+    assert two["status"] == "ok" and two["error"] > 1e-6   # 2 modes differ from the reference's 5

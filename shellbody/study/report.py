@@ -53,8 +53,10 @@ def concurrency(records: list[dict]) -> tuple[list[int], int]:
     return others, peak
 
 
-def evaluate(records: list[dict], out: Path, probes: list[str], runner: str) -> tuple[list[dict], dict]:
-    """Rows (one per point: settings, seconds, errors) and the reference's record."""
+def evaluate(records: list[dict], out: Path, probes: list[str], runner: str,
+             metric: str = "probes") -> tuple[list[dict], dict]:
+    """Rows (one per point: settings, seconds, errors) and the reference's record; a row's
+    "error" is the largest probe error, or with ``metric = "peak_strain_energy"`` that error."""
     reference = next(r for r in records if r.get("reference"))
     ref = load_series(reference, out)
     overlap, _ = concurrency(records)
@@ -70,7 +72,8 @@ def evaluate(records: list[dict], out: Path, probes: list[str], runner: str) -> 
         series = load_series(record, out)
         if series is not None and ref is not None:
             row["errors"] = probe_errors(series, ref, probes, runner)
-            row["error"] = max(row["errors"][p]["max"] for p in probes)
+            row["error"] = max(row["errors"][p]["max"] for p in probes) if metric == "probes" else \
+                row["errors"].get(metric, math.nan)
         else:
             row["errors"], row["error"] = {}, math.nan
         rows.append(row)

@@ -13,6 +13,7 @@ from .report import concurrency, evaluate, markdown, pareto, plot, recommend, se
 from .sweep import plan, sweep
 
 DEFAULT_PROBE_KINDS = ("joint_angle", "frame_position", "displacement")
+METRICS = ("probes", "peak_strain_energy")   # what "error" means for the front and the recommendation
 
 
 def default_probes(scene, runner: str) -> list[str]:
@@ -31,11 +32,14 @@ def default_probes(scene, runner: str) -> list[str]:
 def run_study(scene_path: Path, vary: list[str], reference: list[str] = (), runner: str = "run",
               end: float | None = None, probes: list[str] | None = None, tol: float | None = None,
               workers: int = 1, scheduler: str | None = None, out: Path | None = None, count: int = 6,
-              plot_png: bool = True) -> dict:
-    """Run the study and write ``points.csv``, ``study.md`` and ``study.png`` to ``out``; returns
+              plot_png: bool = True, metric: str = "probes") -> dict:
+    """Run the study and write ``points.csv``, ``study.md`` and ``study.png`` (``study_<metric>``
+    for another metric) to ``out``; returns
     {"reference", "points", "pareto", "recommendation", ...}."""
     if runner not in RUNNERS:
         raise SceneError(f"unknown runner '{runner}' (runners: {', '.join(RUNNERS)})")
+    if metric not in METRICS:
+        raise SceneError(f"unknown metric '{metric}' (metrics: {', '.join(METRICS)})")
     if workers < 1:
         raise SceneError(f"--workers must be >= 1, got {workers}")
     knobs = parse_vary(list(vary), runner)
@@ -50,8 +54,8 @@ def run_study(scene_path: Path, vary: list[str], reference: list[str] = (), runn
     os.environ["SHELLBODY_CACHE"] = str((out / "cache").resolve())
     specs = plan(scene_path, runner, knobs, ref_settings, probes, end, out, count)
     records = sweep(specs, out, workers, scheduler)
-    rows, _ = evaluate(records, out, probes, runner)
-    unit = "relative" if runner in ("static", "modes") else "probe units, max over time"
+    rows, _ = evaluate(records, out, probes, runner, metric)
+    unit = "relative" if runner in ("static", "modes") or metric != "probes" else "probe units, max over time"
     front = pareto(rows)
     recommendation = recommend(rows, tol, unit)
     names = list(knobs)
@@ -59,18 +63,23 @@ def run_study(scene_path: Path, vary: list[str], reference: list[str] = (), runn
     header = [f"`shellbody study {scene_path.name} --runner {runner} "
               + " ".join(f"--vary {k}={','.join(map(str, v))}" for k, v in knobs.items())
               + "".join(f" --reference {r}" for r in reference) + (f" --end {end}" if end else "")
-              + (f" --tol {tol}" if tol is not None else "") + f"`: {len(rows)} points on {os.cpu_count()} cores, "
+              + (f" --tol {tol}" if tol is not None else "") + (f" --metric {metric}" if metric != "probes" else "")
+              + f"`: {len(rows)} points on {os.cpu_count()} cores, "
               f"at most {at_once} at once{' (concurrent points slow each other down)' if at_once > 1 else ''}.",
-              f"Reference: {settings_text(ref_settings)} ({how}). Error: the largest over the probes "
-              f"{', '.join(probes)} ({unit}).",
+              f"Reference: {settings_text(ref_settings)} ({how}). Error: "
+              + (f"the largest over the probes {', '.join(probes)} ({unit})." if metric == "probes" else
+                 "the peak strain energy's (relative)."),
               "Reduction: once per distinct body, before the points run, into the study's own cache "
-              "(`cache/` in the output folder), so its time is a build's, not a cache load's."]
+              "(`cache/` in the output folder), so its time is a build's, not a cache load's."
+              if runner in ("run", "cosim") else "Each point's time is its whole solve: assembly, "
+              "factorisation, stresses."]
     if recommendation:
         header.append(f"Recommendation: {recommendation}.")
     write_csv(rows, probes, names, out / "points.csv")
-    (out / "study.md").write_text("\n".join(markdown(rows, probes, names, header, unit)) + "\n")
+    stem = "study" if metric == "probes" else f"study_{metric}"
+    (out / f"{stem}.md").write_text("\n".join(markdown(rows, probes, names, header, unit)) + "\n")
     if plot_png:
-        plot(rows, front, names, tol, unit, out / "study.png")
+        plot(rows, front, names, tol, unit, out / f"{stem}.png")
     point = lambda r: {"settings": r["settings"], "status": r["status"], "seconds": r["seconds"],
                        "reduction_seconds": r["reduction_seconds"], "solve_seconds": r["solve_seconds"],
                        "peak_memory_mb": r["peak_memory_mb"], "concurrent": r["concurrent"], "error": r["error"],
@@ -78,7 +87,7 @@ def run_study(scene_path: Path, vary: list[str], reference: list[str] = (), runn
     return {"reference": {"settings": ref_settings, "chosen": how}, "runner": runner, "probes": probes,
             "unit": unit, "points": [point(r) for r in rows if not r["reference"]],
             "pareto": [r["settings"] for r in front], "recommendation": recommendation,
-            "at_once": at_once, "files": [str(out / n) for n in ("points.csv", "study.md", "study.png")
+            "at_once": at_once, "files": [str(out / n) for n in ("points.csv", f"{stem}.md", f"{stem}.png")
                                           if (out / n).exists()]}
 
 

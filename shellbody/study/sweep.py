@@ -31,7 +31,8 @@ def plan(scene: str, runner: str, vary: dict, reference: dict, probes: list[str]
 
 
 def finished(out: Path) -> dict[str, dict]:
-    """The records already in ``<out>/points.jsonl``, by key (a torn last line is ignored)."""
+    """The records already in ``<out>/points.jsonl``, by key (a torn last line is ignored, and a
+    point whose series file is missing counts as not done)."""
     path = out / "points.jsonl"
     done = {}
     if path.exists():
@@ -40,7 +41,8 @@ def finished(out: Path) -> dict[str, dict]:
                 record = json.loads(line)
             except json.JSONDecodeError:
                 continue
-            done[record["key"]] = record
+            if record.get("status") != "ok" or (out / "series" / f"{record['key']}.npz").exists():
+                done[record["key"]] = record   # a finished point whose series is gone runs again
     return done
 
 
