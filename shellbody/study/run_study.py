@@ -45,7 +45,8 @@ def run_study(scene_path: Path, vary: list[str], reference: list[str] = (), runn
     knobs = parse_vary(list(vary), runner)
     ref_settings, how = parse_reference(list(reference), runner, knobs)
     scene = load_scene(scene_path)
-    probes = list(probes) if probes else default_probes(scene, runner)
+    stated_probes = list(probes or [])
+    probes = stated_probes or default_probes(scene, runner)
     if runner == "modes":
         probes = [f"{name}.f{k + 1}" for name in scene.bodies for k in range(count)]
     out = Path(out) if out else Path("shellbody_results") / f"{scene_path.stem}_study"
@@ -63,6 +64,7 @@ def run_study(scene_path: Path, vary: list[str], reference: list[str] = (), runn
     header = [f"`shellbody study {scene_path.name} --runner {runner} "
               + " ".join(f"--vary {k}={','.join(map(str, v))}" for k, v in knobs.items())
               + "".join(f" --reference {r}" for r in reference) + (f" --end {end}" if end else "")
+              + (f" --probes {','.join(stated_probes)}" if stated_probes else "")
               + (f" --tol {tol}" if tol is not None else "") + (f" --metric {metric}" if metric != "probes" else "")
               + f"`: {len(rows)} points on {os.cpu_count()} cores, "
               f"at most {at_once} at once{' (concurrent points slow each other down)' if at_once > 1 else ''}.",
