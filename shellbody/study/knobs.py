@@ -25,7 +25,7 @@ KNOBS = {k.name: k for k in (
     Knob("modes", int, ("run", "cosim"), "max", "modes of every flexible body"),
     Knob("basis", str, ("run", "cosim"), "", "modal basis of every flexible body (free, craig-bampton)"),
     Knob("step", float, ("run",), "min", "the time step h (s)"),
-    Knob("tolerance", float, ("run", "cosim"), "min", "adaptive stepping with this local error tolerance"),
+    Knob("tolerance", float, ("run", "cosim"), "min", "adaptive stepping with this local error tolerance (0: fixed steps)"),
     Knob("macro_step", float, ("cosim",), "min", "the co-simulation's macro step H (s)"),
     Knob("coupling", str, ("cosim",), "", "the co-simulation's coupling (constraint, penalty)"),
     Knob("substeps", int, ("cosim",), "max", "integration steps per macro step"),

@@ -31,8 +31,9 @@ def scene_for(path: str, settings: dict) -> Scene:
         changes = {k: settings[k] for k in ("modes", "basis") if k in settings}
         if changes:
             scene.bodies[name] = dataclasses.replace(body, **changes)
-    if "tolerance" in settings:
-        scene.simulation = dataclasses.replace(scene.simulation, adaptive=True, tolerance=settings["tolerance"])
+    if "tolerance" in settings:   # 0: fixed steps
+        scene.simulation = dataclasses.replace(scene.simulation, adaptive=settings["tolerance"] > 0,
+                                               tolerance=settings["tolerance"] or scene.simulation.tolerance)
     return scene
 
 
