@@ -82,15 +82,18 @@ def run_study(scene_path: Path, vary: list[str], reference: list[str] = (), runn
     (out / f"{stem}.md").write_text("\n".join(markdown(rows, probes, names, header, unit)) + "\n")
     if plot_png:
         plot(rows, front, names, tol, unit, out / f"{stem}.png")
-    point = lambda r: {"settings": r["settings"], "status": r["status"], "seconds": r["seconds"],
-                       "reduction_seconds": r["reduction_seconds"], "solve_seconds": r["solve_seconds"],
-                       "peak_memory_mb": r["peak_memory_mb"], "concurrent": r["concurrent"], "error": r["error"],
-                       "errors": r["errors"], "message": r["error_message"], "warnings": r["warnings"]}
     return {"reference": {"settings": ref_settings, "chosen": how}, "runner": runner, "probes": probes,
-            "unit": unit, "points": [point(r) for r in rows if not r["reference"]],
+            "unit": unit, "points": [_point(r) for r in rows if not r["reference"]],
             "pareto": [r["settings"] for r in front], "recommendation": recommendation,
             "at_once": at_once, "files": [str(out / n) for n in ("points.csv", f"{stem}.md", f"{stem}.png")
                                           if (out / n).exists()]}
+
+
+def _point(row: dict) -> dict:
+    """A point of the JSON summary."""
+    keys = ("settings", "status", "seconds", "reduction_seconds", "solve_seconds", "peak_memory_mb", "concurrent",
+            "error", "errors", "warnings")
+    return {**{k: row[k] for k in keys}, "message": row["error_message"]}
 
 
 def summary_json(summary: dict) -> str:
