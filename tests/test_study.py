@@ -95,3 +95,4 @@ def test_cosim_points_get_fmus_of_their_own_settings(tmp_path):
     s = run_study(PENDULUM, ["modes=2,5"], ["modes=5"], runner="cosim", end=0.03, out=tmp_path / "study")
     (two,) = s["points"]
     assert two["status"] == "ok" and two["error"] > 1e-6   # 2 modes differ from the reference's 5
+
