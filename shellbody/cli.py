@@ -119,15 +119,58 @@ def cmd_run(args) -> int:
         raise SceneError(f"{scene.path}: {what} is for `shellbody static`; a multibody run ties bodies to the ground "
                          "with [[joints]] and loads their frames with force/torque [[loads]]")
     out = _out_dir(args, scene)
-    run = Transient(scene, end=args.end, step=args.step, modes=args.modes, basis=args.basis)
-    summary = write_run(run, out, quiet=args.json, plot=not args.no_plot)
+    if scene.accuracy is not None:
+        _override_bodies(scene, args.modes, args.basis)
+        end = _accuracy_end(scene, args.end)
+        summary = _accurate(scene, end, args.step or scene.simulation.step,
+                            lambda sc, h: Transient(sc, end=end, step=h), out, "", args)
+        step = summary["chosen"]["settings"][-1]["value"]
+    else:
+        run = Transient(scene, end=args.end, step=args.step, modes=args.modes, basis=args.basis)
+        summary, step = write_run(run, out, quiet=args.json, plot=not args.no_plot), run.h
     if args.json:
         print(json.dumps(summary))
         return 0
-    _print_summary(f"{scene.name} -- {summary['steps']} steps of {run.h:g} s in {summary['seconds']:.2f} s "
+    _print_summary(f"{scene.name} -- {summary['steps']} steps of {step:g} s in {summary['seconds']:.2f} s "
                    f"(reduction {summary['reduction_seconds']:.2f} s)", summary,
+                   _chosen_lines(summary) +
                    [f"wrote {out / 'timeseries.csv'}" + ("" if args.no_plot else f", {out / 'timeseries.png'}")])
     return 0
+
+
+def _override_bodies(scene, modes: int | None, basis: str | None) -> None:
+    """Command-line modes and basis on every flexible body, as settings the scene states."""
+    import dataclasses
+
+    for name, body in scene.bodies.items():
+        changes = {k: v for k, v in (("modes", modes), ("basis", basis)) if v is not None}
+        if changes:
+            scene.bodies[name] = dataclasses.replace(body, **changes, stated=body.stated | set(changes))
+
+
+def _accuracy_end(scene, end: float | None) -> float:
+    end = end if end is not None else scene.simulation.end
+    if end is None:
+        raise SceneError(f"{scene.path}: a run needs [simulation] end, or --end")
+    return end
+
+
+def _accurate(scene, end, step, make_run, out, prefix, args) -> dict:
+    from .output.accurate_run import write_accurate_run
+    return write_accurate_run(scene, end, step, make_run, out, prefix, quiet=args.json, plot=not args.no_plot)
+
+
+def _chosen_lines(summary: dict) -> list[str]:
+    """What an [accuracy] scene's run chose, and why."""
+    chosen = summary.get("chosen")
+    if not chosen:
+        return []
+    lines = [f"chose {c['setting']} = {c['value']:g}: {c['why']}" if isinstance(c["value"], float)
+             else f"chose {c['setting']} = {c['value']}: {c['why']}" for c in chosen["settings"]]
+    if chosen["pilots"]:
+        steps = ", ".join(f"{p['step']:g}" for p in chosen["pilots"])
+        lines.append(f"runs at steps {steps} s; {chosen['seconds']:.2f} s in all")
+    return lines
 
 
 def cmd_build_fmu(args) -> int:
@@ -154,14 +197,19 @@ def cmd_cosim(args) -> int:
     scene = load_scene(_scene_path(args.scene, "double_pendulum"))
     out = _out_dir(args, scene)
     options = dict(stiffness=args.stiffness, damping_time=args.damping_time) if args.coupling == "penalty" else {}
-    run = CosimRun(scene, end=args.end, macro_step=args.macro_step, coupling=args.coupling, substeps=args.substeps,
-                   adaptive=True if args.adaptive else None, tolerance=args.tolerance, **options)
-    summary = write_run(run, out, prefix="cosim_", quiet=args.json, plot=not args.no_plot)
+    make_run = lambda sc, h: CosimRun(sc, end=args.end, macro_step=h, coupling=args.coupling, substeps=args.substeps,
+                                      adaptive=True if args.adaptive else None, tolerance=args.tolerance, **options)
+    if scene.accuracy is not None:
+        summary = _accurate(scene, _accuracy_end(scene, args.end), args.macro_step or scene.simulation.step,
+                            make_run, out, "cosim_", args)
+    else:
+        summary = write_run(make_run(scene, args.macro_step), out, prefix="cosim_", quiet=args.json,
+                            plot=not args.no_plot)
     if args.json:
         print(json.dumps(summary))
         return 0
     _print_summary(f"{scene.name} -- co-simulation, {summary['macro_steps']} macro steps, {summary['fmu_calls']} "
-                   f"FMU doSteps, {summary['seconds']:.2f} s", summary,
+                   f"FMU doSteps, {summary['seconds']:.2f} s", summary, _chosen_lines(summary) +
                    [f"wrote {out / 'cosim_timeseries.csv'}"
                     + ("" if args.no_plot else f", {out / 'cosim_timeseries.png'}")])
     return 0

@@ -1,6 +1,7 @@
 """Read a TOML scene file into a :class:`Scene` (format: docs/scene-format.md)."""
 from __future__ import annotations
 
+import inspect
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -17,8 +18,8 @@ from ..mesh.trimesh import TriMesh
 from ..mesh.validate import validate_mesh
 from .expressions import number_or_expression
 from .expressions import Expression
-from .model import (DOF_NAMES, ControllerSpec, FrameLoad, InterfaceSpec, JointSpec, Load, Probe, RigidBody,
-                    Scene, ShellBody, Simulation, Support)
+from .model import (DOF_NAMES, Accuracy, ControllerSpec, FrameLoad, InterfaceSpec, JointSpec, Load, Probe,
+                    RigidBody, Scene, ShellBody, Simulation, Support)
 from .selections import select_nodes
 from .signals import connection, signal_fmu
 from .table import Table, non_negative, one_of, positive
@@ -45,6 +46,8 @@ def shipped_scene(name: str) -> Path:
     return Path(str(path))
 
 
+ACCURACY_PROBE_KINDS = ("joint_angle", "joint_rate", "frame_position", "frame_deflection", "displacement",
+                        "von_mises")
 MESH_SCALE = "mesh scale"   # an override key no generator argument can have
 
 
@@ -123,6 +126,7 @@ def load_scene(path: str | Path, element: str | None = None, mesh_density: int |
                   rigid_bodies=rigid, joints=joints, frame_loads=frame_loads, simulation=simulation,
                   controllers=controllers, signal_fmus=signal_fmus)
     scene.connections = [connection(t, scene, frames, names) for t in root.tables("connections")]
+    scene.accuracy = _accuracy(root.table("accuracy", None), probes)
     _check_set_points(scene)
     root.finish()
     for s in supports:
@@ -142,9 +146,11 @@ def _mesh(t: Table, base: Path, overrides: dict) -> TriMesh:
         return read_mesh(file)
     gen_name = t.get("generator", str, check=one_of(*generators.GENERATORS))
     kwargs = {k: t.get(k, (int, float, str, bool)) for k in t.keys() if k != "generator"}
-    for k in ("N", "M") if scale is not None else ():
-        if k in kwargs:
-            kwargs[k] = max(1, round(kwargs[k] * scale))
+    if scale is not None:   # the scene's N and M, or the generator's own N (M follows it by default)
+        kwargs.setdefault("N", inspect.signature(generators.GENERATORS[gen_name]).parameters["N"].default)
+        for k in ("N", "M"):
+            if isinstance(kwargs.get(k), int):
+                kwargs[k] = max(1, round(kwargs[k] * scale))
     kwargs.update(overrides)
     t.finish()
     try:
@@ -212,10 +218,12 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
         raise t.error("frame", f"must be 'mean' (mean axes) or a rigid interface of the body "
                                f"{sorted(k for k, i in interfaces.items() if i.kind == 'rigid')}, got '{frame}'")
     t.finish()
+    # a generated mesh without N leaves its density to an [accuracy] table; a file's is stated
+    stated = frozenset([k for k in ("modes", "basis") if k in t] + ["mesh"] * ("N" in mesh_t or "file" in mesh_t))
     return ShellBody(name, mesh, Section(materials[mat], thickness), el, drilling, stabilization, selections,
                      modes=modes, basis=basis, damping=damping, rayleigh=tuple(rayleigh), interfaces=interfaces,
                      fmu=(base / fmu) if fmu is not None else None, geometric_stiffening=stiffening,
-                     frame=None if frame == "mean" else frame)
+                     frame=None if frame == "mean" else frame, stated=stated)
 
 
 def _rigid_body(t: Table, name: str, materials) -> RigidBody:
@@ -343,6 +351,24 @@ def _simulation(t: Table | None) -> Simulation:
                      signal_order=t.get("signal_order", str, d.signal_order, one_of("gauss-seidel", "jacobi")))
     t.finish()
     return sim
+
+
+def _accuracy(t: Table | None, probes: list[Probe]) -> Accuracy | None:
+    """[accuracy]: probes (dynamic ones of the scene) and one of tolerance or relative."""
+    if t is None:
+        return None
+    dynamic = [p.name for p in probes if p.kind in ACCURACY_PROBE_KINDS]
+    names = t.get("probes", list)
+    unknown = [n for n in names if n not in dynamic]
+    if not names or unknown:
+        raise t.error("probes", f"must name probes of the scene of types {list(ACCURACY_PROBE_KINDS)} "
+                                f"({dynamic}), got {names}")
+    tolerance = t.get("tolerance", float, None, positive)
+    relative = t.get("relative", float, None, positive)
+    if (tolerance is None) == (relative is None):
+        raise t.error("tolerance", "give exactly one of tolerance (absolute, in the probes' units) or relative")
+    t.finish()
+    return Accuracy([str(n) for n in names], tolerance, relative)
 
 
 def _pick_body(t: Table, bodies: dict) -> ShellBody:

@@ -43,6 +43,7 @@ class ShellBody:
     fmu: Path | None = None      # a ready FMU that stands in for this body in co-simulation
     geometric_stiffening: bool = False   # the modes' geometric stiffness under spin and joint loads
     frame: str | None = None     # the rigid interface the floating frame is attached to (None: mean axes)
+    stated: frozenset[str] = frozenset({"modes", "basis", "mesh"})   # of these, those the scene gives
 
 
 @dataclass
@@ -196,6 +197,20 @@ class Probe:
     component: int = 0
 
 
+@dataclass(frozen=True)
+class Accuracy:
+    """The [accuracy] table: the probes whose error must stay within ``tolerance`` (absolute, in
+    their units) or ``relative`` (of each probe's largest magnitude over the run)."""
+
+    probes: list[str]
+    tolerance: float | None = None
+    relative: float | None = None
+
+    def bound(self, peak: float) -> float:
+        """The error allowed to a probe whose largest magnitude is ``peak``."""
+        return self.tolerance if self.tolerance is not None else self.relative * peak
+
+
 @dataclass
 class Scene:
     path: Path
@@ -214,3 +229,4 @@ class Scene:
     controllers: list[ControllerSpec] = field(default_factory=list)
     signal_fmus: dict[str, SignalFmu] = field(default_factory=dict)
     connections: list[Connection] = field(default_factory=list)
+    accuracy: Accuracy | None = None

@@ -1,0 +1,114 @@
+"""A run whose scene asks for an accuracy: the settings it leaves out chosen by
+:mod:`shellbody.analysis.accuracy`, each candidate run written by :func:`.run_writer.write_run`
+as it goes (so the chosen one is the last written, and nothing runs twice), and what was chosen
+and why added to the summary under "chosen"."""
+from __future__ import annotations
+
+import time
+import warnings
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ..analysis.accuracy import (RIGID_FRACTION, Choice, choose_mesh, choose_step, plan_bodies, probe_change,
+                                 rigid_variant)
+from ..errors import ShellbodyWarning
+from ..scene.model import Scene
+from .run_writer import write_run
+
+
+class RecordedRun:
+    """A run whose probe values, and in `run` each flexible body's peak strain and kinetic
+    energies, are kept as its steps are consumed."""
+
+    def __init__(self, run, probes: list[str]):
+        self.run, self.probes, self.rows = run, probes, []
+        self.energies: dict[str, list[float]] = {}   # body -> [peak strain, peak kinetic]
+        self.seconds = 0.0
+
+    def __getattr__(self, name):
+        return getattr(self.run, name)
+
+    def steps(self):
+        start = time.perf_counter()
+        built = getattr(self.run, "built", None)
+        for rec in self.run.steps():
+            self.rows.append([rec.t] + [rec.values[p] for p in self.probes])
+            for name in (built.reduced if built is not None else ()):
+                i = built.system.index[name]
+                b, s = built.system.bodies[i], rec.state.bodies[i]
+                peak = self.energies.setdefault(name, [0.0, 0.0])
+                peak[0] = max(peak[0], b.strain_energy(s.q))
+                peak[1] = max(peak[1], b.kinetic_energy(s.A, s.q, s.v))
+            yield rec
+        self.seconds = time.perf_counter() - start
+
+    def series(self) -> dict[str, np.ndarray]:
+        data = np.array(self.rows)
+        return {"t": data[:, 0], **{p: data[:, 1 + k] for k, p in enumerate(self.probes)}}
+
+
+def write_accurate_run(scene: Scene, end: float, step: float | None, make_run: Callable[[Scene, float], object],
+                       out: Path, prefix: str = "", quiet: bool = False, plot: bool = True) -> dict:
+    """Choose the bodies' basis and modes, then the step if ``step`` is None (Richardson), and run;
+    ``make_run(scene, h)`` builds a run (Transient or CosimRun) at step h."""
+    start = time.perf_counter()
+    cutoff, choices = plan_bodies(scene, end)
+    pilots, summaries, runs, suggestions = [], [], [], []
+
+    def execute(h: float, scale: float = 1.0) -> dict:
+        run = RecordedRun(make_run(scene if scale == 1.0 else refined(scene, scale), h), scene.accuracy.probes)
+        summaries.append(write_run(run, out, prefix, quiet, plot))
+        runs.append((h, run))
+        if len(runs) == 1:
+            suggestions.extend(rigid_suggestions(scene, h, run, make_run))
+        return run.series()
+
+    if step is None:
+        choice, pilots = choose_step(scene, cutoff, end, execute)
+        choices.append(choice)
+    else:
+        execute(step)
+        choices.append(Choice("step", step, "given"))
+    mesh, refinements = choose_mesh(scene, choices[-1].value, runs[-1][1].series(), execute)
+    choices.append(mesh)
+    for pilot, summary in zip(pilots + refinements, summaries):
+        pilot["seconds"] = summary["seconds"]
+    return {**summaries[-1], "chosen": {"settings": [c.as_dict() for c in choices], "cutoff_hz": cutoff,
+                                        "pilots": pilots, "refinements": refinements, "suggestions": suggestions,
+                                        "seconds": time.perf_counter() - start}}
+
+
+def refined(scene: Scene, scale: float) -> Scene:
+    """The scene reloaded with its generated meshes refined by ``scale``, each body keeping its
+    (chosen) modes and basis."""
+    import dataclasses
+
+    from ..scene.loader import load_scene
+
+    new = load_scene(scene.path, mesh_scale=scale)
+    for name, body in scene.bodies.items():
+        new.bodies[name] = dataclasses.replace(new.bodies[name], modes=body.modes, basis=body.basis,
+                                               stated=body.stated)
+    return new
+
+
+def rigid_suggestions(scene: Scene, h: float, flexible: RecordedRun, make_run) -> list[str]:
+    """One warning per body that could be rigid (:mod:`shellbody.analysis.accuracy`), with the saving."""
+    out = []
+    for name, (strain, kinetic) in flexible.energies.items():
+        if not (kinetic > 0 and strain < RIGID_FRACTION * kinetic):
+            continue
+        rigid = RecordedRun(make_run(rigid_variant(scene, name, flexible.run.built.reduced[name]), h),
+                            scene.accuracy.probes)
+        for _ in rigid.steps():
+            pass
+        change = probe_change(rigid.series(), flexible.series(), scene)
+        if change < 1.0:
+            out.append(f"body '{name}' could be rigid (kind = \"rigid\", with its mass and inertia): its peak strain "
+                       f"energy is {strain / kinetic:.1e} of its kinetic energy, and rigid it changes the probes by "
+                       f"{change:.2f} of the tolerance; at h = {h:g} s the run took {flexible.seconds:.2f} s flexible "
+                       f"and {rigid.seconds:.2f} s rigid")
+            warnings.warn(out[-1], ShellbodyWarning, stacklevel=2)
+    return out

@@ -1,0 +1,91 @@
+"""A scene that asks for an accuracy: the settings it leaves out are chosen, reported under
+"chosen", and the tolerance is met (docs/study.md)."""
+import json
+
+import numpy as np
+import pytest
+
+from conftest import run_cli as run
+from shellbody.analysis.accuracy import load_bandwidth
+from shellbody.analysis.transient import Transient
+from shellbody.scene.loader import load_scene, shipped_scene
+
+ACCURATE = shipped_scene("double_pendulum_accuracy")
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
+
+
+def scene_file(tmp_path, edit=lambda s: s):
+    path = tmp_path / "scene.toml"
+    path.write_text(edit(ACCURATE.read_text()))
+    return path
+
+
+def test_the_loads_bandwidth_is_the_drives_frequency():
+    assert load_bandwidth(load_scene(ACCURATE), 1.0) == pytest.approx(4.0, abs=1.0)   # M0 sin(8 pi t)
+
+
+def stated_mesh(s):
+    return s.replace("M = 10", "N = 39\nM = 10")
+
+
+def test_a_short_run_chooses_its_settings_and_meets_the_tolerance(capsys, tmp_path):
+    path = scene_file(tmp_path, stated_mesh)   # the mesh's error is not estimated: compare on the same mesh
+    code, out, err = run(capsys, "run", str(path), "--end", "0.1", "--json", "--out", str(tmp_path / "out"))
+    assert code == 0, err
+    chosen = {c["setting"]: c["value"] for c in json.loads(out)["chosen"]["settings"]}
+    assert chosen["shell.basis"] == "craig-bampton" and chosen["shell.modes"] >= 2 and chosen["step"] > 0
+    data = np.genfromtxt(tmp_path / "out" / "timeseries.csv", delimiter=",", names=True)
+    reference = Transient(load_scene(path), end=0.1, step=1e-4, modes=10, basis="craig-bampton")
+    rows = np.array([[r.t, r.values["shell_angle"], r.values["plate_angle"]] for r in reference.steps()])
+    measured = max(np.abs(data[p] - np.interp(data["t"], rows[:, 0], rows[:, 1 + k])).max()
+                   for k, p in enumerate(("shell_angle", "plate_angle")))
+    print(f"\nchosen {chosen}; measured error {measured:.2e} rad against h = 1e-4 s, 10 Craig-Bampton modes")
+    assert measured <= 1e-3
+
+
+def test_settings_the_scene_states_are_kept(capsys, tmp_path):
+    path = scene_file(tmp_path, lambda s: stated_mesh(s).replace('element = "ecss-mitc3"', 'element = "ecss-mitc3"\nmodes = 3')
+                      .replace("rho_inf = 0.9", "rho_inf = 0.9\nstep = 2e-3"))
+    code, out, err = run(capsys, "run", str(path), "--end", "0.02", "--json", "--out", str(tmp_path / "out"))
+    assert code == 0, err
+    settings = json.loads(out)["chosen"]["settings"]
+    assert [c["setting"] for c in settings] == ["shell.basis", "step", "mesh"]
+    assert settings[1] == {"setting": "step", "value": 2e-3, "why": "given"}
+    assert settings[2]["value"] == "as given"
+
+
+def test_a_mesh_left_out_is_refined_until_its_estimated_error_is_within_half_the_tolerance(capsys, tmp_path):
+    path = scene_file(tmp_path, lambda s: s.replace("rho_inf = 0.9", "rho_inf = 0.9\nstep = 2e-3"))
+    code, out, err = run(capsys, "run", str(path), "--end", "0.05", "--json", "--out", str(tmp_path / "out"))
+    assert code == 0, err
+    chosen = json.loads(out)["chosen"]
+    mesh = chosen["settings"][-1]
+    assert mesh["setting"] == "mesh" and mesh["value"] == chosen["refinements"][-1]["mesh_scale"] >= 2
+    assert chosen["refinements"][-1]["ratio"] <= 0.5
+    assert all(r["ratio"] > 0.5 for r in chosen["refinements"][:-1])   # it stopped at the first within
+
+
+@pytest.mark.parametrize("edit,message", [
+    (lambda s: s.replace('probes = ["shell_angle", "plate_angle"]', 'probes = ["shell_angel"]'),
+     "'accuracy.probes' must name probes of the scene"),
+    (lambda s: s.replace("tolerance = 1e-3", "tolerance = 1e-3\nrelative = 0.01"), "give exactly one of tolerance"),
+    (lambda s: s.replace("tolerance = 1e-3", "tolerance = -1e-3"), "'accuracy.tolerance' must be > 0"),
+])
+def test_a_bad_accuracy_table_is_refused_naming_the_key(capsys, tmp_path, edit, message):
+    code, out, err = run(capsys, "run", str(scene_file(tmp_path, edit)), "--out", str(tmp_path / "out"))
+    assert code == 2 and message in err
+
+
+def test_a_stiff_body_gets_the_rigid_suggestion_and_the_shell_does_not(capsys, tmp_path):
+    stiff = scene_file(tmp_path, lambda s: s.replace("E = 210.0e9", "E = 210.0e12"))
+    code, out, err = run(capsys, "run", str(stiff), "--end", "0.05", "--json", "--out", str(tmp_path / "stiff"))
+    assert code == 0, err
+    (suggestion,) = json.loads(out)["chosen"]["suggestions"]
+    assert suggestion.startswith("body 'shell' could be rigid") and "shellbody: warning: body 'shell'" in err
+    code, out, err = run(capsys, "run", str(scene_file(tmp_path)), "--end", "0.05", "--json",
+                         "--out", str(tmp_path / "shell"))
+    assert code == 0 and json.loads(out)["chosen"]["suggestions"] == []
