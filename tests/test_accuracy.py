@@ -89,3 +89,11 @@ def test_a_stiff_body_gets_the_rigid_suggestion_and_the_shell_does_not(capsys, t
     code, out, err = run(capsys, "run", str(scene_file(tmp_path)), "--end", "0.05", "--json",
                          "--out", str(tmp_path / "shell"))
     assert code == 0 and json.loads(out)["chosen"]["suggestions"] == []
+
+
+def test_cosim_chooses_the_macro_step_the_same_way(capsys, tmp_path):
+    path = scene_file(tmp_path, stated_mesh)
+    code, out, err = run(capsys, "cosim", str(path), "--end", "0.02", "--json", "--out", str(tmp_path / "out"))
+    assert code == 0, err
+    settings = {c["setting"]: c["value"] for c in json.loads(out)["chosen"]["settings"]}
+    assert settings["shell.basis"] == "craig-bampton" and settings["step"] < 0.02
