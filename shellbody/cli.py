@@ -124,7 +124,7 @@ def cmd_run(args) -> int:
         end = _accuracy_end(scene, args.end)
         summary = _accurate(scene, end, args.step or scene.simulation.step,
                             lambda sc, h: Transient(sc, end=end, step=h), out, "", args)
-        step = summary["chosen"]["settings"][-1]["value"]
+        step = next(c["value"] for c in summary["chosen"]["settings"] if c["setting"] == "step")
     else:
         run = Transient(scene, end=args.end, step=args.step, modes=args.modes, basis=args.basis)
         summary, step = write_run(run, out, quiet=args.json, plot=not args.no_plot), run.h
@@ -167,9 +167,9 @@ def _chosen_lines(summary: dict) -> list[str]:
         return []
     lines = [f"chose {c['setting']} = {c['value']:g}: {c['why']}" if isinstance(c["value"], float)
              else f"chose {c['setting']} = {c['value']}: {c['why']}" for c in chosen["settings"]]
-    if chosen["pilots"]:
-        steps = ", ".join(f"{p['step']:g}" for p in chosen["pilots"])
-        lines.append(f"runs at steps {steps} s; {chosen['seconds']:.2f} s in all")
+    if len(chosen["runs"]) > 1:
+        runs = ", ".join(f"{r['step']:g} s on mesh x {r['mesh_scale']:g}" for r in chosen["runs"])
+        lines.append(f"runs: {runs}; {chosen['seconds']:.2f} s in all")
     return lines
 
 

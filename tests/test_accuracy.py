@@ -53,9 +53,9 @@ def test_settings_the_scene_states_are_kept(capsys, tmp_path):
     code, out, err = run(capsys, "run", str(path), "--end", "0.02", "--json", "--out", str(tmp_path / "out"))
     assert code == 0, err
     settings = json.loads(out)["chosen"]["settings"]
-    assert [c["setting"] for c in settings] == ["shell.basis", "step", "mesh"]
-    assert settings[1] == {"setting": "step", "value": 2e-3, "why": "given"}
-    assert settings[2]["value"] == "as given"
+    assert [c["setting"] for c in settings] == ["shell.basis", "mesh", "step"]
+    assert settings[1]["value"] == "as given"
+    assert settings[2] == {"setting": "step", "value": 2e-3, "why": "given"}
 
 
 def test_a_mesh_left_out_is_refined_until_its_estimated_error_is_within_half_the_tolerance(capsys, tmp_path):
@@ -63,7 +63,7 @@ def test_a_mesh_left_out_is_refined_until_its_estimated_error_is_within_half_the
     code, out, err = run(capsys, "run", str(path), "--end", "0.05", "--json", "--out", str(tmp_path / "out"))
     assert code == 0, err
     chosen = json.loads(out)["chosen"]
-    mesh = chosen["settings"][-1]
+    mesh = chosen["settings"][-2]
     assert mesh["setting"] == "mesh" and mesh["value"] == chosen["refinements"][-1]["mesh_scale"] >= 2
     assert chosen["refinements"][-1]["ratio"] <= 0.5
     assert all(r["ratio"] > 0.5 for r in chosen["refinements"][:-1])   # it stopped at the first within

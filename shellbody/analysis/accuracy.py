@@ -9,17 +9,17 @@
   f_cut = CUTOFF_FACTOR f_b; the body keeps its free-free modes below f_cut, at least
   MIN_MODES.  No second run is needed; on the double pendulum 2, 5, 10 and 20 Craig-Bampton
   modes agree to 1e-5 rad at equal step, so the modes are not where its error is.
-- **Step** (a scene without [simulation] step): Richardson.  A run at h0 = 1 / (STEPS_PER_PERIOD
-  f_cut) and one at h0 / 2; generalized-alpha is second order, so the finer run's error is about
-  max |p(h) - p(h / 2)| / 3 over time.  Where that exceeds SAFETY times the tolerance of any
-  probe, the step is halved again (the last run becomes the coarse one), at most MAX_HALVINGS
-  times.  The finer run of the last pair is the result: nothing is run twice.
-- **Mesh density** (a generated mesh without N): Richardson again, at the chosen step: the mesh
-  refined by 2 in N and M (the generator's own N where the scene gives none) until the finer
-  run's estimated error, max |p(m) - p(2m)| / 3 (second order in the element size), is within
-  SAFETY of the tolerance, at most MAX_REFINEMENTS times.  With the step's share also within
-  SAFETY, the two together stay within the tolerance.  A mesh the scene states is kept, and its
-  error is not estimated.
+- **Mesh density** (a generated mesh without N): Richardson at the first, coarse step h0 =
+  1 / (STEPS_PER_PERIOD f_cut) (or the scene's step): the mesh refined by 2 in N and M (the
+  generator's own N where the scene gives none) until the finer run's estimated error,
+  max |p(m) - p(2m)| / 3 over time (second order in the element size), is within SAFETY of the
+  tolerance, at most MAX_REFINEMENTS times.  A mesh the scene states is kept, and its error is
+  not estimated.
+- **Step** (a scene without [simulation] step), on that mesh: Richardson from the run at h0: runs at
+  h0 / 2, h0 / 4, ... until the finer run of a pair has an estimated error max |p(h) - p(h/2)| / 3
+  (generalized-alpha is second order) within SAFETY of every probe's tolerance, at most
+  MAX_HALVINGS times.  With both shares within SAFETY, the two together stay within the
+  tolerance.  The finer run of the last pair is the result: nothing is run twice.
 - **A body that need not be flexible** (`run`): where a body's peak strain energy over the first
   run stays below RIGID_FRACTION of its peak kinetic energy, the same run with the body rigid
   (same mass and inertia, its interfaces as frames) is made; if the probes then change by less
@@ -123,25 +123,21 @@ def plan_bodies(scene: Scene, end: float) -> tuple[float, list[Choice]]:
     return cutoff, choose_bodies(scene, cutoff)
 
 
-def choose_step(scene: Scene, cutoff: float, end: float,
-                execute: Callable[[float], dict]) -> tuple[Choice, list[dict]]:
-    """The step by Richardson (module docstring); ``execute(h)`` runs the scene at step h and
-    returns its series {"t": ..., probe: ...}.  Returns the choice and the pilots
-    [{"step", "estimated_error", "ratio"}]; the last run executed is the chosen one."""
-    probes = scene.accuracy.probes
-    h = first_step(cutoff, end)
-    coarse = execute(h)
-    pilots = [{"step": h}]
+def choose_step(scene: Scene, h: float, coarse: dict, execute: Callable[[float], dict]) -> tuple[Choice, list[dict]]:
+    """The step by Richardson (module docstring), from the run ``coarse`` at step h; ``execute(h)``
+    runs the scene at step h and returns its series {"t": ..., probe: ...}.  Returns the choice
+    and the estimates [{"step", "estimated_error", "ratio"}]; the last run executed is the chosen."""
+    probes, estimates = scene.accuracy.probes, []
     for _ in range(MAX_HALVINGS):
         fine = execute(h / 2)
         errors = richardson_error(coarse, fine, probes)
         ratio = within(errors, fine, scene)
-        pilots.append({"step": h / 2, "estimated_error": errors, "ratio": ratio})
+        estimates.append({"step": h / 2, "estimated_error": errors, "ratio": ratio})
         if ratio <= SAFETY:
             worst = max(errors, key=errors.get)
             return Choice("step", h / 2, f"Richardson: the runs at {h:g} and {h / 2:g} s give {worst} an estimated "
                                           f"error of {errors[worst]:.2e} at {h / 2:g} s, within {SAFETY:g} of its "
-                                          "tolerance"), pilots
+                                          "tolerance"), estimates
         h, coarse = h / 2, fine
     raise SolveError(f"{scene.path}: [accuracy]: halving the step {MAX_HALVINGS} times, down to {h:g} s, left an "
                      f"estimated error of {ratio:.2g} times the tolerance; the run at {h:g} s is written")
@@ -167,25 +163,28 @@ def probe_change(a: dict, b: dict, scene: Scene) -> float:
 
 
 def choose_mesh(scene: Scene, h: float, coarse: dict,
-                execute: Callable[[float, float], dict]) -> tuple[Choice | None, list[dict]]:
-    """The mesh density by Richardson (module docstring) where a body leaves it out, starting from
-    the run at step h on the scene's mesh (``coarse``); ``execute(h, scale)`` runs with the
-    generated meshes' N and M times ``scale``."""
+                execute: Callable[[float, float], dict]) -> tuple[Choice, list[dict], float, dict]:
+    """The mesh density by Richardson (module docstring) where a body leaves it out, from the run
+    ``coarse`` at step h on the scene's mesh; ``execute(h, scale)`` runs with the generated meshes'
+    N and M times ``scale``.  The mesh's share of the error hardly depends on the step (the run
+    study: 780 against 3120 triangles differ by 2.4e-4 rad at h = 4 ms and 3.3e-4 at 0.25 ms), so
+    this runs at the first, coarse step.  Returns the choice, the estimates, the scale and the
+    series of the last run."""
     left_out = [n for n, b in scene.bodies.items() if "mesh" not in b.stated]
     if not left_out:
-        return Choice("mesh", "as given", "the scene states it; its error is not estimated"), []
-    scale, refinements = 1.0, []
+        return Choice("mesh", "as given", "the scene states it; its error is not estimated"), [], 1.0, coarse
+    scale, estimates = 1.0, []
     for _ in range(MAX_REFINEMENTS):
         scale *= 2
         fine = execute(h, scale)
         errors = richardson_error(coarse, fine, scene.accuracy.probes)
         ratio = within(errors, fine, scene)
-        refinements.append({"mesh_scale": scale, "estimated_error": errors, "ratio": ratio})
+        estimates.append({"mesh_scale": scale, "estimated_error": errors, "ratio": ratio})
         if ratio <= SAFETY:
             worst = max(errors, key=errors.get)
-            return Choice("mesh", scale, f"Richardson: meshes x {scale / 2:g} and x {scale:g} give {worst} an estimated "
-                                         f"error of {errors[worst]:.2e} on the finer, within {SAFETY:g} of its "
-                                         f"tolerance (bodies {', '.join(left_out)})"), refinements
+            return Choice("mesh", scale, f"Richardson at h = {h:g} s: meshes x {scale / 2:g} and x {scale:g} give {worst} "
+                                         f"an estimated error of {errors[worst]:.2e} on the finer, within {SAFETY:g} "
+                                         f"of its tolerance (bodies {', '.join(left_out)})"), estimates, scale, fine
         coarse = fine
     raise SolveError(f"{scene.path}: [accuracy]: refining the mesh {MAX_REFINEMENTS} times, to {scale:g} x N, left an "
                      f"estimated error of {ratio:.2g} times the tolerance; the run on that mesh is written")

@@ -11,8 +11,8 @@ from typing import Callable
 
 import numpy as np
 
-from ..analysis.accuracy import (RIGID_FRACTION, Choice, choose_mesh, choose_step, plan_bodies, probe_change,
-                                 rigid_variant)
+from ..analysis.accuracy import (RIGID_FRACTION, Choice, choose_mesh, choose_step, first_step, plan_bodies,
+                                 probe_change, rigid_variant)
 from ..errors import ShellbodyWarning
 from ..scene.model import Scene
 from .run_writer import write_run
@@ -55,29 +55,28 @@ def write_accurate_run(scene: Scene, end: float, step: float | None, make_run: C
     ``make_run(scene, h)`` builds a run (Transient or CosimRun) at step h."""
     start = time.perf_counter()
     cutoff, choices = plan_bodies(scene, end)
-    pilots, summaries, runs, suggestions = [], [], [], []
+    runs, suggestions = [], []
 
     def execute(h: float, scale: float = 1.0) -> dict:
         run = RecordedRun(make_run(scene if scale == 1.0 else refined(scene, scale), h), scene.accuracy.probes)
-        summaries.append(write_run(run, out, prefix, quiet, plot))
-        runs.append((h, run))
+        summary = write_run(run, out, prefix, quiet, plot)
+        runs.append({"step": h, "mesh_scale": scale, "seconds": summary["seconds"], "summary": summary})
         if len(runs) == 1:
             suggestions.extend(rigid_suggestions(scene, h, run, make_run))
         return run.series()
 
+    h = step if step is not None else first_step(cutoff, end)
+    mesh, refinements, scale, last = choose_mesh(scene, h, execute(h), execute)
     if step is None:
-        choice, pilots = choose_step(scene, cutoff, end, execute)
-        choices.append(choice)
+        choice, pilots = choose_step(scene, h, last, lambda h: execute(h, scale))
     else:
-        execute(step)
-        choices.append(Choice("step", step, "given"))
-    mesh, refinements = choose_mesh(scene, choices[-1].value, runs[-1][1].series(), execute)
-    choices.append(mesh)
-    for pilot, summary in zip(pilots + refinements, summaries):
-        pilot["seconds"] = summary["seconds"]
-    return {**summaries[-1], "chosen": {"settings": [c.as_dict() for c in choices], "cutoff_hz": cutoff,
-                                        "pilots": pilots, "refinements": refinements, "suggestions": suggestions,
-                                        "seconds": time.perf_counter() - start}}
+        choice, pilots = Choice("step", step, "given"), []
+    choices += [mesh, choice]
+    return {**runs[-1]["summary"], "chosen": {
+        "settings": [c.as_dict() for c in choices], "cutoff_hz": cutoff, "pilots": pilots,
+        "refinements": refinements, "suggestions": suggestions,
+        "runs": [{k: r[k] for k in ("step", "mesh_scale", "seconds")} for r in runs],
+        "seconds": time.perf_counter() - start}}
 
 
 def refined(scene: Scene, scale: float) -> Scene:
