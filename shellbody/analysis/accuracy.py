@@ -38,6 +38,7 @@ from typing import Callable
 from ..errors import SolveError
 from ..scene.model import RigidBody, Scene
 from .build import angle_function, reduce_body, time_function
+from .probes import series_difference
 
 CUTOFF_FACTOR = 5.0
 MIN_MODES = 2
@@ -108,7 +109,7 @@ def first_step(cutoff: float, end: float) -> float:
 
 def richardson_error(coarse: dict, fine: dict, probes: list[str]) -> dict[str, float]:
     """Per probe, the finer run's estimated error: max |p(h) - p(h/2)| / 3 over the coarse times."""
-    return {p: float(np.abs(coarse[p] - np.interp(coarse["t"], fine["t"], fine[p])).max()) / 3 for p in probes}
+    return {p: series_difference(coarse, fine, p) / 3 for p in probes}
 
 
 def within(errors: dict[str, float], fine: dict, scene: Scene) -> float:
@@ -158,8 +159,7 @@ def rigid_variant(scene: Scene, name: str, reduced) -> Scene:
 def probe_change(a: dict, b: dict, scene: Scene) -> float:
     """The largest ratio over the accuracy probes of max |a - b| over time to its allowed error."""
     acc = scene.accuracy
-    return max(float(np.abs(a[p] - np.interp(a["t"], b["t"], b[p])).max()) / acc.bound(float(np.abs(a[p]).max()))
-               for p in acc.probes)
+    return max(series_difference(a, b, p) / acc.bound(float(np.abs(a[p]).max())) for p in acc.probes)
 
 
 def choose_mesh(scene: Scene, h: float, coarse: dict,

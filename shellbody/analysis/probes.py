@@ -73,3 +73,9 @@ class ModalProbe:
         if self.kind == "von_mises":
             v = von_mises(*v.T)
         return float(REDUCE[self.reduce](v))
+
+
+def series_difference(a: dict, b: dict, name: str) -> float:
+    """max |a[name] - b[name]| over a's times within b's, b interpolated (series: {"t", name, ...})."""
+    common = a["t"] <= b["t"][-1] + 1e-12
+    return float(np.abs(a[name][common] - np.interp(a["t"][common], b["t"], b[name])).max())

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.probes import series_difference
+
 DYNAMIC = ("run", "cosim")
 
 
@@ -27,9 +29,7 @@ def probe_errors(series: dict, ref: dict, probes: list[str], runner: str) -> dic
     for p in probes:
         if runner in DYNAMIC:
             t, t_ref = series["t"], ref["t"]
-            common = t <= t_ref[-1] + 1e-12
-            diff = np.abs(series[p][common] - np.interp(t[common], t_ref, ref[p]))
-            out[p] = {"max": float(diff.max()), "end": float(abs(series[p][-1] - ref[p][-1]))
+            out[p] = {"max": series_difference(series, ref, p), "end": float(abs(series[p][-1] - ref[p][-1]))
                       if abs(t[-1] - t_ref[-1]) <= 1e-9 * max(1.0, t_ref[-1]) else math.nan}
         else:
             rel = float(abs(series[p][0] - ref[p][0]) / max(abs(ref[p][0]), 1e-300))
