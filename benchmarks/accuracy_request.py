@@ -12,6 +12,7 @@ import argparse
 import csv
 import os
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +49,7 @@ def main() -> None:
     args = ap.parse_args()
     os.environ.setdefault("SHELLBODY_CACHE", tempfile.mkdtemp())
     from shellbody.analysis.transient import Transient
+    from shellbody.errors import ShellbodyError
     from shellbody.output.accurate_run import write_accurate_run
     from shellbody.scene.loader import load_scene, shipped_scene
 
@@ -63,8 +65,14 @@ def main() -> None:
         scene_file.write_text(shipped_scene("double_pendulum_accuracy").read_text()
                               .replace("tolerance = 1e-3", f"tolerance = {tol!r}"))
         scene = load_scene(scene_file)
-        summary = write_accurate_run(scene, 1.0, None, lambda sc, h: Transient(sc, end=1.0, step=h), folder,
-                                     quiet=True, plot=False)
+        start = time.perf_counter()
+        try:
+            summary = write_accurate_run(scene, 1.0, None, lambda sc, h: Transient(sc, end=1.0, step=h), folder,
+                                         quiet=True, plot=False)
+        except ShellbodyError as exc:   # refused: the message says how far it got
+            lines.append(f"| {tol:g} | refused after {time.perf_counter() - start:.0f} s: {exc} | | | | "
+                         f"{cheapest_fixed(tol)} |")
+            continue
         chosen = summary["chosen"]
         picked = ", ".join(f"{c['setting']} = {c['value']:g}" if isinstance(c["value"], float)
                            else f"{c['setting']} = {c['value']}" for c in chosen["settings"])
