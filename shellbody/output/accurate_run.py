@@ -16,6 +16,7 @@ from ..analysis.accuracy import (RIGID_FRACTION, Choice, choose_mesh, choose_ste
 from ..errors import ShellbodyWarning
 from ..scene.model import Scene
 from .run_writer import write_run
+from .timeseries import plot_timeseries
 
 
 class RecordedRun:
@@ -59,8 +60,8 @@ def write_accurate_run(scene: Scene, end: float, step: float | None, make_run: C
 
     def execute(h: float, scale: float = 1.0) -> dict:
         run = RecordedRun(make_run(scene if scale == 1.0 else refined(scene, scale), h), scene.accuracy.probes)
-        summary = write_run(run, out, prefix, quiet, plot)
-        runs.append({"step": h, "mesh_scale": scale, "seconds": summary["seconds"], "summary": summary})
+        summary = write_run(run, out, prefix, quiet, plot=False)   # the chosen run's plot is drawn at the end
+        runs.append({"step": h, "mesh_scale": scale, "seconds": summary["seconds"], "summary": summary, "run": run})
         if len(runs) == 1:
             suggestions.extend(rigid_suggestions(scene, h, run, make_run))
         return run.series()
@@ -72,6 +73,10 @@ def write_accurate_run(scene: Scene, end: float, step: float | None, make_run: C
     else:
         choice, pilots = Choice("step", step, "given"), []
     choices += [mesh, choice]
+    if plot:
+        last = runs[-1]["run"]
+        plot_timeseries(out / f"{prefix}timeseries.csv", last.plotted, out / f"{prefix}timeseries.png", last.name,
+                        last.units)
     return {**runs[-1]["summary"], "chosen": {
         "settings": [c.as_dict() for c in choices], "cutoff_hz": cutoff, "pilots": pilots,
         "refinements": refinements, "suggestions": suggestions,
