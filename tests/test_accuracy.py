@@ -97,3 +97,11 @@ def test_cosim_chooses_the_macro_step_the_same_way(capsys, tmp_path):
     assert code == 0, err
     settings = {c["setting"]: c["value"] for c in json.loads(out)["chosen"]["settings"]}
     assert settings["shell.basis"] == "craig-bampton" and settings["step"] < 0.02
+
+
+def test_a_relative_tolerance_is_a_share_of_each_probes_peak(capsys, tmp_path):
+    path = scene_file(tmp_path, lambda s: stated_mesh(s).replace("tolerance = 1e-3", "relative = 0.01"))
+    code, out, err = run(capsys, "run", str(path), "--end", "0.05", "--json", "--out", str(tmp_path / "out"))
+    assert code == 0, err
+    chosen = json.loads(out)["chosen"]
+    assert chosen["pilots"][-1]["ratio"] <= 0.5   # the estimate within half of 1% of each angle's peak

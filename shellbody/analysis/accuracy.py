@@ -114,8 +114,12 @@ def richardson_error(coarse: dict, fine: dict, probes: list[str]) -> dict[str, f
 
 def within(errors: dict[str, float], fine: dict, scene: Scene) -> float:
     """The largest ratio of estimated error to allowed error over the probes."""
-    acc = scene.accuracy
-    return max(errors[p] / acc.bound(float(np.abs(fine[p]).max())) for p in acc.probes)
+    return max(_ratio(errors[p], scene.accuracy.bound(float(np.abs(fine[p]).max()))) for p in scene.accuracy.probes)
+
+
+def _ratio(error: float, allowed: float) -> float:
+    """error / allowed; a probe that stays at zero (a relative tolerance of nothing) allows none."""
+    return error / allowed if allowed > 0 else (0.0 if error == 0 else float("inf"))
 
 
 def plan_bodies(scene: Scene, end: float) -> tuple[float, list[Choice]]:
@@ -159,7 +163,7 @@ def rigid_variant(scene: Scene, name: str, reduced) -> Scene:
 def probe_change(a: dict, b: dict, scene: Scene) -> float:
     """The largest ratio over the accuracy probes of max |a - b| over time to its allowed error."""
     acc = scene.accuracy
-    return max(series_difference(a, b, p) / acc.bound(float(np.abs(a[p]).max())) for p in acc.probes)
+    return max(_ratio(series_difference(a, b, p), acc.bound(float(np.abs(a[p]).max()))) for p in acc.probes)
 
 
 def choose_mesh(scene: Scene, h: float, coarse: dict,
