@@ -25,7 +25,7 @@ import numpy as np
 from ..analysis.build import reduce_scene_body
 from ..analysis.modal_probes import body_modal_probes
 from ..errors import SceneError
-from ..reduction.elastic_rotation import rotation_check_rows
+from ..reduction.validity import rotation_check_rows
 from ..scene.loader import load_scene
 from ..scene.model import Scene
 from .native_builder import HAND_WRITTEN, NATIVE, build_native_fmu, c_compiler

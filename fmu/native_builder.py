@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SceneError
-from ..reduction.elastic_rotation import ELASTIC_ROTATION_LIMIT
+from ..reduction.validity import ELASTIC_ROTATION_LIMIT, SOUTHWELL, STIFFENING_LIMIT
 from .description import apply_table
 from .variables import (ACCELERATIONS, FRAME_POSE, INPUT_COMPONENTS, KINEMATICS, LOADS, MOBILITY, PROBE,
                         BodyFile, Variable, body_variables, modal_names)
@@ -117,6 +117,7 @@ def model_data(data: BodyFile, variables: list[Variable]) -> str:
     parts.append(f"const char MODEL_GUID[] = {json.dumps(data.key)};\n")
     parts.append(f"const char MODEL_NAME[] = {json.dumps(data.model_name)};\n")
     parts.append(f"const double ELASTIC_ROTATION_LIMIT = {ELASTIC_ROTATION_LIMIT!r};\n")
+    parts.append(f"const double SOUTHWELL = {SOUTHWELL!r}, STIFFENING_LIMIT = {STIFFENING_LIMIT!r};\n")
     return "".join(parts)
 
 

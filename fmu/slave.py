@@ -52,7 +52,8 @@ from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
 from shellbody.errors import ShellbodyError
 from shellbody.fmu.variables import (AXES, FRAME_POSE, QUATERNION, TUNABLE, BodyFile, Variable, acceleration_names,
                                      body_variables, input_names, load_names, mobility_name, modal_names)
-from shellbody.reduction.elastic_rotation import ELASTIC_ROTATION_LIMIT, peak_rotation, rotation_warning
+from shellbody.reduction.validity import (ELASTIC_ROTATION_LIMIT, STIFFENING_LIMIT, peak_rotation, rotation_warning,
+                                         spin_warning, stiffening_missed)
 from shellbody.reduction.invariants import InertiaInvariants
 from shellbody.rigid_motion import cross3
 
@@ -92,7 +93,7 @@ class ShellBodySlave(Fmi2Slave):
         self.omega2 = data.omega2
         self.body = FloatingBody("shell", inv, self.omega2, np.zeros(len(self.omega2)), frames,
                                  data.geometric_spin, data.geometric_loads, data.geometric_accel)
-        self.rotation_rows, self.warned_rotation = data.rotation_rows, False
+        self.rotation_rows, self.warned_rotation, self.warned_spin = data.rotation_rows, False, False
         self.probes = [ModalProbe(p.name, p.kind, p.reduce, p.unit, m)
                        for p, m in zip(self.layout.probes, data.probe_matrices)]
         # inputs as one vector: per interface F, M, dF, dM (12 values), in the order of INPUT_COMPONENTS
@@ -288,15 +289,23 @@ class ShellBodySlave(Fmi2Slave):
             return False
         self.state, self.t = s, self.t + step_size
         self._outputs()
-        self._check_elastic_rotation()
+        self._check_validity()
         return True
 
-    def _check_elastic_rotation(self) -> None:
-        """Log a warning, once per instance, when the linear elastic model stops holding."""
-        theta = peak_rotation(self.rotation_rows, self.state.bodies[0].q)
+    def _check_validity(self) -> None:
+        """Log a warning, once per instance each, when the linear elastic model stops holding: a
+        large elastic rotation, or a spin that geometric stiffening (off) would have stiffened."""
+        body = self.state.bodies[0]
+        theta = peak_rotation(self.rotation_rows, body.q)
         if theta > ELASTIC_ROTATION_LIMIT and not self.warned_rotation:
             self.warned_rotation = True
             self.log(rotation_warning(self.modelName, theta, self.t), Fmi2Status.warning)
+        if self.body.stiffened or not len(self.omega2) or self.warned_spin:
+            return
+        spin2, softest = float(np.sum(body.v[3:6] ** 2)), float(np.sqrt(self.omega2.min()))
+        if stiffening_missed(spin2, softest) > STIFFENING_LIMIT:
+            self.warned_spin = True
+            self.log(spin_warning(self.modelName, np.sqrt(spin2), softest, self.t, held=False), Fmi2Status.warning)
 
     # --- FMU state: the whole internal state, not only the registered variables ----------------
     def _get_fmu_state(self):

@@ -307,3 +307,19 @@ def test_a_large_elastic_rotation_is_logged_once_as_a_warning(tmp_path, monkeypa
     out = capsys.readouterr().out
     assert out.count("its elastic rotation reached") == 1, out[-2000:]
     assert "the floating frame's linear elastic model holds below about 0.2 rad" in out
+
+
+@pytest.mark.parametrize("kind", ["native", "python"])
+def test_a_spin_the_missing_stiffening_would_change_is_logged_once(tmp_path, monkeypatch, capsys, kind):
+    """The spin-up strip without geometric stiffening, spinning at 6 rad/s: the FMU warns once that
+    its softest mode (2.9 rad/s, the frame on the hub) would be stiffened many times over."""
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
+    scene = tmp_path / "spin_up.toml"
+    scene.write_text(shipped_scene("spin_up").read_text().replace("geometric_stiffening = true",
+                                                                  "geometric_stiffening = false"))
+    path = build_fmu(scene, "strip", tmp_path / f"{kind}.fmu", kind=kind)
+    names = input_names(["hub", "tip"])
+    Slave(path, {"wy0": 6.0}, logging=True).replay([(k * 1e-3, 1e-3, np.zeros(len(names))) for k in range(5)], names)
+    out = capsys.readouterr().out
+    assert out.count("spins at 6 rad/s") == 1, out[-2000:]
+    assert "centrifugal (geometric) stiffening, which this model does not have" in out

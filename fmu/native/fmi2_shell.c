@@ -36,7 +36,7 @@ typedef struct {
 typedef struct {
     fmi2CallbackFunctions cb;
     char *name;
-    int logging, warned_rotation;
+    int logging, warned_rotation, warned_spin;
     Scalars s;
     BodyModel model;
     BodyState state;
@@ -386,6 +386,18 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
               "at t = %.4g; the floating frame's linear elastic model holds below about %g rad, so the results from "
               "here on are degraded (stiffen the body or split it into several bodies)", MODEL_NAME, theta,
               theta * 180.0 / 3.141592653589793, c->state.t, ELASTIC_ROTATION_LIMIT);
+    }
+    if (!BODY.stiffened && BODY.m > 0 && !c->warned_spin) {   /* validity.stiffening_missed */
+        double w2 = BODY.omega2[0], spin2 = 0.0;
+        for (int k = 1; k < BODY.m; k++) w2 = fmin(w2, BODY.omega2[k]);
+        for (int i = 0; i < 3; i++) spin2 += c->state.v[3 + i] * c->state.v[3 + i];
+        if (w2 > 0 && SOUTHWELL * spin2 / w2 > STIFFENING_LIMIT) {
+            c->warned_spin = 1;
+            logf_(c, fmi2Warning, "logStatusWarning", "body '%s' spins at %.3g rad/s at t = %.4g, against the %.3g rad/s "
+                  "of its softest mode: centrifugal (geometric) stiffening, which this model does not have, would "
+                  "stiffen that mode by about %.0f%%; the elastic response from here on is degraded", MODEL_NAME,
+                  sqrt(spin2), c->state.t, sqrt(w2), 100 * SOUTHWELL * spin2 / w2);
+        }
     }
     return fmi2OK;
 }

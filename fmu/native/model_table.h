@@ -37,5 +37,6 @@ extern const int N_VARS;
 extern const char MODEL_GUID[];   /* also the key of this body's serialized states */
 extern const char MODEL_NAME[];
 extern const double ELASTIC_ROTATION_LIMIT;   /* rad: the linear elastic model's validity */
+extern const double SOUTHWELL, STIFFENING_LIMIT;   /* a spin's missed stiffening (reduction/validity.py) */
 
 #endif

@@ -15,16 +15,12 @@ import numpy as np
 
 from ..dynamics.generalized_alpha import GeneralizedAlpha, StepState, adaptive_step
 from ..errors import SceneError, ShellbodyWarning, SolveError
-from ..reduction.elastic_rotation import ELASTIC_ROTATION_LIMIT, nodal_rotations, peak_rotation, rotation_warning
+from ..reduction.validity import (ELASTIC_ROTATION_LIMIT, STIFFENING_LIMIT, nodal_rotations, peak_rotation,
+                                  rotation_warning, spin_warning, stiffening_missed)
 from ..scene.model import Probe, Scene
 from .build import BuiltSystem, build_system
 from .modal_probes import body_modal_probes
 from .probes import AngleUnwrap, column_units
-
-# Without geometric (centrifugal) stiffening: a body spinning at Omega stiffens its softest mode
-# (with its joints held) by about 1.19 Omega^2 / omega_1^2 (Southwell's coefficient of a
-# cantilever's first mode, tests/test_geometric_stiffness.py); above 5% the run warns once
-SOUTHWELL, STIFFENING_LIMIT = 1.19, 0.05
 
 
 def net(power: tuple[float, float, float]) -> float:
@@ -172,13 +168,9 @@ class Transient:
             if name in self.warned_spin or not red.n_modes or red.geometric_spin.size:
                 continue
             spin2 = float(np.sum(s.bodies[system.index[name]].v[3:6] ** 2))
-            change = SOUTHWELL * spin2 / self.softest[name] ** 2
-            if change > STIFFENING_LIMIT:
+            if stiffening_missed(spin2, self.softest[name]) > STIFFENING_LIMIT:
                 self.warned_spin.add(name)
-                warnings.warn(f"body '{name}' spins at {np.sqrt(spin2):.3g} rad/s at t = {s.t:.4g}, against the "
-                              f"{self.softest[name]:.3g} rad/s of its softest mode with its joints held: centrifugal (geometric) "
-                              f"stiffening, which this model does not have, would stiffen that mode by about "
-                              f"{100 * change:.0f}%; the elastic response from here on is degraded",
+                warnings.warn(spin_warning(name, np.sqrt(spin2), self.softest[name], s.t, held=True),
                               ShellbodyWarning, stacklevel=2)
 
     def _spin_hint(self, s: StepState) -> str:
