@@ -23,8 +23,8 @@ class RecordedRun:
     """A run whose probe values, and in `run` each flexible body's peak strain and kinetic
     energies, are kept as its steps are consumed."""
 
-    def __init__(self, run, probes: list[str]):
-        self.run, self.probes, self.rows = run, probes, []
+    def __init__(self, run, probes: list[str], energies: bool = False):
+        self.run, self.probes, self.rows, self.track = run, probes, [], energies
         self.energies: dict[str, list[float]] = {}   # body -> [peak strain, peak kinetic]
         self.seconds = 0.0
 
@@ -33,7 +33,7 @@ class RecordedRun:
 
     def steps(self):
         start = time.perf_counter()
-        built = getattr(self.run, "built", None)
+        built = getattr(self.run, "built", None) if self.track else None
         for rec in self.run.steps():
             self.rows.append([rec.t] + [rec.values[p] for p in self.probes])
             for name in (built.reduced if built is not None else ()):
@@ -59,7 +59,8 @@ def write_accurate_run(scene: Scene, end: float, step: float | None, make_run: C
     runs, suggestions = [], []
 
     def execute(h: float, scale: float = 1.0) -> dict:
-        run = RecordedRun(make_run(scene if scale == 1.0 else refined(scene, scale), h), scene.accuracy.probes)
+        run = RecordedRun(make_run(scene if scale == 1.0 else refined(scene, scale), h), scene.accuracy.probes,
+                          energies=not runs)   # the first run's energies decide the rigid suggestion
         summary = write_run(run, out, prefix, quiet, plot=False)   # the chosen run's plot is drawn at the end
         runs.append({"step": h, "mesh_scale": scale, "seconds": summary["seconds"], "summary": summary, "run": run})
         if len(runs) == 1:
