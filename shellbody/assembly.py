@@ -16,13 +16,12 @@ import scipy.sparse as sp
 
 from .elements.base import Plane, ShellElement, Smoothing
 from .elements.geometry import ElementGeometry
+from .elements.nodal_director import NodalDirector
+from .elements.options import ElementOptions
 from .elements.operators import (EDGE_CENTRES, bending_local, drilling_local, membrane_local,
                                  operator_matrix, to_global)
 from .material import Section
 from .mesh.trimesh import TriMesh
-
-DEFAULT_DRILLING = 1e-2
-DEFAULT_SHEAR_STABILIZATION = 0.1
 
 
 def shear_factor(mesh: TriMesh, thickness: float, alpha: float) -> np.ndarray:
@@ -57,31 +56,36 @@ class ShellOperators:
     shear: sp.csr_matrix      # (E*2P, ndof) shear strains at the element's shear points
     shear_weights: np.ndarray  # (E, P) area of each shear point times the stabilisation factor
     drilling_strain: sp.csr_matrix  # (3E, ndof) drilling strain at the edge centres
-    drilling: float
+    options: ElementOptions
     shear_factor: np.ndarray  # (E,) stabilisation factor on the shear stiffness
+    director: NodalDirector   # the nodes with five DOFs and what each facet sees of them
 
     @property
     def n_dof(self) -> int:
         return 6 * self.mesh.n_nodes
 
     @staticmethod
-    def build(mesh: TriMesh, section: Section, element: ShellElement, drilling: float = DEFAULT_DRILLING,
-              symmetry_planes: Sequence[Plane] = (),
-              shear_stabilization: float = DEFAULT_SHEAR_STABILIZATION) -> "ShellOperators":
+    def build(mesh: TriMesh, section: Section, element: ShellElement, options: ElementOptions = ElementOptions(),
+              symmetry_planes: Sequence[Plane] = (), held_nodes: np.ndarray | None = None) -> "ShellOperators":
+        """``held_nodes`` (interfaces, rotation supports) keep six DOFs; with ``options.nodal_director``
+        the smooth nodes have five (:mod:`.elements.nodal_director`), else every node has six."""
         geom = ElementGeometry.of(mesh)
-        scatter = lambda local: operator_matrix(to_global(local, geom), mesh.triangles, mesh.n_nodes)
+        director = NodalDirector.build(mesh, geom, held_nodes, options.nodal_director)
+        scatter = lambda local: operator_matrix(director.apply(to_global(local, geom)), mesh.triangles,
+                                                mesh.n_nodes)
         shear_local, shear_w = element.shear(geom)
-        factor = shear_factor(mesh, section.thickness, shear_stabilization)
+        factor = shear_factor(mesh, section.thickness, options.shear_stabilization)
         return ShellOperators(
             mesh=mesh, geometry=geom, element=element, section=section,
-            smoothing=element.smoothing(mesh, geom, symmetry_planes),
+            smoothing=element.smoothing(mesh, geom, symmetry_planes, options.strain_transfer),
             membrane=scatter(membrane_local(geom)),
             bending=scatter(bending_local(geom)),
             shear=scatter(shear_local),
             shear_weights=shear_w * factor[:, None],
             drilling_strain=scatter(drilling_local(geom, EDGE_CENTRES)),
-            drilling=drilling,
+            options=options,
             shear_factor=factor,
+            director=director,
         )
 
     def energy_operator(self) -> sp.csr_matrix:
@@ -95,12 +99,13 @@ class ShellOperators:
         # Drilling penalty gamma_d * int (theta_z - (v_x - u_y)/2)^2 dA with gamma_d = eps_d D / A_e,
         # D = E t^3 / (12 (1 - nu^2)): the element's drilling diagonal is about eps_d D / 6,
         # a fraction eps_d of its bending-rotation diagonal.
-        drill_w = np.full(self.drilling_strain.shape[0], self.drilling * sec.flexural_rigidity / 3.0)
+        drill_w = np.full(self.drilling_strain.shape[0], self.options.drilling * sec.flexural_rigidity / 3.0)
         return sp.vstack([
             _root_weighted(sm.S @ self.membrane, sm.weights, sec.D_membrane),
             _root_weighted(sm.S @ self.bending, sm.weights, sec.D_bending),
             _root_weighted(self.shear, self.shear_weights.ravel(), sec.D_shear),
             sp.diags(np.sqrt(drill_w)) @ self.drilling_strain,
+            np.sqrt(sec.flexural_rigidity) * self.director.drilling_rows(self.mesh, self.geometry),
         ], format="csr")
 
     def corner_membrane_strains(self, u: np.ndarray) -> np.ndarray:
@@ -113,23 +118,35 @@ class ShellOperators:
         G = self.energy_operator()
         return (G.T @ G).tocsr()
 
+    def mass_parts(self, lumped: bool = False) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+        """:func:`mass_parts` with these operators' nodal directors."""
+        return mass_parts(self.mesh, self.section, lumped, self.director)
 
-def mass_matrix(mesh: TriMesh, section: Section, lumped: bool = False) -> sp.csr_matrix:
+    def mass_matrix(self, lumped: bool = False) -> sp.csr_matrix:
+        translation, rotary = self.mass_parts(lumped)
+        return (translation + rotary).tocsr()
+
+
+def mass_matrix(mesh: TriMesh, section: Section, lumped: bool = False,
+                director: NodalDirector | None = None) -> sp.csr_matrix:
     """The shell mass matrix: the sum of :func:`mass_parts`."""
-    translation, rotary = mass_parts(mesh, section, lumped)
+    translation, rotary = mass_parts(mesh, section, lumped, director)
     return (translation + rotary).tocsr()
 
 
-def mass_parts(mesh: TriMesh, section: Section, lumped: bool = False) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+def mass_parts(mesh: TriMesh, section: Section, lumped: bool = False,
+               director: NodalDirector | None = None) -> tuple[sp.csr_matrix, sp.csr_matrix]:
     """Consistent (or nodal-lumped) mass: rho t N_i N_j on translations, rho t^3/12 on theta_x, theta_y.
 
     Returned as the translational (membrane, rho t) and rotary (bending,
     rho t^3/12) parts, which the flexible-body inertia keeps apart.
 
     The rotary term acts on the two in-plane rotations of each facet (Eq. 8-10:
-    the through-thickness motion z S_b q), i.e. on (I - n n^T) of the global
-    rotation; the drilling rotation carries no mass.  Lumped mass puts each
-    element's third on its nodes, giving a block-diagonal matrix.
+    the through-thickness motion z S_b q), i.e. on (I - n n^T) of the facet's
+    rotation; the drilling rotation carries no mass.  With nodal directors the
+    facet's rotation is the one its stiffness sees (:class:`NodalDirector`;
+    without, every node keeps six DOFs).  Lumped mass puts each element's
+    third on its nodes, giving a block-diagonal matrix.
     """
     geom = ElementGeometry.of(mesh)
     rho, t = section.material.rho, section.thickness
@@ -143,8 +160,11 @@ def mass_parts(mesh: TriMesh, section: Section, lumped: bool = False) -> tuple[s
     n = geom.normals
     proj = np.eye(3) - n[:, :, None] * n[:, None, :]          # (E, 3, 3)
     blocks = rho * t**3 / 12.0 * a[:, :, :, None, None] * proj[:, None, None]
-    rdof = 6 * tris[:, :, None] + 3 + np.arange(3)            # (E, 3, 3) rotation DOFs
-    r = np.broadcast_to(rdof[:, :, None, :, None], blocks.shape).ravel()
-    c = np.broadcast_to(rdof[:, None, :, None, :], blocks.shape).ravel()
-    rotary = sp.csr_matrix((blocks.ravel(), (r, c)), shape=(6 * n_nodes, 6 * n_nodes))
+    director = director or NodalDirector.build(mesh, geom, enabled=False)
+    element = director.element_rotary(blocks, lumped)                   # (E, 18, 18)
+    dofs = ((6 * tris)[:, :, None] + np.arange(6)).reshape(-1, 18)
+    r = np.broadcast_to(dofs[:, :, None], element.shape).ravel()
+    c = np.broadcast_to(dofs[:, None, :], element.shape).ravel()
+    rotary = sp.csr_matrix((element.ravel(), (r, c)), shape=(6 * n_nodes, 6 * n_nodes))
+    rotary.eliminate_zeros()
     return translation, rotary

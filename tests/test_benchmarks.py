@@ -43,15 +43,21 @@ def test_pinched_cylinder():
 
 
 @pytest.mark.parametrize("scene,coefficient", [("plate_simply_supported", 4.062e-3), ("plate_clamped", 1.267e-3)])
-@pytest.mark.parametrize("t,tol", [(1e-3, 0.01), (1e-4, 0.02)])
-def test_thin_plates_do_not_lock(scene, coefficient, t, tol):
-    # Kirchhoff centre deflection coefficient * q a^4 / D (Timoshenko), a = q = 1.
+def test_thin_plates_do_not_lock(scene, coefficient):
+    # Kirchhoff centre deflection coefficient * q a^4 / D (Timoshenko), a = q = 1.  The plain element
+    # (no shear stabilisation) on the alternating pattern: the deflection does not fall away as t/a
+    # shrinks (no locking) and converges to Kirchhoff from below
     ratio = {}
-    for el in ("ecss-mitc3",) + BASELINES:
-        w, sec = static_probe(scene, "centre_deflection", el, 16, thickness=t)
-        ratio[el] = w * sec.flexural_rigidity / coefficient
-    report(f"{scene} t/a={t} N=16, w / Kirchhoff", ratio)
-    assert abs(ratio["ecss-mitc3"] - 1) <= tol
+    for N in (16, 32):
+        for t in (1e-3, 1e-4):
+            w, sec = static_probe(scene, "centre_deflection", "ecss-mitc3", N, thickness=t)
+            ratio[N, t] = w * sec.flexural_rigidity / coefficient
+    report(f"{scene} ECSS-MITC3, w / Kirchhoff", {f"N={N} t/a={t:g}": v for (N, t), v in ratio.items()})
+    for N in (16, 32):
+        assert abs(ratio[N, 1e-4] / ratio[N, 1e-3] - 1) <= 3e-3
+    for t in (1e-3, 1e-4):
+        assert ratio[16, t] < ratio[32, t] < 1.0
+        assert ratio[32, t] >= 0.985
 
 
 FV12 = np.array([1.622, 2.360, 2.922, 4.190, 4.190, 7.356, 7.356, 7.668])  # NAFEMS FV12, Hz

@@ -71,9 +71,9 @@ def test_run_with_no_modes_works(capsys, tmp_path):
     assert code == 0, err
     summary = json.loads(out)
     # no modes: the stress is the quasi-static one of the interface loads (the residual flexibility),
-    # 15.0 MPa at 10 ms against 14.4 MPa with 5 modes and 14.4 with 20
+    # 15.5 MPa at 10 ms against 14.9 MPa with 5 modes and 14.9 with 20
     assert summary["steps"] == 10
-    assert summary["probes_final"]["shell_stress"] == pytest.approx(14.4e6, rel=0.06)
+    assert summary["probes_final"]["shell_stress"] == pytest.approx(14.9e6, rel=0.06)
 
 
 def test_run_refuses_supports_and_static_loads(capsys, tmp_path):
@@ -110,12 +110,13 @@ def test_version_scene_list_and_plain_help():
 
 
 @pytest.mark.parametrize("scale,code,message", [
-    (3e-4, 0, "shellbody: warning: static solve of body 'roof': scaled condition number"),
-    (1e-4, 2, "too ill-conditioned to trust any digit"),
+    (1e-6, 0, "shellbody: warning: static solve of body 'roof': scaled condition number"),
+    (3e-7, 2, "too ill-conditioned to trust any digit"),
 ])
 def test_an_ill_conditioned_static_solve_warns_or_is_refused(capsys, tmp_path, scale, code, message):
     # the Scordelis-Lo roof made thinner, the load scaled with the bending stiffness: the scaled
-    # condition number grows as thickness^-6 (1.3e11, 1.8e14 and 1.3e17 at 1e-3, 3e-4 and 1e-4)
+    # condition number is 4.2e12, 3.4e14 and 4.2e16 at 3e-6, 1e-6 and 3e-7 (with a drilling penalty at
+    # every node instead of nodal directors it was 1.3e11, 1.8e14 and 1.3e17 at 1e-3, 3e-4 and 1e-4)
     text = shipped_scene("scordelis_lo").read_text()
     path = tmp_path / "thin_roof.toml"
     path.write_text(text.replace("thickness = 0.25", f"thickness = {0.25 * scale:g}")

@@ -8,6 +8,7 @@ from shellbody.linalg import solve_symmetric
 from shellbody.analysis.stress import corner_strains
 from shellbody.assembly import ShellOperators, mass_matrix
 from shellbody.elements import ELEMENTS
+from shellbody.elements.options import ElementOptions
 from shellbody.mesh import generators
 from shellbody.mesh.trimesh import TriMesh
 from scipy.spatial import Delaunay
@@ -153,14 +154,17 @@ def test_ecss_mirror_smoothing_makes_a_half_model_equal_the_full_model(section, 
     full = mirrored(base, axis, 0.0)
     el = ELEMENTS["ecss-mitc3"]
     normal = np.eye(3)[axis]
-    K_half = ShellOperators.build(base, section, el, symmetry_planes=[(np.zeros(3), normal)]).stiffness()
-    K_plain = ShellOperators.build(base, section, el).stiffness()
-    K_full = ShellOperators.build(full, section, el).stiffness()
+    # the symmetry supports fix rotations on the plane, so its nodes keep six DOFs in either model
+    on_plane = np.isclose(base.nodes[:, axis], 0.0)
+    held = np.flatnonzero(on_plane)
+    options = ElementOptions()
+    K_half = ShellOperators.build(base, section, el, options, [(np.zeros(3), normal)], held).stiffness()
+    K_plain = ShellOperators.build(base, section, el, options, (), held).stiffness()
+    K_full = ShellOperators.build(full, section, el, options, (), held).stiffness()
 
     # A symmetric displacement of the full model and its restriction to the half.
     rng = np.random.default_rng(0)
     u_half = rng.standard_normal((base.n_nodes, 6))
-    on_plane = np.isclose(base.nodes[:, axis], 0.0)
     sym_dofs = [axis] + [3 + b for b in range(3) if b != axis]
     u_half[np.ix_(on_plane, sym_dofs)] = 0.0
     flip = np.ones(6)

@@ -3,7 +3,7 @@ first flapwise mode by Southwell's coefficient, omega^2 = omega_0^2 + 1.193 Omeg
 import numpy as np
 import pytest
 
-from shellbody.assembly import ShellOperators, mass_parts
+from shellbody.assembly import ShellOperators
 from shellbody.eigen import lowest_modes
 from shellbody.elements import get_element
 from shellbody.geometric_stiffness import geometric_stiffness, membrane_resultants
@@ -24,7 +24,7 @@ def test_a_spinning_cantilever_strip_stiffens_by_southwells_coefficient(element)
     section = Section(Material(7.0e10, 0.0, 2700.0), t)
     ops = ShellOperators.build(mesh, section, get_element(element))
     K = ops.stiffness().tocsr()
-    M_t, M_r = mass_parts(mesh, section)
+    M_t, M_r = ops.mass_parts()
     M = (M_t + M_r).tocsr()
     clamped = np.flatnonzero(mesh.nodes[:, 0] < 1e-9)
     held = (6 * clamped[:, None] + np.arange(6)).ravel()
@@ -39,7 +39,8 @@ def test_a_spinning_cantilever_strip_stiffens_by_southwells_coefficient(element)
     x = mesh.nodes[mesh.triangles].mean(axis=1)[:, 0]
     middle = np.argmin(np.abs(x - L / 2))
     tension = 2700.0 * t * Omega**2 * (L**2 - x[middle] ** 2) / 2   # rho t Omega^2 (L^2 - x^2) / 2
-    assert N[middle, 0, 0] == pytest.approx(tension, rel=0.01)
+    along = ops.geometry.frames[middle][0, :2]       # the strip's axis (global x) in the element frame
+    assert along @ N[middle] @ along == pytest.approx(tension, rel=0.01)
     Kg = geometric_stiffness(mesh, N)[free][:, free]
     vals, vecs = lowest_modes(K[free][:, free], M[free][:, free], 1, "cantilever strip")
     phi = vecs[:, 0]

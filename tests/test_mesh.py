@@ -215,7 +215,7 @@ def test_an_unused_node_is_named_by_its_abaqus_label(tmp_path):
 
 
 def test_a_triangle_folded_over_its_neighbour_is_refused_with_its_label():
-    mesh = generators.rectangular_plate(1.0, N=8, distortion=0.45, seed=0)   # the generator folds one here
+    mesh = generators.rectangular_plate(1.0, N=8, pattern="right", distortion=0.45, seed=0)   # folds one
     with pytest.raises(MeshError, match=r"element 27 \(0-based\) is folded over its neighbour element 28 "
                                         r"\(0-based\): their normals differ by 180 degrees"):
         validate_mesh(mesh)

@@ -4,7 +4,7 @@ import pytest
 
 from shellbody.analysis.probes import evaluate_probe
 from shellbody.analysis.stress import recover_stress
-from shellbody.assembly import ShellOperators, mass_matrix
+from shellbody.assembly import ShellOperators
 from shellbody.eigen import lowest_modes
 from shellbody.elements import ELEMENTS
 from shellbody.analysis.build import reduce_scene_body
@@ -61,7 +61,7 @@ def test_inertia_of_the_quarter_cylinder_matches_the_closed_form():
     np.testing.assert_allclose(inv.S0, 0.0, atol=1e-12 * mass * R)
     # the rotary (bending) part is the t^2 share: m t^2/12 on axes in the shell's tangent plane
     assert 0 < np.trace(inv.J0_bending) < 1e-3 * np.trace(inv.J0_membrane)
-    np.testing.assert_allclose(inv.J0_membrane + inv.J0_bending, inv.J0, rtol=1e-14)
+    np.testing.assert_allclose(inv.J0_membrane + inv.J0_bending, inv.J0, rtol=1e-14, atol=1e-14 * np.abs(inv.J0).max())
 
 
 @pytest.mark.parametrize("basis,n_modes,expected", [("free", 6, 6), ("craig-bampton", 4, 10)])
@@ -72,8 +72,8 @@ def test_modal_basis_has_no_rigid_motion(basis, n_modes, expected):
     body = reduce_shell(mesh, SECTION, "mitc3", n_modes, basis, ends)
     phi = body.phi
     assert phi.shape[1] == expected
-    M = mass_matrix(mesh, SECTION)
-    K = ShellOperators.build(mesh, SECTION, ELEMENTS["mitc3"]).stiffness()
+    ops = body.operators()   # the body's own model: six DOFs at the interface nodes, five elsewhere
+    M, K = ops.mass_matrix(), ops.stiffness()
     rigid = rigid_link(mesh.nodes, body.origin)
     assert np.abs(rigid.T @ (M @ phi)).max() < 1e-10 * np.sqrt(body.invariants.mass)
     assert np.linalg.matrix_rank(np.hstack([rigid, phi]), tol=1e-8) == 6 + expected
@@ -98,11 +98,12 @@ def test_a_frame_attached_to_an_interface_moves_with_it(basis, n_modes, expected
     assert attached.phi.shape[1] == expected and attached.frame == "hinge"
     np.testing.assert_array_equal(attached.interfaces["hinge"].modal, 0.0)
     assert np.abs(attached.phi[6 * mesh.node_sets["u0"]]).max() == 0.0
-    M = mass_matrix(mesh, SECTION)
+    ops = attached.operators()
+    M = ops.mass_matrix()
     np.testing.assert_allclose(attached.phi.T @ (M @ attached.phi), np.eye(expected), atol=1e-9)
     rigid = rigid_link(mesh.nodes, attached.origin)
     if basis == "free":   # the cantilever's modes: the lowest clamped at the hinge
-        K = ShellOperators.build(mesh, SECTION, ELEMENTS["mitc3"]).stiffness()
+        K = ops.stiffness()
         held = np.setdiff1d(np.arange(6 * mesh.n_nodes), (6 * mesh.node_sets["u0"][:, None] + np.arange(6)).ravel())
         w2, _ = lowest_modes(K[held][:, held], M[held][:, held], n_modes, "clamped modes")
         assert attached.omega2[0] == pytest.approx(w2[0], rel=0.05)   # the RBE2 tie stiffens the edge a little
@@ -127,7 +128,7 @@ def test_invariants_reproduce_the_kinetic_energy_of_the_deformed_shell():
     mesh = quarter_cylinder(8, 3)
     body = reduce_shell(mesh, SECTION, "ecss-mitc3", 5)
     inv, phi = body.invariants, body.phi
-    M = mass_matrix(mesh, SECTION)
+    M = body.operators().mass_matrix()
     rng = np.random.default_rng(3)
     for _ in range(3):
         q, qd = 1e-3 * rng.standard_normal(5), rng.standard_normal(5)
@@ -170,8 +171,8 @@ def test_modal_probes_equal_the_full_stress_recovery_of_phi_q():
 
 def test_deflating_the_rigid_modes_gives_the_same_modes_as_plain_lanczos():
     mesh = quarter_cylinder(12, 4)
-    K = ShellOperators.build(mesh, SECTION, ELEMENTS["ecss-mitc3"]).stiffness()
-    M = mass_matrix(mesh, SECTION)
+    ops = ShellOperators.build(mesh, SECTION, ELEMENTS["ecss-mitc3"])
+    K, M = ops.stiffness(), ops.mass_matrix()
     plain_vals, plain_vecs = lowest_modes(K, M, 12, "plain")
     vals, vecs = lowest_modes(K, M, 12, "deflated", null_space=rigid_body_modes(mesh.nodes))
     assert np.abs(vals[:6]).max() < 1e-8 * vals[6]

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from conftest import run_cli as run
-from shellbody.errors import SceneError
 from shellbody.study.run_study import run_study
 from shellbody.scene.loader import shipped_scene
 

@@ -55,7 +55,7 @@ def reduce_body(b: ShellBody, modes: int | None = None, basis: str | None = None
     """The reduced (modal) body of one shell body of a scene; ``modes`` and ``basis`` override the scene's."""
     return reduce_shell(b.mesh, b.section, b.element.name, b.modes if modes is None else modes, basis or b.basis,
                         [Interface(i.name, i.nodes, i.point, i.kind) for i in b.interfaces.values()],
-                        b.drilling, b.shear_stabilization, geometric=b.geometric_stiffening, frame=b.frame)
+                        b.options, geometric=b.geometric_stiffening, frame=b.frame)
 
 
 def reduce_scene_body(scene: Scene, body: str, modes: int | None = None, basis: str | None = None) -> ReducedBody:

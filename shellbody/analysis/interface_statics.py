@@ -8,21 +8,19 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from ..assembly import ShellOperators
-from ..elements import get_element
 from ..linalg import solve_symmetric
 from ..reduction.interfaces import Interface, rigid_tie
 from ..reduction.reduced_body import ReducedBody
 from ..rigid_motion import rigid_link
 from ..scene.model import ShellBody
+from .discretize import body_operators
 
 
 def full_static(body: ShellBody, held: str, loads: dict[str, np.ndarray]) -> np.ndarray:
     """Nodal DOFs (6n) of the body with its rigid interface ``held`` clamped and ``loads`` (force and
     torque, global axes) on its other rigid interfaces."""
     interfaces = [Interface(i.name, i.nodes, i.point, i.kind) for i in body.interfaces.values()]
-    ops = ShellOperators.build(body.mesh, body.section, get_element(body.element.name), body.drilling, (),
-                               body.shear_stabilization)
+    ops = body_operators(body)
     G, frame_dofs = rigid_tie(body.mesh.nodes, interfaces)
     dofs = {f.name: d for f, d in zip((f for f in interfaces if f.kind == "rigid"), frame_dofs)}
     K = (G.T @ ops.stiffness() @ G).tocsr()

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..assembly import ShellOperators, mass_matrix
+from ..assembly import ShellOperators
 from .discretize import body_operators
 from ..errors import SolveError
 from ..scene.model import Scene, ShellBody
@@ -35,11 +35,11 @@ class ModesResult:
 def solve_modes(scene: Scene, body: ShellBody, count: int, lumped: bool = False) -> ModesResult:
     """The lowest ``count`` modes of one body; rigid modes are included in the count."""
     start = time.perf_counter()
-    ops = body_operators(body)
+    ops = body_operators(body, scene.supports)
     if body.section.material.rho <= 0:
         raise SolveError(f"body '{body.name}': modes need a density rho > 0 in material '{body.section.material.name}'")
     K = ops.stiffness()
-    M = mass_matrix(body.mesh, body.section, lumped=lumped)
+    M = ops.mass_matrix(lumped)
     fixed = prescribed_dofs(body, scene.supports)
     free = fixed.free(ops.n_dof)
     if count < 1 or count >= len(free) // 2:

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..assembly import ShellOperators, mass_matrix
+from ..assembly import ShellOperators
 from ..errors import SceneError
 from .discretize import body_operators
 from ..scene.model import Scene, ShellBody
@@ -43,9 +43,9 @@ def needs_mass(scene: Scene, body: ShellBody) -> bool:
 
 
 def solve_body(scene: Scene, body: ShellBody) -> BodySolution:
-    ops = body_operators(body)
+    ops = body_operators(body, scene.supports)
     K = ops.stiffness()
-    mass = mass_matrix(body.mesh, body.section) if needs_mass(scene, body) else None
+    mass = ops.mass_matrix() if needs_mass(scene, body) else None
     f = load_vector(body, scene.loads, mass)
     fixed = prescribed_dofs(body, scene.supports)
     check_supported(body, fixed)

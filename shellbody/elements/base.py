@@ -42,11 +42,12 @@ class Smoothing:
 class ShellElement:
     name: str
     description: str
-    smoothing: Callable[[TriMesh, ElementGeometry, Sequence[Plane]], Smoothing]
+    smoothing: Callable[[TriMesh, ElementGeometry, Sequence[Plane], str], Smoothing]
     shear: Callable[[ElementGeometry], tuple[np.ndarray, np.ndarray]]
 
 
-def element_constant(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane] = ()) -> Smoothing:
+def element_constant(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane],
+                     transfer: str) -> Smoothing:
     """No smoothing: one sample point per element at its own constant strain."""
     n_el = mesh.n_elements
     return Smoothing(

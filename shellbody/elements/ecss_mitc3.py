@@ -37,8 +37,8 @@ def _edge_axes(mesh: TriMesh) -> np.ndarray:
     return unit(p[:, LOCAL_EDGES[:, 1]] - p[:, LOCAL_EDGES[:, 0]])  # (E, 3, 3)
 
 
-def _mirror_maps(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane],
-                 boundary: np.ndarray, axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _mirror_maps(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane], boundary: np.ndarray,
+                 axes: np.ndarray, transfer: str) -> tuple[np.ndarray, np.ndarray]:
     """Half-edges on a symmetry plane and the map of e's strain to its mirror image, in e's frame."""
     p = mesh.nodes[mesh.triangles]
     ends = np.stack([p[:, LOCAL_EDGES[:, 0]], p[:, LOCAL_EDGES[:, 1]]], axis=2)  # (E, 3, 2, 3)
@@ -58,12 +58,14 @@ def _mirror_maps(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane],
     house = np.eye(3) - 2 * n_plane[:, :, None] * n_plane[:, None, :]
     mirrored = house @ frame  # frame of the mirror element (left-handed, which strains ignore)
     axis, cos, sin = rotation_between_normals(mirrored[:, :, 2], frame[:, :, 2], axes[e, m])
-    q = in_plane_map(frame, mirrored, axis, cos, sin)
+    q = in_plane_map(frame, mirrored, axis, cos, sin, transfer)
     return (e, m), voigt_rotation(q)
 
 
-def edge_centre_smoothing(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane] = ()) -> Smoothing:
-    """Smoothing matrix of Eq. 59-64 with one sample point per edge centre (3E points)."""
+def edge_centre_smoothing(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane],
+                          transfer: str) -> Smoothing:
+    """Smoothing matrix of Eq. 59-64 with one sample point per edge centre (3E points); ``transfer``
+    carries the neighbour's strain into e's frame (:mod:`.facet_rotation`)."""
     n_el = mesh.n_elements
     topo = mesh.edges
     nb = topo.neighbour
@@ -76,13 +78,13 @@ def edge_centre_smoothing(mesh: TriMesh, geom: ElementGeometry, planes: Sequence
 
     self_block = alpha[..., None, None] * np.eye(3)
     boundary = topo.edge_count[topo.element_edges] == 1
-    (me, mm), mirror = _mirror_maps(mesh, geom, planes, boundary, axes)
+    (me, mm), mirror = _mirror_maps(mesh, geom, planes, boundary, axes, transfer)
     self_block[me, mm] = 0.5 * (np.eye(3) + mirror)
 
     e, m = np.nonzero(inner)
     k = nb[e, m]
     axis, cos, sin = rotation_between_normals(geom.normals[k], geom.normals[e], axes[e, m])
-    t = voigt_rotation(in_plane_map(geom.frames[e], geom.frames[k], axis, cos, sin))
+    t = voigt_rotation(in_plane_map(geom.frames[e], geom.frames[k], axis, cos, sin, transfer))
     nb_block = (1.0 - alpha[e, m])[:, None, None] * t
 
     def coo(pt, el, blocks):

@@ -1,11 +1,16 @@
 """In-plane maps between the frames of non-coplanar facets.
 
-Strains of one facet are brought into another facet's frame by the rotation
-that carries one facet plane onto the other: about their shared edge for
-ECSS (the unfolding rotation, which is also the nearest rotation to the
-projection lambda_f^T lambda_e), or the smallest rotation between normals
-for NS-FEM node frames.  The result is an orthogonal 2x2 matrix Q, so the
-strain tensor's invariants are kept.
+Strains of one facet are brought into another facet's frame in one of two ways
+(``strain_transfer``):
+
+- ``rotation``: by the rotation that carries one facet plane onto the other,
+  about their shared edge for ECSS (the unfolding rotation, which is also the
+  nearest rotation to the projection), or the smallest rotation between
+  normals for NS-FEM node frames.  Q is orthogonal, so the strain tensor's
+  invariants are kept.
+- ``projection``: Q = the in-plane 2x2 block of lambda_to^T lambda_from, the
+  projection of the one plane onto the other; it shrinks the strain across
+  the fold by the cosine of the angle between the facets.
 """
 from __future__ import annotations
 
@@ -19,10 +24,10 @@ def unit(v: np.ndarray) -> np.ndarray:
 
 
 def in_plane_map(to_frame: np.ndarray, from_frame: np.ndarray, axis: np.ndarray,
-                 cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
-    """Q = P_to^T R P_from with R the rotation (axis, angle); frames are (H, 3, 3)."""
-    rotated = rotate_about(from_frame[:, :, :2], axis, cos, sin)
-    return np.einsum("hdi,hdj->hij", to_frame[:, :, :2], rotated)
+                 cos: np.ndarray, sin: np.ndarray, transfer: str) -> np.ndarray:
+    """Q = P_to^T R P_from with R the rotation (axis, angle), or P_to^T P_from; frames are (H, 3, 3)."""
+    moved = from_frame[:, :, :2] if transfer == "projection" else rotate_about(from_frame[:, :, :2], axis, cos, sin)
+    return np.einsum("hdi,hdj->hij", to_frame[:, :, :2], moved)
 
 
 def rotation_between_normals(n_from: np.ndarray, n_to: np.ndarray, axis_hint: np.ndarray | None = None):

@@ -19,20 +19,20 @@ from ..mesh.trimesh import TriMesh
 from .base import Plane, ShellElement, Smoothing, mitc3_shear
 from .facet_rotation import in_plane_map, rotation_between_normals, unit
 from .geometry import ElementGeometry
+from .nodal_director import nodal_normals
 from .operators import voigt_rotation
 
 
 def node_frames(mesh: TriMesh, geom: ElementGeometry) -> np.ndarray:
     """(n, 3, 3) frames whose z axis is the area-weighted mean facet normal."""
-    acc = np.zeros((mesh.n_nodes, 3))
-    np.add.at(acc, mesh.triangles.ravel(), np.repeat(geom.area[:, None] * geom.normals, 3, axis=0))
-    z = unit(acc)
+    z = nodal_normals(mesh, geom)
     ref = np.eye(3)[np.argmin(np.abs(z), axis=1)]
     x = unit(ref - np.sum(ref * z, axis=1, keepdims=True) * z)
     return np.stack([x, np.cross(z, x), z], axis=2)
 
 
-def node_smoothing(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane] = ()) -> Smoothing:
+def node_smoothing(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane],
+                   transfer: str) -> Smoothing:
     n_el, n_nodes = mesh.n_elements, mesh.n_nodes
     tris = mesh.triangles
     node_area = np.bincount(tris.ravel(), np.repeat(geom.area / 3.0, 3), minlength=n_nodes)
@@ -40,7 +40,7 @@ def node_smoothing(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane]
     el = np.repeat(np.arange(n_el), 3)
     nd = tris.ravel()
     axis, cos, sin = rotation_between_normals(geom.normals[el], frames[nd, :, 2])
-    q = in_plane_map(frames[nd], geom.frames[el], axis, cos, sin)
+    q = in_plane_map(frames[nd], geom.frames[el], axis, cos, sin, transfer)
     to_node = voigt_rotation(q)                        # element frame -> node frame
     to_elem = voigt_rotation(np.swapaxes(q, 1, 2))     # node frame -> element frame
     w = (geom.area[el] / 3.0) / node_area[nd]

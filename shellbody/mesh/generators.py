@@ -15,9 +15,11 @@ from ..errors import MeshError
 from .trimesh import TriMesh
 
 PATTERNS = ("right", "left", "alternate")
+# Plain MITC3-type elements lock on a one-way diagonal pattern (docs/elements.md), not on this one.
+DEFAULT_PATTERN = "alternate"
 
 
-def parameter_grid(nu: int, nv: int, pattern: str = "right") -> tuple[np.ndarray, np.ndarray]:
+def parameter_grid(nu: int, nv: int, pattern: str = DEFAULT_PATTERN) -> tuple[np.ndarray, np.ndarray]:
     """Nodes (in [0, 1]^2) and triangles of an nu x nv grid, two triangles a cell."""
     if nu < 1 or nv < 1:
         raise MeshError(f"mesh density must be at least 1, got {nu} x {nv}")
@@ -72,7 +74,7 @@ def _grid(nu: int, nv: int, pattern: str, distortion: float, seed: int):
 
 
 def rectangular_plate(a: float = 1.0, b: float | None = None, N: int = 8, M: int | None = None,
-                      pattern: str = "right", distortion: float = 0.0, seed: int = 0) -> TriMesh:
+                      pattern: str = DEFAULT_PATTERN, distortion: float = 0.0, seed: int = 0) -> TriMesh:
     """Flat plate [0, a] x [0, b] in z = 0; u0/u1 are x = 0/a, v0/v1 are y = 0/b."""
     b = a if b is None else b
     M = N if M is None else M
@@ -82,7 +84,7 @@ def rectangular_plate(a: float = 1.0, b: float | None = None, N: int = 8, M: int
 
 
 def cylindrical_panel(radius: float, length: float, angle: float, N: int = 8, M: int | None = None,
-                      pattern: str = "right", distortion: float = 0.0, seed: int = 0) -> TriMesh:
+                      pattern: str = DEFAULT_PATTERN, distortion: float = 0.0, seed: int = 0) -> TriMesh:
     """Open cylinder panel with its axis along x, crown on the +z axis.
 
     x in [0, length]; the angle from the crown, in degrees, runs over [0, angle]:
@@ -97,7 +99,7 @@ def cylindrical_panel(radius: float, length: float, angle: float, N: int = 8, M:
 
 
 def cylinder_sector(radius: float, length: float, angle: float = 90.0, N: int = 8, M: int | None = None,
-                    pattern: str = "right", distortion: float = 0.0, seed: int = 0) -> TriMesh:
+                    pattern: str = DEFAULT_PATTERN, distortion: float = 0.0, seed: int = 0) -> TriMesh:
     """Cylinder sector with its axis along z: angle theta in [0, angle] degrees, z in [0, length].
 
     x = R cos(theta), y = R sin(theta).  u0/u1 are theta = 0/angle, v0/v1 are
@@ -112,7 +114,7 @@ def cylinder_sector(radius: float, length: float, angle: float = 90.0, N: int = 
 
 
 def hyperboloid_octant(N: int = 8, M: int | None = None, boundary_layer: float | None = None,
-                       pattern: str = "right", distortion: float = 0.0, seed: int = 0) -> TriMesh:
+                       pattern: str = DEFAULT_PATTERN, distortion: float = 0.0, seed: int = 0) -> TriMesh:
     """Octant of the hyperboloid x^2 + z^2 = 1 + y^2, y in [0, 1], theta in [0, 90] deg.
 
     x = r cos(theta), z = r sin(theta) with r = sqrt(1 + y^2).  u0/u1 are
@@ -177,10 +179,28 @@ def box_beam(width: float, height: float, length: float, N: int = 40, M: int = 8
     return TriMesh(nodes, tris, sets, element_sets, name="box_beam")
 
 
+def twisted_strip(length: float = 12.0, width: float = 1.1, twist: float = 90.0, N: int = 12, M: int | None = None,
+                  pattern: str = DEFAULT_PATTERN, distortion: float = 0.0, seed: int = 0) -> TriMesh:
+    """A strip along x whose cross-section turns by ``twist`` degrees from root to tip (a warped
+    surface; the MacNeal-Harder twisted beam with the defaults).
+
+    The section at x is s (0, cos(phi), sin(phi)), s in [-width/2, width/2], phi = twist x / length.
+    u0/u1 are the root x = 0 and the tip x = length; v0/v1 the two long edges.  M (across the
+    width) defaults to max(2, N // 4).
+    """
+    M = max(2, N // 4) if M is None else M
+    uv, tris, sets = _grid(N, M, pattern, distortion, seed)
+    x, s = length * uv[:, 0], width * (uv[:, 1] - 0.5)
+    phi = np.radians(twist) * uv[:, 0]
+    nodes = np.column_stack([x, s * np.cos(phi), s * np.sin(phi)])
+    return TriMesh(nodes, tris, sets, name="twisted_strip")
+
+
 GENERATORS = {
     "rectangular_plate": rectangular_plate,
     "cylindrical_panel": cylindrical_panel,
     "cylinder_sector": cylinder_sector,
     "hyperboloid_octant": hyperboloid_octant,
+    "twisted_strip": twisted_strip,
     "box_beam": box_beam,
 }

@@ -18,8 +18,9 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
-from ..assembly import DEFAULT_DRILLING, DEFAULT_SHEAR_STABILIZATION, ShellOperators, mass_parts
+from ..assembly import ShellOperators
 from ..elements import get_element
+from ..elements.options import ElementOptions
 from ..errors import SceneError
 from ..material import Material, Section
 from ..mesh.trimesh import TriMesh
@@ -31,7 +32,8 @@ from .static_response import (anchored, centrifugal_loads, clamped_static_respon
                               modal_geometric_stiffness, relieved_loads, relieved_static_response,
                               residual_flexibility)
 
-CACHE_VERSION = "reduced-body-4"   # 2: deterministic mode signs; 3: residual flexibility; 4: attached frames
+CACHE_VERSION = "reduced-body-5"   # 2: deterministic mode signs; 3: residual flexibility; 4: attached frames;
+# 5: element options (nodal directors)
 BASES = ("free", "craig-bampton")
 
 
@@ -50,8 +52,8 @@ class ReducedBody:
     mesh: TriMesh
     section: Section
     element: str
-    drilling: float
-    shear_stabilization: float
+    options: ElementOptions
+    held_nodes: np.ndarray      # nodes that keep six DOFs (the interfaces')
     phi: np.ndarray             # (6n, M) mode shapes on the nodal DOFs, M-orthonormal
     omega2: np.ndarray          # (M,) squared circular frequencies (K_qq = diag(omega2))
     invariants: InertiaInvariants
@@ -79,7 +81,7 @@ class ReducedBody:
         """The shell's strain operators, rebuilt on demand for stress recovery."""
         if self._operators is None:
             self._operators = ShellOperators.build(self.mesh, self.section, get_element(self.element),
-                                                   self.drilling, (), self.shear_stabilization)
+                                                   self.options, (), self.held_nodes)
         return self._operators
 
     def nodal_displacement(self, q: np.ndarray) -> np.ndarray:
@@ -97,7 +99,8 @@ class ReducedBody:
         m = self.section.material
         np.savez(path, basis=self.basis, origin=self.origin, nodes=self.mesh.nodes, triangles=self.mesh.triangles,
                  material=np.array([m.E, m.nu, m.rho]), thickness=self.section.thickness, element=self.element,
-                 drilling=self.drilling, shear_stabilization=self.shear_stabilization, phi=self.phi,
+                 options=np.array(self.options.key(), dtype=object).astype(str), held_nodes=self.held_nodes,
+                 phi=self.phi,
                  omega2=self.omega2, residual=self.residual, geometric_spin=self.geometric_spin,
                  geometric_loads=self.geometric_loads, geometric_accel=self.geometric_accel, frame=self.frame,
                  key=self.key, **inv, **ifc)
@@ -111,11 +114,16 @@ class ReducedBody:
         E, nu, rho = d["material"]
         return ReducedBody(basis=str(d["basis"]), origin=d["origin"], mesh=TriMesh(d["nodes"], d["triangles"]),
                            section=Section(Material(float(E), float(nu), float(rho)), float(d["thickness"])),
-                           element=str(d["element"]), drilling=float(d["drilling"]),
-                           shear_stabilization=float(d["shear_stabilization"]), phi=d["phi"], omega2=d["omega2"],
+                           element=str(d["element"]), options=_options(d["options"]), held_nodes=d["held_nodes"],
+                           phi=d["phi"], omega2=d["omega2"],
                            invariants=inv, interfaces=interfaces, residual=d["residual"],
                            geometric_spin=d["geometric_spin"], geometric_loads=d["geometric_loads"],
                            geometric_accel=d["geometric_accel"], frame=str(d["frame"]), key=str(d["key"]))
+
+
+def _options(saved: np.ndarray) -> ElementOptions:
+    drilling, alpha, director, transfer = (str(v) for v in saved)
+    return ElementOptions(float(drilling), float(alpha), director == "True", transfer)
 
 
 def cache_dir() -> Path:
@@ -123,13 +131,13 @@ def cache_dir() -> Path:
 
 
 def input_key(mesh: TriMesh, section: Section, element: str, n_modes: int, basis: str,
-              interfaces: list[Interface], drilling: float, stabilization: float, geometric: bool = False,
+              interfaces: list[Interface], options: ElementOptions, geometric: bool = False,
               frame: str | None = None) -> str:
     h = hashlib.sha256(CACHE_VERSION.encode())
     for a in (mesh.nodes, mesh.triangles):
         h.update(np.ascontiguousarray(a).tobytes())
     m = section.material
-    h.update(repr((m.E, m.nu, m.rho, section.thickness, element, n_modes, basis, drilling, stabilization,
+    h.update(repr((m.E, m.nu, m.rho, section.thickness, element, n_modes, basis, options.key(),
                    geometric, frame or "")).encode())
     for f in interfaces:
         h.update(repr((f.name, f.kind, np.asarray(f.point, float).tolist())).encode())
@@ -138,8 +146,7 @@ def input_key(mesh: TriMesh, section: Section, element: str, n_modes: int, basis
 
 
 def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, basis: str = "free",
-                 interfaces: list[Interface] = (), drilling: float = DEFAULT_DRILLING,
-                 shear_stabilization: float = DEFAULT_SHEAR_STABILIZATION, use_cache: bool = True,
+                 interfaces: list[Interface] = (), options: ElementOptions = ElementOptions(), use_cache: bool = True,
                  geometric: bool = False, frame: str | None = None) -> ReducedBody:
     """Reduce a shell to ``n_modes`` modes (see :mod:`.modal_basis` for what M means per basis), its
     floating frame on mean axes or, with ``frame``, attached to that rigid interface; with
@@ -155,8 +162,7 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
     if frame is not None and frame not in [f.name for f in rigid_ifc]:
         raise SceneError(f"the floating frame can be attached to a rigid interface only, got '{frame}' "
                          f"(rigid interfaces: {sorted(f.name for f in rigid_ifc)})")
-    key = input_key(mesh, section, element, n_modes, basis, interfaces, drilling, shear_stabilization, geometric,
-                    frame)
+    key = input_key(mesh, section, element, n_modes, basis, interfaces, options, geometric, frame)
     path = cache_dir() / f"{key}.npz"
     if use_cache and path.exists():
         return ReducedBody.load(path)
@@ -165,9 +171,10 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
     max_modes = n_dof // 6 - 7
     if n_modes < 0 or n_modes > max_modes:
         raise SceneError(f"modes must be between 0 and {max_modes} for this mesh ({n_dof} DOFs), got {n_modes}")
-    ops = ShellOperators.build(mesh, section, get_element(element), drilling, (), shear_stabilization)
+    held_nodes = np.unique(np.concatenate([np.asarray(f.nodes, int) for f in interfaces] or [np.zeros(0, int)]))
+    ops = ShellOperators.build(mesh, section, get_element(element), options, (), held_nodes)
     K = ops.stiffness()
-    M_t, M_r = mass_parts(mesh, section)
+    M_t, M_r = ops.mass_parts()
     M = (M_t + M_r).tocsr()
     # The frame origin is the centre of mass of the translational (all of the) mass.
     weights = np.asarray(M_t.sum(axis=1)).ravel().reshape(-1, 6)[:, 0]
@@ -217,8 +224,8 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
         accel_loads = G.T @ frame_acceleration_loads(M_t, mesh.nodes, origin)
         held_responses = clamped_static_response(Kr, clamped, np.hstack([spin_loads, accel_loads, loads]))
         spin_kg, accel_kg, load_kg = np.split(modal_geometric_stiffness(ops, phi, G @ held_responses), [6, 12])
-    body = ReducedBody(basis=basis, origin=origin, mesh=mesh, section=section, element=element, drilling=drilling,
-                       shear_stabilization=shear_stabilization, phi=phi, omega2=omega2,
+    body = ReducedBody(basis=basis, origin=origin, mesh=mesh, section=section, element=element, options=options,
+                       held_nodes=held_nodes, phi=phi, omega2=omega2,
                        invariants=inertia_invariants(M_t, M_r, mesh.nodes, origin, phi),
                        interfaces=frames, residual=residual, geometric_spin=spin_kg, geometric_loads=load_kg,
                        geometric_accel=accel_kg, frame=frame or "", key=key, _operators=ops)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..assembly import DEFAULT_DRILLING, DEFAULT_SHEAR_STABILIZATION
+from ..elements.options import DEFAULT_DRILLING, STRAIN_TRANSFERS, ElementOptions
 from ..elements import get_element
 from ..errors import MeshError, SceneError
 from ..material import Material, Section
@@ -172,8 +172,11 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
             el = get_element(el_name)
         except SceneError as exc:
             raise t.error("element", str(exc)) from None
-    drilling = t.get("drilling", float, DEFAULT_DRILLING, positive)
-    stabilization = t.get("shear_stabilization", float, DEFAULT_SHEAR_STABILIZATION, non_negative)
+    options = ElementOptions(
+        drilling=t.get("drilling", float, DEFAULT_DRILLING, positive),
+        shear_stabilization=t.get("shear_stabilization", float, 0.0, non_negative),
+        nodal_director=t.get("nodal_director", bool, True),
+        strain_transfer=t.get("strain_transfer", str, "projection", one_of(*STRAIN_TRANSFERS)))
     junctions = t.get("allow_junctions", bool, False)
     mesh_t = t.table("mesh")
     try:
@@ -220,7 +223,7 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
     t.finish()
     # a generated mesh without N leaves its density to an [accuracy] table; a file's is stated
     stated = frozenset([k for k in ("modes", "basis") if k in t] + ["mesh"] * ("N" in mesh_t or "file" in mesh_t))
-    return ShellBody(name, mesh, Section(materials[mat], thickness), el, drilling, stabilization, selections,
+    return ShellBody(name, mesh, Section(materials[mat], thickness), el, options, selections,
                      modes=modes, basis=basis, damping=damping, rayleigh=tuple(rayleigh), interfaces=interfaces,
                      fmu=(base / fmu) if fmu is not None else None, geometric_stiffening=stiffening,
                      frame=None if frame == "mean" else frame, stated=stated)

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..elements.base import Plane, ShellElement
+from ..elements.options import ElementOptions
 from ..material import Material, Section
 from ..mesh.trimesh import TriMesh
 from .expressions import Expression
@@ -30,8 +31,7 @@ class ShellBody:
     mesh: TriMesh
     section: Section
     element: ShellElement
-    drilling: float
-    shear_stabilization: float
+    options: ElementOptions
     selections: dict[str, np.ndarray]
     symmetry_planes: list[Plane] = field(default_factory=list)
     # used when the shell is a flexible body of a multibody scene

@@ -1,0 +1,104 @@
+"""Nodal directors: five DOFs at smooth nodes, so the curved-shell results do not hang on the drilling penalty."""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import scipy.linalg as sl
+
+from shellbody.analysis.static import solve_static
+from shellbody.assembly import ShellOperators
+from shellbody.elements import ELEMENTS, get_element
+from shellbody.elements.options import ElementOptions
+from shellbody.linalg import solve_symmetric
+from shellbody.material import Material, Section
+from shellbody.mesh import generators
+from shellbody.rigid_motion import rigid_body_modes
+from shellbody.scene.loader import load_scene, shipped_scene
+
+DRILLING = (1e-4, 1e-2, 1.0)   # eps_d of the Hughes-Brezzi penalty, over four decades
+
+
+def scene_probe(scene: str, probe: str, N: int, **options) -> float:
+    sc = load_scene(shipped_scene(scene), mesh_density=N)
+    body = next(iter(sc.bodies.values()))
+    body.options = replace(body.options, **options)
+    return solve_static(sc).probes[probe]
+
+
+def twisted_tip(N: int, direction: int, **options) -> float:
+    """MacNeal-Harder twisted beam (L = 12, b = 1.1, t = 0.32, E = 29e6, nu = 0.22, 90 deg of twist):
+    tip displacement under a unit tip load along global y (1) or z (2), clamped root."""
+    mesh = generators.twisted_strip(N=N)
+    section = Section(Material(29e6, 0.22), 0.32)
+    ops = ShellOperators.build(mesh, section, get_element("ecss-mitc3"), ElementOptions(**options),
+                               held_nodes=mesh.node_sets["u0"])
+    K = ops.stiffness().tocsr()
+    root, tip = mesh.node_sets["u0"], mesh.node_sets["u1"]
+    free = np.setdiff1d(np.arange(K.shape[0]), (6 * root[:, None] + np.arange(6)).ravel())
+    f = np.zeros(K.shape[0])
+    f[6 * tip + direction] = 1.0 / len(tip)
+    u = np.zeros(K.shape[0])
+    u[free] = solve_symmetric(K[free][:, free], f[free], "twisted beam")
+    return float(u.reshape(-1, 6)[tip, direction].mean())
+
+
+CASES = {
+    "scordelis_lo": lambda N, **o: scene_probe("scordelis_lo", "deflection", N, **o),
+    "pinched_cylinder": lambda N, **o: scene_probe("pinched_cylinder", "radial_displacement", N, **o),
+    "free_cylinder": lambda N, **o: scene_probe("cylinder_free", "energy", N, **o),
+    "twisted_strip_y": lambda N, **o: twisted_tip(N, 1, **o),
+    "twisted_strip_z": lambda N, **o: twisted_tip(N, 2, **o),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+@pytest.mark.parametrize("N", [16, 32])
+def test_curved_results_do_not_depend_on_the_drilling_penalty(case, N):
+    values = np.array([CASES[case](N, drilling=eps) for eps in DRILLING])
+    spread = np.ptp(values) / abs(values[1])
+    print(f"\n{case} N={N}: eps_d {DRILLING} -> {values}, spread {100 * spread:.3f}%")
+    assert spread <= 3e-3
+
+
+def test_with_a_penalty_at_every_node_the_twisted_strip_depends_on_it():
+    # the defect the directors remove: six DOFs everywhere make the warped strip 45% softer at eps_d = 1e-4
+    six = [twisted_tip(32, 1, drilling=eps, nodal_director=False) for eps in DRILLING]
+    assert np.ptp(six) / six[1] > 0.2
+
+
+def test_folds_keep_six_dofs_and_the_box_beam_has_exactly_six_rigid_modes():
+    mesh = generators.box_beam(0.2, 0.1, 1.0, N=8, M=2)
+    section = Section(Material(2.1e11, 0.3, 7850.0), 0.004)
+    for name in sorted(ELEMENTS):
+        ops = ShellOperators.build(mesh, section, ELEMENTS[name])
+        corner = np.isclose(np.abs(mesh.nodes[:, 1]), 0.1) & np.isclose(np.abs(mesh.nodes[:, 2]), 0.05)
+        np.testing.assert_array_equal(ops.director.director, ~corner)   # the four fold lines keep six DOFs
+        K = ops.stiffness().toarray()
+        lam = sl.eigvalsh(K) / np.abs(K).max()
+        assert np.sum(np.abs(lam) < 1e-12) == 6 and lam[6] > 1e-10
+        R = rigid_body_modes(mesh.nodes)
+        assert np.abs(R.T @ K @ R).max() < 1e-12 * np.abs(K).max()
+
+
+def test_the_normal_rotation_spring_carries_no_energy_in_a_solution():
+    # n . theta at a director node settles on the facets' mean drilling rotation, so the spring that
+    # holds it is unstretched and its stiffness changes nothing
+    sc = load_scene(shipped_scene("scordelis_lo"), mesh_density=8)
+    solution = solve_static(sc).bodies["roof"]
+    ops, u = solution.operators, solution.displacement
+    stretch = ops.director.drilling_rows(ops.mesh, ops.geometry) @ u
+    rotations = np.abs(u.reshape(-1, 6)[:, 3:]).max()
+    assert ops.director.director.sum() > 0.5 * ops.mesh.n_nodes
+    assert np.abs(stretch).max() < 1e-9 * rotations
+
+
+def test_rigid_motions_have_the_same_inertia_with_or_without_directors():
+    mesh = generators.cylindrical_panel(1.0, 1.0, 70.0, N=6, distortion=0.2, seed=4)
+    section = Section(Material(2.1e11, 0.3, 7850.0), 0.05)
+    R = rigid_body_modes(mesh.nodes)
+    inertia = {}
+    for director in (True, False):
+        ops = ShellOperators.build(mesh, section, ELEMENTS["ecss-mitc3"], ElementOptions(nodal_director=director))
+        assert ops.director.director.any() == director
+        inertia[director] = R.T @ ops.mass_matrix() @ R
+    np.testing.assert_allclose(inertia[True], inertia[False], rtol=1e-12, atol=1e-12 * np.abs(inertia[False]).max())
