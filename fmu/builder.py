@@ -25,6 +25,7 @@ import numpy as np
 from ..analysis.build import reduce_scene_body
 from ..analysis.modal_probes import body_modal_probes
 from ..errors import SceneError
+from ..reduction.reduced_body import CACHE_VERSION
 from ..reduction.validity import rotation_check_rows
 from ..scene.loader import load_scene
 from ..scene.model import Scene
@@ -64,7 +65,9 @@ def scene_fmu(scene: Scene, body: str, modal_outputs: bool) -> Path:
         h.update((Path(__file__).parent / part).read_bytes())
     h.update(Path(scene.path).read_bytes())
     b = scene.bodies[body]
-    h.update(repr((b.element.name, b.modes, b.basis, b.frame, b.geometric_stiffening)).encode())
+    # the reduced body's cache version and element options too: an FMU built by an older model is stale
+    h.update(repr((b.element.name, b.options.key(), CACHE_VERSION, b.modes, b.basis, b.frame,
+                   b.geometric_stiffening)).encode())
     h.update(np.ascontiguousarray(b.mesh.nodes).tobytes() + np.ascontiguousarray(b.mesh.triangles).tobytes())
     kind = default_kind()
     h.update(f"{body}|{modal_outputs}|{kind}".encode())
