@@ -1,6 +1,7 @@
 """Static and modal benchmarks of the shipped scenes, for all four elements, and the
-sensitivity of the curved-shell results to the drilling penalty, the shear
-stabilisation and the ECSS smoothing across symmetry planes.
+sensitivity of the curved-shell results to the drilling penalty (with and without
+nodal directors), the strain transfer between facets, the shear stabilisation,
+the diagonal pattern and the ECSS smoothing across symmetry planes.
 
 Prints Markdown; `--out FILE` also writes it.  Usage:
     python benchmarks/static_benchmarks.py [--out docs/benchmarks_results.md]
@@ -9,29 +10,31 @@ from __future__ import annotations
 
 import argparse
 import os
+from dataclasses import replace
 
 import numpy as np
 
 from shellbody.analysis.modes import solve_modes
 from shellbody.analysis.static import solve_static
 from shellbody.material import Section
+from shellbody.mesh.generators import rectangular_plate
 from shellbody.scene.loader import load_scene, shipped_scene
 
 from report import publish
 
 ELEMENTS = ("ecss-mitc3", "mitc3", "dsg3", "ns-fem")
 FV12 = np.array([1.622, 2.360, 2.922, 4.190, 4.190, 7.356, 7.356, 7.668])
+CURVED = (("scordelis_lo", "deflection", -0.3024), ("pinched_cylinder", "radial_displacement", -1.8248e-5))
 
 
-def probe(scene, name, element, N, thickness=None, drilling=None, alpha=None, mirror=True):
-    sc = load_scene(shipped_scene(scene), element=element, mesh_density=N)
+def probe(scene, name, element, N, thickness=None, mirror=True, pattern=None, **options):
+    """The probe of the scene's one body with the given element options (ElementOptions fields)."""
+    sc = load_scene(shipped_scene(scene), element=element, mesh_density=N,
+                    mesh_options={"pattern": pattern} if pattern else None)
     body = next(iter(sc.bodies.values()))
     if thickness is not None:
         body.section = Section(body.section.material, thickness)
-    if drilling is not None:
-        body.drilling = drilling
-    if alpha is not None:
-        body.shear_stabilization = alpha
+    body.options = replace(body.options, **options)
     if not mirror:
         body.symmetry_planes = []
     return solve_static(sc).probes[name], body
@@ -48,8 +51,10 @@ def main() -> None:
     ap.add_argument("--out")
     args = ap.parse_args()
     lines = [f"Machine: {os.cpu_count()} cores. Regenerate with `python benchmarks/static_benchmarks.py`. "
-             "Defaults: drilling eps_d = 1e-2, shear stabilisation alpha = 0.1, ECSS smoothing with mirrored "
-             "neighbours on symmetry planes.", ""]
+             "Defaults: the published elements (no shear stabilisation, alpha = 0), nodal directors (five DOFs "
+             "at smooth nodes; the drilling penalty eps_d = 1e-2 only at folds, junctions and held nodes), "
+             "alternating diagonals, ECSS strain transfer by projection, ECSS smoothing with mirrored neighbours "
+             "on symmetry planes.", ""]
     sl = [(el, [-probe("scordelis_lo", "deflection", el, N)[0] / 0.3024 for N in (4, 8, 16, 32)]) for el in ELEMENTS]
     lines += table("Scordelis-Lo roof, w / 0.3024", ["element", "N=4", "N=8", "N=16", "N=32"],
                    [[el] + [f"{v:.4f}" for v in vals] for el, vals in sl])
@@ -57,6 +62,11 @@ def main() -> None:
           for el in ELEMENTS]
     lines += table("Pinched cylinder, w / 1.8248e-5", ["element", "N=8", "N=16", "N=32"],
                    [[el] + [f"{v:.4f}" for v in vals] for el, vals in pc])
+    rows = [[el, f"{alpha:g}"] + [f"{probe(scene, name, el, N, shear_stabilization=alpha)[0] / ref:.4f}"
+                                  for scene, name, ref in CURVED for N in (16, 32)]
+            for el in ELEMENTS for alpha in (0.0, 0.1)]
+    lines += table("The plain elements beside the stabilised variant (alpha = 0.1, the default before)",
+                   ["element", "alpha", "SL N=16", "SL N=32", "pinched N=16", "pinched N=32"], rows)
     rows = []
     for scene, coef in (("plate_simply_supported", 4.062e-3), ("plate_clamped", 1.267e-3)):
         for el in ELEMENTS:
@@ -77,27 +87,40 @@ def main() -> None:
                    ["element", "N"] + [f"{f:g} Hz" for f in FV12], rows)
 
     lines += ["## Sensitivity of the curved-shell results", ""]
+    for director in (True, False):
+        rows = []
+        for eps in (1e-4, 1e-3, 1e-2, 1e-1, 1.0):
+            row = [f"{eps:g}"]
+            for el in ("ecss-mitc3", "mitc3"):
+                row += [f"{probe('scordelis_lo', 'deflection', el, N, drilling=eps, nodal_director=director)[0] / -0.3024:.4f}"
+                        for N in (16, 32)]
+            row += [f"{probe('pinched_cylinder', 'radial_displacement', 'ecss-mitc3', 32, drilling=eps, nodal_director=director)[0] / -1.8248e-5:.4f}"]
+            rows.append(row)
+        title = ("with nodal directors (default): five DOFs at smooth nodes" if director else
+                 "six DOFs and the penalty at every node (before)")
+        lines += table(f"Drilling penalty eps_d, {title}",
+                       ["eps_d", "ECSS SL N=16", "ECSS SL N=32", "MITC3 SL N=16", "MITC3 SL N=32", "ECSS pinched N=32"],
+                       rows)
     rows = []
-    for eps in (1e-4, 1e-3, 1e-2, 1e-1):
-        row = [f"{eps:g}"]
-        for el in ("ecss-mitc3", "mitc3"):
-            row += [f"{-probe('scordelis_lo', 'deflection', el, N, drilling=eps)[0] / 0.3024:.4f}" for N in (16, 32)]
-        row += [f"{-probe('pinched_cylinder', 'radial_displacement', 'ecss-mitc3', 32, drilling=eps)[0] / 1.8248e-5:.4f}"]
-        rows.append(row)
-    lines += table("Drilling penalty eps_d (alpha = 0.1)",
-                   ["eps_d", "ECSS SL N=16", "ECSS SL N=32", "MITC3 SL N=16", "MITC3 SL N=32", "ECSS pinched N=32"], rows)
+    for scene, name, ref in CURVED + (("hyperboloid_clamped", "energy", 1.0), ("cylinder_free", "energy", 1.0)):
+        for N in (4, 8, 16, 32):
+            vals = [probe(scene, name, "ecss-mitc3", N, strain_transfer=tr)[0] / ref for tr in ("rotation", "projection")]
+            rows.append([scene, str(N)] + [f"{v:.6g}" for v in vals] + [f"{100 * (vals[1] / vals[0] - 1):+.3f}%"])
+    lines += table("ECSS-MITC3 strain transfer between facets (w / w_ref, or the strain energy)",
+                   ["scene", "N", "rotation", "projection (default)", "projection vs rotation"], rows)
     rows = []
     for alpha in (0.0, 0.05, 0.1, 0.2):
         row = [f"{alpha:g}"]
         for el in ("ecss-mitc3", "mitc3"):
-            row += [f"{-probe('scordelis_lo', 'deflection', el, N, alpha=alpha)[0] / 0.3024:.4f}" for N in (16, 32)]
-        w, body = probe("plate_clamped", "centre_deflection", "ecss-mitc3", 16, thickness=1e-3, alpha=alpha)
+            row += [f"{probe('scordelis_lo', 'deflection', el, N, shear_stabilization=alpha)[0] / -0.3024:.4f}"
+                    for N in (16, 32)]
+        row += [f"{probe('pinched_cylinder', 'radial_displacement', 'ecss-mitc3', 32, shear_stabilization=alpha)[0] / -1.8248e-5:.4f}"]
+        w, body = probe("plate_clamped", "centre_deflection", "ecss-mitc3", 16, thickness=1e-3, shear_stabilization=alpha)
         row += [f"{w * body.section.flexural_rigidity / 1.267e-3:.4f}"]
         rows.append(row)
-    lines += table("Shear stabilisation alpha (eps_d = 1e-2)",
-                   ["alpha", "ECSS SL N=16", "ECSS SL N=32", "MITC3 SL N=16", "MITC3 SL N=32",
+    lines += table("Shear stabilisation alpha (0: the published elements, the default)",
+                   ["alpha", "ECSS SL N=16", "ECSS SL N=32", "MITC3 SL N=16", "MITC3 SL N=32", "ECSS pinched N=32",
                     "ECSS clamped plate t=1e-3 N=16"], rows)
-    from shellbody.mesh.generators import rectangular_plate
     rows = []
     for alpha in (0.0, 0.1):
         for pattern in ("right", "alternate"):
@@ -105,18 +128,16 @@ def main() -> None:
                 row = [f"{alpha:g}", pattern, el]
                 for scene, coef in (("plate_simply_supported", 4.062e-3), ("plate_clamped", 1.267e-3)):
                     for t in (1e-3, 1e-4):
-                        sc = load_scene(shipped_scene(scene), element=el)
-                        body = sc.bodies["plate"]
-                        body.mesh = rectangular_plate(1.0, N=16, pattern=pattern)
-                        body.section = Section(body.section.material, t)
-                        body.shear_stabilization = alpha
-                        w = solve_static(sc).probes["centre_deflection"]
+                        w, body = probe(scene, "centre_deflection", el, 16, thickness=t, pattern=pattern,
+                                        shear_stabilization=alpha)
                         row.append(f"{w * body.section.flexural_rigidity / coef:.4f}")
+                for scene, name, ref in CURVED:
+                    row.append(f"{probe(scene, name, el, 32, pattern=pattern, shear_stabilization=alpha)[0] / ref:.4f}")
                 rows.append(row)
-    lines += table("Shear locking of thin plates at N = 16 without (alpha = 0) and with the stabilisation, "
-                   "w / w_Kirchhoff", ["alpha", "diagonals", "element", "SS t/a=1e-3", "SS 1e-4", "clamped 1e-3",
-                                       "clamped 1e-4"], rows)
-    rows = [[str(N)] + [f"{-probe('scordelis_lo', 'deflection', 'ecss-mitc3', N, mirror=m)[0] / 0.3024:.4f}"
+    lines += table("Diagonal pattern and shear locking, plates at N = 16 (w / w_Kirchhoff) and the curved shells at "
+                   "N = 32", ["alpha", "diagonals", "element", "SS t/a=1e-3", "SS 1e-4", "clamped 1e-3",
+                              "clamped 1e-4", "SL N=32", "pinched N=32"], rows)
+    rows = [[str(N)] + [f"{probe('scordelis_lo', 'deflection', 'ecss-mitc3', N, mirror=m)[0] / -0.3024:.4f}"
                         for m in (True, False)] for N in (4, 8, 16, 32)]
     lines += table("ECSS-MITC3 on the Scordelis-Lo quarter model: symmetry edges smoothed with the mirror image "
                    "(equal to the full model) or as free boundary edges",
