@@ -61,7 +61,8 @@ def test_curved_results_do_not_depend_on_the_drilling_penalty(case, N):
 
 
 def test_with_a_penalty_at_every_node_the_twisted_strip_depends_on_it():
-    # the defect the directors remove: six DOFs everywhere make the warped strip 45% softer at eps_d = 1e-4
+    # the defect the directors remove: with six DOFs everywhere the warped strip moves by 42% over the
+    # range (1.422, 1.060 and 0.977 x 1.754e-3 at eps_d = 1e-4, 1e-2, 1)
     six = [twisted_tip(32, 1, drilling=eps, nodal_director=False) for eps in DRILLING]
     assert np.ptp(six) / six[1] > 0.2
 
