@@ -20,7 +20,7 @@ from report import publish
 CHILD = r"""
 import json, resource, sys, time
 import numpy as np
-from shellbody.assembly import ShellOperators, mass_matrix
+from shellbody.assembly import ShellOperators
 from shellbody.elements import ELEMENTS
 from shellbody.material import Material, Section
 from shellbody.mesh.generators import cylinder_sector
@@ -32,7 +32,7 @@ t0 = time.perf_counter()
 ops = ShellOperators.build(mesh, sec, ELEMENTS["ecss-mitc3"])
 K = ops.stiffness()
 t1 = time.perf_counter()
-M = mass_matrix(mesh, sec)
+M = ops.mass_matrix()   # the mass the stiffness goes with (same nodal directors)
 t2 = time.perf_counter()
 out = {"elements": mesh.n_elements, "dofs": K.shape[0], "stiffness_s": t1 - t0, "mass_s": t2 - t1,
        "nnz": int(K.nnz)}
