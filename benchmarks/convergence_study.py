@@ -27,7 +27,7 @@ from shellbody.scene.loader import load_scene, shipped_scene
 
 PROBLEMS = {"hyperboloid_clamped": "membrane", "cylinder_clamped": "membrane", "cylinder_free": "bending"}
 THICKNESSES = (1e-2, 1e-3, 1e-4)
-ELEMENTS = ("ecss-mitc3", "mitc3", "dsg3", "ns-fem")
+ELEMENTS = ("ecss-mitc3", "mitc3", "dsg3", "ns-fem", "mitc3+", "ecss-mitc3+")
 DENSITIES = (4, 8, 16, 32, 64)
 MESHES = {"regular": 0.0, "distorted": 0.25}
 REFERENCE_DENSITIES = (64, 128, 256)

@@ -22,7 +22,7 @@ from shellbody.scene.loader import load_scene, shipped_scene
 
 from report import publish
 
-ELEMENTS = ("ecss-mitc3", "mitc3", "dsg3", "ns-fem")
+ELEMENTS = ("ecss-mitc3", "mitc3", "dsg3", "ns-fem", "mitc3+", "ecss-mitc3+")
 FV12 = np.array([1.622, 2.360, 2.922, 4.190, 4.190, 7.356, 7.356, 7.668])
 CURVED = (("scordelis_lo", "deflection", -0.3024), ("pinched_cylinder", "radial_displacement", -1.8248e-5))
 
@@ -86,6 +86,18 @@ def main() -> None:
     lines += table("NAFEMS FV12 free plate, f / f_ref (after 6 rigid modes)",
                    ["element", "N"] + [f"{f:g} Hz" for f in FV12], rows)
 
+    published = {"mitc3+": ["0.955", "0.985", "", "0.9847"]}
+    rows = []
+    for el in ("mitc3+", "ecss-mitc3+", "mitc3", "ecss-mitc3"):
+        for pattern in ("alternate", "right"):
+            rows.append([el, pattern] + [f"{probe(scene, name, el, N, pattern=pattern)[0] / ref:.4f}"
+                                         for scene, name, ref in CURVED for N in (16, 32)])
+        if el in published:
+            rows.append([el, "published (Ko et al. 2017)"] + published[el])
+    lines += table("MITC3+ and ECSS-MITC3+ beside their parents and the published MITC3+ values "
+                   "(Ko, Lee, Lee & Bathe 2017, curved continuum element, uniform meshes)",
+                   ["element", "diagonals", "SL N=16", "SL N=32", "pinched N=16", "pinched N=32"], rows)
+
     lines += ["## Sensitivity of the curved-shell results", ""]
     for director in (True, False):
         rows = []
@@ -101,6 +113,14 @@ def main() -> None:
         lines += table(f"Drilling penalty eps_d, {title}",
                        ["eps_d", "ECSS SL N=16", "ECSS SL N=32", "MITC3 SL N=16", "MITC3 SL N=32", "ECSS pinched N=32"],
                        rows)
+    rows = []
+    for eps in (1e-4, 1e-2, 1.0):
+        rows.append([f"{eps:g}"] + [f"{probe(scene, name, el, N, drilling=eps)[0] / ref:.4f}"
+                                    for el in ("mitc3+", "ecss-mitc3+") for scene, name, ref in CURVED
+                                    for N in (16, 32)])
+    lines += table("Drilling penalty eps_d, bubble elements with nodal directors",
+                   ["eps_d"] + [f"{el} {s} N={N}" for el in ("MITC3+", "ECSS-MITC3+") for s in ("SL", "pinched")
+                                for N in (16, 32)], rows)
     rows = []
     for scene, name, ref in CURVED + (("hyperboloid_clamped", "energy", 1.0), ("cylinder_free", "energy", 1.0)):
         for N in (4, 8, 16, 32):

@@ -9,17 +9,18 @@ built from whole-mesh arrays and sparse products; no loop runs over elements.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Sequence
 
 import numpy as np
 import scipy.sparse as sp
 
-from .elements.base import Plane, ShellElement, Smoothing
+from .elements.base import Plane, RotationBubble, ShellElement, Smoothing
 from .elements.geometry import ElementGeometry
 from .elements.nodal_director import NodalDirector
 from .elements.options import ElementOptions
 from .elements.operators import (EDGE_CENTRES, bending_local, drilling_local, membrane_local,
-                                 operator_matrix, to_global)
+                                 operator_matrix, shape_values, to_global)
 from .material import Section
 from .mesh.trimesh import TriMesh
 
@@ -42,6 +43,13 @@ def _root_weighted(B: sp.csr_matrix, weights: np.ndarray, D: np.ndarray) -> sp.c
     return sp.kron(sp.diags(np.sqrt(weights)), root, format="csr") @ B
 
 
+def _blocks(values: np.ndarray, rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]) -> sp.csr_matrix:
+    """Sparse matrix of dense blocks values[e] (a, b) at rows[e] (a,) and cols[e] (b,)."""
+    r = np.broadcast_to(rows[:, :, None], values.shape).ravel()
+    c = np.broadcast_to(cols[:, None, :], values.shape).ravel()
+    return sp.csr_matrix((values.ravel(), (r, c)), shape=shape)
+
+
 @dataclass
 class ShellOperators:
     """The sparse pieces of a shell model, kept for stress recovery."""
@@ -59,6 +67,7 @@ class ShellOperators:
     options: ElementOptions
     shear_factor: np.ndarray  # (E,) stabilisation factor on the shear stiffness
     director: NodalDirector   # the nodes with five DOFs and what each facet sees of them
+    bubble: RotationBubble | None  # the element's own rotations, for bubble-enriched elements
 
     @property
     def n_dof(self) -> int:
@@ -86,6 +95,7 @@ class ShellOperators:
             options=options,
             shear_factor=factor,
             director=director,
+            bubble=element.bubble(geom) if element.bubble else None,
         )
 
     def energy_operator(self) -> sp.csr_matrix:
@@ -93,20 +103,65 @@ class ShellOperators:
 
         Rows: smoothed membrane and bending strains at the element's sample
         points, shear strains at its shear points and drilling strains at the
-        edge centres, each scaled by the square root of its weighted section.
+        edge centres, each scaled by the square root of its weighted section;
+        with a bubble, the bending and shear rows with the bubble condensed.
         """
         sm, sec = self.smoothing, self.section
         # Drilling penalty gamma_d * int (theta_z - (v_x - u_y)/2)^2 dA with gamma_d = eps_d D / A_e,
         # D = E t^3 / (12 (1 - nu^2)): the element's drilling diagonal is about eps_d D / 6,
         # a fraction eps_d of its bending-rotation diagonal.
         drill_w = np.full(self.drilling_strain.shape[0], self.options.drilling * sec.flexural_rigidity / 3.0)
+        if self.bubble is None:
+            bending_shear = [_root_weighted(sm.S @ self.bending, sm.weights, sec.D_bending),
+                             _root_weighted(self.shear, self.shear_weights.ravel(), sec.D_shear)]
+        else:
+            bending_shear = [self._condensed_bubble[0]]
         return sp.vstack([
             _root_weighted(sm.S @ self.membrane, sm.weights, sec.D_membrane),
-            _root_weighted(sm.S @ self.bending, sm.weights, sec.D_bending),
-            _root_weighted(self.shear, self.shear_weights.ravel(), sec.D_shear),
+            *bending_shear,
             sp.diags(np.sqrt(drill_w)) @ self.drilling_strain,
             np.sqrt(sec.flexural_rigidity) * self.director.drilling_rows(self.mesh, self.geometry),
         ], format="csr")
+
+    @cached_property
+    def _condensed_bubble(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+        """The bending and shear energy rows with each element's bubble rotations beta eliminated, and
+        the map from nodal DOFs to beta (2E, ndof).
+
+        Element e's rows are r = R_e q + G_e beta_e; minimising |r|^2 over beta_e
+        (static condensation) leaves (I - Q_e Q_e^T) R_e q with G_e = Q_e U_e, and
+        beta_e = -U_e^-1 Q_e^T R_e q.
+        """
+        bub, sec, sm = self.bubble, self.section, self.smoothing
+        n_el, n_q = self.mesh.n_elements, len(bub.weights)
+        at_points = sp.kron(sp.identity(n_el), sp.kron(shape_values(bub.points), np.eye(3)), format="csr")
+        bend_w = (self.geometry.area[:, None] * bub.weights).ravel()
+        rows = sp.vstack([_root_weighted(at_points @ sm.corners @ sm.S @ self.bending, bend_w, sec.D_bending),
+                          _root_weighted(self.shear, self.shear_weights.ravel(), sec.D_shear)], format="csr")
+        g_bend = np.sqrt(bend_w).reshape(n_el, n_q, 1, 1) * (np.linalg.cholesky(sec.D_bending).T @ bub.curvature)
+        g_shear = np.sqrt(self.shear_weights).reshape(n_el, n_q, 1, 1) * \
+            (np.linalg.cholesky(sec.D_shear).T @ bub.shear)
+        g = np.concatenate([g_bend.reshape(n_el, 3 * n_q, 2), g_shear.reshape(n_el, 2 * n_q, 2)], axis=1)
+        q, u = np.linalg.qr(g)                                               # (E, 5Q, 2), (E, 2, 2)
+        e = np.arange(n_el)[:, None]
+        row = np.concatenate([3 * n_q * e + np.arange(3 * n_q), 3 * n_q * n_el + 2 * n_q * e + np.arange(2 * n_q)],
+                             axis=1)
+        col = 2 * e + np.arange(2)
+        basis = _blocks(q, row, col, (rows.shape[0], 2 * n_el))
+        along = (basis.T @ rows).tocsr()
+        inv_u = _blocks(np.linalg.inv(u), col, col, (2 * n_el, 2 * n_el))
+        return (rows - basis @ along).tocsr(), -(inv_u @ along).tocsr()
+
+    def shear_strains(self, u: np.ndarray) -> np.ndarray:
+        """(E, P, 2) transverse shear strains at the element's shear points, element frames."""
+        gamma = (self.shear @ u).reshape(self.mesh.n_elements, -1, 2)
+        if self.bubble is not None:
+            gamma = gamma + np.einsum("eqab,eb->eqa", self.bubble.shear, self.bubble_rotations(u))
+        return gamma
+
+    def bubble_rotations(self, u: np.ndarray) -> np.ndarray:
+        """(E, 2) the condensed bubble rotations beta (facet theta_x, theta_y) of a bubble element."""
+        return (self._condensed_bubble[1] @ u).reshape(-1, 2)
 
     def corner_membrane_strains(self, u: np.ndarray) -> np.ndarray:
         """(E, 3, 3) smoothed membrane strains (eps_x, eps_y, gamma_xy) at the element corners, element frames."""

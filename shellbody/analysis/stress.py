@@ -51,7 +51,8 @@ def surface_stresses(ops: ShellOperators, u: np.ndarray, eps: np.ndarray, kap: n
     strains eps, kap of shape (E, P, 3) at P points per element; the shear stress is on the middle only."""
     sec = ops.section
     D0, t = sec.material.plane_stress(), sec.thickness
-    gamma = (ops.shear @ u).reshape(ops.mesh.n_elements, -1, 2).mean(axis=1)
+    w = ops.shear_weights
+    gamma = np.einsum("ep,epa->ea", w / w.sum(axis=1, keepdims=True), ops.shear_strains(u))
     tau = 1.5 * SHEAR_CORRECTION * sec.material.G * ops.shear_factor[:, None] * gamma
     out = {}
     for name, zeta in SURFACES.items():

@@ -39,11 +39,26 @@ class Smoothing:
 
 
 @dataclass(frozen=True)
+class RotationBubble:
+    """What the bubble rotations beta (local theta_x, theta_y) add at the element's quadrature points."""
+
+    points: np.ndarray     # (Q, 2) natural coordinates
+    weights: np.ndarray    # (Q,) fractions of the element area
+    curvature: np.ndarray  # (E, Q, 3, 2) curvature per unit beta
+    shear: np.ndarray      # (E, Q, 2, 2) Cartesian transverse shear per unit beta
+
+
+@dataclass(frozen=True)
 class ShellElement:
+    """``shear`` gives the shear operator on the nodal DOFs at its points and the area of each;
+    ``bubble``, for bubble-enriched elements, what the element's own rotations add at those points
+    (which then are its quadrature points for bending too)."""
+
     name: str
     description: str
     smoothing: Callable[[TriMesh, ElementGeometry, Sequence[Plane], str], Smoothing]
     shear: Callable[[ElementGeometry], tuple[np.ndarray, np.ndarray]]
+    bubble: Callable[[ElementGeometry], RotationBubble] | None = None
 
 
 def element_constant(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane],

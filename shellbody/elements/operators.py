@@ -89,7 +89,7 @@ def covariant_to_cartesian(geom: ElementGeometry, e_rt: np.ndarray, e_st: np.nda
     xy = geom.local_xy
     jac = np.stack([xy[:, 1] - xy[:, 0], xy[:, 2] - xy[:, 0]], axis=1)
     jinv = np.linalg.inv(jac)
-    return np.einsum("eab,ebln->ealn", jinv, np.stack([e_rt, e_st], axis=1))
+    return np.einsum("eab,eb...->ea...", jinv, np.stack([e_rt, e_st], axis=1))
 
 
 def mitc3_shear_local(geom: ElementGeometry, rs: np.ndarray) -> np.ndarray:

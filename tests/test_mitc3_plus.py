@@ -1,0 +1,126 @@
+"""MITC3+ and ECSS-MITC3+: the bubble's condensation, the published values, drilling insensitivity."""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from shellbody.analysis.static import solve_static
+from shellbody.assembly import ShellOperators
+from shellbody.elements import ELEMENTS
+from shellbody.elements.options import ElementOptions
+from shellbody.material import Material, Section
+from shellbody.mesh.trimesh import TriMesh
+from shellbody.scene.loader import load_scene, shipped_scene
+
+# Ko, Lee, Lee & Bathe 2017 (Comput. Struct. 193), uniform meshes, MITC3+.
+PUBLISHED = {("scordelis_lo", 16): 0.955, ("scordelis_lo", 32): 0.985, ("pinched_cylinder", 32): 0.9847}
+SCENES = {"scordelis_lo": ("deflection", -0.3024), "pinched_cylinder": ("radial_displacement", -1.8248e-5)}
+
+
+def normalised(scene: str, element: str, N: int, **options) -> float:
+    probe, ref = SCENES[scene]
+    sc = load_scene(shipped_scene(scene), element=element, mesh_density=N)
+    body = next(iter(sc.bodies.values()))
+    body.options = replace(body.options, **options)
+    return solve_static(sc).probes[probe] / ref
+
+
+def plate_bending_shear_by_hand(xy: np.ndarray, section: Section) -> np.ndarray:
+    """The 11x11 stiffness of one flat MITC3+ triangle on (w, theta_x, theta_y) x 3 and the bubble
+    rotations (beta_x, beta_y), written out point by point (Lee, Lee & Bathe 2014, Eq. 15-17)."""
+    gr, gs = xy[1] - xy[0], xy[2] - xy[0]
+    J = np.array([gr, gs])
+    Jinv = np.linalg.inv(J)
+    area = 0.5 * abs(np.linalg.det(J))
+
+    def shape(r, s):
+        h = np.array([1 - r - s, r, s])
+        f4 = 27 * r * s * (1 - r - s)
+        df4 = Jinv @ np.array([27 * s * (1 - 2 * r - s), 27 * r * (1 - r - 2 * s)])
+        return h, f4, df4
+
+    def theta_rows(r, s):
+        """(2, 11): theta_x, theta_y at (r, s); DOFs (w, tx, ty) x 3, then beta_x, beta_y."""
+        h, f4, _ = shape(r, s)
+        rows = np.zeros((2, 11))
+        for i in range(3):
+            rows[0, 3 * i + 1] = rows[1, 3 * i + 2] = h[i]
+        rows[0, 9] = rows[1, 10] = f4
+        return rows
+
+    def covariant(r, s):
+        """(2, 11): e_rt, e_st = w_,r + g_r . (theta_y, -theta_x), w_,s + g_s . (theta_y, -theta_x)."""
+        tx, ty = theta_rows(r, s)
+        out = np.zeros((2, 11))
+        for a, g in enumerate((gr, gs)):
+            out[a, 0], out[a, 3 * (a + 1)] = -1.0, 1.0
+            out[a] += g[0] * ty - g[1] * tx
+        return out
+
+    d = 1e-4
+    tied = {k: covariant(*p) for k, p in {"A": (1 / 6, 2 / 3), "B": (2 / 3, 1 / 6), "C": (1 / 6, 1 / 6),
+                                           "D": (1 / 3 + d, 1 / 3 - 2 * d), "E": (1 / 3 - 2 * d, 1 / 3 + d),
+                                           "F": (1 / 3 + d, 1 / 3 + d)}.items()}
+    c = tied["F"][0] - tied["D"][0] - tied["F"][1] + tied["E"][1]
+    a, b = 0.445948490915965, 0.091576213509771
+    points = [(a, a, 0.223381589678011), (1 - 2 * a, a, 0.223381589678011), (a, 1 - 2 * a, 0.223381589678011),
+              (b, b, 0.109951743655322), (1 - 2 * b, b, 0.109951743655322), (b, 1 - 2 * b, 0.109951743655322)]
+    K = np.zeros((11, 11))
+    for r, s, w in points:
+        e_rt = 2 / 3 * (tied["B"][0] - tied["B"][1] / 2) + (tied["C"][0] + tied["C"][1]) / 3 + c * (3 * s - 1) / 3
+        e_st = 2 / 3 * (tied["A"][1] - tied["A"][0] / 2) + (tied["C"][0] + tied["C"][1]) / 3 + c * (1 - 3 * r) / 3
+        gamma = Jinv @ np.array([e_rt, e_st])
+        h, f4, df4 = shape(r, s)
+        grad_h = Jinv @ np.array([[-1.0, 1, 0], [-1, 0, 1]])
+        dtheta = np.zeros((2, 2, 11))   # d theta_(x,y) / d(x,y)
+        for i in range(3):
+            dtheta[0, :, 3 * i + 1] = dtheta[1, :, 3 * i + 2] = grad_h[:, i]
+        dtheta[0, :, 9] = dtheta[1, :, 10] = df4
+        kappa = np.array([dtheta[1, 0], -dtheta[0, 1], dtheta[1, 1] - dtheta[0, 0]])
+        K += w * area * (kappa.T @ section.D_bending @ kappa + gamma.T @ section.D_shear @ gamma)
+    return K
+
+
+def test_condensation_equals_the_element_written_out_by_hand():
+    """Stiffness: the Schur complement of the 11-DOF element; bubble: beta = -K_bb^-1 K_ba q."""
+    section = Section(Material(2.1e11, 0.3), 0.05)
+    xy = np.array([[0.0, 0.0], [1.3, 0.0], [0.4, 0.9]])   # edge ij along x: the facet frame is the global one
+    mesh = TriMesh(np.column_stack([xy, np.zeros(3)]), np.array([[0, 1, 2]]))
+    ops = ShellOperators.build(mesh, section, ELEMENTS["mitc3+"], ElementOptions(drilling=0.0))
+    plate = (6 * np.arange(3)[:, None] + np.array([2, 3, 4])).ravel()
+    K11 = plate_bending_shear_by_hand(xy, section)
+    condensed = K11[:9, :9] - K11[:9, 9:] @ np.linalg.solve(K11[9:, 9:], K11[9:, :9])
+    K = ops.stiffness().toarray()[np.ix_(plate, plate)]
+    assert np.allclose(K, condensed, rtol=0, atol=1e-10 * np.abs(condensed).max())
+    q = np.random.default_rng(3).normal(size=9)
+    u = np.zeros(18)
+    u[plate] = q
+    assert np.allclose(ops.bubble_rotations(u).ravel(), -np.linalg.solve(K11[9:, 9:], K11[9:, :9] @ q), rtol=1e-10)
+
+
+def test_published_scordelis_lo_value_at_n32():
+    """The one published MITC3+ value the flat-facet element reproduces within 0.5% (docs/elements.md)."""
+    value = normalised("scordelis_lo", "mitc3+", 32)
+    assert abs(value / PUBLISHED[("scordelis_lo", 32)] - 1) < 5e-3
+
+
+@pytest.mark.xfail(strict=True, reason="flat facets: measured 0.9608 (SL N=16, +0.6%) and 0.9699 (pinched N=32, "
+                                       "-1.5%) against the curved continuum element (docs/elements.md)")
+@pytest.mark.parametrize("scene, N", [("scordelis_lo", 16), ("pinched_cylinder", 32)])
+def test_published_values_not_reproduced_by_flat_facets(scene, N):
+    assert abs(normalised(scene, "mitc3+", N) / PUBLISHED[(scene, N)] - 1) < 5e-3
+
+
+def test_the_bubble_softens_bending_and_the_smoothing_adds_to_it():
+    """On the pinched cylinder (N = 16) each enrichment moves towards the converged value."""
+    values = {el: normalised("pinched_cylinder", el, 16) for el in ("mitc3", "mitc3+", "ecss-mitc3", "ecss-mitc3+")}
+    assert values["mitc3"] < values["mitc3+"] < values["ecss-mitc3+"] <= 1.0
+    assert values["ecss-mitc3"] < values["ecss-mitc3+"]
+
+
+@pytest.mark.parametrize("element", ["mitc3+", "ecss-mitc3+"])
+@pytest.mark.parametrize("scene", sorted(SCENES))
+def test_bubble_elements_do_not_depend_on_the_drilling_penalty(element, scene):
+    for N in (16, 32):
+        values = np.array([normalised(scene, element, N, drilling=eps) for eps in (1e-4, 1e-2, 1.0)])
+        assert np.ptp(values) / values[1] <= 3e-3, (N, values)
