@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from shellbody.analysis.static import solve_static
+from shellbody.elements.options import ElementOptions
 from shellbody.material import Section
 from shellbody.scene.loader import load_scene, shipped_scene
 
@@ -34,6 +35,7 @@ REFERENCE_DENSITIES = (64, 128, 256)
 # Killed by the out-of-memory killer on the 24 GB benchmark machine (PARDISO grew past 24 GB
 # on this, the worst-conditioned case); its reference then rests on MITC3 alone.
 TOO_LARGE = {"cylinder_free|ecss-mitc3|256|0.0001|regular"}
+MODEL = repr(ElementOptions().key())   # cached energies from another element model are recomputed
 
 
 def strain_energy(problem: str, element: str, N: int, t: float, distortion: float, seed: int = 7) -> float:
@@ -60,10 +62,10 @@ def compute(cache: Path, densities, ref_densities) -> dict:
              product(PROBLEMS, THICKNESSES, ("mitc3", "ecss-mitc3"), ref_densities)]
     for kind, p, el, N, t, m in tqdm(jobs, desc="solves"):
         key = f"{p}|{el}|{N}|{t:g}|{m}"
-        if key not in data and key not in TOO_LARGE:
-            data[key] = strain_energy(p, el, N, t, MESHES[m])
+        if data.get(key, {}).get("options") != MODEL and key not in TOO_LARGE:
+            data[key] = {"energy": strain_energy(p, el, N, t, MESHES[m]), "options": MODEL}
             cache.write_text(json.dumps(data))
-    return data
+    return {k: v["energy"] for k, v in data.items() if isinstance(v, dict) and v.get("options") == MODEL}
 
 
 def analyse(data: dict, densities, ref_densities) -> dict:
@@ -89,7 +91,7 @@ def plot(results: dict, densities, folder: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    colours = dict(zip(ELEMENTS, ("C3", "C0", "C2", "C1")))
+    colours = dict(zip(ELEMENTS, ("C3", "C0", "C2", "C1", "C4", "C5")))
     files = []
     h = 1.0 / np.array(densities)
     for p in PROBLEMS:
@@ -117,7 +119,9 @@ def plot(results: dict, densities, folder: Path) -> list[Path]:
 
 
 def report(results: dict, densities, ref_densities, figures: list[Path]) -> str:
-    lines = [f"Machine: {os.cpu_count()} cores. Regenerate with `python benchmarks/convergence_study.py`.", ""]
+    lines = [f"Machine: {os.cpu_count()} cores. Regenerate with `python benchmarks/convergence_study.py "
+             f"--references {','.join(map(str, ref_densities))}`. Element model (ElementOptions: drilling, "
+             f"shear stabilisation, nodal directors, strain transfer): {MODEL}.", ""]
     lines += ["## Reference energies", "",
               f"Richardson extrapolation of regular meshes at N = {', '.join(map(str, ref_densities))}; "
               "p is the observed order of the energy error. E_ref is the mean of the two extrapolations; "
@@ -174,9 +178,11 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="N up to 16, references from 16, 32, 64 (a smoke run)")
     ap.add_argument("--out", default="docs", help="folder for convergence.md and figures/")
     ap.add_argument("--cache", default="benchmarks/out/convergence_energies.json")
+    ap.add_argument("--references", default=",".join(map(str, REFERENCE_DENSITIES)),
+                    help="the three mesh densities of the Richardson reference")
     args = ap.parse_args()
     densities = DENSITIES[:3] if args.quick else DENSITIES
-    ref_densities = (16, 32, 64) if args.quick else REFERENCE_DENSITIES
+    ref_densities = (16, 32, 64) if args.quick else tuple(int(n) for n in args.references.split(","))
     cache = Path(args.cache)
     cache.parent.mkdir(parents=True, exist_ok=True)
     data = compute(cache, densities, ref_densities)

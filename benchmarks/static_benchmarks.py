@@ -17,7 +17,6 @@ import numpy as np
 from shellbody.analysis.modes import solve_modes
 from shellbody.analysis.static import solve_static
 from shellbody.material import Section
-from shellbody.mesh.generators import rectangular_plate
 from shellbody.scene.loader import load_scene, shipped_scene
 
 from report import publish
