@@ -9,10 +9,10 @@ def skew(v: np.ndarray) -> np.ndarray:
     if v.ndim == 1:  # the hot path of the time integrators
         x, y, w = v
         return np.array([[0.0, -w, y], [w, 0.0, -x], [-y, x, 0.0]])
-    z = np.zeros(v.shape[:-1])
-    return np.stack([np.stack([z, -v[..., 2], v[..., 1]], -1),
-                     np.stack([v[..., 2], z, -v[..., 0]], -1),
-                     np.stack([-v[..., 1], v[..., 0], z], -1)], -2)
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    return out
 
 
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -22,11 +22,12 @@ A rigid body is the case M = 0.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from ..reduction.invariants import InertiaInvariants
-from ..rigid_motion import skew, spin_weights
+from ..rigid_motion import cross3, skew, spin_weights
 
 _I3 = np.eye(3)
 
@@ -37,6 +38,18 @@ class BodyFrame:
 
     position: np.ndarray
     modal: np.ndarray
+
+
+@dataclass(frozen=True)
+class BodyConfiguration:
+    """What one configuration (R, A, q) of a body gives, each computed once per Newton iteration:
+    the q-dependent inertia blocks, the mass matrix and every frame's pose (p, A_f, G)."""
+
+    S: np.ndarray
+    J: np.ndarray
+    Ib: np.ndarray
+    mass: np.ndarray
+    frames: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
 
 
 @dataclass
@@ -101,42 +114,88 @@ class FloatingBody:
         return FloatingBody(name, inv, np.zeros(0), np.zeros(0),
                             {k: BodyFrame(np.asarray(p, float), np.zeros((6, 0))) for k, p in frames.items()})
 
-    def mass_matrix(self, A: np.ndarray, q: np.ndarray) -> np.ndarray:
+    def configure(self, R: np.ndarray, A: np.ndarray, q: np.ndarray) -> BodyConfiguration:
+        """The inertia blocks, the mass matrix and all frame poses at (R, A, q), frames batched."""
+        inv = self.invariants
+        S, J, Ib = inv.S(q), inv.J(q), inv.Ib(q)
+        return BodyConfiguration(S, J, Ib, self._mass(A, S, J, Ib), self._frame_poses(R, A, q))
+
+    def _mass(self, A: np.ndarray, S: np.ndarray, J: np.ndarray, Ib: np.ndarray) -> np.ndarray:
         inv, m = self.invariants, self.n_modes
-        M = np.zeros((6 + m, 6 + m))
+        M = np.empty((6 + m, 6 + m))
         M[:3, :3] = inv.mass * _I3
-        M[:3, 3:6] = A @ inv.S(q)
+        M[:3, 3:6] = A @ S
         M[:3, 6:] = A @ inv.Et
-        M[3:6, 3:6] = inv.J(q)
-        M[3:6, 6:] = inv.Ib(q)
+        M[3:6, 3:6] = J
+        M[3:6, 6:] = Ib
         M[6:, 6:] = inv.Mqq
-        lower = np.tril_indices(6 + m, -1)
-        M[lower] = M.T[lower]
+        M[3:, :3] = M[:3, 3:].T
+        M[6:, 3:6] = Ib.T
         return M
 
-    def quadratic_forces(self, A: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """h(A, q, v), the velocity-dependent inertia forces, plus the elastic and damping forces."""
+    @cached_property
+    def _frame_arrays(self) -> tuple[list[str], np.ndarray, np.ndarray]:
+        names = list(self.frames)
+        if not names:
+            return names, np.zeros((0, 3)), np.zeros((0, 6, self.n_modes))
+        return (names, np.array([self.frames[k].position for k in names]),
+                np.array([self.frames[k].modal for k in names]))
+
+    def _frame_poses(self, R: np.ndarray, A: np.ndarray, q: np.ndarray) -> dict:
+        """Every frame's (p, A_f, G) of :meth:`frame_kinematics`, the frames batched (a body has few)."""
+        names, position, modal = self._frame_arrays
+        G = np.zeros((len(names), 6, self.n_vel))
+        G[:, :3, :3] = _I3
+        G[:, 3:, 3:6] = A
+        if self.n_modes:
+            x = position + modal[:, :3] @ q
+            G[:, :3, 6:] = A @ modal[:, :3]
+            G[:, 3:, 6:] = A @ modal[:, 3:]
+            orientations = [A @ rotation_matrix(theta) for theta in modal[:, 3:] @ q]
+        else:
+            x, orientations = position, [A] * len(names)
+        p = R + x @ A.T
+        G[:, :3, 3:6] = -A @ skew(x)
+        return {k: (p[i], orientations[i], G[i]) for i, k in enumerate(names)}
+
+    def mass_matrix(self, A: np.ndarray, q: np.ndarray) -> np.ndarray:
+        inv = self.invariants
+        return self._mass(A, inv.S(q), inv.J(q), inv.Ib(q))
+
+    @cached_property
+    def _flat_invariants(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """S1 (M, 9), Ib1 (M, 3M), J1 (M, 9) and J2 + J2^T as (l, k c) (M, 9M), so that
+        dJ/dq_k = J1_k + sum_l q_l (J2_kl + J2_lk) is one product."""
+        inv, m = self.invariants, self.n_modes
+        J2 = inv.J2.reshape(m, m, 9)
+        return (inv.S1.reshape(m, 9), inv.Ib1.reshape(m, 3 * m), inv.J1.reshape(m, 9),
+                (J2 + J2.transpose(1, 0, 2)).transpose(1, 0, 2).reshape(m, 9 * m))
+
+    def quadratic_forces(self, A: np.ndarray, q: np.ndarray, v: np.ndarray,
+                         config: BodyConfiguration | None = None) -> np.ndarray:
+        """h(A, q, v), the velocity-dependent inertia forces, plus the elastic and damping forces
+        (``config``: :meth:`configure` at this A, q, whose inertia blocks are reused)."""
         inv, m = self.invariants, self.n_modes
         Rd, Om, qd = v[:3], v[3:6], v[6:]
         Vb = A.T @ Rd
-        S, J, Ib = inv.S(q), inv.J(q), inv.Ib(q)
-        Wo, Wv = skew(Om), skew(Vb)
+        S, J, Ib = (config.S, config.J, config.Ib) if config is not None else (inv.S(q), inv.J(q), inv.Ib(q))
         h = np.empty(self.n_vel)
+        S_om, om_vb = S @ Om, cross3(Om, Vb)
         if m == 0:  # rigid: Newton-Euler about the frame origin
-            h[:3] = A @ (Wo @ S @ Om)
-            h[3:6] = -S.T @ (Wo @ Vb) + Wo @ (S.T @ Vb + J @ Om) + Wv @ (S @ Om)
+            h[:3] = A @ cross3(Om, S_om)
+            h[3:6] = -S.T @ om_vb + cross3(Om, S.T @ Vb + J @ Om) + cross3(Vb, S_om)
             return h
-        Sd = (qd @ inv.S1.reshape(m, 9)).reshape(3, 3)
-        Ibd = (qd @ inv.Ib1.reshape(m, 3 * m)).reshape(3, m)
-        J2 = inv.J2.reshape(m, m, 9)
-        J_k = inv.J1.reshape(m, 9) + np.einsum("l,klc->kc", q, J2 + J2.transpose(1, 0, 2))  # dJ/dq_k
+        S1, Ib1, J1, J2 = self._flat_invariants
+        Sd = (qd @ S1).reshape(3, 3)
+        Ibd = (qd @ Ib1).reshape(3, m)
+        J_k = J1 + (q @ J2).reshape(m, 9)   # dJ/dq_k
         Jd = (qd @ J_k).reshape(3, 3)
-        h[:3] = A @ (Sd @ Om + Wo @ S @ Om + Wo @ inv.Et @ qd)
-        h[3:6] = Sd.T @ Vb - S.T @ (Wo @ Vb) + Jd @ Om + Ibd @ qd + Wo @ (S.T @ Vb + J @ Om + Ib @ qd) \
-            + Wv @ (S @ Om + inv.Et @ qd)
-        dT_dq = inv.S1.reshape(m, 9) @ np.outer(Vb, Om).ravel() + 0.5 * J_k @ np.outer(Om, Om).ravel() \
-            + inv.Ib1.reshape(m, 3 * m) @ np.outer(Om, qd).ravel()
-        h[6:] = -inv.Et.T @ (Wo @ Vb) + Ibd.T @ Om - dT_dq + self.omega2 * q + self.damping * qd
+        lin = S_om + inv.Et @ qd            # S Omega + Et qdot
+        h[:3] = A @ (Sd @ Om + cross3(Om, lin))
+        h[3:6] = Sd.T @ Vb - S.T @ om_vb + Jd @ Om + Ibd @ qd + cross3(Om, S.T @ Vb + J @ Om + Ib @ qd) \
+            + cross3(Vb, lin)
+        dT_dq = S1 @ np.outer(Vb, Om).ravel() + 0.5 * J_k @ np.outer(Om, Om).ravel() + Ib1 @ np.outer(Om, qd).ravel()
+        h[6:] = -inv.Et.T @ om_vb + Ibd.T @ Om - dT_dq + self.omega2 * q + self.damping * qd
         return h
 
     def frame_kinematics(self, name: str, R: np.ndarray, A: np.ndarray, q: np.ndarray):
@@ -147,24 +206,15 @@ class FloatingBody:
         frame's global (velocity, angular velocity), and its transpose maps a
         global (force, torque) on the frame to generalised forces.
         """
-        f = self.frames[name]
-        x = f.position + f.modal[:3] @ q
-        theta = f.modal[3:] @ q
-        p = R + A @ x
-        Af = A @ rotation_matrix(theta)
-        G = np.zeros((6, self.n_vel))
-        G[:3, :3] = _I3
-        G[:3, 3:6] = -A @ skew(x)
-        G[:3, 6:] = A @ f.modal[:3]
-        G[3:, 3:6] = A
-        G[3:, 6:] = A @ f.modal[3:]
-        return p, Af, G
+        return self._frame_poses(R, A, q)[name]
 
-    def gravity_forces(self, A: np.ndarray, q: np.ndarray, g: np.ndarray) -> np.ndarray:
+    def gravity_forces(self, A: np.ndarray, q: np.ndarray, g: np.ndarray,
+                       config: BodyConfiguration | None = None) -> np.ndarray:
         """Generalised gravity: the first block column of M(q) applied to g (a uniform acceleration field)."""
         inv = self.invariants
         ga = A.T @ g
-        return np.concatenate([inv.mass * g, inv.S(q).T @ ga, inv.Et.T @ ga])
+        S = config.S if config is not None else inv.S(q)
+        return np.concatenate([inv.mass * g, S.T @ ga, inv.Et.T @ ga])
 
     def kinetic_energy(self, A: np.ndarray, q: np.ndarray, v: np.ndarray) -> float:
         return 0.5 * float(v @ self.mass_matrix(A, q) @ v)

@@ -32,6 +32,9 @@ from ..errors import SceneError
 from ..rigid_motion import cross3
 
 KINDS = {"spherical": 3, "revolute": 5, "fixed": 6, "prismatic": 5, "driven": 6}
+# The axis pairs (i, j) whose dot products (A_a e_i) . (A_b e_j) vanish, as index lists.
+DOT_PAIRS = {"spherical": ([], []), "revolute": ([0, 1], [2, 2]), "fixed": ([0, 1, 2], [1, 2, 0]),
+             "prismatic": ([0, 1, 0], [2, 2, 1]), "driven": ([0, 1], [2, 2])}
 
 
 @dataclass
@@ -64,16 +67,14 @@ class Joint:
     def size(self) -> int:
         return KINDS[self.kind]
 
-    def _dot_rows(self, a: FramePose, b: FramePose, pairs) -> tuple[list[float], list[np.ndarray], list[np.ndarray]]:
-        """g = (A_a e_i) . (A_b e_j) and its derivative rows over (v_a, v_b)."""
-        g, ra, rb = [], [], []
-        for i, j in pairs:
-            u, w = a.A[:, i], b.A[:, j]
-            c = cross3(u, w)
-            g.append(float(u @ w))
-            ra.append(c @ a.G[3:])       # d/dt (u . w) = omega_a . (u x w) - omega_b . (u x w)
-            rb.append(-c @ b.G[3:])
-        return g, ra, rb
+    @staticmethod
+    def _dot_rows(a: FramePose, b: FramePose, pairs: tuple[list[int], list[int]]):
+        """g = (A_a e_i) . (A_b e_j) for the index pairs and its derivative rows over (v_a, v_b):
+        d/dt (u . w) = omega_a . (u x w) - omega_b . (u x w)."""
+        u, w = a.A[:, pairs[0]], b.A[:, pairs[1]]
+        (u0, u1, u2), (w0, w1, w2) = u, w
+        c = np.array([u1 * w2 - u2 * w1, u2 * w0 - u0 * w2, u0 * w1 - u1 * w0]).T
+        return u0 * w0 + u1 * w1 + u2 * w2, c @ a.G[3:], -(c @ b.G[3:])
 
     def oriented(self, pose: FramePose) -> FramePose:
         return FramePose(pose.p, pose.A @ self.axes, pose.G)
@@ -91,27 +92,26 @@ class Joint:
         g, ra, rb = [], [], []
         gt = np.zeros(self.size)
         if self.kind in ("spherical", "revolute", "fixed", "driven"):
-            g += list(a.p - b.p)
-            ra += list(a.G[:3])
-            rb += list(-b.G[:3])
+            g.append(a.p - b.p)
+            ra.append(a.G[:3])
+            rb.append(-b.G[:3])
         if self.kind == "prismatic":
             d = b.p - a.p
             for i in (0, 1):
                 u = a.A[:, i]
-                g.append(float(u @ d))
-                ra.append(cross3(u, d) @ a.G[3:] - u @ a.G[:3])
-                rb.append(u @ b.G[:3])
-        pairs = {"spherical": [], "revolute": [(0, 2), (1, 2)], "fixed": [(0, 1), (1, 2), (2, 0)],
-                 "prismatic": [(0, 2), (1, 2), (0, 1)], "driven": [(0, 2), (1, 2)]}[self.kind]
-        dg, dra, drb = self._dot_rows(a, b, pairs)
-        g, ra, rb = g + dg, ra + dra, rb + drb
+                g.append(np.array([u @ d]))
+                ra.append((cross3(u, d) @ a.G[3:] - u @ a.G[:3])[None])
+                rb.append((u @ b.G[:3])[None])
+        pairs = DOT_PAIRS[self.kind]
+        if pairs[0]:
+            for out, part in zip((g, ra, rb), self._dot_rows(a, b, pairs)):
+                out.append(part)
         if self.kind == "driven":
             f, fd, _ = self.angle(t)
             c, s = np.cos(f), np.sin(f)
-            (gy,), (ray,), (rby,) = self._dot_rows(a, b, [(0, 1)])
-            (gx,), (rax,), (rbx,) = self._dot_rows(a, b, [(0, 0)])
-            g.append(c * gy - s * gx)
-            ra.append(c * ray - s * rax)
-            rb.append(c * rby - s * rbx)
+            (gy, gx), (ray, rax), (rby, rbx) = self._dot_rows(a, b, ([0, 0], [1, 0]))
+            g.append(np.array([c * gy - s * gx]))
+            ra.append((c * ray - s * rax)[None])
+            rb.append((c * rby - s * rbx)[None])
             gt[-1] = -fd * (s * gy + c * gx)
-        return np.array(g), np.array(ra), np.array(rb), gt
+        return np.concatenate(g), np.concatenate(ra), np.concatenate(rb), gt

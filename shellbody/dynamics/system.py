@@ -14,7 +14,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import SceneError
-from .flexible_body import FloatingBody, rotation_matrix
+from .flexible_body import BodyConfiguration, FloatingBody, rotation_matrix
 from .joints import FramePose, Joint
 
 
@@ -101,24 +101,32 @@ class MultibodySystem:
     def velocities(self, states: list[BodyState]) -> np.ndarray:
         return np.concatenate([s.v for s in states])
 
-    def pose(self, states: list[BodyState], body: str | None, frame: str) -> FramePose:
+    def configure(self, states: list[BodyState]) -> list[BodyConfiguration]:
+        """Each body's inertia blocks, mass matrix and frame poses at these states: what one Newton
+        iteration evaluates once and shares between the mass, the forces and the joints."""
+        return [b.configure(s.R, s.A, s.q) for b, s in zip(self.bodies, states)]
+
+    def pose(self, states: list[BodyState], body: str | None, frame: str,
+             configs: list[BodyConfiguration] | None = None) -> FramePose:
         if body is None:
             p, A = self.ground[frame]
             return FramePose(p, A, np.zeros((6, 0)))
         i = self.index[body]
+        if configs is not None:
+            return FramePose(*configs[i].frames[frame])
         s = states[i]
-        p, A, G = self.bodies[i].frame_kinematics(frame, s.R, s.A, s.q)
-        return FramePose(p, A, G)
+        return FramePose(*self.bodies[i].frame_kinematics(frame, s.R, s.A, s.q))
 
-    def mass(self, states: list[BodyState]) -> np.ndarray:
+    def mass(self, states: list[BodyState], configs: list[BodyConfiguration] | None = None) -> np.ndarray:
         M = np.zeros((self.n_vel, self.n_vel))
         for i, (b, s) in enumerate(zip(self.bodies, states)):
             sl = slice(self.offsets[i], self.offsets[i + 1])
-            M[sl, sl] = b.mass_matrix(s.A, s.q)
+            M[sl, sl] = configs[i].mass if configs is not None else b.mass_matrix(s.A, s.q)
         return M
 
     def geometric_stiffness(self, states: list[BodyState], lam: np.ndarray | None, t: float,
-                            vdot: np.ndarray | None = None) -> list[np.ndarray | None]:
+                            vdot: np.ndarray | None = None,
+                            configs: list[BodyConfiguration] | None = None) -> list[np.ndarray | None]:
         """Per body, the modes' geometric stiffness under its spin and, given the multipliers, its
         frame loads and, given the accelerations ``vdot``, its frame's acceleration (None for a body
         without geometric stiffening)."""
@@ -127,7 +135,7 @@ class MultibodySystem:
             if not b.stiffened:
                 out.append(None)
                 continue
-            loads = self.interface_loads(states, lam, t, b.name) if lam is not None else None
+            loads = self.interface_loads(states, lam, t, b.name, configs) if lam is not None else None
             accel = None
             if vdot is not None:
                 a = vdot[self.offsets[i]:self.offsets[i] + 6]
@@ -136,27 +144,34 @@ class MultibodySystem:
         return out
 
     def forces(self, states: list[BodyState], t: float, lam: np.ndarray | None = None,
-               geometric: list[np.ndarray | None] | None = None) -> np.ndarray:
+               geometric: list[np.ndarray | None] | None = None,
+               configs: list[BodyConfiguration] | None = None) -> np.ndarray:
         """Q - h: applied and gravity forces minus quadratic-velocity, elastic and damping forces, and
         minus the geometric stiffness forces of stiffened bodies (their frame loads from ``lam``;
-        ``geometric``: :meth:`geometric_stiffness` already evaluated for these states)."""
+        ``geometric``: :meth:`geometric_stiffness` already evaluated for these states; ``configs``:
+        :meth:`configure` of these states)."""
         f = np.zeros(self.n_vel)
         if geometric is None:
-            geometric = self.geometric_stiffness(states, lam, t)
+            geometric = self.geometric_stiffness(states, lam, t, configs=configs)
         for i, (b, s) in enumerate(zip(self.bodies, states)):
             sl = slice(self.offsets[i], self.offsets[i + 1])
-            f[sl] = b.gravity_forces(s.A, s.q, self.gravity) - b.quadratic_forces(s.A, s.q, s.v)
+            config = configs[i] if configs is not None else None
+            f[sl] = -b.quadratic_forces(s.A, s.q, s.v, config)
+            if self.gravity.any():
+                f[sl] += b.gravity_forces(s.A, s.q, self.gravity, config)
             if geometric[i] is not None:
                 f[sl][6:] -= geometric[i] @ s.q
         for load in self.loads:
-            pose = self.pose(states, load.body, load.frame)
+            pose = self.pose(states, load.body, load.frame, configs)
             f[self.block(load.body)] += pose.G.T @ np.concatenate([load.force(t), load.torque(t)])
         for c in self.controllers:
-            pose = self.pose(states, c.body, c.frame)
-            f[self.block(c.body)] += pose.G.T @ np.concatenate([np.zeros(3), self.controller_torque(c, states, t)])
+            pose = self.pose(states, c.body, c.frame, configs)
+            f[self.block(c.body)] += pose.G.T @ np.concatenate([np.zeros(3),
+                                                                self.controller_torque(c, states, t, configs)])
         return f
 
-    def interface_loads(self, states: list[BodyState], lam: np.ndarray, t: float, body: str) -> np.ndarray:
+    def interface_loads(self, states: list[BodyState], lam: np.ndarray, t: float, body: str,
+                        configs: list[BodyConfiguration] | None = None) -> np.ndarray:
         """Force and torque on each frame of ``body`` (6 per frame, in its frame order), in the body's
         floating-frame axes: the applied loads, the controllers' torques and the joint reactions
         -r^T lambda, r the joint's rows for the frame's own (velocity, angular velocity)."""
@@ -168,10 +183,10 @@ class MultibodySystem:
                 total[frames.index(load.frame)] += np.concatenate([load.force(t), load.torque(t)])
         for c in self.controllers:
             if c.body == body:
-                total[frames.index(c.frame)][3:] += self.controller_torque(c, states, t)
+                total[frames.index(c.frame)][3:] += self.controller_torque(c, states, t, configs)
         row = 0
         for j in self.joints:
-            a, b = self.pose(states, j.body_a, j.frame_a), self.pose(states, j.body_b, j.frame_b)
+            a, b = self.pose(states, j.body_a, j.frame_a, configs), self.pose(states, j.body_b, j.frame_b, configs)
             _, ra, rb, _ = j.evaluate(FramePose(a.p, a.A, np.eye(6)), FramePose(b.p, b.A, np.eye(6)), t)
             for side, frame, r in ((j.body_a, j.frame_a, ra), (j.body_b, j.frame_b, rb)):
                 if side == body:
@@ -180,25 +195,27 @@ class MultibodySystem:
         A = states[i].A
         return np.concatenate([np.concatenate([A.T @ w[:3], A.T @ w[3:]]) for w in total]) if frames else np.zeros(0)
 
-    def joint_angle_and_rate(self, states: list[BodyState], name: str) -> tuple[float, float]:
+    def joint_angle_and_rate(self, states: list[BodyState], name: str,
+                             configs: list[BodyConfiguration] | None = None) -> tuple[float, float]:
         j = next(j for j in self.joints if j.name == name)
-        a, b = self.pose(states, j.body_a, j.frame_a), self.pose(states, j.body_b, j.frame_b)
+        a, b = self.pose(states, j.body_a, j.frame_a, configs), self.pose(states, j.body_b, j.frame_b, configs)
         vb = states[self.index[j.body_b]].v if j.body_b is not None else np.zeros(0)
         return j.angle_and_rate(a, b, states[self.index[j.body_a]].v, vb)
 
-    def controller_torque(self, c: JointController, states: list[BodyState], t: float) -> np.ndarray:
-        phi, rate = self.joint_angle_and_rate(states, c.joint)
+    def controller_torque(self, c: JointController, states: list[BodyState], t: float,
+                          configs: list[BodyConfiguration] | None = None) -> np.ndarray:
+        phi, rate = self.joint_angle_and_rate(states, c.joint, configs)
         return (c.kp * (c.target(t) - phi) - c.kd * rate) * c.axis
 
-    def constraints(self, states: list[BodyState], t: float):
+    def constraints(self, states: list[BodyState], t: float, configs: list[BodyConfiguration] | None = None):
         """g (m,), C_v (m, n) and g_t (m,), the explicit time derivative of g."""
         g = np.zeros(self.n_constraints)
         C = np.zeros((self.n_constraints, self.n_vel))
         gt = np.zeros(self.n_constraints)
         row = 0
         for j in self.joints:
-            a = self.pose(states, j.body_a, j.frame_a)
-            b = self.pose(states, j.body_b, j.frame_b)
+            a = self.pose(states, j.body_a, j.frame_a, configs)
+            b = self.pose(states, j.body_b, j.frame_b, configs)
             gj, ra, rb, gtj = j.evaluate(a, b, t)
             rows = slice(row, row + j.size)
             g[rows], gt[rows] = gj, gtj

@@ -40,13 +40,15 @@ def read_timeseries(path: Path) -> dict[str, np.ndarray]:
 def plot_timeseries(path: Path, columns: list[str], out: Path, title: str,
                     units: dict[str, str] | None = None) -> Path:
     """One panel per column against t, each y label with its unit."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure   # not pyplot: no GUI backend to import for a PNG
 
     data = read_timeseries(path)
     n = len(columns)
-    fig, axes = plt.subplots(n, 1, figsize=(7, 1.9 * n + 0.6), sharex=True, squeeze=False)
+    height = 1.9 * n + 0.6
+    fig = Figure(figsize=(7, height))
+    axes = fig.subplots(n, 1, sharex=True, squeeze=False)
+    # fixed margins in inches (tight_layout would cost a third of a short run's wall time)
+    fig.subplots_adjust(left=1.1 / 7, right=1 - 0.2 / 7, bottom=0.5 / height, top=1 - 0.45 / height, hspace=0.12)
     for ax, c in zip(axes[:, 0], columns):
         ax.plot(data["t"], data[c], lw=1.2)
         unit = (units or {}).get(c)
@@ -55,7 +57,5 @@ def plot_timeseries(path: Path, columns: list[str], out: Path, title: str,
     axes[-1, 0].set_xlabel("t (s)")
     # the title as text, not mathtext (an underscore pair would set a subscript), above the panels
     fig.suptitle(title.replace("$", r"\$"))
-    fig.tight_layout(rect=(0, 0, 1, 0.97))
     fig.savefig(out, dpi=100)
-    plt.close(fig)
     return out
