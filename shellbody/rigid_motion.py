@@ -6,8 +6,8 @@ import numpy as np
 
 def skew(v: np.ndarray) -> np.ndarray:
     """(..., 3, 3) cross-product matrices: skew(a) @ b = a x b."""
-    if v.ndim == 1:  # the hot path of the time integrators
-        x, y, w = v
+    if v.ndim == 1:  # the hot path of the time integrators: Python floats beat NumPy scalars
+        x, y, w = v.tolist()
         return np.array([[0.0, -w, y], [w, 0.0, -x], [-y, x, 0.0]])
     out = np.zeros(v.shape[:-1] + (3, 3))
     out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
@@ -17,7 +17,8 @@ def skew(v: np.ndarray) -> np.ndarray:
 
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b for two 3-vectors, without np.cross's broadcasting overhead."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    (a0, a1, a2), (b0, b1, b2) = a.tolist(), b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def rigid_link(points: np.ndarray, origin: np.ndarray) -> np.ndarray:

@@ -21,6 +21,7 @@ A rigid body is the case M = 0.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -233,9 +234,18 @@ class FloatingBody:
 
 
 def rotation_matrix(theta: np.ndarray) -> np.ndarray:
-    """exp(skew(theta)) by Rodrigues' formula."""
-    angle = float(np.linalg.norm(theta))
-    W = skew(theta)
-    if angle < 1e-8:
-        return _I3 + W + 0.5 * W @ W
-    return _I3 + np.sin(angle) / angle * W + (1 - np.cos(angle)) / angle**2 * W @ W
+    """exp(skew(theta)) = I + sin(a)/a W + (1 - cos a)/a^2 W^2 (Rodrigues), W^2 = theta theta^T - a^2 I.
+
+    Written on Python floats: the integrators call it a dozen times a step on 3-vectors, where
+    NumPy's per-call overhead is most of the cost."""
+    x, y, z = theta.tolist()
+    a2 = x * x + y * y + z * z
+    if a2 < 1e-16:
+        s, c = 1.0, 0.5
+    else:
+        a = math.sqrt(a2)
+        s, c = math.sin(a) / a, (1.0 - math.cos(a)) / a2
+    xy, xz, yz = c * x * y, c * x * z, c * y * z
+    return np.array([[1.0 - c * (y * y + z * z), xy - s * z, xz + s * y],
+                     [xy + s * z, 1.0 - c * (x * x + z * z), yz - s * x],
+                     [xz - s * y, yz + s * x, 1.0 - c * (x * x + y * y)]])

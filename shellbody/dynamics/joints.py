@@ -71,10 +71,9 @@ class Joint:
     def _dot_rows(a: FramePose, b: FramePose, pairs: tuple[list[int], list[int]]):
         """g = (A_a e_i) . (A_b e_j) for the index pairs and its derivative rows over (v_a, v_b):
         d/dt (u . w) = omega_a . (u x w) - omega_b . (u x w)."""
-        u, w = a.A[:, pairs[0]], b.A[:, pairs[1]]
-        (u0, u1, u2), (w0, w1, w2) = u, w
-        c = np.array([u1 * w2 - u2 * w1, u2 * w0 - u0 * w2, u0 * w1 - u1 * w0]).T
-        return u0 * w0 + u1 * w1 + u2 * w2, c @ a.G[3:], -(c @ b.G[3:])
+        u, w = a.A.T[pairs[0]], b.A.T[pairs[1]]          # (k, 3): the axes as rows
+        c = np.array([cross3(ui, wi) for ui, wi in zip(u, w)])
+        return np.einsum("ki,ki->k", u, w), c @ a.G[3:], -(c @ b.G[3:])
 
     def oriented(self, pose: FramePose) -> FramePose:
         return FramePose(pose.p, pose.A @ self.axes, pose.G)
