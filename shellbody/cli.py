@@ -126,7 +126,8 @@ def cmd_run(args) -> int:
                             lambda sc, h: Transient(sc, end=end, step=h), out, "", args)
         step = next(c["value"] for c in summary["chosen"]["settings"] if c["setting"] == "step")
     else:
-        run = Transient(scene, end=args.end, step=args.step, modes=args.modes, basis=args.basis)
+        run = Transient(scene, end=args.end, step=args.step, modes=args.modes, basis=args.basis,
+                        integrator=args.integrator, tolerance=args.tolerance)
         summary, step = write_run(run, out, quiet=args.json, plot=not args.no_plot), run.h
     if args.json:
         print(json.dumps(summary))
@@ -304,6 +305,10 @@ def build_parser() -> argparse.ArgumentParser:
     timed(r, "--step", "time step (s), overriding [simulation] step")
     r.add_argument("--modes", type=_number(int, 0, False), help="modes per flexible body, overriding the scene")
     r.add_argument("--basis", choices=["free", "craig-bampton"], help="modal basis, overriding the scene")
+    r.add_argument("--integrator", choices=["generalized-alpha", "radau"],
+                   help="time integrator, overriding [simulation] integrator (radau: error-controlled, order 5; "
+                        "--step is then the output interval)")
+    r.add_argument("--tolerance", type=POSITIVE, help="error tolerance, overriding [simulation] tolerance")
     r.set_defaults(func=cmd_run)
     f = sub.add_parser("build-fmu", help="an FMI 2.0 Co-Simulation FMU of one flexible body")
     f.add_argument("scene", help="scene file or shipped scene name")

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..dynamics.generalized_alpha import GeneralizedAlpha, StepState, adaptive_step
+from ..dynamics.radau import RadauIntegrator
 from ..errors import SceneError, ShellbodyWarning, SolveError
 from ..reduction.validity import (ELASTIC_ROTATION_LIMIT, STIFFENING_LIMIT, nodal_rotations, peak_rotation,
                                   rotation_warning, spin_warning, stiffening_missed)
@@ -38,7 +39,8 @@ class StepRecord:
 
 class Transient:
     def __init__(self, scene: Scene, end: float | None = None, step: float | None = None,
-                 modes: int | None = None, basis: str | None = None):
+                 modes: int | None = None, basis: str | None = None, integrator: str | None = None,
+                 tolerance: float | None = None):
         sim = scene.simulation
         self.end = end if end is not None else sim.end
         self.h = step if step is not None else sim.step
@@ -52,10 +54,16 @@ class Transient:
                              "index-3 scheme over long runs: on the double pendulum with the torque off the energy "
                              "held for 11 s, then rose by 4% and Newton failed at 12 s (docs/limits.md); use "
                              "rho_inf <= 0.95")
-        self.tolerance, self.min_step = sim.tolerance, sim.min_step
+        self.tolerance = tolerance if tolerance is not None else sim.tolerance
+        self.min_step = sim.min_step
+        self.integrator = integrator or sim.integrator
+        if self.integrator == "radau" and self.adaptive:
+            raise SceneError(f"{scene.path}: [simulation] adaptive applies to the generalized-alpha integrator; "
+                             "radau always controls its error by tolerance")
         self.scene = scene
         self.built: BuiltSystem = build_system(scene, modes, basis)
-        self.solver = GeneralizedAlpha(self.built.system, rho_inf=self.rho_inf)
+        self.solver = (RadauIntegrator(self.built.system, tol=self.tolerance) if self.integrator == "radau" else
+                       GeneralizedAlpha(self.built.system, rho_inf=self.rho_inf))
         self.damping = self.built.system.stiffness_damping()[1]
         self.probes = list(scene.probes)
         self.modal = {m.name: m for name, red in self.built.reduced.items()
@@ -86,35 +94,38 @@ class Transient:
     def summary(self) -> dict:
         return {"steps": self.n_steps, "reduction_seconds": self.built.reduction_seconds}
 
-    def _power(self, s: StepState, gt: np.ndarray) -> tuple[float, float, float]:
+    def _power(self, s: StepState, gt: np.ndarray, configs=None) -> tuple[float, float, float]:
         """Power of the applied loads, of the modal damping, and of driven joints (lambda . g_t)."""
         system = self.built.system
         applied = 0.0
         for load in system.loads:
-            pose = system.pose(s.bodies, load.body, load.frame)
+            pose = system.pose(s.bodies, load.body, load.frame, configs)
             v = s.bodies[system.index[load.body]].v
             applied += float(np.concatenate([load.force(s.t), load.torque(s.t)]) @ (pose.G @ v))
         for c in system.controllers:
-            pose = system.pose(s.bodies, c.body, c.frame)
+            pose = system.pose(s.bodies, c.body, c.frame, configs)
             omega = pose.G[3:] @ s.bodies[system.index[c.body]].v
-            applied += float(system.controller_torque(c, s.bodies, s.t) @ omega)
+            applied += float(system.controller_torque(c, s.bodies, s.t, configs) @ omega)
         v_all = system.velocities(s.bodies)
         return applied, float(self.damping @ (v_all * v_all)), float(s.lam @ gt)
 
-    def _probe(self, p: Probe, s: StepState, state_values: dict[str, float]) -> float:
+    def _probe(self, p: Probe, s: StepState, state_values: dict[str, float], configs=None,
+               loads: dict[str, np.ndarray] | None = None) -> float:
+        """``configs``: the system's configuration at s; ``loads``: interface loads already computed."""
         system = self.built.system
         if p.kind in ("joint_angle", "joint_rate"):
-            phi, rate = system.joint_angle_and_rate(s.bodies, p.joint)
+            phi, rate = system.joint_angle_and_rate(s.bodies, p.joint, configs)
             return phi if p.kind == "joint_angle" else rate
         if p.kind == "frame_position":
-            return float(system.pose(s.bodies, p.body, p.frame).p[p.component])
+            return float(system.pose(s.bodies, p.body, p.frame, configs).p[p.component])
         if p.kind == "frame_deflection":  # the elastic part of the frame's displacement, global axes
             i = system.index[p.body]
             frame = system.bodies[i].frames[p.frame]
             return float((s.bodies[i].A @ (frame.modal[:3] @ s.bodies[i].q))[p.component])
         if p.name in self.modal:  # displacement or von Mises, elastic, from q and the interface loads
-            return self.modal[p.name].value(s.bodies[system.index[p.body]].q,
-                                            system.interface_loads(s.bodies, s.lam, s.t, p.body))
+            if loads is None or p.body not in loads:
+                loads = {**(loads or {}), p.body: system.interface_loads(s.bodies, s.lam, s.t, p.body, configs)}
+            return self.modal[p.name].value(s.bodies[system.index[p.body]].q, loads[p.body])
         if p.kind == "strain_energy":
             i = system.index[p.body]
             return system.bodies[i].strain_energy(s.bodies[i].q)
@@ -183,43 +194,60 @@ class Transient:
                        "so without geometric stiffening its linear model is unstable: set geometric_stiffening = true"
                        for name in fast)
 
+    def _advance(self):
+        """(state, work, step) from t = 0 to the end: generalized-alpha steps (work: Newton iterations),
+        or Radau's states at every ``step`` (work: its internal steps since the last one)."""
+        s = self.solver.start(0.0, self.built.states)
+        yield s, 0, 0.0
+        if self.integrator == "radau":
+            count = int(np.ceil(self.end / self.h - 1e-9))
+            times = np.minimum(self.h * np.arange(1, count + 1), self.end)
+            done = 0
+            try:
+                for new in self.solver.run(s, times):
+                    yield new, self.solver.steps - done, new.t - s.t
+                    s, done = new, self.solver.steps
+            except SolveError as exc:
+                raise SolveError(f"{exc}{self._spin_hint(s)}") from None
+            return
+        h_next = self.h
+        while (remaining := self.end - s.t) > 1e-12 * self.end:
+            try:
+                if self.adaptive:
+                    s, its, h, h_next = adaptive_step(self.solver, s, min(h_next, remaining), self.tolerance,
+                                                      self.min_step, self.h)
+                else:
+                    h = min(self.h, remaining)
+                    s, its = self.solver.step(s, h)
+            except SolveError as exc:
+                raise SolveError(f"{exc}{self._spin_hint(s)}") from None
+            yield s, its, h
+
     def steps(self):
         system = self.built.system
-        s = self.solver.start(0.0, self.built.states)
-        e0 = sum(system.energies(s.bodies))
-        work, power = 0.0, self._power(s, system.constraints(s.bodies, s.t)[2])
+        e0 = work = 0.0
+        power = None
         unwrap = AngleUnwrap()
-        n, h_next = 0, self.h
-        while True:
+        for n, (s, its, h) in enumerate(self._advance()):
+            configs = system.configure(s.bodies)   # shared by the joints, powers, energies and probes
+            g, _, gt = system.constraints(s.bodies, s.t, configs)
+            new_power = self._power(s, gt, configs)
             if n:
-                remaining = self.end - s.t
-                if remaining <= 1e-12 * self.end:
-                    return
-                try:
-                    if self.adaptive:
-                        s, its, h, h_next = adaptive_step(self.solver, s, min(h_next, remaining), self.tolerance,
-                                                          self.min_step, self.h)
-                    else:
-                        h = min(self.h, remaining)
-                        s, its = self.solver.step(s, h)
-                except SolveError as exc:
-                    raise SolveError(f"{exc}{self._spin_hint(s)}") from None
-            else:
-                its = 0
-            g, _, gt = system.constraints(s.bodies, s.t)
-            if n:
-                new_power = self._power(s, gt)
                 work += 0.5 * h * (net(power) + net(new_power))
-                power = new_power
-            kin, strain, pot = system.energies(s.bodies)
+            power = new_power
+            kin, strain, pot = system.energies(s.bodies, configs)
+            if not n:
+                e0 = kin + strain + pot
             values = dict(kinetic_energy=kin, strain_energy=strain, potential_energy=pot,
                           energy_error=kin + strain + pot - e0 - work,
                           constraint_residual=float(np.abs(g).max(initial=0.0)), newton_iterations=float(its), t=s.t)
+            loads = {}
             for p in self.probes:
-                v = self._probe(p, s, values)
+                if p.name in self.modal and p.body not in loads:
+                    loads[p.body] = system.interface_loads(s.bodies, s.lam, s.t, p.body, configs)
+                v = self._probe(p, s, values, configs, loads)
                 values[p.name] = unwrap(p.name, v) if p.kind == "joint_angle" else v
             self._check_elastic_rotation(s)
             self._check_spin(s)
             self.state, self.n_steps = s, n
             yield StepRecord(s.t, s, its, values)
-            n += 1

@@ -234,9 +234,13 @@ class MultibodySystem:
             c[start:start + b.n_modes] = b.damping
         return k, c
 
-    def energies(self, states: list[BodyState]) -> tuple[float, float, float]:
+    def energies(self, states: list[BodyState], configs: list[BodyConfiguration] | None = None
+                 ) -> tuple[float, float, float]:
         """Kinetic, strain and gravitational potential energy."""
-        kin = sum(b.kinetic_energy(s.A, s.q, s.v) for b, s in zip(self.bodies, states))
+        if configs is not None:
+            kin = sum(0.5 * float(s.v @ c.mass @ s.v) for s, c in zip(states, configs))
+        else:
+            kin = sum(b.kinetic_energy(s.A, s.q, s.v) for b, s in zip(self.bodies, states))
         strain = sum(b.strain_energy(s.q) for b, s in zip(self.bodies, states))
         pot = 0.0
         for b, s in zip(self.bodies, states):

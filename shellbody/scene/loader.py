@@ -349,9 +349,13 @@ def _simulation(t: Table | None) -> Simulation:
                      output_every=t.get("output_every", int, d.output_every,
                                         lambda v: None if v >= 1 else f"must be >= 1, got {v}"),
                      adaptive=t.get("adaptive", bool, d.adaptive),
+                     integrator=t.get("integrator", str, d.integrator, one_of("generalized-alpha", "radau")),
                      tolerance=t.get("tolerance", float, d.tolerance, positive),
                      min_step=t.get("min_step", float, d.min_step, positive),
                      signal_order=t.get("signal_order", str, d.signal_order, one_of("gauss-seidel", "jacobi")))
+    if sim.integrator == "radau" and sim.adaptive:
+        raise t.error("adaptive", "applies to the generalized-alpha integrator; radau always controls its error "
+                                  "by tolerance")
     t.finish()
     return sim
 

@@ -148,6 +148,7 @@ class Simulation:
     snapshots: list[float] = field(default_factory=list)
     output_every: int = 1
     adaptive: bool = False
+    integrator: str = "generalized-alpha"   # or "radau" (error-controlled, order 5; docs/dynamics.md)
     tolerance: float = 1e-6      # local error per step, in the units of the coordinates
     min_step: float = 1e-9
     signal_order: str = "gauss-seidel"   # co-simulation: order of the signal FMUs, or "jacobi"

@@ -1,0 +1,161 @@
+"""Radau IIA (order 5) with error control on the index-1 form of the constrained equations.
+
+The index-3 equations M vdot + C^T lambda = Q - h, g(x, t) = 0 (paper Eq. 88-92)
+become an ODE by differentiating the joints twice, with Baumgarte's velocity-
+and position-level stabilisation (Baumgarte 1972) so that drift decays:
+
+    [M  C^T] [vdot  ]   [Q - h                                      ]
+    [C   0 ] [lambda] = [Q_c - 2 a (C v + g_t) - a^2 g              ]
+
+with Q_c = -d/dt (C v + g_t) at fixed v.  Velocities and multipliers are those of
+the index-1 system, so they converge with the positions (an index-3 scheme's
+multipliers and velocities converge only at first order on its first steps).
+
+Orientations are integrated as rotation vectors phi about a reference A_0 per
+body, A = A_0 exp(skew(phi)), phidot = dexp^-1(phi) Omega (right trivialisation,
+the Lie-group RKMK idea); the reference moves to the current orientation when
+|phi| passes PHI_RECENTRE, and the integrator restarts there (Radau is a
+one-step method, so a restart costs a new Jacobian and nothing else).
+
+The Radau IIA method is SciPy's (Hairer & Wanner's RADAU5 algorithm: L-stable,
+so the stiff Craig-Bampton modes are damped where they are not resolved, and
+error-controlled with rtol = atol = ``tol``).  Output states at requested times
+come from its dense output.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import Radau
+
+from ..errors import SolveError
+from .flexible_body import rotation_matrix
+from .generalized_alpha import StepState, _split, consistent_accelerations, project_velocities
+from .system import BodyState, MultibodySystem
+
+PHI_RECENTRE = 1.0   # rad
+
+
+def dexp_inv(phi: np.ndarray) -> np.ndarray:
+    """T^-1 with Omega = T(phi) phidot for A = A_0 exp(skew(phi)):
+    I + W/2 + (1/a^2 - (1 + cos a) / (2 a sin a)) W^2, W = skew(phi)."""
+    a = float(np.linalg.norm(phi))
+    W = np.array([[0.0, -phi[2], phi[1]], [phi[2], 0.0, -phi[0]], [-phi[1], phi[0], 0.0]])
+    c = 1.0 / 12.0 if a < 1e-4 else 1.0 / a**2 - (1 + np.cos(a)) / (2 * a * np.sin(a))
+    return np.eye(3) + 0.5 * W + c * (W @ W)
+
+
+class RadauIntegrator:
+    """Integrates a :class:`MultibodySystem` to requested output times (see module doc)."""
+
+    def __init__(self, system: MultibodySystem, tol: float = 1e-6, baumgarte: float = 50.0,
+                 max_step: float = np.inf):
+        if not tol > 0:
+            raise SolveError(f"the Radau tolerance must be positive, got {tol}")
+        self.system, self.tol, self.alpha, self.max_step = system, tol, baumgarte, max_step
+        self.evaluations = self.steps = self.jacobians = 0
+
+    def start(self, t0: float, bodies: list[BodyState]) -> StepState:
+        bodies = project_velocities(self.system, t0, bodies)
+        vdot, lam = consistent_accelerations(self.system, t0, bodies)
+        return StepState(t0, bodies, vdot, vdot.copy(), lam)
+
+    def _bodies(self, y: np.ndarray, refs: list[np.ndarray]) -> list[BodyState]:
+        sys_ = self.system
+        x, v = y[:sys_.n_vel], y[sys_.n_vel:]
+        return [BodyState(xi[:3].copy(), A0 @ rotation_matrix(xi[3:6]), xi[6:].copy(), vi.copy())
+                for xi, vi, A0 in zip(_split(sys_, x), _split(sys_, v), refs)]
+
+    def accelerations(self, t: float, bodies: list[BodyState]) -> tuple[np.ndarray, np.ndarray]:
+        """vdot and lambda of the stabilised index-1 system at t."""
+        sys_ = self.system
+        if sys_.n_constraints == 0:
+            return consistent_accelerations(sys_, t, bodies)
+        sol = np.linalg.solve(*self._index1(t, bodies)[:2])
+        return sol[:sys_.n_vel], sol[sys_.n_vel:]
+
+    def _index1(self, t: float, bodies: list[BodyState]):
+        """The KKT matrix, its right-hand side, and C.  Q_c by a forward difference along the motion
+        (relative error of order eps, far below any tolerance this integrator takes)."""
+        sys_ = self.system
+        configs = sys_.configure(bodies)
+        M = sys_.mass(bodies, configs)
+        g, C, gt = sys_.constraints(bodies, t, configs)
+        v = sys_.velocities(bodies)
+        eps = 1e-7
+        moved = [b.moved(eps * vi) for b, vi in zip(bodies, _split(sys_, v))]
+        _, Cm, gtm = sys_.constraints(moved, t + eps, sys_.configure(moved))
+        cv = C @ v + gt
+        qc = -(Cm @ v + gtm - cv) / eps
+        a = self.alpha
+        rhs = np.concatenate([sys_.forces(bodies, t, configs=configs), qc - 2 * a * cv - a * a * g])
+        m = sys_.n_constraints
+        return np.block([[M, C.T], [C, np.zeros((m, m))]]), rhs, C
+
+    def _rhs(self, refs):
+        sys_ = self.system
+
+        def f(t: float, y: np.ndarray) -> np.ndarray:
+            self.evaluations += 1
+            bodies = self._bodies(y, refs)
+            vdot, _ = self.accelerations(t, bodies)
+            xdot = np.concatenate([np.concatenate([b.v[:3], dexp_inv(xi[3:6]) @ b.v[3:6], b.v[6:]])
+                                   for b, xi in zip(bodies, _split(sys_, y[:sys_.n_vel]))])
+            return np.concatenate([xdot, vdot])
+        return f
+
+    def _jacobian(self, refs):
+        """df/dy with M and C frozen: the modal stiffness and damping and the Baumgarte terms through
+        the KKT inverse, and the kinematic blocks dx/dt = (Rdot, dexp^-1(phi) Omega, qdot); the
+        gyroscopic and geometric terms are left out (Radau's Newton iteration tolerates it)."""
+        sys_ = self.system
+        n, m = sys_.n_vel, sys_.n_constraints
+        k, c = sys_.stiffness_damping()
+
+        def jac(t: float, y: np.ndarray) -> np.ndarray:
+            bodies = self._bodies(y, refs)
+            J = np.zeros((2 * n, 2 * n))
+            for i, xi in enumerate(_split(sys_, y[:n])):
+                o = sys_.offsets[i]
+                J[o:sys_.offsets[i + 1], n + o:n + sys_.offsets[i + 1]] = np.eye(sys_.offsets[i + 1] - o)
+                J[o + 3:o + 6, n + o + 3:n + o + 6] = dexp_inv(xi[3:6])
+            if m == 0:
+                M = sys_.mass(bodies)
+                J[n:, :n] = -np.linalg.solve(M, np.diag(k))
+                J[n:, n:] = -np.linalg.solve(M, np.diag(c))
+                return J
+            K, _, C = self._index1(t, bodies)
+            a = self.alpha
+            rhs = np.block([[-np.diag(k), -np.diag(c)], [-a * a * C, -2 * a * C]])
+            J[n:] = np.linalg.solve(K, rhs)[:n]
+            return J
+        return jac
+
+    def run(self, s: StepState, times: np.ndarray):
+        """Yield the state at each of ``times`` (increasing, after s.t)."""
+        sys_ = self.system
+        times = np.asarray(times, float)
+        k, h = 0, None
+        while k < len(times):
+            refs = [b.A.copy() for b in s.bodies]
+            y0 = np.concatenate([np.concatenate([np.concatenate([b.R, np.zeros(3), b.q]) for b in s.bodies]),
+                                 sys_.velocities(s.bodies)])
+            solver = Radau(self._rhs(refs), s.t, y0, times[-1], rtol=self.tol, atol=self.tol,
+                           max_step=self.max_step, first_step=h, jac=self._jacobian(refs))
+            while k < len(times):
+                message = solver.step()
+                if solver.status == "failed":
+                    raise SolveError(f"t = {solver.t:.6g}: the Radau integrator failed: {message}")
+                self.steps += 1
+                dense = solver.dense_output()
+                while k < len(times) and times[k] <= solver.t + 1e-12 * max(1.0, abs(solver.t)):
+                    bodies = self._bodies(dense(times[k]), refs)
+                    vdot, lam = self.accelerations(times[k], bodies)
+                    yield StepState(float(times[k]), bodies, vdot, vdot.copy(), lam)
+                    k += 1
+                phi = solver.y[:sys_.n_vel]
+                if max(np.linalg.norm(xi[3:6]) for xi in _split(sys_, phi)) > PHI_RECENTRE:
+                    bodies = self._bodies(solver.y, refs)
+                    vdot, lam = self.accelerations(solver.t, bodies)
+                    s, h = StepState(solver.t, bodies, vdot, vdot.copy(), lam), solver.step_size
+                    break
+            self.jacobians += solver.njev
