@@ -44,13 +44,16 @@ class BodyFrame:
 @dataclass(frozen=True)
 class BodyConfiguration:
     """What one configuration (R, A, q) of a body gives, each computed once per Newton iteration:
-    the q-dependent inertia blocks, the mass matrix and every frame's pose (p, A_f, G)."""
+    the mass matrix in body axes M_b(q) (on V_b = A^T Rdot, Omega, qdot) and in the velocity
+    coordinates (Rdot global), and every frame's pose (p, A_f, G)."""
 
-    S: np.ndarray
-    J: np.ndarray
-    Ib: np.ndarray
+    body_mass: np.ndarray
     mass: np.ndarray
     frames: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+    @property
+    def S(self) -> np.ndarray:
+        return self.body_mass[:3, 3:6]
 
 
 @dataclass
@@ -116,22 +119,42 @@ class FloatingBody:
                             {k: BodyFrame(np.asarray(p, float), np.zeros((6, 0))) for k, p in frames.items()})
 
     def configure(self, R: np.ndarray, A: np.ndarray, q: np.ndarray) -> BodyConfiguration:
-        """The inertia blocks, the mass matrix and all frame poses at (R, A, q), frames batched."""
-        inv = self.invariants
-        S, J, Ib = inv.S(q), inv.J(q), inv.Ib(q)
-        return BodyConfiguration(S, J, Ib, self._mass(A, S, J, Ib), self._frame_poses(R, A, q))
+        """The mass matrices and all frame poses at (R, A, q), frames batched."""
+        Mb = self._body_mass(q)
+        return BodyConfiguration(Mb, self._rotated(Mb, A), self._frame_poses(R, A, q))
 
-    def _mass(self, A: np.ndarray, S: np.ndarray, J: np.ndarray, Ib: np.ndarray) -> np.ndarray:
-        inv, m = self.invariants, self.n_modes
-        M = np.empty((6 + m, 6 + m))
-        M[:3, :3] = inv.mass * _I3
-        M[:3, 3:6] = A @ S
-        M[:3, 6:] = A @ inv.Et
-        M[3:6, 3:6] = J
-        M[3:6, 6:] = Ib
-        M[6:, 6:] = inv.Mqq
+    @cached_property
+    def _mass_polynomial(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """M_b(q) = B0 + sum_k q_k B1_k + (sum_kl q_k q_l J2_kl in the J block), and
+        dM_b/dq_k = B1_k + (sum_l q_l (J2_kl + J2_lk) in the J block): B0 (n, n), B1 (M, n, n),
+        J2 as (M, 9M) and J2 + J2^T as (l, k c) (M, 9M)."""
+        inv, m, n = self.invariants, self.n_modes, self.n_vel
+        B0 = np.zeros((n, n))
+        B0[:3, :3] = inv.mass * _I3
+        B0[:3, 3:6], B0[:3, 6:], B0[3:6, 3:6], B0[3:6, 6:], B0[6:, 6:] = inv.S0, inv.Et, inv.J0, inv.Ib0, inv.Mqq
+        B1 = np.zeros((m, n, n))
+        B1[:, :3, 3:6], B1[:, 3:6, 3:6], B1[:, 3:6, 6:] = inv.S1, inv.J1, inv.Ib1
+        for B in (B0[None], B1):   # the lower triangle mirrors the upper one
+            B[:, 3:, :3] = np.swapaxes(B[:, :3, 3:], 1, 2)
+            B[:, 6:, 3:6] = np.swapaxes(B[:, 3:6, 6:], 1, 2)
+        J2 = inv.J2.reshape(m, m, 9)
+        return B0, B1, J2.reshape(m, 9 * m), (J2 + J2.transpose(1, 0, 2)).transpose(1, 0, 2).reshape(m, 9 * m)
+
+    def _body_mass(self, q: np.ndarray) -> np.ndarray:
+        B0, B1, J2, _ = self._mass_polynomial
+        m, n = self.n_modes, self.n_vel
+        if not m:
+            return B0
+        Mb = B0 + (q @ B1.reshape(m, n * n)).reshape(n, n)
+        Mb[3:6, 3:6] += (q @ (q @ J2).reshape(m, 9)).reshape(3, 3)
+        return Mb
+
+    @staticmethod
+    def _rotated(Mb: np.ndarray, A: np.ndarray) -> np.ndarray:
+        """M on (Rdot global, Omega, qdot): the translation rows and columns of M_b turned by A."""
+        M = Mb.copy()
+        M[:3, 3:] = A @ Mb[:3, 3:]
         M[3:, :3] = M[:3, 3:].T
-        M[6:, 3:6] = Ib.T
         return M
 
     @cached_property
@@ -160,43 +183,37 @@ class FloatingBody:
         return {k: (p[i], orientations[i], G[i]) for i, k in enumerate(names)}
 
     def mass_matrix(self, A: np.ndarray, q: np.ndarray) -> np.ndarray:
-        inv = self.invariants
-        return self._mass(A, inv.S(q), inv.J(q), inv.Ib(q))
-
-    @cached_property
-    def _flat_invariants(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """S1 (M, 9), Ib1 (M, 3M), J1 (M, 9) and J2 + J2^T as (l, k c) (M, 9M), so that
-        dJ/dq_k = J1_k + sum_l q_l (J2_kl + J2_lk) is one product."""
-        inv, m = self.invariants, self.n_modes
-        J2 = inv.J2.reshape(m, m, 9)
-        return (inv.S1.reshape(m, 9), inv.Ib1.reshape(m, 3 * m), inv.J1.reshape(m, 9),
-                (J2 + J2.transpose(1, 0, 2)).transpose(1, 0, 2).reshape(m, 9 * m))
+        return self._rotated(self._body_mass(q), A)
 
     def quadratic_forces(self, A: np.ndarray, q: np.ndarray, v: np.ndarray,
                          config: BodyConfiguration | None = None) -> np.ndarray:
         """h(A, q, v), the velocity-dependent inertia forces, plus the elastic and damping forces
-        (``config``: :meth:`configure` at this A, q, whose inertia blocks are reused)."""
-        inv, m = self.invariants, self.n_modes
-        Rd, Om, qd = v[:3], v[3:6], v[6:]
-        Vb = A.T @ Rd
-        S, J, Ib = (config.S, config.J, config.Ib) if config is not None else (inv.S(q), inv.J(q), inv.Ib(q))
-        h = np.empty(self.n_vel)
-        S_om, om_vb = S @ Om, cross3(Om, Vb)
+        (``config``: :meth:`configure` at this A, q, whose mass is reused).
+
+        With w = (V_b, Omega, qdot) and p = M_b w: h_V = A (Mdot_b w + Omega x (p_V - m V_b)),
+        h_Omega = (Mdot_b w)_Omega - S^T (Omega x V_b) + Omega x p_Omega + V_b x p_V,
+        h_q = (Mdot_b w)_q - Et^T (Omega x V_b) - dT/dq + K q + C qdot, Mdot_b = sum_k qdot_k dM_b/dq_k
+        (Kirchhoff's equations in quasi-velocities, module doc)."""
+        inv, m, n = self.invariants, self.n_modes, self.n_vel
+        Mb = config.body_mass if config is not None else self._body_mass(q)
+        Om, qd = v[3:6], v[6:]
+        w = v.copy()
+        w[:3] = Vb = A.T @ v[:3]
+        p = Mb @ w
+        om_vb = cross3(Om, Vb)
+        h = np.empty(n)
         if m == 0:  # rigid: Newton-Euler about the frame origin
-            h[:3] = A @ cross3(Om, S_om)
-            h[3:6] = -S.T @ om_vb + cross3(Om, S.T @ Vb + J @ Om) + cross3(Vb, S_om)
+            h[:3] = A @ cross3(Om, p[:3] - inv.mass * Vb)
+            h[3:6] = -Mb[:3, 3:6].T @ om_vb + cross3(Om, p[3:6]) + cross3(Vb, p[:3])
             return h
-        S1, Ib1, J1, J2 = self._flat_invariants
-        Sd = (qd @ S1).reshape(3, 3)
-        Ibd = (qd @ Ib1).reshape(3, m)
-        J_k = J1 + (q @ J2).reshape(m, 9)   # dJ/dq_k
-        Jd = (qd @ J_k).reshape(3, 3)
-        lin = S_om + inv.Et @ qd            # S Omega + Et qdot
-        h[:3] = A @ (Sd @ Om + cross3(Om, lin))
-        h[3:6] = Sd.T @ Vb - S.T @ om_vb + Jd @ Om + Ibd @ qd + cross3(Om, S.T @ Vb + J @ Om + Ib @ qd) \
-            + cross3(Vb, lin)
-        dT_dq = S1 @ np.outer(Vb, Om).ravel() + 0.5 * J_k @ np.outer(Om, Om).ravel() + Ib1 @ np.outer(Om, qd).ravel()
-        h[6:] = -inv.Et.T @ om_vb + Ibd.T @ Om - dT_dq + self.omega2 * q + self.damping * qd
+        _, B1, _, J2 = self._mass_polynomial
+        dM = B1.copy()
+        dM[:, 3:6, 3:6] += (q @ J2).reshape(m, 3, 3)
+        Mdot_w = (qd @ dM.reshape(m, n * n)).reshape(n, n) @ w
+        dT_dq = 0.5 * (dM.reshape(m * n, n) @ w).reshape(m, n) @ w
+        h[:3] = A @ (Mdot_w[:3] + cross3(Om, p[:3] - inv.mass * Vb))
+        h[3:6] = Mdot_w[3:6] - Mb[:3, 3:6].T @ om_vb + cross3(Om, p[3:6]) + cross3(Vb, p[:3])
+        h[6:] = Mdot_w[6:] - inv.Et.T @ om_vb - dT_dq + self.omega2 * q + self.damping * qd
         return h
 
     def frame_kinematics(self, name: str, R: np.ndarray, A: np.ndarray, q: np.ndarray):
