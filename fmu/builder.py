@@ -29,15 +29,16 @@ from ..reduction.reduced_body import CACHE_VERSION
 from ..reduction.validity import rotation_check_rows
 from ..scene.loader import load_scene
 from ..scene.model import Scene
-from .native_builder import HAND_WRITTEN, NATIVE, build_native_fmu, c_compiler
+from .native_builder import HAND_WRITTEN, build_native_fmu, c_compiler
 from .status_guard import add_status_guard
 from .description import apply_table
 from .variables import BodyFile, Layout, ProbeOutput, Variable, body_variables
 
 SLAVE = Path(__file__).with_name("slave.py")
 # what goes into an FMU besides the scene: a change to any of them builds cached FMUs anew
-FMU_SOURCES = ("slave.py", "variables.py", "builder.py", "status_guard.py", "status_guard.c", "native_builder.py",
-               *(f"native/{name}" for name in HAND_WRITTEN))
+FMU_SOURCES = (*(Path(__file__).with_name(name) for name in ("slave.py", "variables.py", "builder.py",
+                                                             "status_guard.py", "status_guard.c", "native_builder.py")),
+               *HAND_WRITTEN.values())
 KINDS = ("native", "python")
 
 
@@ -61,8 +62,8 @@ def scene_fmu(scene: Scene, body: str, modal_outputs: bool) -> Path:
     """The FMU of a scene's body for co-simulation (with energies), built once into the cache; the
     body as loaded, so with any override of its element, mesh, modes or basis."""
     h = hashlib.sha256()
-    for part in FMU_SOURCES:
-        h.update((Path(__file__).parent / part).read_bytes())
+    for path in FMU_SOURCES:
+        h.update(path.read_bytes())
     h.update(Path(scene.path).read_bytes())
     b = scene.bodies[body]
     # the reduced body's cache version and element options too: an FMU built by an older model is stale
@@ -110,7 +111,7 @@ def build_fmu(scene_path: str | Path | Scene, body: str, out: str | Path | None 
     strain = energies or any(p.kind == "strain_energy" and p.body == body for p in scene.probes)
     layout = Layout(list(red.interfaces), red.n_modes, tuple(float(v) for v in red.origin), modal_outputs, energies,
                     strain, [ProbeOutput(mp.name, mp.kind, mp.reduce, mp.unit) for mp in probes])
-    code = b"".join((NATIVE / n).read_bytes() for n in HAND_WRITTEN) if kind == "native" else slave.read_bytes()
+    code = b"".join(path.read_bytes() for path in HAND_WRITTEN.values()) if kind == "native" else slave.read_bytes()
     h = hashlib.sha256(f"{red.key}|{layout}|{kind}|{code.hex()}".encode())
     for mp in probes:
         h.update(np.ascontiguousarray(mp.matrix).tobytes())

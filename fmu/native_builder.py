@@ -1,7 +1,8 @@
 """The native kind of a shell-body FMU: the reduced body in C, with no Python at run time.
 
-One hand-written C source serves every body (``native/body_model.c``, the
-model and integrator, and ``native/fmi2_shell.c``, the FMI 2.0 interface);
+One hand-written C source serves every body (``body_model.c``, the model and
+integrator, kept with the Python dynamics it mirrors in ``shellbody/dynamics/native``,
+and ``native/fmi2_shell.c``, the FMI 2.0 interface);
 what differs per body is generated here as ``model_data.c`` from the same
 :class:`.variables.BodyFile` and variable table as the Python kind, so the
 value references, names, units and results agree.  The FMU is also a source
@@ -23,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..dynamics.native_kernel import BODY_MODEL
 from ..errors import SceneError
 from ..reduction.validity import ELASTIC_ROTATION_LIMIT, SOUTHWELL, STIFFENING_LIMIT
 from .description import apply_table
@@ -30,7 +32,8 @@ from .variables import (ACCELERATIONS, FRAME_POSE, INPUT_COMPONENTS, KINEMATICS,
                         BodyFile, Variable, body_variables, modal_names)
 
 NATIVE = Path(__file__).with_name("native")
-HAND_WRITTEN = ("body_model.h", "body_model.c", "model_table.h", "fmi2_shell.c")
+HAND_WRITTEN = {name: BODY_MODEL / name for name in ("body_model.h", "body_model.c")} | \
+    {name: NATIVE / name for name in ("model_table.h", "fmi2_shell.c")}
 SOURCE_FILES = ("body_model.c", "fmi2_shell.c", "model_data.c")
 PLATFORMS = {"linux": ("linux64", ".so"), "darwin": ("darwin64", ".dylib")}
 # the integrator parameters in the order of body_model.h's P_* enumeration
@@ -175,8 +178,8 @@ def build_native_fmu(data: BodyFile, model_identifier: str, out: Path) -> Path:
     variables = body_variables(data.layout)
     with tempfile.TemporaryDirectory(prefix="shellbody_native_") as tmp:
         sources = Path(tmp)
-        for name in HAND_WRITTEN:
-            shutil.copyfile(NATIVE / name, sources / name)
+        for name, path in HAND_WRITTEN.items():
+            shutil.copyfile(path, sources / name)
         (sources / "model_data.c").write_text(model_data(data, variables))
         binary = sources / f"{model_identifier}{platform[1]}"
         compile_binary(sources, model_identifier, binary)

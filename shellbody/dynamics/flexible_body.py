@@ -44,16 +44,15 @@ class BodyFrame:
 @dataclass(frozen=True)
 class BodyConfiguration:
     """What one configuration (R, A, q) of a body gives, each computed once per Newton iteration:
-    the mass matrix in body axes M_b(q) (on V_b = A^T Rdot, Omega, qdot) and in the velocity
-    coordinates (Rdot global), and every frame's pose (p, A_f, G)."""
+    the mass matrix in the velocity coordinates (Rdot global), S(q), every frame's pose (p, A_f, G),
+    and either the body-axes mass M_b(q) (on V_b = A^T Rdot, Omega, qdot; NumPy path) or, from the C
+    kernel, the quadratic forces h at the velocities it was made with."""
 
-    body_mass: np.ndarray
     mass: np.ndarray
+    S: np.ndarray
     frames: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
-
-    @property
-    def S(self) -> np.ndarray:
-        return self.body_mass[:3, 3:6]
+    body_mass: np.ndarray | None = None
+    quadratic: np.ndarray | None = None
 
 
 @dataclass
@@ -118,10 +117,27 @@ class FloatingBody:
         return FloatingBody(name, inv, np.zeros(0), np.zeros(0),
                             {k: BodyFrame(np.asarray(p, float), np.zeros((6, 0))) for k, p in frames.items()})
 
-    def configure(self, R: np.ndarray, A: np.ndarray, q: np.ndarray) -> BodyConfiguration:
-        """The mass matrices and all frame poses at (R, A, q), frames batched."""
+    def configure(self, R: np.ndarray, A: np.ndarray, q: np.ndarray, v: np.ndarray | None = None
+                  ) -> BodyConfiguration:
+        """The mass matrices and all frame poses at (R, A, q), frames batched; given the velocities v,
+        the C kernel (:mod:`.native_kernel`) computes them with the quadratic forces in one call."""
+        if v is not None and self._native is not None:
+            M, h, p, Af, G = self._native.evaluate(R, A, q, v, self.damping)
+            return BodyConfiguration(M, self.invariants.S(q),
+                                     {k: (p[i], Af[i], G[i]) for i, k in enumerate(self._frame_arrays[0])},
+                                     quadratic=h)
         Mb = self._body_mass(q)
-        return BodyConfiguration(Mb, self._rotated(Mb, A), self._frame_poses(R, A, q))
+        return BodyConfiguration(self._rotated(Mb, A), Mb[:3, 3:6], self._frame_poses(R, A, q), body_mass=Mb)
+
+    @cached_property
+    def _native(self):
+        from .native_kernel import NativeBody, library
+
+        lib = library()
+        if lib is None:
+            return None
+        _, position, modal = self._frame_arrays
+        return NativeBody(lib, self.invariants, self.omega2, position, modal)
 
     @cached_property
     def _mass_polynomial(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -188,12 +204,14 @@ class FloatingBody:
     def quadratic_forces(self, A: np.ndarray, q: np.ndarray, v: np.ndarray,
                          config: BodyConfiguration | None = None) -> np.ndarray:
         """h(A, q, v), the velocity-dependent inertia forces, plus the elastic and damping forces
-        (``config``: :meth:`configure` at this A, q, whose mass is reused).
+        (``config``: :meth:`configure` at this A, q and v, whose mass or forces are reused).
 
         With w = (V_b, Omega, qdot) and p = M_b w: h_V = A (Mdot_b w + Omega x (p_V - m V_b)),
         h_Omega = (Mdot_b w)_Omega - S^T (Omega x V_b) + Omega x p_Omega + V_b x p_V,
         h_q = (Mdot_b w)_q - Et^T (Omega x V_b) - dT/dq + K q + C qdot, Mdot_b = sum_k qdot_k dM_b/dq_k
         (Kirchhoff's equations in quasi-velocities, module doc)."""
+        if config is not None and config.quadratic is not None:
+            return config.quadratic
         inv, m, n = self.invariants, self.n_modes, self.n_vel
         Mb = config.body_mass if config is not None else self._body_mass(q)
         Om, qd = v[3:6], v[6:]

@@ -24,7 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sl
+from scipy.linalg.lapack import dgetrf as _getrf, dgetrs as _getrs
 
 from ..errors import SolveError
 from .redundancy import redundant_equations, solve_min_norm, warn_redundant
@@ -230,16 +230,16 @@ class GeneralizedAlpha:
         if self.min_norm:
             self._factor = A
             return
-        lu = sl.lu_factor(A, check_finite=False)
-        if not np.all(np.abs(np.diag(lu[0])) > 1e-14 * np.abs(A).max()):
+        lu, piv, info = _getrf(A, overwrite_a=True)   # LAPACK directly: scipy.linalg's checks cost more
+        if info != 0 or not np.all(np.abs(np.diag(lu)) > 1e-14 * np.abs(lu).max()):
             raise SolveError(f"t = {t1:.6g}: the iteration matrix is singular (redundant or "
                              "conflicting joints?)")
-        self._factor = lu
+        self._factor = (lu, piv)
 
     def _solve(self, rhs: np.ndarray) -> np.ndarray:
         if self.min_norm:
             return solve_min_norm(self._factor, rhs)
-        return sl.lu_solve(self._factor, rhs, check_finite=False)
+        return _getrs(*self._factor, rhs)[0]
 
     def _worst_residual(self, r: np.ndarray, g: np.ndarray, scale: float) -> str:
         """Which equation failed: a body's equations of motion or a joint's constraint, and by how much."""

@@ -29,12 +29,14 @@ from typing import Callable
 import numpy as np
 
 from ..errors import SceneError
-from ..rigid_motion import cross3
+from ..rigid_motion import cross3, skew
 
 KINDS = {"spherical": 3, "revolute": 5, "fixed": 6, "prismatic": 5, "driven": 6}
+_NEXT, _LAST = [1, 2, 0], [2, 0, 1]   # (u x w)_i = u_(i+1) w_(i+2) - u_(i+2) w_(i+1)
 # The axis pairs (i, j) whose dot products (A_a e_i) . (A_b e_j) vanish, as index lists.
-DOT_PAIRS = {"spherical": ([], []), "revolute": ([0, 1], [2, 2]), "fixed": ([0, 1, 2], [1, 2, 0]),
-             "prismatic": ([0, 1, 0], [2, 2, 1]), "driven": ([0, 1], [2, 2])}
+# (A slice and one index where every pair uses the same axis of b.)
+DOT_PAIRS = {"spherical": ([], []), "revolute": (slice(0, 2), 2), "fixed": ([0, 1, 2], [1, 2, 0]),
+             "prismatic": ([0, 1, 0], [2, 2, 1]), "driven": (slice(0, 2), 2)}
 
 
 @dataclass
@@ -62,6 +64,8 @@ class Joint:
             raise SceneError(f"joint '{self.name}': unknown kind '{self.kind}', expected one of {sorted(KINDS)}")
         if self.kind == "driven" and self.angle is None:
             raise SceneError(f"joint '{self.name}': a driven joint needs an angle function of t")
+        self.axes = np.asarray(self.axes, float)
+        self._turned = not np.array_equal(self.axes, np.eye(3))   # frames need turning onto the joint axes
 
     @property
     def size(self) -> int:
@@ -71,12 +75,17 @@ class Joint:
     def _dot_rows(a: FramePose, b: FramePose, pairs: tuple[list[int], list[int]]):
         """g = (A_a e_i) . (A_b e_j) for the index pairs and its derivative rows over (v_a, v_b):
         d/dt (u . w) = omega_a . (u x w) - omega_b . (u x w)."""
-        u, w = a.A.T[pairs[0]], b.A.T[pairs[1]]          # (k, 3): the axes as rows
-        c = np.array([cross3(ui, wi) for ui, wi in zip(u, w)])
-        return np.einsum("ki,ki->k", u, w), c @ a.G[3:], -(c @ b.G[3:])
+        u = a.A.T[pairs[0]]                               # (k, 3): the axes as rows
+        if isinstance(pairs[1], int):                     # one axis of b for all: u x w = u skew(w)
+            w = b.A[:, pairs[1]]
+            c = u @ skew(w)
+            return u @ w, c @ a.G[3:], -(c @ b.G[3:])
+        w = b.A.T[pairs[1]]
+        c = u[:, _NEXT] * w[:, _LAST] - u[:, _LAST] * w[:, _NEXT]
+        return (u * w).sum(axis=1), c @ a.G[3:], -(c @ b.G[3:])
 
     def oriented(self, pose: FramePose) -> FramePose:
-        return FramePose(pose.p, pose.A @ self.axes, pose.G)
+        return FramePose(pose.p, pose.A @ self.axes, pose.G) if self._turned else pose
 
     def angle_and_rate(self, a: FramePose, b: FramePose, va: np.ndarray, vb: np.ndarray) -> tuple[float, float]:
         """phi = atan2(x_a . y_b, x_a . x_b) and its rate (omega_a - omega_b) . z_b."""
@@ -102,7 +111,7 @@ class Joint:
                 ra.append((cross3(u, d) @ a.G[3:] - u @ a.G[:3])[None])
                 rb.append((u @ b.G[:3])[None])
         pairs = DOT_PAIRS[self.kind]
-        if pairs[0]:
+        if self.kind != "spherical":
             for out, part in zip((g, ra, rb), self._dot_rows(a, b, pairs)):
                 out.append(part)
         if self.kind == "driven":

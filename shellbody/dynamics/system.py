@@ -104,7 +104,7 @@ class MultibodySystem:
     def configure(self, states: list[BodyState]) -> list[BodyConfiguration]:
         """Each body's inertia blocks, mass matrix and frame poses at these states: what one Newton
         iteration evaluates once and shares between the mass, the forces and the joints."""
-        return [b.configure(s.R, s.A, s.q) for b, s in zip(self.bodies, states)]
+        return [b.configure(s.R, s.A, s.q, s.v) for b, s in zip(self.bodies, states)]
 
     def pose(self, states: list[BodyState], body: str | None, frame: str,
              configs: list[BodyConfiguration] | None = None) -> FramePose:

@@ -691,3 +691,28 @@ double body_probe(const BodyModel *b, const BodyState *s, int k) {   /* ModalPro
     }
     return d->probe_reduce[k] == REDUCE_MEAN ? result / d->probe_rows[k] : result;
 }
+
+/* The monolithic solver's kernel (shellbody/dynamics/native_kernel.py): at (R, A, q, v) the mass matrix
+ * M (n x n), h (FloatingBody.quadratic_forces: inertia, elastic and damping forces) and, per interface,
+ * its position p (3), orientation A_f (9) and velocity Jacobian G (6 x n) (FloatingBody.frame_kinematics).
+ * ``work`` holds body_model_work_size(d) doubles. */
+void body_evaluate(const BodyData *d, double *damping, double *work, const double *R, const double *A,
+                   const double *q, const double *v, double *M, double *h, double *p, double *Af, double *G) {
+    BodyModel b;
+    BodyState s;
+    int n = 6 + d->m;
+    body_model_init(&b, d, NULL, damping, work);
+    mass_matrix(d, A, q, M);
+    quadratic_forces(&b, A, q, v, h);
+    s.A = (double *)A;
+    s.q = (double *)q;
+    for (int i = 0; i < d->ni; i++) {
+        double x[3], theta[3], Rt[9], Ax[3];
+        interface_point(d, i, q, x, theta);
+        matvec3(A, x, Ax);
+        for (int c = 0; c < 3; c++) p[3 * i + c] = R[c] + Ax[c];
+        rotation_matrix(theta, Rt);
+        matmul3(A, Rt, Af + 9 * i);
+        interface_jacobian(d, &s, i, G + 6 * n * i);
+    }
+}

@@ -76,5 +76,8 @@ double body_probe(const BodyModel *b, const BodyState *s, int k);
 /* peak_rotation: the largest elastic rotation over the check rows (rad) */
 double body_elastic_rotation(const BodyModel *b, const BodyState *s);
 void body_quaternion(const double *A, double *quat);
+/* The monolithic solver's per-iteration evaluation of one body: see body_model.c. */
+void body_evaluate(const BodyData *d, double *damping, double *work, const double *R, const double *A,
+                   const double *q, const double *v, double *M, double *h, double *p, double *Af, double *G);
 
 #endif

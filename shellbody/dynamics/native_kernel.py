@@ -1,0 +1,119 @@
+"""A floating body's per-iteration evaluation in C, loaded through ctypes (optional).
+
+The native shell FMU's body model (``native/body_model.c``, the C mirror of
+:mod:`.flexible_body`) exports ``body_evaluate``: the mass matrix, the
+quadratic-velocity, elastic and damping forces and every frame's pose and
+velocity Jacobian at one configuration, in one call.  The monolithic solver
+spends most of a Newton iteration on exactly these small dense products, so one
+C call per body replaces some fifty NumPy calls.
+
+The library is compiled on first use with the machine's C compiler (``$CC`` or
+``cc``) into the shellbody cache and reused while the source is unchanged.
+Without a compiler, where compiling fails, or with ``SHELLBODY_KERNEL=python``,
+the NumPy code runs instead; both give the same results to rounding (tested).
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import warnings
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+BODY_MODEL = Path(__file__).with_name("native")
+_P = ctypes.POINTER(ctypes.c_double)
+_IP = ctypes.POINTER(ctypes.c_int)
+
+
+class _BodyData(ctypes.Structure):
+    """body_model.h's BodyData, field by field."""
+
+    _fields_ = [("m", ctypes.c_int), ("ni", ctypes.c_int), ("np", ctypes.c_int), ("mass", ctypes.c_double),
+                *((name, _P) for name in ("S0", "S1", "Et", "J0", "J1", "J2", "Ib0", "Ib1", "Mqq", "omega2",
+                                          "if_pos", "if_modal")),
+                ("probe_kind", _IP), ("probe_reduce", _IP), ("probe_rows", _IP), ("probe_matrix", _P),
+                ("stiffened", ctypes.c_int), ("kg_spin", _P), ("kg_loads", _P),
+                ("accel_terms", ctypes.c_int), ("kg_accel", _P), ("nrot", ctypes.c_int), ("rot_rows", _P)]
+
+
+def _cache() -> Path:
+    return Path(os.environ.get("SHELLBODY_CACHE", Path.home() / ".cache" / "shellbody")) / "kernel"
+
+
+@cache
+def library() -> ctypes.CDLL | None:
+    """The compiled kernel, or None where it is switched off or cannot be built."""
+    if os.environ.get("SHELLBODY_KERNEL", "native") == "python" or sys.platform not in ("linux", "darwin"):
+        return None
+    cc = shutil.which(os.environ.get("CC", "cc"))
+    if cc is None:
+        return None
+    source = BODY_MODEL / "body_model.c"
+    digest = hashlib.sha256(source.read_bytes() + (BODY_MODEL / "body_model.h").read_bytes()).hexdigest()[:16]
+    path = _cache() / f"body_kernel_{digest}.so"
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=path.parent) as tmp:
+            built = Path(tmp) / path.name
+            result = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-std=c99", f"-I{BODY_MODEL}", str(source),
+                                     "-o", str(built), "-lm"], capture_output=True, text=True)
+            if result.returncode != 0:
+                warnings.warn(f"the C kernel did not compile ({result.stderr.strip().splitlines()[-1:]}); "
+                              "the NumPy code runs instead", stacklevel=2)
+                return None
+            os.replace(built, path)   # atomic: concurrent processes see the whole file or none
+    lib = ctypes.CDLL(str(path))
+    lib.body_evaluate.restype = None
+    lib.body_evaluate.argtypes = [ctypes.c_void_p] * 12   # addresses: building pointer objects costs more
+    lib.body_model_work_size.restype = ctypes.c_int
+    lib.body_model_work_size.argtypes = [ctypes.POINTER(_BodyData)]
+    return lib
+
+
+def _ptr(a: np.ndarray) -> ctypes.POINTER(ctypes.c_double):
+    return a.ctypes.data_as(_P)
+
+
+class NativeBody:
+    """One body's data laid out for ``body_evaluate``; keeps every array it points to alive."""
+
+    def __init__(self, lib: ctypes.CDLL, invariants, omega2: np.ndarray, positions: np.ndarray, modal: np.ndarray):
+        self.lib = lib
+        m, ni = len(omega2), len(positions)
+        arrays = {k: np.ascontiguousarray(getattr(invariants, k), float) for k in
+                  ("S0", "S1", "Et", "J0", "J1", "J2", "Ib0", "Ib1", "Mqq")}
+        arrays |= {"omega2": np.ascontiguousarray(omega2, float),
+                   "if_pos": np.ascontiguousarray(positions, float).reshape(ni, 3),
+                   "if_modal": np.ascontiguousarray(modal, float).reshape(ni, 6, m)}
+        self._arrays = {k: (v if v.size else np.zeros(1)) for k, v in arrays.items()}   # no NULL pointers
+        self.data = _BodyData(m=m, ni=ni, np=0, mass=float(invariants.mass),
+                              **{k: _ptr(v) for k, v in self._arrays.items()})
+        self.work = np.zeros(lib.body_model_work_size(ctypes.byref(self.data)))
+        n = 6 + m
+        self.n, self.ni = n, ni
+        self._data, self._work = ctypes.addressof(self.data), self.work.ctypes.data
+        # byte offsets of the inputs (R, A, q, v, damping, one spare so none is empty) and of the outputs
+        # (M, h, p, A_f, G) in the one buffer of each per call
+        self._inputs = 8 * np.cumsum([0, 3, 9, m, n, m])
+        self._outputs = 8 * np.cumsum([0, n * n, n, 3 * ni, 9 * ni])
+        self._size = int(self._outputs[-1] // 8 + 6 * n * ni)
+
+    def evaluate(self, R: np.ndarray, A: np.ndarray, q: np.ndarray, v: np.ndarray, damping: np.ndarray):
+        """(M, h, p, A_f, G) at (R, A, q, v) with the modal damping coefficients, in fresh arrays."""
+        n, ni = self.n, self.ni
+        inputs = np.concatenate([R, A.ravel(), q, v, damping, [0.0]])
+        out = np.empty(self._size)
+        i, o = inputs.ctypes.data + self._inputs, out.ctypes.data + self._outputs
+        self.lib.body_evaluate(self._data, int(i[4]), self._work, int(i[0]), int(i[1]), int(i[2]), int(i[3]),
+                               int(o[0]), int(o[1]), int(o[2]), int(o[3]), int(o[4]))
+        b = self._outputs // 8
+        return (out[:b[1]].reshape(n, n), out[b[1]:b[2]], out[b[2]:b[3]].reshape(ni, 3),
+                out[b[3]:b[4]].reshape(ni, 3, 3), out[b[4]:].reshape(ni, 6, n))
+        return M, h, p, Af, G
