@@ -91,8 +91,9 @@ class ShellBodySlave(Fmi2Slave):
         self.iface = list(self.layout.interfaces)
         frames = {n: BodyFrame(data.interface_positions[n], data.interface_modal[n]) for n in self.iface}
         self.omega2 = data.omega2
+        # use_kernel=False: a host process must not spawn a C compiler (the native kind is the C body)
         self.body = FloatingBody("shell", inv, self.omega2, np.zeros(len(self.omega2)), frames,
-                                 data.geometric_spin, data.geometric_loads, data.geometric_accel)
+                                 data.geometric_spin, data.geometric_loads, data.geometric_accel, use_kernel=False)
         self.rotation_rows, self.warned_rotation, self.warned_spin = data.rotation_rows, False, False
         self.probes = [ModalProbe(p.name, p.kind, p.reduce, p.unit, m)
                        for p, m in zip(self.layout.probes, data.probe_matrices)]

@@ -67,6 +67,8 @@ class FloatingBody:
     geometric_spin: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
     geometric_loads: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
     geometric_accel: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    # the C kernel where one can be built (:mod:`.native_kernel`); False: always the NumPy code
+    use_kernel: bool = True
 
     @property
     def stiffened(self) -> bool:
@@ -131,6 +133,8 @@ class FloatingBody:
 
     @cached_property
     def _native(self):
+        if not self.use_kernel:
+            return None
         from .native_kernel import NativeBody, library
 
         lib = library()

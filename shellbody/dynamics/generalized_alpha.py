@@ -24,7 +24,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg.lapack import dgetrf as _getrf, dgetrs as _getrs
 
 from ..errors import SolveError
 from .redundancy import redundant_equations, solve_min_norm, warn_redundant
@@ -203,7 +202,7 @@ class GeneralizedAlpha:
             # Linear convergence with rate theta leaves at most theta / (1 - theta) |delta| to go
             # (Hairer & Wanner IV.8): below the tolerance, the step ends without another evaluation.
             rate = size / delta_prev
-            left = rate / (1 - rate) * size if rate < 1 else np.inf
+            left = rate / (1 - rate) * size if rate < REUSE_RATE else np.inf   # a slow rate is no estimate
             if it > 1 and left <= self.tol * max(np.abs(vdot).max(), 1.0) and np.abs(g).max(initial=0.0) <= self.tol:
                 a1, bodies = iterate(vdot)
                 return StepState(t1, bodies, vdot, a1, lam), it
@@ -230,16 +229,22 @@ class GeneralizedAlpha:
         if self.min_norm:
             self._factor = A
             return
-        lu, piv, info = _getrf(A, overwrite_a=True)   # LAPACK directly: scipy.linalg's checks cost more
-        if info != 0 or not np.all(np.abs(np.diag(lu)) > 1e-14 * np.abs(lu).max()):
+        # The inverse, not an LU factorisation: its solves are one product each, NumPy has no LU, and
+        # scipy.linalg must stay out of FMU hosts (docs/fmu.md); Newton corrects the solves' round-off.
+        try:
+            inverse = np.linalg.inv(A)
+        except np.linalg.LinAlgError:
+            inverse = None
+        self._matrix = A
+        if inverse is None or not np.all(np.isfinite(inverse)):
             raise SolveError(f"t = {t1:.6g}: the iteration matrix is singular (redundant or "
                              "conflicting joints?)")
-        self._factor = (lu, piv)
+        self._factor = inverse
 
     def _solve(self, rhs: np.ndarray) -> np.ndarray:
         if self.min_norm:
             return solve_min_norm(self._factor, rhs)
-        return _getrs(*self._factor, rhs)[0]
+        return np.linalg.solve(self._matrix, rhs)
 
     def _worst_residual(self, r: np.ndarray, g: np.ndarray, scale: float) -> str:
         """Which equation failed: a body's equations of motion or a joint's constraint, and by how much."""

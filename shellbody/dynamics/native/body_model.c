@@ -100,7 +100,7 @@ static void state_set_time(BodyState *s, double t) { s->t = t; s->x[0] = t; }
  * mobility's right-hand sides (6 ni x n each), the geometric stiffness (m^2) and dJ/dq (9 m) last. */
 int body_model_work_size(const BodyData *d) {
     int n = 6 + d->m;
-    return 2 * n * n + 8 * n + body_state_size(d) + 12 * d->ni * n + d->m * d->m + 9 * d->m;
+    return 3 * n * n + 8 * n + body_state_size(d) + 12 * d->ni * n + d->m * d->m + 9 * d->m;
 }
 
 void body_model_init(BodyModel *b, const BodyData *d, double *u, double *damping, double *work) {
@@ -405,11 +405,39 @@ static void trial(const BodyModel *b, const Alpha *p, const BodyState *s, double
     state_set_time(o, s->t + h);
 }
 
-static int alpha_step(BodyModel *b, const Alpha *p, const BodyState *s, double h, BodyState *out) {
+/* The iteration matrix S = M + (gamma' C + K + K_geo) / beta' (GeneralizedAlpha._refactor), into S. */
+static void iteration_matrix(BodyModel *b, const BodyState *out, const double *M, const double *vdot, double t1,
+                             double beta_p, double gamma_p, double *S) {
     int n = b->n, m = b->d->m;
-    double *M = b->work, *S = M + n * n, *r = S + n * n, *vdot = r + n, *f = vdot + n;
+    memcpy(S, M, sizeof(double) * n * n);
+    for (int k = 0; k < m; k++) S[(6 + k) * n + 6 + k] += (gamma_p * b->damping[k] + b->d->omega2[k]) / beta_p;
+    if (b->d->stiffened) {   /* stiffened modes: their geometric stiffness joins the modal one */
+        const double *Kg = geometric_matrix(b, out->A, out->v, vdot, t1);
+        for (int k = 0; k < m; k++)
+            for (int l = 0; l < m; l++) S[(6 + k) * n + 6 + l] += Kg[k * m + l] / beta_p;
+        /* FloatingBody.geometric_accel_jacobian: d(K_accel(a) q)/d(Rddot, Omega_dot) */
+        for (int c = 0; d_accel(b) && c < 6; c++) {
+            const double *K = b->d->kg_accel + c * m * m;
+            for (int k = 0; k < m; k++) {
+                double Pq = 0.0;
+                for (int l = 0; l < m; l++) Pq += K[k * m + l] * out->q[l];
+                if (c < 3) S[(6 + k) * n + 3 + c] += Pq;                        /* a_c = Omega_dot_c */
+                else for (int j = 0; j < 3; j++) S[(6 + k) * n + j] += Pq * out->A[3 * j + c - 3];   /* A^T Rddot */
+            }
+        }
+    }
+}
+
+/* GeneralizedAlpha.step: the matrix made at the first iteration serves the step's later ones unless a
+ * correction shrinks by less than REUSE_RATE; the iteration ends on the residual, or when the linear
+ * rate theta of the corrections leaves at most theta / (1 - theta) |delta| to go. */
+#define REUSE_RATE 0.1
+static int alpha_step(BodyModel *b, const Alpha *p, const BodyState *s, double h, BodyState *out) {
+    int n = b->n;
+    double *M = b->work, *S = M + n * n, *r = S + n * n, *vdot = r + n, *f = vdot + n, *rhs = f + n;
+    double *kept = b->work + 2 * n * n + 8 * n + body_state_size(b->d) + 12 * b->d->ni * n;
     double beta_p = (1 - p->am) / (h * h * p->beta * (1 - p->af)), gamma_p = p->gamma / (h * p->beta);
-    double tol = b->params[P_NEWTON_TOLERANCE], scale = 1.0, t1 = s->t + h;
+    double tol = b->params[P_NEWTON_TOLERANCE], scale = 1.0, t1 = s->t + h, delta_prev = INFINITY;
     memcpy(vdot, s->vdot, sizeof(double) * n);
     for (int it = 1; it <= MAX_NEWTON; it++) {
         trial(b, p, s, h, vdot, out);
@@ -425,35 +453,28 @@ static int alpha_step(BodyModel *b, const Alpha *p, const BodyState *s, double h
         double rmax = maxabs(r, n);
         if (it == 1) scale = fmax(fmax(Mv_max, rmax), 1.0);
         if (it > 1 && rmax <= tol * scale) return it - 1;
-        memcpy(S, M, sizeof(double) * n * n);
-        for (int k = 0; k < m; k++) S[(6 + k) * n + 6 + k] += (gamma_p * b->damping[k] + b->d->omega2[k]) / beta_p;
-        if (b->d->stiffened) {   /* stiffened modes: their geometric stiffness joins the modal one */
-            const double *Kg = geometric_matrix(b, out->A, out->v, vdot, t1);
-            for (int k = 0; k < m; k++)
-                for (int l = 0; l < m; l++) S[(6 + k) * n + 6 + l] += Kg[k * m + l] / beta_p;
-            /* FloatingBody.geometric_accel_jacobian: d(K_accel(a) q)/d(Rddot, Omega_dot) */
-            for (int c = 0; d_accel(b) && c < 6; c++) {
-                const double *K = b->d->kg_accel + c * m * m;
-                for (int k = 0; k < m; k++) {
-                    double Pq = 0.0;
-                    for (int l = 0; l < m; l++) Pq += K[k * m + l] * out->q[l];
-                    if (c < 3) S[(6 + k) * n + 3 + c] += Pq;                        /* a_c = Omega_dot_c */
-                    else for (int j = 0; j < 3; j++) S[(6 + k) * n + j] += Pq * out->A[3 * j + c - 3];   /* A^T Rddot */
-                }
+        if (it == 1) iteration_matrix(b, out, M, vdot, t1, beta_p, gamma_p, kept);
+        double size = 0.0;
+        for (int attempt = 0; attempt < 2; attempt++) {
+            memcpy(S, kept, sizeof(double) * n * n);
+            for (int i = 0; i < n; i++) rhs[i] = -r[i];
+            if (!solve(n, S, rhs, 1)) {
+                snprintf(b->error, sizeof b->error, "t = %.6g: the iteration matrix is singular", t1);
+                return -1;
             }
-        }
-        for (int i = 0; i < n; i++) r[i] = -r[i];
-        if (!solve(n, S, r, 1)) {
-            snprintf(b->error, sizeof b->error, "t = %.6g: the iteration matrix is singular", t1);
-            return -1;
+            size = maxabs(rhs, n);
+            if (it == 1 || attempt == 1 || size <= REUSE_RATE * delta_prev) break;
+            iteration_matrix(b, out, M, vdot, t1, beta_p, gamma_p, kept);   /* too slow: refactor here */
         }
         int finite = 1;
-        for (int i = 0; i < n; i++) { vdot[i] += r[i]; finite = finite && isfinite(vdot[i]); }
+        for (int i = 0; i < n; i++) { vdot[i] += rhs[i]; finite = finite && isfinite(vdot[i]); }
         if (!finite) break;
-        if (it > 1 && maxabs(r, n) <= tol * fmax(maxabs(vdot, n), 1.0)) {
+        double rate = size / delta_prev, left = rate < REUSE_RATE ? rate / (1 - rate) * size : INFINITY;
+        if (it > 1 && left <= tol * fmax(maxabs(vdot, n), 1.0)) {
             trial(b, p, s, h, vdot, out);
             return it;
         }
+        delta_prev = size;
     }
     snprintf(b->error, sizeof b->error, "t = %.6g: Newton did not converge in %d iterations with h = %g; "
              "take a smaller step", t1, MAX_NEWTON, h);
