@@ -235,7 +235,6 @@ class GeneralizedAlpha:
             inverse = np.linalg.inv(A)
         except np.linalg.LinAlgError:
             inverse = None
-        self._matrix = A
         if inverse is None or not np.all(np.isfinite(inverse)):
             raise SolveError(f"t = {t1:.6g}: the iteration matrix is singular (redundant or "
                              "conflicting joints?)")
@@ -244,7 +243,7 @@ class GeneralizedAlpha:
     def _solve(self, rhs: np.ndarray) -> np.ndarray:
         if self.min_norm:
             return solve_min_norm(self._factor, rhs)
-        return np.linalg.solve(self._matrix, rhs)
+        return self._factor @ rhs
 
     def _worst_residual(self, r: np.ndarray, g: np.ndarray, scale: float) -> str:
         """Which equation failed: a body's equations of motion or a joint's constraint, and by how much."""
