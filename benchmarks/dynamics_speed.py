@@ -68,7 +68,11 @@ def mass(*a, **k):   # both solvers evaluate the mass matrix once per residual e
 system.mass = mass
 iterations = steps = 0
 t0 = time.perf_counter()
-if job["mode"] == "bare":
+if job["mode"] == "bare" and job.get("integrator") == "radau":   # one output, at the end
+    for s in run.solver.run(run.solver.start(0.0, run.built.states), [job["end"]]):
+        pass
+    steps = run.solver.steps
+elif job["mode"] == "bare":
     s = run.solver.start(0.0, run.built.states)
     for _ in range(int(round(job["end"] / job["step"]))):
         s, its = run.solver.step(s, job["step"])
@@ -97,8 +101,8 @@ def old_tree() -> Path:
     return tree
 
 
-def measure(tree: Path, job: dict, cache: str) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(tree), SHELLBODY_CACHE=cache)
+def measure(tree: Path, job: dict, cache: str, **env_extra: str) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(tree), SHELLBODY_CACHE=cache, **env_extra)
     out = subprocess.run([sys.executable, "-c", JOB, json.dumps(job)], env=env, capture_output=True, text=True,
                          cwd=tempfile.gettempdir())
     if out.returncode:
@@ -116,11 +120,11 @@ def startup(tree: Path, cache: str, plot: bool) -> float:
 
 
 def interleaved(trees: dict[str, Path], fn, repeat: int) -> dict[str, dict]:
-    """Best of ``repeat`` (by seconds) per tree, the trees alternating."""
+    """Best of ``repeat`` (by seconds) per tree, the trees alternating; ``fn(tree)`` or ``fn(tree, name)``."""
     best: dict[str, dict] = {}
     for _ in range(repeat):
         for name, tree in trees.items():
-            r = fn(tree)
+            r = fn(tree, name) if fn.__code__.co_argcount > 1 else fn(tree)
             if not isinstance(r, dict):
                 r = {"seconds": r}
             if name not in best or r["seconds"] < best[name]["seconds"]:
@@ -156,38 +160,44 @@ def main() -> None:
              f"{args.repeat}. Shell double pendulum, 5 Craig-Bampton modes (17 velocity DOFs on the shell), "
              "generalized-alpha rho_inf = 0.9 unless said otherwise.", ""]
 
-    per = {mode: interleaved(trees, lambda t, m=mode: measure(t, {**cb5, "step": 1e-3, "mode": m}, cache),
-                             args.repeat) for mode in ("bare", "run")}
+    variants = {**trees, "new, NumPy only": ROOT}
+    numpy_only = {"new, NumPy only": {"SHELLBODY_KERNEL": "python"}}
+    per = {mode: interleaved(variants, lambda t, name, m=mode: measure(t, {**cb5, "step": 1e-3, "mode": m}, cache,
+                                                                       **numpy_only.get(name, {})), args.repeat)
+           for mode in ("bare", "run")}
     lines += ["## Time per simulated second, h = 1 ms", "",
-              "| | old | new | new / old |", "|---|---:|---:|---:|"]
+              "New: with the C kernel (a C compiler is found) and with the NumPy code only "
+              "(`SHELLBODY_KERNEL=python`).", "",
+              "| | old | new | new / old | new, NumPy only | NumPy only / old |", "|---|---:|---:|---:|---:|---:|"]
     for mode, label in (("bare", "integrator steps (s)"), ("run", "run with probes and energy balance (s)")):
-        o, n = per[mode]["old"]["seconds"], per[mode]["new"]["seconds"]
-        lines.append(f"| {label} | {o:.3f} | {n:.3f} | {n / o:.2f} |")
+        o, n, p = (per[mode][k]["seconds"] for k in ("old", "new", "new, NumPy only"))
+        lines.append(f"| {label} | {o:.3f} | {n:.3f} | {n / o:.2f} | {p:.3f} | {p / o:.2f} |")
     o, n = per["bare"]["old"], per["bare"]["new"]
-    lines += [f"| Newton iterations per step | {o['iterations']:.2f} | {n['iterations']:.2f} | |",
+    lines += [f"| Newton iterations per step | {o['iterations']:.2f} | {n['iterations']:.2f} | | | |",
               f"| residual evaluations per step | {o['evaluations'] / o['steps']:.2f} | "
-              f"{n['evaluations'] / n['steps']:.2f} | |",
-              f"| factorisations per step | {o['factorizations'] / o['steps']:.2f} | "
-              f"{n['factorizations'] / n['steps']:.2f} | |",
+              f"{n['evaluations'] / n['steps']:.2f} | | | |",
+              f"| factorisations (old) or inversions (new) of the iteration matrix per step | "
+              f"{o['factorizations'] / o['steps']:.2f} | {n['factorizations'] / n['steps']:.2f} | | | |",
               f"| joint angles at t = 1 s (rad) | {o['angles'][0]:.9f}, {o['angles'][1]:.9f} | "
-              f"{n['angles'][0]:.9f}, {n['angles'][1]:.9f} | |", ""]
+              f"{n['angles'][0]:.9f}, {n['angles'][1]:.9f} | | | |", ""]
 
     rows, runs = [], {}
     for h in ALPHA_STEPS:
-        runs[("alpha", h)] = interleaved(trees, lambda t, h=h: measure(t, {**cb5, "step": h, "mode": "run"}, cache),
+        runs[("alpha", h)] = interleaved(trees, lambda t, h=h: measure(t, {**cb5, "step": h, "mode": "bare"}, cache),
                                          args.repeat)
         o, n = runs[("alpha", h)]["old"], runs[("alpha", h)]["new"]
         rows.append(f"| generalized-alpha, h = {h:g} | {error(o, ref):.2e} | {o['seconds']:.2f} | "
                     f"{error(n, ref):.2e} | {n['seconds']:.2f} |")
     for tol in RADAU_TOLERANCES:
-        job = {**cb5, "step": 1e-3, "mode": "run", "integrator": "radau", "tolerance": tol}
+        job = {**cb5, "step": 1e-3, "mode": "bare", "integrator": "radau", "tolerance": tol}
         runs[("radau", tol)] = interleaved({"new": ROOT}, lambda t, j=job: measure(t, j, cache), args.repeat)
         n = runs[("radau", tol)]["new"]
-        rows.append(f"| radau, tolerance {tol:g} ({n['iterations']:.1f} internal steps per ms) | | | "
-                    f"{error(n, ref):.2e} | {n['seconds']:.2f} |")
-    lines += ["## Error at t = 1 s against the reference, and run time", "",
-              f"Reference: generalized-alpha, h = 5e-5, 10 Craig-Bampton modes; angles {ref[0]:.9f}, {ref[1]:.9f}. "
-              "Error: the larger of the two joint angles' errors.", "",
+        rows.append(f"| radau, tolerance {tol:g} ({n['steps']} steps) | | | {error(n, ref):.2e} | {n['seconds']:.2f} |")
+    lines += ["## Error at t = 1 s against the reference, and integration time", "",
+              f"Reference: generalized-alpha, h = 5e-5, 10 Craig-Bampton modes; angles {ref[0]:.9f}, {ref[1]:.9f} "
+              "(known to about 1e-5 rad: generalized-alpha's angles move by 6e-6 to 8e-6 between h = 5e-5, 2.5e-5 "
+              "and 1.25e-5 over 0.1 s). Error: the larger of the two joint angles' errors. Time: the integration "
+              "alone (generalized-alpha's steps; Radau to t = 1 s with one output), with the C kernel.", "",
               "| integration | old error (rad) | old (s) | new error (rad) | new (s) |", "|---|---:|---:|---:|---:|"]
     lines += rows + [""]
 

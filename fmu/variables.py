@@ -29,7 +29,7 @@ MOBILITY = "mobility."   # prefix of the locals d(acceleration)/d(load)
 PROBE = "probe."
 # Newton stops at this relative residual: well below the time-discretisation error of a step,
 # and one iteration fewer than 1e-10 on the double-pendulum shell (docs/fmu.md)
-NEWTON_TOLERANCE = 1e-8
+NEWTON_TOLERANCE = 1e-10
 
 
 @dataclass(frozen=True)

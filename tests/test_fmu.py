@@ -12,6 +12,7 @@ from shellbody.dynamics.generalized_alpha import GeneralizedAlpha
 from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
 from shellbody.analysis.build import reduce_scene_body
 from shellbody.fmu.builder import SLAVE, build_fmu
+from shellbody.fmu.variables import NEWTON_TOLERANCE
 from shellbody.analysis.modal_probes import modal_probe
 from shellbody.scene.loader import load_scene, shipped_scene
 
@@ -162,7 +163,7 @@ def test_bad_calls_return_error_or_discard_and_never_crash(fmus):
     assert s.fmu.getReal([s.vr["damping_ratio"], s.vr["hinge.Fx"], s.vr["gx"]]) == [0.0, 0.0, 0.0]
     s.set(tolerance=0.0)   # a tunable integrator setting may change between steps
     assert s.status_of(lambda: s.set(newton_tolerance=-1.0)) == "error"   # ... but not outside its range
-    assert s.fmu.getReal([s.vr["newton_tolerance"]]) == [1e-8]
+    assert s.fmu.getReal([s.vr["newton_tolerance"]]) == [NEWTON_TOLERANCE]   # the default, untouched
     # a state of another FMU: fmi2Error, the state is untouched
     other = Slave(fmus["manipulator"], "other")
     before = s.outputs()

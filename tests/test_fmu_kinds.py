@@ -288,9 +288,15 @@ def test_geometric_stiffening_in_both_kinds(tmp_path, monkeypatch, frame):
         history.append((k * 1e-3, 1e-3, values))
     start = {"wy0": 6.0, "substeps": 4}
     out = {kind: Slave(path, start).replay(history, names) for kind, path in paths.items()}
-    scale = np.abs(out["python"]).max(axis=0)
+    # relative to the largest output of the same unit: a component that stays at round-off (1e-15 of
+    # its family) cannot be compared relative to itself
+    native = Slave(paths["native"], start)
+    unit = {v.name: v.unit for v in native.md.modelVariables}
+    units = np.array([unit[n] for n in native.outputs])
+    family = {u: np.abs(out["python"][:, units == u]).max() for u in set(units)}
+    scale = np.array([family[u] for u in units])
     assert (np.abs(out["native"] - out["python"]).max(axis=0) <= 1e-9 * np.where(scale > 0, scale, 1)).all()
-    wy = Slave(paths["native"], start).outputs.index("tip.wy")
+    wy = native.outputs.index("tip.wy")
     change = np.abs(out["native"][:, wy] - out["plain"][:, wy]).max()
     print(f"\nframe {frame}: stiffening changes the tip's angular velocity by up to {change:.2e} rad/s")
     # mean axes 5.1e-3; on the hub 1.05, where the plain model, spun above its softest clamped

@@ -157,7 +157,7 @@ class GeneralizedAlpha:
         p, sys_ = self.p, self.system
         beta_p = (1 - p.alpha_m) / (h * h * p.beta * (1 - p.alpha_f))
         gamma_p = p.gamma / (h * p.beta)
-        n, m = sys_.n_vel, sys_.n_constraints
+        n = sys_.n_vel
         v_n = sys_.velocities(s.bodies)
         vdot = s.vdot.copy()
         lam = s.lam.copy()

@@ -78,7 +78,7 @@ def library() -> ctypes.CDLL | None:
 
 
 def _ptr(a: np.ndarray) -> ctypes.POINTER(ctypes.c_double):
-    return a.ctypes.data_as(_P)
+    return a.ctypes.data_as(_P)   # for the struct's fields, filled once per body
 
 
 class NativeBody:
@@ -116,4 +116,3 @@ class NativeBody:
         b = self._outputs // 8
         return (out[:b[1]].reshape(n, n), out[b[1]:b[2]], out[b[2]:b[3]].reshape(ni, 3),
                 out[b[3]:b[4]].reshape(ni, 3, 3), out[b[4]:].reshape(ni, 6, n))
-        return M, h, p, Af, G
