@@ -120,11 +120,11 @@ def startup(tree: Path, cache: str, plot: bool) -> float:
 
 
 def interleaved(trees: dict[str, Path], fn, repeat: int) -> dict[str, dict]:
-    """Best of ``repeat`` (by seconds) per tree, the trees alternating; ``fn(tree)`` or ``fn(tree, name)``."""
+    """Best of ``repeat`` (by seconds) per tree, the trees alternating; ``fn(tree, name)``."""
     best: dict[str, dict] = {}
     for _ in range(repeat):
         for name, tree in trees.items():
-            r = fn(tree, name) if fn.__code__.co_argcount > 1 else fn(tree)
+            r = fn(tree, name)
             if not isinstance(r, dict):
                 r = {"seconds": r}
             if name not in best or r["seconds"] < best[name]["seconds"]:
@@ -183,14 +183,14 @@ def main() -> None:
 
     rows, runs = [], {}
     for h in ALPHA_STEPS:
-        runs[("alpha", h)] = interleaved(trees, lambda t, h=h: measure(t, {**cb5, "step": h, "mode": "bare"}, cache),
+        runs[("alpha", h)] = interleaved(trees, lambda t, _, h=h: measure(t, {**cb5, "step": h, "mode": "bare"}, cache),
                                          args.repeat)
         o, n = runs[("alpha", h)]["old"], runs[("alpha", h)]["new"]
         rows.append(f"| generalized-alpha, h = {h:g} | {error(o, ref):.2e} | {o['seconds']:.2f} | "
                     f"{error(n, ref):.2e} | {n['seconds']:.2f} |")
     for tol in RADAU_TOLERANCES:
         job = {**cb5, "step": 1e-3, "mode": "bare", "integrator": "radau", "tolerance": tol}
-        runs[("radau", tol)] = interleaved({"new": ROOT}, lambda t, j=job: measure(t, j, cache), args.repeat)
+        runs[("radau", tol)] = interleaved({"new": ROOT}, lambda t, _, j=job: measure(t, j, cache), args.repeat)
         n = runs[("radau", tol)]["new"]
         rows.append(f"| radau, tolerance {tol:g} ({n['steps']} steps) | | | {error(n, ref):.2e} | {n['seconds']:.2f} |")
     lines += ["## Error at t = 1 s against the reference, and integration time", "",
@@ -217,15 +217,15 @@ def main() -> None:
         lines.append(f"| {target:g} rad | {cell(o, 'h')} | {cell(n, 'h')} | {cell(r, 'tol')} | {ratio} |")
     lines.append("")
 
-    up = {plot: interleaved(trees, lambda t, p=plot: startup(t, cache, p), args.repeat) for plot in (True, False)}
+    up = {plot: interleaved(trees, lambda t, _, p=plot: startup(t, cache, p), args.repeat) for plot in (True, False)}
     lines += ["## Start-up: `shellbody run double_pendulum --end 0.01` (wall, s)", "",
               "| | old | new |", "|---|---:|---:|",
               f"| with the PNG | {up[True]['old']['seconds']:.2f} | {up[True]['new']['seconds']:.2f} |",
               f"| --no-plot | {up[False]['old']['seconds']:.2f} | {up[False]['new']['seconds']:.2f} |", ""]
 
-    default = interleaved(trees, lambda t: measure(t, {"scene": "double_pendulum", "end": 1.0, "step": 1e-3,
+    default = interleaved(trees, lambda t, _: measure(t, {"scene": "double_pendulum", "end": 1.0, "step": 1e-3,
                                                        "mode": "run"}, cache), args.repeat)
-    manip = interleaved(trees, lambda t: measure(t, {"scene": "manipulator", "end": 0.5, "step": 1e-3,
+    manip = interleaved(trees, lambda t, _: measure(t, {"scene": "manipulator", "end": 0.5, "step": 1e-3,
                                                      "mode": "run"}, cache), args.repeat)
     o, n = default["old"]["angles"], default["new"]["angles"]
     lines += ["## Default scene and the manipulator", "",
