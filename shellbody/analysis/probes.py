@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -67,11 +68,18 @@ class ModalProbe:
     unit: str            # m, rad or Pa
     matrix: np.ndarray   # displacement: (P, M + 6F); von_mises: (P, 5, M + 6F)
 
+    @cached_property
+    def _rows(self) -> np.ndarray:
+        """The matrix as one 2-D block, von Mises components first: one matrix-vector product a call."""
+        if self.kind == "von_mises":
+            return np.ascontiguousarray(np.swapaxes(self.matrix, 0, 1)).reshape(-1, self.matrix.shape[2])
+        return np.ascontiguousarray(self.matrix)
+
     def value(self, q: np.ndarray, loads: np.ndarray) -> float:
         """At modal coordinates q and interface loads (6F,) in body axes."""
-        v = self.matrix @ np.concatenate([q, loads])
+        v = self._rows @ np.concatenate([q, loads])
         if self.kind == "von_mises":
-            v = von_mises(*v.T)
+            v = von_mises(*v.reshape(5, -1))
         return float(REDUCE[self.reduce](v))
 
 

@@ -36,7 +36,8 @@ def rotation_check_rows(phi: np.ndarray, per_mode: int = CHECK_NODES_PER_MODE) -
 
 def peak_rotation(rows: np.ndarray, q: np.ndarray) -> float:
     """The largest elastic rotation (rad) over the rows (k, 3, M) for modal coordinates q."""
-    return float(np.linalg.norm(rows @ q, axis=1).max(initial=0.0))
+    r = (rows.reshape(-1, rows.shape[2]) @ q).reshape(-1, 3)   # one matrix-vector product
+    return float(np.sqrt(np.einsum("ij,ij->i", r, r)).max(initial=0.0))
 
 
 def rotation_warning(body: str, theta: float, t: float) -> str:
