@@ -110,11 +110,15 @@ class Transient:
         return applied, float(self.damping @ (v_all * v_all)), float(s.lam @ gt)
 
     def _probe(self, p: Probe, s: StepState, state_values: dict[str, float], configs=None,
-               loads: dict[str, np.ndarray] | None = None) -> float:
-        """``configs``: the system's configuration at s; ``loads``: interface loads already computed."""
+               loads: dict[str, np.ndarray] | None = None, joints: dict | None = None) -> float:
+        """``configs``: the system's configuration at s; ``loads``, ``joints``: interface loads and joint
+        (angle, rate) pairs already computed at s, which this call may add to."""
         system = self.built.system
         if p.kind in ("joint_angle", "joint_rate"):
-            phi, rate = system.joint_angle_and_rate(s.bodies, p.joint, configs)
+            joints = {} if joints is None else joints
+            if p.joint not in joints:
+                joints[p.joint] = system.joint_angle_and_rate(s.bodies, p.joint, configs)
+            phi, rate = joints[p.joint]
             return phi if p.kind == "joint_angle" else rate
         if p.kind == "frame_position":
             return float(system.pose(s.bodies, p.body, p.frame, configs).p[p.component])
@@ -241,11 +245,11 @@ class Transient:
             values = dict(kinetic_energy=kin, strain_energy=strain, potential_energy=pot,
                           energy_error=kin + strain + pot - e0 - work,
                           constraint_residual=float(np.abs(g).max(initial=0.0)), newton_iterations=float(its), t=s.t)
-            loads = {}
+            loads, joints = {}, {}
             for p in self.probes:
                 if p.name in self.modal and p.body not in loads:
                     loads[p.body] = system.interface_loads(s.bodies, s.lam, s.t, p.body, configs)
-                v = self._probe(p, s, values, configs, loads)
+                v = self._probe(p, s, values, configs, loads, joints)
                 values[p.name] = unwrap(p.name, v) if p.kind == "joint_angle" else v
             self._check_elastic_rotation(s)
             self._check_spin(s)

@@ -243,9 +243,10 @@ class MultibodySystem:
             kin = sum(b.kinetic_energy(s.A, s.q, s.v) for b, s in zip(self.bodies, states))
         strain = sum(b.strain_energy(s.q) for b, s in zip(self.bodies, states))
         pot = 0.0
-        for b, s in zip(self.bodies, states):
-            com = s.R + s.A @ centre_of_mass_offset(b, s.q)
-            pot -= b.invariants.mass * float(self.gravity @ com)
+        if self.gravity.any():
+            for b, s in zip(self.bodies, states):
+                com = s.R + s.A @ centre_of_mass_offset(b, s.q)
+                pot -= b.invariants.mass * float(self.gravity @ com)
         return kin, strain, pot
 
 
