@@ -36,7 +36,7 @@ def rotation_check_rows(phi: np.ndarray, per_mode: int = CHECK_NODES_PER_MODE) -
 
 def peak_rotation(rows: np.ndarray, q: np.ndarray) -> float:
     """The largest elastic rotation (rad) over the rows (k, 3, M) for modal coordinates q."""
-    r = (rows.reshape(-1, rows.shape[2]) @ q).reshape(-1, 3)   # one matrix-vector product
+    r = (rows.reshape(3 * len(rows), rows.shape[2]) @ q).reshape(-1, 3)   # one matrix-vector product
     return float(np.sqrt(np.einsum("ij,ij->i", r, r)).max(initial=0.0))
 
 

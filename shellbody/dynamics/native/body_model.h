@@ -6,7 +6,8 @@
  * interface loads F + dF (t - t_set), gravity, modal stiffness and damping,
  * and generalized-alpha (Arnold & Bruls 2007, Lie-group form) with the same
  * modified Newton iteration, convergence tests and adaptive step control.
- * The body's data (model_data.c) is generated per FMU by fmu/native_builder.py.
+ * The body's data (model_data.c) is generated per FMU by fmu/native_builder.py; the monolithic
+ * solver fills it at run time for body_evaluate (shellbody/dynamics/native_kernel.py).
  */
 #ifndef SHELLBODY_BODY_MODEL_H
 #define SHELLBODY_BODY_MODEL_H
