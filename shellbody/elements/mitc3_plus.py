@@ -74,47 +74,45 @@ def bubble_gradients(geom: ElementGeometry, rs: np.ndarray) -> np.ndarray:
     return np.einsum("eab,pb->epa", np.linalg.inv(jac), natural)
 
 
-def _covariant_shear(geom: ElementGeometry, r: float, s: float):
-    """Displacement-based (e_rt, e_st) at (r, s): on the nodal DOFs (E, 3, 6) and on beta (E, 2)."""
+def _covariant_shear(geom: ElementGeometry, r: float, s: float, bubble: bool):
+    """Displacement-based (e_rt, e_st) at (r, s): on the nodal DOFs (E, 3, 6) each, or on beta (E, 2)."""
     xy = geom.local_xy
-    g = (xy[:, 1] - xy[:, 0], xy[:, 2] - xy[:, 0])
-    h = shape_values(np.array([[r, s]]))[0]
-    f4 = bubble_values(np.array([[r, s]]))[0]
-    nodal, bubble = [], []
-    for a, base in enumerate(g):
+    out = []
+    for a, base in enumerate((xy[:, 1] - xy[:, 0], xy[:, 2] - xy[:, 0])):
+        if bubble:
+            out.append(bubble_values(np.array([[r, s]]))[0] * np.stack([-base[:, 1], base[:, 0]], axis=1))
+            continue
+        h = shape_values(np.array([[r, s]]))[0]
         op = np.zeros((len(xy), 3, 6))
         op[:, 0, W], op[:, a + 1, W] = -1.0, 1.0
         op[:, :, TY] = h * base[:, :1]
         op[:, :, TX] = -h * base[:, 1:]
-        nodal.append(op)
-        bubble.append(f4 * np.stack([-base[:, 1], base[:, 0]], axis=1))
-    return nodal, bubble
+        out.append(op)
+    return out
 
 
-def _assumed_shear(tied: dict, r: float, s: float):
-    """e~_rt, e~_st at (r, s) from the tied covariant values (module doc)."""
+def _assumed_shear(tied: dict, r: np.ndarray, s: np.ndarray):
+    """e~_rt, e~_st at the points (r, s) from the tied covariant values (module doc): (E, P, ...)."""
     (rt_a, st_a), (rt_b, st_b), (rt_c, st_c) = tied["A"], tied["B"], tied["C"]
-    c = tied["F"][0] - tied["D"][0] - tied["F"][1] + tied["E"][1]
+    c = (tied["F"][0] - tied["D"][0] - tied["F"][1] + tied["E"][1])[:, None]
     common = (rt_c + st_c) / 3.0
-    return (2.0 / 3.0 * (rt_b - 0.5 * st_b) + common + c * (3 * s - 1) / 3.0,
-            2.0 / 3.0 * (st_a - 0.5 * rt_a) + common + c * (1 - 3 * r) / 3.0)
+    shape = (1, -1) + (1,) * (rt_a.ndim - 1)
+    r, s = r.reshape(shape), s.reshape(shape)
+    return ((2.0 / 3.0 * (rt_b - 0.5 * st_b) + common)[:, None] + c * (3 * s - 1) / 3.0,
+            (2.0 / 3.0 * (st_a - 0.5 * rt_a) + common)[:, None] + c * (1 - 3 * r) / 3.0)
 
 
-def mitc3_plus_shear_parts(geom: ElementGeometry) -> tuple[np.ndarray, np.ndarray]:
-    """MITC3+ shear at the quadrature points: on the nodal DOFs (E, 2Q, 3, 6) and on beta (E, Q, 2, 2)."""
-    samples = {name: _covariant_shear(geom, *rs) for name, rs in TYING_POINTS.items()}
-    nodal_tied = {k: v[0] for k, v in samples.items()}
-    bubble_tied = {k: v[1] for k, v in samples.items()}
-    nodal, bubble = [], []
-    for r, s in QUADRATURE_POINTS:
-        nodal.append(covariant_to_cartesian(geom, *_assumed_shear(nodal_tied, r, s)))
-        bubble.append(covariant_to_cartesian(geom, *_assumed_shear(bubble_tied, r, s)))
-    return np.concatenate(nodal, axis=1), np.stack(bubble, axis=1)
+def assumed_shear(geom: ElementGeometry, bubble: bool) -> np.ndarray:
+    """MITC3+ shear at the quadrature points: on the nodal DOFs (E, 2Q, 3, 6), or on beta (E, Q, 2, 2)."""
+    tied = {name: _covariant_shear(geom, *rs, bubble) for name, rs in TYING_POINTS.items()}
+    r, s = QUADRATURE_POINTS[:, 0], QUADRATURE_POINTS[:, 1]
+    gamma = np.swapaxes(covariant_to_cartesian(geom, *_assumed_shear(tied, r, s)), 1, 2)   # (E, Q, 2, ...)
+    return gamma if bubble else gamma.reshape(len(gamma), 2 * len(r), 3, 6)
 
 
 def mitc3_plus_shear(geom: ElementGeometry) -> tuple[np.ndarray, np.ndarray]:
     """The nodal part of MITC3+'s shear and the area each quadrature point integrates."""
-    return mitc3_plus_shear_parts(geom)[0], geom.area[:, None] * QUADRATURE_WEIGHTS
+    return assumed_shear(geom, bubble=False), geom.area[:, None] * QUADRATURE_WEIGHTS
 
 
 def rotation_bubble(geom: ElementGeometry) -> RotationBubble:
@@ -125,7 +123,7 @@ def rotation_bubble(geom: ElementGeometry) -> RotationBubble:
     curvature[..., 1, 0] = -grad[..., 1]
     curvature[..., 2, 1] = grad[..., 1]
     curvature[..., 2, 0] = -grad[..., 0]
-    return RotationBubble(QUADRATURE_POINTS, QUADRATURE_WEIGHTS, curvature, mitc3_plus_shear_parts(geom)[1])
+    return RotationBubble(QUADRATURE_POINTS, QUADRATURE_WEIGHTS, curvature, assumed_shear(geom, bubble=True))
 
 
 MITC3_PLUS = ShellElement(
