@@ -14,7 +14,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..dynamics.generalized_alpha import GeneralizedAlpha, StepState, adaptive_step
-from ..dynamics.radau import RadauIntegrator
 from ..errors import SceneError, ShellbodyWarning, SolveError
 from ..reduction.validity import (ELASTIC_ROTATION_LIMIT, STIFFENING_LIMIT, nodal_rotations, peak_rotation,
                                   rotation_warning, spin_warning, stiffening_missed)
@@ -62,8 +61,12 @@ class Transient:
                              "radau always controls its error by tolerance")
         self.scene = scene
         self.built: BuiltSystem = build_system(scene, modes, basis)
-        self.solver = (RadauIntegrator(self.built.system, tol=self.tolerance) if self.integrator == "radau" else
-                       GeneralizedAlpha(self.built.system, rho_inf=self.rho_inf))
+        if self.integrator == "radau":
+            from ..dynamics.radau import RadauIntegrator   # SciPy's integrators only where asked for
+
+            self.solver = RadauIntegrator(self.built.system, tol=self.tolerance)
+        else:
+            self.solver = GeneralizedAlpha(self.built.system, rho_inf=self.rho_inf)
         self.damping = self.built.system.stiffness_damping()[1]
         self.probes = list(scene.probes)
         self.modal = {m.name: m for name, red in self.built.reduced.items()
