@@ -112,7 +112,7 @@ def consistent_accelerations(system: MultibodySystem, t: float, bodies: list[Bod
     return sol[:n], sol[n:]
 
 
-# A step's iteration matrix is refactored when a Newton correction shrinks by less than this factor.
+# A step's iteration matrix is rebuilt when a Newton correction shrinks by less than this factor.
 REUSE_RATE = 0.1
 
 
@@ -123,8 +123,8 @@ class GeneralizedAlpha:
         self.tol, self.max_iter = tol, max_iter
         self.k, self.c = system.stiffness_damping()
         self.min_norm = False   # set by start() when joints are redundant
-        self._factor = None     # the step's factorised iteration matrix
-        self.evaluations = self.factorizations = 0   # residual evaluations and factorisations so far
+        self._factor = None     # the inverse of the step's iteration matrix (the matrix, for minimum-norm solves)
+        self.evaluations = self.factorizations = 0   # residual evaluations and matrix inversions so far
 
     def start(self, t0: float, bodies: list[BodyState]) -> StepState:
         """The initial state with velocities made consistent with the joints, then its accelerations.
@@ -191,7 +191,7 @@ class GeneralizedAlpha:
             delta = self._solve(rhs)
             size = np.abs(delta[:n]).max()
             if it > 1 and size > REUSE_RATE * delta_prev:
-                # the step's matrix converges too slowly here: refactor at this iterate and solve again
+                # the step's matrix converges too slowly here: rebuild it at this iterate and solve again
                 self._refactor(M, C, geometric, bodies, beta_p, gamma_p, t1)
                 delta = self._solve(rhs)
                 size = np.abs(delta[:n]).max()
@@ -211,9 +211,9 @@ class GeneralizedAlpha:
                          f"{self._worst_residual(r, g, scale)}; take a smaller step")
 
     def _refactor(self, M, C, geometric, bodies, beta_p, gamma_p, t1) -> None:
-        """Build and factor the iteration matrix at this iterate; the step's later iterations reuse it
+        """Build and invert the iteration matrix at this iterate; the step's later iterations reuse it
         until convergence slows (``REUSE_RATE``).  Kept across steps it slowed convergence enough to
-        cost more evaluations than the factorisations it saved (measured on the double pendulum:
+        cost more evaluations than the inversions it saved (measured on the double pendulum:
         5.2 evaluations a step instead of 3.1)."""
         sys_, m = self.system, self.system.n_constraints
         S = M + np.diag((gamma_p * self.c + self.k) / beta_p)
