@@ -13,7 +13,6 @@ host on another platform builds its binary.  Only the ``linux64`` (or
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -24,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..dynamics.native_kernel import BODY_MODEL
+from ..dynamics.native_kernel import BODY_MODEL, c_compiler
 from ..errors import SceneError
 from ..reduction.validity import ELASTIC_ROTATION_LIMIT, SOUTHWELL, STIFFENING_LIMIT
 from .description import apply_table
@@ -40,11 +39,6 @@ PLATFORMS = {"linux": ("linux64", ".so"), "darwin": ("darwin64", ".dylib")}
 PARAMETER_ORDER = ("x0", "y0", "z0", "rx0", "ry0", "rz0", "vx0", "vy0", "vz0", "wx0", "wy0", "wz0", "gx", "gy", "gz",
                    "damping_ratio", "rho_inf", "tolerance", "newton_tolerance")
 REDUCE = {"mean": 0, "max": 1, "min": 2, "maxabs": 3}
-
-
-def c_compiler() -> str | None:
-    """The C compiler ``$CC`` or ``cc``, if this machine has one."""
-    return shutil.which(os.environ.get("CC", "cc"))
 
 
 def _role(v: Variable, interfaces: list[str], n_modes: int) -> tuple[str, int]:

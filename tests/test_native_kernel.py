@@ -7,8 +7,7 @@ import pytest
 from shellbody.analysis.build import build_system
 from shellbody.dynamics.flexible_body import rotation_matrix
 from shellbody.dynamics.generalized_alpha import GeneralizedAlpha
-from shellbody.dynamics.native_kernel import library
-from shellbody.fmu.native_builder import c_compiler
+from shellbody.dynamics.native_kernel import c_compiler, library
 from shellbody.scene.loader import load_scene, shipped_scene
 
 pytestmark = pytest.mark.skipif(c_compiler() is None, reason="needs a C compiler")

@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..reduction.reduced_body import cache_dir
+
 BODY_MODEL = Path(__file__).with_name("native")
 _P = ctypes.POINTER(ctypes.c_double)
 _IP = ctypes.POINTER(ctypes.c_int)
@@ -43,8 +45,9 @@ class _BodyData(ctypes.Structure):
                 ("accel_terms", ctypes.c_int), ("kg_accel", _P), ("nrot", ctypes.c_int), ("rot_rows", _P)]
 
 
-def _cache() -> Path:
-    return Path(os.environ.get("SHELLBODY_CACHE", Path.home() / ".cache" / "shellbody")) / "kernel"
+def c_compiler() -> str | None:
+    """The C compiler ``$CC`` or ``cc``, if this machine has one."""
+    return shutil.which(os.environ.get("CC", "cc"))
 
 
 @cache
@@ -52,12 +55,12 @@ def library() -> ctypes.CDLL | None:
     """The compiled kernel, or None where it is switched off or cannot be built."""
     if os.environ.get("SHELLBODY_KERNEL", "native") == "python" or sys.platform not in ("linux", "darwin"):
         return None
-    cc = shutil.which(os.environ.get("CC", "cc"))
+    cc = c_compiler()
     if cc is None:
         return None
     source = BODY_MODEL / "body_model.c"
     digest = hashlib.sha256(source.read_bytes() + (BODY_MODEL / "body_model.h").read_bytes()).hexdigest()[:16]
-    path = _cache() / f"body_kernel_{digest}.so"
+    path = cache_dir().parent / "kernel" / f"body_kernel_{digest}.so"
     if not path.exists():
         path.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=path.parent) as tmp:

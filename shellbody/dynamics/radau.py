@@ -28,6 +28,7 @@ import numpy as np
 from scipy.integrate import Radau
 
 from ..errors import SolveError
+from ..rigid_motion import skew
 from .flexible_body import rotation_matrix
 from .generalized_alpha import StepState, _split, consistent_accelerations, project_velocities
 from .system import BodyState, MultibodySystem
@@ -39,7 +40,7 @@ def dexp_inv(phi: np.ndarray) -> np.ndarray:
     """T^-1 with Omega = T(phi) phidot for A = A_0 exp(skew(phi)):
     I + W/2 + (1/a^2 - (1 + cos a) / (2 a sin a)) W^2, W = skew(phi)."""
     a = float(np.linalg.norm(phi))
-    W = np.array([[0.0, -phi[2], phi[1]], [phi[2], 0.0, -phi[0]], [-phi[1], phi[0], 0.0]])
+    W = skew(phi)
     c = 1.0 / 12.0 if a < 1e-4 else 1.0 / a**2 - (1 + np.cos(a)) / (2 * a * np.sin(a))
     return np.eye(3) + 0.5 * W + c * (W @ W)
 
