@@ -9,7 +9,7 @@ from shellbody.analysis.build import reduce_body
 from shellbody.analysis.interface_statics import full_static, reduced_static
 from shellbody.analysis.modal_probes import modal_probe
 from shellbody.analysis.probes import evaluate_probe
-from shellbody.analysis.stress import recover_stress
+from shellbody.analysis.stress import recover_stress, von_mises
 from shellbody.analysis.transient import Transient
 from shellbody.scene.loader import load_scene, shipped_scene
 
@@ -61,3 +61,18 @@ def test_double_pendulum_peak_stress_converges_for_both_bases(pendulum):
     for key, peak in peaks.items():
         assert peak == pytest.approx(reference, rel=0.01), key
     assert abs(plain[("free", 20)] - 1) > 0.02   # the uncorrected free basis reads another stress
+
+
+@pytest.mark.parametrize("surface", ["top", "middle", "bottom"])
+def test_von_mises_probe_equals_the_stress_formula_on_every_surface(pendulum, surface):
+    """The probe sums the squares of the factored components (and drops the top and bottom
+    surfaces' zero shear rows); it equals von Mises of the recovered components."""
+    scene, probe = pendulum
+    red = reduce_body(scene.bodies["shell"], 5, "free")
+    x = np.random.default_rng(1).normal(size=red.n_modes + 12)
+    for reduce in ("max", "mean", "min"):
+        mp = modal_probe(dataclasses.replace(probe, surface=surface, reduce=reduce), red)
+        direct = von_mises(*np.einsum("pkm,m->kp", mp.matrix, x))
+        assert mp.value(x[:red.n_modes], x[red.n_modes:]) == pytest.approx(
+            {"max": direct.max(), "mean": direct.mean(), "min": direct.min()}[reduce], rel=1e-12)
+    assert mp._rows.shape[0] == (5 if surface == "middle" else 3) * len(mp.matrix)

@@ -7,8 +7,12 @@ from functools import cached_property
 import numpy as np
 
 from ..scene.model import Probe
-from .stress import SurfaceStress, von_mises
+from .stress import SurfaceStress
 
+# sx^2 - sx sy + sy^2 + 3 (txy^2 + txz^2 + tyz^2) = |F s|^2, s = (sx, sy, txy, txz, tyz): completing
+# the square, (sx - sy/2)^2 + (3/4) sy^2 = sx^2 - sx sy + sy^2
+VON_MISES_FACTOR = np.diag([1.0, np.sqrt(0.75), np.sqrt(3.0), np.sqrt(3.0), np.sqrt(3.0)])
+VON_MISES_FACTOR[0, 1] = -0.5
 REDUCE = {"mean": np.mean, "max": np.max, "min": np.min, "maxabs": lambda v: v[np.argmax(np.abs(v))]}
 
 
@@ -70,16 +74,21 @@ class ModalProbe:
 
     @cached_property
     def _rows(self) -> np.ndarray:
-        """The matrix as one 2-D block, von Mises components first: one matrix-vector product a call."""
-        if self.kind == "von_mises":
-            return np.ascontiguousarray(np.swapaxes(self.matrix, 0, 1)).reshape(-1, self.matrix.shape[2])
-        return np.ascontiguousarray(self.matrix)
+        """The matrix as one 2-D block: one matrix-vector product a call.  For von Mises, the rows
+        of the components (a, b, c, d, e) = VON_MISES_FACTOR (sx, sy, txy, txz, tyz), whose sum
+        of squares is the von Mises stress squared, component by component; a component that is
+        zero at every point (the shear on the top and bottom surfaces) is left out."""
+        if self.kind != "von_mises":
+            return np.ascontiguousarray(self.matrix)
+        rows = np.einsum("ck,pkm->cpm", VON_MISES_FACTOR, self.matrix)
+        return np.ascontiguousarray(rows[np.abs(rows).max(axis=(1, 2), initial=0.0) > 0]).reshape(-1, rows.shape[2])
 
     def value(self, q: np.ndarray, loads: np.ndarray) -> float:
         """At modal coordinates q and interface loads (6F,) in body axes."""
         v = self._rows @ np.concatenate([q, loads])
         if self.kind == "von_mises":
-            v = von_mises(*v.reshape(5, -1))
+            parts = v.reshape(-1, self.matrix.shape[0])
+            v = np.sqrt(np.einsum("cp,cp->p", parts, parts))
         return float(REDUCE[self.reduce](v))
 
 

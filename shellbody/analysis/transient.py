@@ -15,8 +15,8 @@ import numpy as np
 
 from ..dynamics.generalized_alpha import GeneralizedAlpha, StepState, adaptive_step
 from ..errors import SceneError, ShellbodyWarning, SolveError
-from ..reduction.validity import (ELASTIC_ROTATION_LIMIT, STIFFENING_LIMIT, nodal_rotations, peak_rotation,
-                                  rotation_warning, spin_warning, stiffening_missed)
+from ..reduction.validity import (ELASTIC_ROTATION_LIMIT, STIFFENING_LIMIT, mode_peak_rotations, nodal_rotations,
+                                  peak_rotation, rotation_warning, spin_warning, stiffening_missed)
 from ..scene.model import Probe, Scene
 from .build import BuiltSystem, build_system
 from .modal_probes import body_modal_probes
@@ -83,6 +83,7 @@ class Transient:
         self.n_steps = 0
         # the nodal rotation DOFs of each flexible body's modes, for the elastic-rotation check
         self.rotations = {name: nodal_rotations(red.phi) for name, red in self.built.reduced.items()}
+        self.rotation_bounds = {name: mode_peak_rotations(rot) for name, rot in self.rotations.items()}
         self.warned_rotation: set[str] = set()
         self.warned_spin: set[str] = set()
         self.softest = {name: self._held_frequency(name) for name in self.built.reduced}
@@ -143,7 +144,10 @@ class Transient:
         for name, rot in self.rotations.items():
             if name in self.warned_rotation:
                 continue
-            theta = peak_rotation(rot, s.bodies[system.index[name]].q)
+            q = s.bodies[system.index[name]].q
+            if self.rotation_bounds[name] @ np.abs(q) <= ELASTIC_ROTATION_LIMIT:
+                continue   # the bound is far below the limit in ordinary runs, and costs no node
+            theta = peak_rotation(rot, q)
             if theta > ELASTIC_ROTATION_LIMIT:
                 self.warned_rotation.add(name)
                 warnings.warn(rotation_warning(name, theta, s.t), ShellbodyWarning, stacklevel=2)

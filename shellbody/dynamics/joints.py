@@ -66,6 +66,9 @@ class Joint:
             raise SceneError(f"joint '{self.name}': a driven joint needs an angle function of t")
         self.axes = np.asarray(self.axes, float)
         self._turned = not np.array_equal(self.axes, np.eye(3))   # frames need turning onto the joint axes
+        self._position_rows = np.zeros((self.size, 6))   # p_a - p_b's rows over frame a's own velocity
+        if self.kind != "prismatic":
+            self._position_rows[:3, :3] = np.eye(3)
 
     @property
     def size(self) -> int:
@@ -73,16 +76,14 @@ class Joint:
 
     @staticmethod
     def _dot_rows(a: FramePose, b: FramePose, pairs: tuple[list[int], list[int]]):
-        """g = (A_a e_i) . (A_b e_j) for the index pairs and its derivative rows over (v_a, v_b):
-        d/dt (u . w) = omega_a . (u x w) - omega_b . (u x w)."""
+        """g = (A_a e_i) . (A_b e_j) for the index pairs and c = u x w, its derivative's row over the
+        angular velocities: d/dt (u . w) = (omega_a - omega_b) . (u x w)."""
         u = a.A.T[pairs[0]]                               # (k, 3): the axes as rows
         if isinstance(pairs[1], int):                     # one axis of b for all: u x w = u skew(w)
             w = b.A[:, pairs[1]]
-            c = u @ skew(w)
-            return u @ w, c @ a.G[3:], -(c @ b.G[3:])
+            return u @ w, u @ skew(w)
         w = b.A.T[pairs[1]]
-        c = u[:, _NEXT] * w[:, _LAST] - u[:, _LAST] * w[:, _NEXT]
-        return (u * w).sum(axis=1), c @ a.G[3:], -(c @ b.G[3:])
+        return (u * w).sum(axis=1), u[:, _NEXT] * w[:, _LAST] - u[:, _LAST] * w[:, _NEXT]
 
     def oriented(self, pose: FramePose) -> FramePose:
         return FramePose(pose.p, pose.A @ self.axes, pose.G) if self._turned else pose
@@ -96,30 +97,39 @@ class Joint:
 
     def evaluate(self, a: FramePose, b: FramePose, t: float):
         """Residual g (k,), Jacobians (k, n_a), (k, n_b), and the part of g's time derivative not due to v."""
+        g, own_a, own_b, gt = self.frame_rows(a, b, t)
+        return g, own_a @ a.G, own_b @ b.G, gt
+
+    def frame_rows(self, a: FramePose, b: FramePose, t: float):
+        """Residual g (k,), its rows (k, 6) over each frame's own (velocity, angular velocity), and g_t;
+        the frames' Jacobians G are not used."""
         a, b = self.oriented(a), self.oriented(b)
-        g, ra, rb = [], [], []
-        gt = np.zeros(self.size)
+        k = self.size
+        ra, rb = self._position_rows.copy(), -self._position_rows
+        g = np.zeros(k)
+        gt = np.zeros(k)
+        row = 0
         if self.kind in ("spherical", "revolute", "fixed", "driven"):
-            g.append(a.p - b.p)
-            ra.append(a.G[:3])
-            rb.append(-b.G[:3])
+            g[:3] = a.p - b.p
+            row = 3
         if self.kind == "prismatic":
             d = b.p - a.p
             for i in (0, 1):
                 u = a.A[:, i]
-                g.append(np.array([u @ d]))
-                ra.append((cross3(u, d) @ a.G[3:] - u @ a.G[:3])[None])
-                rb.append((u @ b.G[:3])[None])
-        pairs = DOT_PAIRS[self.kind]
+                g[i] = u @ d
+                ra[i, :3], ra[i, 3:] = -u, cross3(u, d)
+                rb[i, :3] = u
+            row = 2
         if self.kind != "spherical":
-            for out, part in zip((g, ra, rb), self._dot_rows(a, b, pairs)):
-                out.append(part)
+            gd, c = self._dot_rows(a, b, DOT_PAIRS[self.kind])
+            rows = slice(row, row + len(gd))
+            g[rows], ra[rows, 3:], rb[rows, 3:] = gd, c, -c
         if self.kind == "driven":
             f, fd, _ = self.angle(t)
-            c, s = np.cos(f), np.sin(f)
-            (gy, gx), (ray, rax), (rby, rbx) = self._dot_rows(a, b, ([0, 0], [1, 0]))
-            g.append(np.array([c * gy - s * gx]))
-            ra.append((c * ray - s * rax)[None])
-            rb.append((c * rby - s * rbx)[None])
-            gt[-1] = -fd * (s * gy + c * gx)
-        return np.concatenate(g), np.concatenate(ra), np.concatenate(rb), gt
+            cf, sf = np.cos(f), np.sin(f)
+            (gy, gx), c = self._dot_rows(a, b, ([0, 0], [1, 0]))
+            g[-1] = cf * gy - sf * gx
+            ra[-1, 3:] = cf * c[0] - sf * c[1]
+            rb[-1, 3:] = -ra[-1, 3:]
+            gt[-1] = -fd * (sf * gy + cf * gx)
+        return g, ra, rb, gt

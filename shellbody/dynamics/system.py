@@ -187,7 +187,7 @@ class MultibodySystem:
         row = 0
         for j in self.joints:
             a, b = self.pose(states, j.body_a, j.frame_a, configs), self.pose(states, j.body_b, j.frame_b, configs)
-            _, ra, rb, _ = j.evaluate(FramePose(a.p, a.A, np.eye(6)), FramePose(b.p, b.A, np.eye(6)), t)
+            _, ra, rb, _ = j.frame_rows(a, b, t)
             for side, frame, r in ((j.body_a, j.frame_a, ra), (j.body_b, j.frame_b, rb)):
                 if side == body:
                     total[frames.index(frame)] -= r.T @ lam[row:row + j.size]

@@ -40,6 +40,12 @@ def peak_rotation(rows: np.ndarray, q: np.ndarray) -> float:
     return float(np.sqrt(np.einsum("ij,ij->i", r, r)).max(initial=0.0))
 
 
+def mode_peak_rotations(rows: np.ndarray) -> np.ndarray:
+    """(M,): each mode's largest rotation over the rows (k, 3, M); ``|q| @ it`` bounds
+    :func:`peak_rotation` from above (the triangle inequality), a check that needs no nodes."""
+    return np.linalg.norm(rows, axis=1).max(axis=0, initial=0.0)
+
+
 def rotation_warning(body: str, theta: float, t: float) -> str:
     return (f"body '{body}': its elastic rotation reached {theta:.2f} rad ({np.degrees(theta):.0f} degrees) at "
             f"t = {t:.4g}; the floating frame's linear elastic model holds below about {ELASTIC_ROTATION_LIMIT} "
