@@ -70,6 +70,11 @@ def scene_fmu(scene: Scene, body: str, modal_outputs: bool) -> Path:
     h.update(repr((b.element.name, b.options.key(), CACHE_VERSION, b.modes, b.basis, b.frame,
                    b.geometric_stiffening)).encode())
     h.update(np.ascontiguousarray(b.mesh.nodes).tobytes() + np.ascontiguousarray(b.mesh.triangles).tobytes())
+    # the body's probes as loaded (they set the FMU's outputs; a caller may have changed the list)
+    h.update(repr([(p.name, p.kind, p.reduce, p.surface, p.rotation, p.frame, p.component,
+                    None if p.nodes is None else p.nodes.tobytes(),
+                    None if p.direction is None else p.direction.tobytes())
+                   for p in scene.probes if p.body == body]).encode())
     kind = default_kind()
     h.update(f"{body}|{modal_outputs}|{kind}".encode())
     path = fmu_cache() / f"{body}_{h.hexdigest()[:16]}.fmu"

@@ -163,14 +163,18 @@ def _accurate(scene, end, step, make_run, out, prefix, args) -> dict:
 
 def _chosen_lines(summary: dict) -> list[str]:
     """What an [accuracy] scene's run chose, and why."""
+    from .analysis.accuracy import mesh_label
+
     chosen = summary.get("chosen")
     if not chosen:
         return []
     lines = [f"chose {c['setting']} = {c['value']:g}: {c['why']}" if isinstance(c["value"], float)
              else f"chose {c['setting']} = {c['value']}: {c['why']}" for c in chosen["settings"]]
-    if len(chosen["runs"]) > 1:
-        runs = ", ".join(f"{r['step']:g} s on mesh x {r['mesh_scale']:g}" for r in chosen["runs"])
-        lines.append(f"runs: {runs}; {chosen['seconds']:.2f} s in all")
+    pilots = [r for r in chosen["runs"] if r["pilot"]]
+    if pilots:
+        runs = "; ".join(f"{r['step']:.4g} s" + (f" ({mesh_label(r['mesh_scale'])})" if r["mesh_scale"] else "")
+                         for r in pilots)
+        lines.append(f"pilots (under pilots/): {runs}; {chosen['seconds']:.2f} s in all, the result included")
     return lines
 
 

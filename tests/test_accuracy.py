@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import run_cli as run
-from shellbody.analysis.accuracy import load_bandwidth
+from shellbody.analysis.accuracy import load_bandwidth, mesh_label, observed_order
 from shellbody.analysis.transient import Transient
 from shellbody.scene.loader import load_scene, shipped_scene
 
@@ -29,7 +29,7 @@ def test_the_loads_bandwidth_is_the_drives_frequency():
 
 
 def stated_mesh(s):
-    return s.replace("M = 10", "N = 39\nM = 10")
+    return s.replace('generator = "cylinder_sector"', 'generator = "cylinder_sector"\nN = 39\nM = 10')
 
 
 def test_a_short_run_chooses_its_settings_and_meets_the_tolerance(capsys, tmp_path):
@@ -59,14 +59,18 @@ def test_settings_the_scene_states_are_kept(capsys, tmp_path):
 
 
 def test_a_mesh_left_out_is_refined_until_its_estimated_error_is_within_half_the_tolerance(capsys, tmp_path):
-    path = scene_file(tmp_path, lambda s: s.replace("rho_inf = 0.9", "rho_inf = 0.9\nstep = 2e-3"))
+    path = scene_file(tmp_path, lambda s: s.replace("rho_inf = 0.9", "rho_inf = 0.9\nstep = 2e-3")
+                      .replace("tolerance = 1e-3", "tolerance = 1e-4"))
     code, out, err = run(capsys, "run", str(path), "--end", "0.05", "--json", "--out", str(tmp_path / "out"))
     assert code == 0, err
     chosen = json.loads(out)["chosen"]
-    mesh = chosen["settings"][-2]
-    assert mesh["setting"] == "mesh" and mesh["value"] == chosen["refinements"][-1]["mesh_scale"] >= 2
-    assert chosen["refinements"][-1]["ratio"] <= 0.5
-    assert all(r["ratio"] > 0.5 for r in chosen["refinements"][:-1])   # it stopped at the first within
+    mesh, levels = chosen["settings"][-2], chosen["refinements"]
+    assert mesh["setting"] == "mesh" and mesh["value"] == mesh_label(levels[-1]["mesh_scale"])
+    assert levels[-1]["ratio"] <= 0.5 and all(r["ratio"] > 0.5 for r in levels[:-1])   # stopped at the first within
+    for before, after in zip(levels, levels[1:]):   # each level doubled the density with the largest share
+        doubled = [d for d in after["mesh_scale"] if after["mesh_scale"][d] == 2 * before["mesh_scale"][d]]
+        assert doubled == [max(before["shares"], key=lambda d: max(before["shares"][d].values()))]
+    assert levels[-1]["mesh_scale"]["N"] > levels[-1]["mesh_scale"]["M"]   # around the arc is where it errs
 
 
 @pytest.mark.parametrize("edit,message", [
@@ -103,5 +107,38 @@ def test_a_relative_tolerance_is_a_share_of_each_probes_peak(capsys, tmp_path):
     path = scene_file(tmp_path, lambda s: stated_mesh(s).replace("tolerance = 1e-3", "relative = 0.01"))
     code, out, err = run(capsys, "run", str(path), "--end", "0.05", "--json", "--out", str(tmp_path / "out"))
     assert code == 0, err
+    last = json.loads(out)["chosen"]["pilots"][-1]
+    # the error predicted at the chosen step (second order from the pilot's) within half of 1% of each angle's peak
+    assert last["ratio"] * (last["predicted_step"] / last["step"]) ** 2 <= 0.5 * (1 + 1e-9)
+
+
+def test_pilots_record_only_the_accuracy_probes_and_the_result_everything(capsys, tmp_path):
+    path = scene_file(tmp_path, stated_mesh)
+    code, out, err = run(capsys, "run", str(path), "--end", "0.02", "--json", "--out", str(tmp_path / "out"))
+    assert code == 0, err
     chosen = json.loads(out)["chosen"]
-    assert chosen["pilots"][-1]["ratio"] <= 0.5   # the estimate within half of 1% of each angle's peak
+    assert [r["pilot"] for r in chosen["runs"]] == [True] * (len(chosen["runs"]) - 1) + [False]
+    assert chosen["runs"][-1]["step"] == next(c["value"] for c in chosen["settings"] if c["setting"] == "step")
+    pilots = sorted((tmp_path / "out" / "pilots").glob("*timeseries.csv"))
+    assert len(pilots) == len(chosen["runs"]) - 1
+    head = pilots[0].read_text().splitlines()[0].split(",")
+    assert "shell_angle" in head and "plate_angle" in head and "shell_stress" not in head
+    assert "shell_stress" in (tmp_path / "out" / "timeseries.csv").read_text().splitlines()[0].split(",")
+
+
+def test_the_order_of_three_meshes_is_kept_between_one_and_two():
+    assert observed_order(None, {"a": 1e-3}) == {"a": 1.0}
+    assert observed_order({"a": 4e-3, "b": 1e-3, "c": 1e-3}, {"a": 1e-3, "b": 1e-3, "c": 1e-5}) == \
+        {"a": 2.0, "b": 1.0, "c": 2.0}
+    assert observed_order({"a": 3e-3}, {"a": 1e-3})["a"] == pytest.approx(np.log2(3))
+
+
+def test_a_density_scale_refines_only_what_a_scene_leaves_out(tmp_path):
+    both = load_scene(ACCURATE, density_scale={"N": 4, "M": 2}).bodies["shell"].mesh   # the generator's N = M = 8
+    assert both.n_elements == 2 * 32 * 16
+    only_n = load_scene(scene_file(tmp_path, lambda s: s.replace('generator = "cylinder_sector"',
+                                                                  'generator = "cylinder_sector"\nM = 10')),
+                        density_scale={"N": 4, "M": 2}).bodies["shell"].mesh
+    assert only_n.n_elements == 2 * 32 * 10
+    stated = load_scene(scene_file(tmp_path, stated_mesh), density_scale={"N": 4, "M": 2}).bodies["shell"].mesh
+    assert stated.n_elements == 2 * 39 * 10

@@ -9,17 +9,33 @@
   f_cut = CUTOFF_FACTOR f_b; the body keeps its free-free modes below f_cut, at least
   MIN_MODES.  No second run is needed; on the double pendulum 2, 5, 10 and 20 Craig-Bampton
   modes agree to 1e-5 rad at equal step, so the modes are not where its error is.
-- **Mesh density** (a generated mesh without N): Richardson at the first, coarse step h0 =
-  1 / (STEPS_PER_PERIOD f_cut) (or the scene's step): the mesh refined by 2 in N and M (the
-  generator's own N where the scene gives none) until the finer run's estimated error,
-  max |p(m) - p(2m)| / 3 over time (second order in the element size), is within SAFETY of the
-  tolerance, at most MAX_REFINEMENTS times.  A mesh the scene states is kept, and its error is
-  not estimated.
-- **Step** (a scene without [simulation] step), on that mesh: Richardson from the run at h0: runs at
-  h0 / 2, h0 / 4, ... until the finer run of a pair has an estimated error max |p(h) - p(h/2)| / 3
-  (generalized-alpha is second order) within SAFETY of every probe's tolerance, at most
-  MAX_HALVINGS times.  With both shares within SAFETY, the two together stay within the
-  tolerance.  The finer run of the last pair is the result: nothing is run twice.
+- **Mesh density** (a generated mesh without N): Richardson over pilot runs at the first, coarse
+  step h0 = 1 / (STEPS_PER_PERIOD f_cut) (or the scene's step), one density at a time: N, and
+  M where the scene leaves it out too.  On the current mesh each left-out density is doubled in
+  a pilot; its share of the current mesh's error is d 2^k / (2^k - 1), d = max |p - p_doubled|
+  over time and k its order: log2 of the ratio of its last two differences, kept within [1, 2]
+  (1, the cautious end, before there are two).  Where the shares' sum is within SAFETY of the
+  tolerance, that mesh is chosen; else the density with the largest share is doubled, at most
+  MAX_REFINEMENTS times.  After a doubling only the doubled density's share is measured again;
+  the others keep theirs from the coarser mesh until they could change the decision (the sum
+  within SAFETY, or theirs the largest), and are measured on the current mesh then.  One density at a time, because a shell's cells need not refine alike:
+  on the double pendulum, doubling M (along the hinge) from N = 16, M = 10 changes the angles by
+  6e-5 rad, doubling N (around the arc) by 1.4e-3.  The mesh's share hardly depends on the step
+  (there, N = 16, 32, 64 differ by 5.2e-3, 1.4e-3, 3.7e-4 rad at h = 2.5 ms and by 5.7e-3,
+  1.6e-3, 4.8e-4 with Radau at 1e-5), so pilots at h0 measure it cheaply.  A mesh the scene
+  states (N, or a file) is kept and its error is not estimated; so is a stated M.
+- **Step** (a scene without [simulation] step), on that mesh: Richardson from the pilots at h and
+  h / 2 (h0 first): generalized-alpha is second order, so the finer pilot's error is
+  e = max |p(h) - p(h/2)| / 3, and the step whose error is SAFETY of the tolerance is
+  h* = (h/2) sqrt(SAFETY tol / e).  Where h* lies within the pair, [h/2, h], it is the step (one
+  the pilots bracket); below it, the step is halved again (at most MAX_HALVINGS times); above,
+  h.  Extrapolating below the pair is not safe: on the double pendulum generalized-alpha's error
+  at t = 1 s falls by 2.9, 1.7 and 7.6 over the halvings from 1 ms, so a pair far above the step
+  mispredicts it (by 3.5 times for 1e-4: 1.77e-4 measured against 5.0e-5 predicted).
+  With both shares within SAFETY, the two together stay within the tolerance.
+- **Only what is asked**: the pilots record only the accuracy probes (no stress or other probe,
+  no snapshots) and are written under ``pilots/``; the result is one more run at the chosen
+  mesh and step with everything the scene asks for.
 - **A body that need not be flexible** (`run`): where a body's peak strain energy over the first
   run stays below RIGID_FRACTION of its peak kinetic energy, the same run with the body rigid
   (same mass and inertia, its interfaces as frames) is made; if the probes then change by less
@@ -46,7 +62,7 @@ PROBE_MODES = 20          # free-free modes computed to count those below the cu
 STEPS_PER_PERIOD = 20
 SAFETY = 0.5
 MAX_HALVINGS = 6
-MAX_REFINEMENTS = 3
+MAX_REFINEMENTS = 7
 SAMPLES = 4096
 RIGID_FRACTION = 1e-3
 FLEXIBLE_PROBES = ("strain_energy", "frame_deflection", "von_mises", "displacement")
@@ -108,8 +124,18 @@ def first_step(cutoff: float, end: float) -> float:
 
 
 def richardson_error(coarse: dict, fine: dict, probes: list[str]) -> dict[str, float]:
-    """Per probe, the finer run's estimated error: max |p(h) - p(h/2)| / 3 over the coarse times."""
+    """Per probe, the finer run's estimated error max |p(h) - p(h/2)| / 3 over the coarse times
+    (a second-order method)."""
     return {p: series_difference(coarse, fine, p) / 3 for p in probes}
+
+
+def observed_order(previous: dict[str, float] | None, latest: dict[str, float]) -> dict[str, float]:
+    """Per probe, the order log2(previous / latest difference) of three successive meshes, kept
+    within [1, 2]; 1 without a previous difference."""
+    if previous is None:
+        return {p: 1.0 for p in latest}
+    return {p: float(np.clip(np.log2(previous[p] / latest[p]), 1.0, 2.0)) if latest[p] > 0 and previous[p] > 0
+            else 1.0 for p in latest}
 
 
 def within(errors: dict[str, float], fine: dict, scene: Scene) -> float:
@@ -128,24 +154,26 @@ def plan_bodies(scene: Scene, end: float) -> tuple[float, list[Choice]]:
     return cutoff, choose_bodies(scene, cutoff)
 
 
-def choose_step(scene: Scene, h: float, coarse: dict, execute: Callable[[float], dict]) -> tuple[Choice, list[dict]]:
-    """The step by Richardson (module docstring), from the run ``coarse`` at step h; ``execute(h)``
-    runs the scene at step h and returns its series {"t": ..., probe: ...}.  Returns the choice
-    and the estimates [{"step", "estimated_error", "ratio"}]; the last run executed is the chosen."""
+def choose_step(scene: Scene, h: float, coarse: dict,
+                execute: Callable[[float], dict]) -> tuple[Choice, list[dict], float]:
+    """The step by Richardson (module docstring), from the pilot ``coarse`` at step h; ``execute(h)``
+    runs a pilot at step h and returns its series {"t": ..., probe: ...}.  Returns the choice, the
+    estimates [{"step", "estimated_error", "ratio", "predicted_step"}] and the chosen step."""
     probes, estimates = scene.accuracy.probes, []
     for _ in range(MAX_HALVINGS):
         fine = execute(h / 2)
         errors = richardson_error(coarse, fine, probes)
         ratio = within(errors, fine, scene)
-        estimates.append({"step": h / 2, "estimated_error": errors, "ratio": ratio})
-        if ratio <= SAFETY:
+        step = min(h, h / 2 * np.sqrt(SAFETY / ratio)) if ratio > 0 else h
+        estimates.append({"step": h / 2, "estimated_error": errors, "ratio": ratio, "predicted_step": step})
+        if step >= h / 2:
             worst = max(errors, key=errors.get)
-            return Choice("step", h / 2, f"Richardson: the runs at {h:g} and {h / 2:g} s give {worst} an estimated "
-                                          f"error of {errors[worst]:.2e} at {h / 2:g} s, within {SAFETY:g} of its "
-                                          "tolerance"), estimates
+            return Choice("step", step, f"Richardson: the pilots at {h:g} and {h / 2:g} s give {worst} an estimated "
+                                        f"error of {errors[worst]:.2e} at {h / 2:g} s; second order, {step:.3g} s "
+                                        f"(within the pair) leaves {SAFETY:g} of its tolerance"), estimates, step
         h, coarse = h / 2, fine
     raise SolveError(f"{scene.path}: [accuracy]: halving the step {MAX_HALVINGS} times, down to {h:g} s, left an "
-                     f"estimated error of {ratio:.2g} times the tolerance; the run at {h:g} s is written")
+                     f"estimated error of {ratio:.2g} times the tolerance; the pilots are written under pilots/")
 
 
 def rigid_variant(scene: Scene, name: str, reduced) -> Scene:
@@ -166,29 +194,73 @@ def probe_change(a: dict, b: dict, scene: Scene) -> float:
     return max(_ratio(series_difference(a, b, p), acc.bound(float(np.abs(a[p]).max()))) for p in acc.probes)
 
 
-def choose_mesh(scene: Scene, h: float, coarse: dict,
-                execute: Callable[[float, float], dict]) -> tuple[Choice, list[dict], float, dict]:
-    """The mesh density by Richardson (module docstring) where a body leaves it out, from the run
-    ``coarse`` at step h on the scene's mesh; ``execute(h, scale)`` runs with the generated meshes'
-    N and M times ``scale``.  The mesh's share of the error hardly depends on the step (the run
-    study: 780 against 3120 triangles differ by 2.4e-4 rad at h = 4 ms and 3.3e-4 at 0.25 ms), so
-    this runs at the first, coarse step.  Returns the choice, the estimates, the scale and the
-    series of the last run."""
-    left_out = [n for n, b in scene.bodies.items() if "mesh" not in b.stated]
-    if not left_out:
-        return Choice("mesh", "as given", "the scene states it; its error is not estimated"), [], 1.0, coarse
-    scale, estimates = 1.0, []
-    for _ in range(MAX_REFINEMENTS):
-        scale *= 2
-        fine = execute(h, scale)
-        errors = richardson_error(coarse, fine, scene.accuracy.probes)
-        ratio = within(errors, fine, scene)
-        estimates.append({"mesh_scale": scale, "estimated_error": errors, "ratio": ratio})
+def mesh_directions(scene: Scene) -> list[str]:
+    """The generator densities some body leaves out: N, and M where its generator has one."""
+    left_out = [b for b in scene.bodies.values() if "mesh" not in b.stated]
+    return (["N"] if left_out else []) + (["M"] if any("mesh.M" not in b.stated for b in left_out) else [])
+
+
+def mesh_label(scales: dict[str, float]) -> str:
+    return ", ".join(f"{d} x {v:g}" for d, v in scales.items())
+
+
+def choose_mesh(scene: Scene, h: float, coarse: dict | None,
+                execute: Callable[[float, dict], dict]) -> tuple[Choice, list[dict], dict, dict]:
+    """The mesh density by Richardson (module docstring) where a body leaves it out, from the pilot
+    ``coarse`` at step h on the scene's mesh (None where the scene states every mesh);
+    ``execute(h, scales)`` runs a pilot with the left-out densities times ``scales`` ({"N": s, ...}).
+    Returns the choice, the estimates, the scales and the series of the chosen mesh's pilot."""
+    directions = mesh_directions(scene)
+    if not directions:
+        return Choice("mesh", "as given", "the scene states it; its error is not estimated"), [], {}, coarse
+    probes, estimates = scene.accuracy.probes, []
+    scales = {d: 1.0 for d in directions}
+    previous: dict[str, dict | None] = {d: None for d in directions}
+    shares: dict[str, dict] = {}
+    pilots: dict[str, dict] = {}
+    differences: dict[str, dict] = {}
+    fresh: set[str] = set()
+
+    def measure(d: str) -> None:   # the share of density d on the current mesh, by one pilot
+        pilots[d] = execute(h, {**scales, d: 2 * scales[d]})
+        differences[d] = {p: series_difference(coarse, pilots[d], p) for p in probes}
+        order = observed_order(previous[d], differences[d])
+        shares[d] = {p: differences[d][p] * 2 ** order[p] / (2 ** order[p] - 1) for p in probes}
+        fresh.add(d)
+
+    refinements = 0
+    while True:
+        for d in directions:
+            if d not in shares:
+                measure(d)
+        errors = {p: sum(shares[d][p] for d in directions) for p in probes}
+        ratio = within(errors, coarse, scene)
+        if ratio <= SAFETY and fresh != set(directions):   # a share from a coarser mesh: measure it here
+            for d in set(directions) - fresh:
+                measure(d)
+            continue
+        if ratio > SAFETY:
+            bounds = {p: scene.accuracy.bound(float(np.abs(coarse[p]).max())) for p in probes}
+            d = max(directions, key=lambda d: max(_ratio(shares[d][p], bounds[p]) for p in probes))
+            if d not in fresh:   # the largest share is from a coarser mesh: measure it before refining
+                measure(d)
+                continue
+        estimates.append({"mesh_scale": dict(scales), "estimated_error": errors,
+                          "shares": {d: dict(v) for d, v in shares.items()}, "fresh": sorted(fresh),
+                          "ratio": ratio})
         if ratio <= SAFETY:
             worst = max(errors, key=errors.get)
-            return Choice("mesh", scale, f"Richardson at h = {h:g} s: meshes x {scale / 2:g} and x {scale:g} give {worst} "
-                                         f"an estimated error of {errors[worst]:.2e} on the finer, within {SAFETY:g} "
-                                         f"of its tolerance (bodies {', '.join(left_out)})"), estimates, scale, fine
-        coarse = fine
-    raise SolveError(f"{scene.path}: [accuracy]: refining the mesh {MAX_REFINEMENTS} times, to {scale:g} x N, left an "
-                     f"estimated error of {ratio:.2g} times the tolerance; the run on that mesh is written")
+            parts = " + ".join(f"{shares[d][worst]:.2e} along {d}" for d in directions)
+            return Choice("mesh", mesh_label(scales),
+                          f"Richardson at h = {h:g} s, each left-out density doubled in a pilot: {worst} has an "
+                          f"estimated error of {parts} on this mesh, within {SAFETY:g} of its tolerance"), \
+                estimates, scales, coarse
+        if refinements == MAX_REFINEMENTS:
+            break
+        scales, coarse, previous[d] = {**scales, d: 2 * scales[d]}, pilots[d], differences[d]
+        refinements += 1
+        fresh = set()
+        measure(d)   # the others' shares are kept from the coarser mesh until they could decide
+    raise SolveError(f"{scene.path}: [accuracy]: refining the mesh {MAX_REFINEMENTS} times, to {mesh_label(scales)}, "
+                     f"left an estimated error of {ratio:.2g} times the tolerance; the pilots are written under "
+                     "pilots/")

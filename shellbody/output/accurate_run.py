@@ -1,9 +1,11 @@
 """A run whose scene asks for an accuracy: the settings it leaves out chosen by
-:mod:`shellbody.analysis.accuracy`, each candidate run written by :func:`.run_writer.write_run`
-as it goes (so the chosen one is the last written, and nothing runs twice), and what was chosen
-and why added to the summary under "chosen"."""
+:mod:`shellbody.analysis.accuracy` from pilot runs, which record only the accuracy probes and
+are written under ``pilots/`` as they go, then the result: one run at the chosen settings with
+all the scene's probes and snapshots, written by :func:`.run_writer.write_run`; what was chosen
+and why is added to its summary under "chosen"."""
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings
 from pathlib import Path
@@ -11,12 +13,11 @@ from typing import Callable
 
 import numpy as np
 
-from ..analysis.accuracy import (RIGID_FRACTION, Choice, choose_mesh, choose_step, first_step, plan_bodies,
-                                 probe_change, rigid_variant)
+from ..analysis.accuracy import (RIGID_FRACTION, Choice, choose_mesh, choose_step, first_step, mesh_directions,
+                                 plan_bodies, probe_change, rigid_variant)
 from ..errors import ShellbodyWarning
 from ..scene.model import Scene
 from .run_writer import write_run
-from .timeseries import plot_timeseries
 
 
 class RecordedRun:
@@ -52,47 +53,55 @@ class RecordedRun:
 
 def write_accurate_run(scene: Scene, end: float, step: float | None, make_run: Callable[[Scene, float], object],
                        out: Path, prefix: str = "", quiet: bool = False, plot: bool = True) -> dict:
-    """Choose the bodies' basis and modes, then the step if ``step`` is None (Richardson), and run;
-    ``make_run(scene, h)`` builds a run (Transient or CosimRun) at step h."""
+    """Choose the bodies' basis and modes, the mesh density, then the step if ``step`` is None
+    (Richardson), and run; ``make_run(scene, h)`` builds a run (Transient or CosimRun) at step h."""
     start = time.perf_counter()
     cutoff, choices = plan_bodies(scene, end)
     runs, suggestions = [], []
 
-    def execute(h: float, scale: float = 1.0) -> dict:
-        run = RecordedRun(make_run(scene if scale == 1.0 else refined(scene, scale), h), scene.accuracy.probes,
+    def execute(h: float, scales: dict[str, float] | None = None, result: bool = False) -> dict:
+        scales = scales or {}
+        sc = refined(scene, scales) if any(v != 1.0 for v in scales.values()) else scene
+        run = RecordedRun(make_run(sc if result else pilot_scene(sc), h), scene.accuracy.probes,
                           energies=not runs)   # the first run's energies decide the rigid suggestion
-        summary = write_run(run, out, prefix, quiet, plot=False)   # the chosen run's plot is drawn at the end
-        runs.append({"step": h, "mesh_scale": scale, "seconds": summary["seconds"], "summary": summary, "run": run})
+        mesh = "".join(f"_{d}{v:g}" for d, v in scales.items())
+        where, label = (out, prefix) if result else (out / "pilots", f"{prefix}h{h:.4g}{mesh}_")
+        where.mkdir(parents=True, exist_ok=True)
+        summary = write_run(run, where, label, quiet, plot=result and plot)
+        runs.append({"step": h, "mesh_scale": scales, "seconds": summary["seconds"], "pilot": not result,
+                     "summary": summary})
         if len(runs) == 1:
             suggestions.extend(rigid_suggestions(scene, h, run, make_run))
         return run.series()
 
     h = step if step is not None else first_step(cutoff, end)
-    mesh, refinements, scale, last = choose_mesh(scene, h, execute(h), execute)
+    first = execute(h) if step is None or mesh_directions(scene) else None   # with both stated, no pilot
+    mesh, refinements, scales, last = choose_mesh(scene, h, first, execute)
     if step is None:
-        choice, pilots = choose_step(scene, h, last, lambda h: execute(h, scale))
+        choice, pilots, h = choose_step(scene, h, last, lambda k: execute(k, scales))
     else:
         choice, pilots = Choice("step", step, "given"), []
+    execute(h, scales, result=True)
     choices += [mesh, choice]
-    if plot:
-        last = runs[-1]["run"]
-        plot_timeseries(out / f"{prefix}timeseries.csv", last.plotted, out / f"{prefix}timeseries.png", last.name,
-                        last.units)
     return {**runs[-1]["summary"], "chosen": {
         "settings": [c.as_dict() for c in choices], "cutoff_hz": cutoff, "pilots": pilots,
         "refinements": refinements, "suggestions": suggestions,
-        "runs": [{k: r[k] for k in ("step", "mesh_scale", "seconds")} for r in runs],
+        "runs": [{k: r[k] for k in ("step", "mesh_scale", "seconds", "pilot")} for r in runs],
         "seconds": time.perf_counter() - start}}
 
 
-def refined(scene: Scene, scale: float) -> Scene:
-    """The scene reloaded with its generated meshes refined by ``scale``, each body keeping its
-    (chosen) modes and basis."""
-    import dataclasses
+def pilot_scene(scene: Scene) -> Scene:
+    """The scene with only its accuracy probes and no snapshots: what a pilot run needs."""
+    return dataclasses.replace(scene, probes=[p for p in scene.probes if p.name in scene.accuracy.probes],
+                               simulation=dataclasses.replace(scene.simulation, snapshots=[]))
 
+
+def refined(scene: Scene, scales: dict[str, float]) -> Scene:
+    """The scene reloaded with the densities its generated meshes leave out times ``scales``
+    ({"N": s, "M": s}), each body keeping its (chosen) modes and basis."""
     from ..scene.loader import load_scene
 
-    new = load_scene(scene.path, mesh_scale=scale)
+    new = load_scene(scene.path, density_scale=scales)
     for name, body in scene.bodies.items():
         new.bodies[name] = dataclasses.replace(new.bodies[name], modes=body.modes, basis=body.basis,
                                                stated=body.stated)
@@ -105,7 +114,7 @@ def rigid_suggestions(scene: Scene, h: float, flexible: RecordedRun, make_run) -
     for name, (strain, kinetic) in flexible.energies.items():
         if not (kinetic > 0 and strain < RIGID_FRACTION * kinetic):
             continue
-        rigid = RecordedRun(make_run(rigid_variant(scene, name, flexible.run.built.reduced[name]), h),
+        rigid = RecordedRun(make_run(pilot_scene(rigid_variant(scene, name, flexible.run.built.reduced[name])), h),
                             scene.accuracy.probes)
         for _ in rigid.steps():
             pass

@@ -48,23 +48,30 @@ def shipped_scene(name: str) -> Path:
 
 ACCURACY_PROBE_KINDS = ("joint_angle", "joint_rate", "frame_position", "frame_deflection", "displacement",
                         "von_mises")
-MESH_SCALE = "mesh scale"   # an override key no generator argument can have
+MESH_SCALE = "mesh scale"   # override keys no generator argument can have
+DENSITY_SCALE = "density scale"
 
 
 def load_scene(path: str | Path, element: str | None = None, mesh_density: int | None = None,
-               mesh_options: dict | None = None, mesh_scale: float | None = None) -> Scene:
+               mesh_options: dict | None = None, mesh_scale: float | None = None,
+               density_scale: dict[str, float] | None = None) -> Scene:
     """Parse and check a scene.
 
     ``element``, ``mesh_density`` (the generator's N) and ``mesh_options``
     (other generator arguments, such as ``distortion`` and ``seed``) override
     those of every body with a generated mesh; ``mesh_scale`` multiplies the
-    generator's N and M (the number of triangles by its square).
+    generator's N and M (the number of triangles by its square);
+    ``density_scale`` ({"N": s, "M": s}) multiplies the generator's own N and M
+    where a generated mesh leaves N out, each on its own, and nothing the scene
+    states (a stated M is kept).
     """
     overrides = dict(mesh_options or {})
     if mesh_density is not None:
         overrides["N"] = mesh_density
     if mesh_scale is not None:
         overrides[MESH_SCALE] = mesh_scale
+    if density_scale is not None:
+        overrides[DENSITY_SCALE] = density_scale
     path = Path(path)
     source = str(path)
     try:
@@ -138,6 +145,7 @@ def load_scene(path: str | Path, element: str | None = None, mesh_density: int |
 def _mesh(t: Table, base: Path, overrides: dict) -> TriMesh:
     overrides = dict(overrides)
     scale = overrides.pop(MESH_SCALE, None)
+    density = overrides.pop(DENSITY_SCALE, None)
     if "file" in t:
         if scale is not None:
             raise t.error("file", "is a mesh file: a mesh scale applies to generated meshes only")
@@ -151,12 +159,24 @@ def _mesh(t: Table, base: Path, overrides: dict) -> TriMesh:
         for k in ("N", "M"):
             if isinstance(kwargs.get(k), int):
                 kwargs[k] = max(1, round(kwargs[k] * scale))
+    if density is not None and "N" not in kwargs:   # the directions left out, each scaled on its own
+        params = inspect.signature(generators.GENERATORS[gen_name]).parameters
+        n0 = params["N"].default
+        kwargs["N"] = max(1, round(n0 * density.get("N", 1.0)))
+        if "M" in params and "M" not in kwargs:   # pinned: it no longer follows N
+            kwargs["M"] = max(1, round((params["M"].default or n0) * density.get("M", 1.0)))
     kwargs.update(overrides)
     t.finish()
     try:
         return generators.GENERATORS[gen_name](**kwargs)
     except TypeError as exc:
         raise SceneError(f"{t.source}: [{t.path}] bad arguments for generator '{gen_name}': {exc}") from None
+
+
+def _has_m(mesh_t: Table) -> bool:
+    """Whether the generator of a mesh table has a second density M."""
+    gen = generators.GENERATORS.get(mesh_t.data.get("generator"))
+    return gen is not None and "M" in inspect.signature(gen).parameters
 
 
 def _body(t: Table, name: str, materials, base: Path, element: str | None, overrides: dict) -> ShellBody:
@@ -221,8 +241,10 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
         raise t.error("frame", f"must be 'mean' (mean axes) or a rigid interface of the body "
                                f"{sorted(k for k, i in interfaces.items() if i.kind == 'rigid')}, got '{frame}'")
     t.finish()
-    # a generated mesh without N leaves its density to an [accuracy] table; a file's is stated
-    stated = frozenset([k for k in ("modes", "basis") if k in t] + ["mesh"] * ("N" in mesh_t or "file" in mesh_t))
+    # a generated mesh without N leaves its density to an [accuracy] table, and without M (where its
+    # generator has one) its density along the second direction; a file's is stated
+    stated = frozenset([k for k in ("modes", "basis") if k in t] + ["mesh"] * ("N" in mesh_t or "file" in mesh_t)
+                       + ["mesh.M"] * ("M" in mesh_t or "file" in mesh_t or not _has_m(mesh_t)))
     return ShellBody(name, mesh, Section(materials[mat], thickness), el, options, selections,
                      modes=modes, basis=basis, damping=damping, rayleigh=tuple(rayleigh), interfaces=interfaces,
                      fmu=(base / fmu) if fmu is not None else None, geometric_stiffening=stiffening,
