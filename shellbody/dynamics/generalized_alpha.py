@@ -224,7 +224,9 @@ class GeneralizedAlpha:
                 if sys_.bodies[i].geometric_accel.size:   # and, for an attached frame, its acceleration
                     S[modal, sys_.offsets[i]:sys_.offsets[i] + 6] += \
                         sys_.bodies[i].geometric_accel_jacobian(bodies[i].A, bodies[i].q)
-        A = np.block([[S, C.T], [C, np.zeros((m, m))]])
+        n = sys_.n_vel
+        A = np.zeros((n + m, n + m))
+        A[:n, :n], A[:n, n:], A[n:, :n] = S, C.T, C
         self.factorizations += 1
         if self.min_norm:
             self._factor = A

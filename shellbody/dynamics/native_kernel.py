@@ -101,21 +101,23 @@ class NativeBody:
         self.work = np.zeros(lib.body_model_work_size(ctypes.byref(self.data)))
         n = 6 + m
         self.n, self.ni = n, ni
-        self._data, self._work = ctypes.addressof(self.data), self.work.ctypes.data
-        # byte offsets of the inputs (R, A, q, v, damping, one spare so none is empty) and of the outputs
-        # (M, h, p, A_f, G) in the one buffer of each per call
-        self._inputs = 8 * np.cumsum([0, 3, 9, m, n, m])
-        self._outputs = 8 * np.cumsum([0, n * n, n, 3 * ni, 9 * ni])
-        self._size = int(self._outputs[-1] // 8 + 6 * n * ni)
+        # one input buffer (R, A, q, v, damping, one spare so none is empty) and one output buffer
+        # (M, h, p, A_f, G), kept for the body's life: their addresses, and so the call's arguments,
+        # are fixed once, and a call copies its inputs in and its outputs out
+        self._in_bounds = np.cumsum([0, 3, 9, m, n, m, 1])
+        self._out_bounds = np.cumsum([0, n * n, n, 3 * ni, 9 * ni, 6 * n * ni]).tolist()
+        self._in, self._out = np.zeros(self._in_bounds[-1]), np.zeros(self._out_bounds[-1])
+        i, o = self._in.ctypes.data, self._out.ctypes.data
+        self._args = (ctypes.addressof(self.data), i + 8 * int(self._in_bounds[4]), self.work.ctypes.data,
+                      *(i + 8 * int(k) for k in self._in_bounds[:4]), *(o + 8 * k for k in self._out_bounds[:5]))
+        self._q, self._v, self._damping = (slice(int(a), int(b)) for a, b in zip(self._in_bounds[2:5],
+                                                                                   self._in_bounds[3:6]))
 
     def evaluate(self, R: np.ndarray, A: np.ndarray, q: np.ndarray, v: np.ndarray, damping: np.ndarray):
         """(M, h, p, A_f, G) at (R, A, q, v) with the modal damping coefficients, in fresh arrays."""
-        n, ni = self.n, self.ni
-        inputs = np.concatenate([R, A.ravel(), q, v, damping, [0.0]])
-        out = np.empty(self._size)
-        i, o = inputs.ctypes.data + self._inputs, out.ctypes.data + self._outputs
-        self.lib.body_evaluate(self._data, int(i[4]), self._work, int(i[0]), int(i[1]), int(i[2]), int(i[3]),
-                               int(o[0]), int(o[1]), int(o[2]), int(o[3]), int(o[4]))
-        b = self._outputs // 8
+        n, ni, buf = self.n, self.ni, self._in
+        buf[:3], buf[3:12], buf[self._q], buf[self._v], buf[self._damping] = R, A.ravel(), q, v, damping
+        self.lib.body_evaluate(*self._args)
+        out, b = self._out.copy(), self._out_bounds
         return (out[:b[1]].reshape(n, n), out[b[1]:b[2]], out[b[2]:b[3]].reshape(ni, 3),
                 out[b[3]:b[4]].reshape(ni, 3, 3), out[b[4]:].reshape(ni, 6, n))
