@@ -241,7 +241,8 @@ class Transient:
         unwrap = AngleUnwrap()
         for n, (s, its, h) in enumerate(self._advance()):
             configs = system.configure(s.bodies)   # shared by the joints, powers, energies and probes
-            g, _, gt = system.constraints(s.bodies, s.t, configs)
+            rows = system.joint_frame_rows(s.bodies, s.t, configs)
+            g, _, gt = system.constraints(s.bodies, s.t, configs, rows)
             new_power = self._power(s, gt, configs)
             if n:
                 work += 0.5 * h * (net(power) + net(new_power))
@@ -255,7 +256,7 @@ class Transient:
             loads, joints = {}, {}
             for p in self.probes:
                 if p.name in self.modal and p.body not in loads:
-                    loads[p.body] = system.interface_loads(s.bodies, s.lam, s.t, p.body, configs)
+                    loads[p.body] = system.interface_loads(s.bodies, s.lam, s.t, p.body, configs, rows)
                 v = self._probe(p, s, values, configs, loads, joints)
                 values[p.name] = unwrap(p.name, v) if p.kind == "joint_angle" else v
             self._check_elastic_rotation(s)

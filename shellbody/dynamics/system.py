@@ -170,11 +170,23 @@ class MultibodySystem:
                                                                 self.controller_torque(c, states, t, configs)])
         return f
 
+    def joint_frame_rows(self, states: list[BodyState], t: float, configs: list[BodyConfiguration] | None = None
+                         ) -> list[tuple]:
+        """Per joint, its frames' poses and :meth:`Joint.frame_rows` (g, rows over each frame's own
+        motion, g_t): what :meth:`constraints` and :meth:`interface_loads` both build on."""
+        out = []
+        for j in self.joints:
+            a, b = self.pose(states, j.body_a, j.frame_a, configs), self.pose(states, j.body_b, j.frame_b, configs)
+            out.append((a, b, j.frame_rows(a, b, t)))
+        return out
+
     def interface_loads(self, states: list[BodyState], lam: np.ndarray, t: float, body: str,
-                        configs: list[BodyConfiguration] | None = None) -> np.ndarray:
+                        configs: list[BodyConfiguration] | None = None, frame_rows: list[tuple] | None = None
+                        ) -> np.ndarray:
         """Force and torque on each frame of ``body`` (6 per frame, in its frame order), in the body's
         floating-frame axes: the applied loads, the controllers' torques and the joint reactions
-        -r^T lambda, r the joint's rows for the frame's own (velocity, angular velocity)."""
+        -r^T lambda, r the joint's rows for the frame's own (velocity, angular velocity);
+        ``frame_rows``: :meth:`joint_frame_rows` at these states, if already built."""
         i = self.index[body]
         frames = list(self.bodies[i].frames)
         total = np.zeros((len(frames), 6))
@@ -185,9 +197,7 @@ class MultibodySystem:
             if c.body == body:
                 total[frames.index(c.frame)][3:] += self.controller_torque(c, states, t, configs)
         row = 0
-        for j in self.joints:
-            a, b = self.pose(states, j.body_a, j.frame_a, configs), self.pose(states, j.body_b, j.frame_b, configs)
-            _, ra, rb, _ = j.frame_rows(a, b, t)
+        for j, (_, _, (_, ra, rb, _)) in zip(self.joints, frame_rows or self.joint_frame_rows(states, t, configs)):
             for side, frame, r in ((j.body_a, j.frame_a, ra), (j.body_b, j.frame_b, rb)):
                 if side == body:
                     total[frames.index(frame)] -= r.T @ lam[row:row + j.size]
@@ -207,21 +217,20 @@ class MultibodySystem:
         phi, rate = self.joint_angle_and_rate(states, c.joint, configs)
         return (c.kp * (c.target(t) - phi) - c.kd * rate) * c.axis
 
-    def constraints(self, states: list[BodyState], t: float, configs: list[BodyConfiguration] | None = None):
-        """g (m,), C_v (m, n) and g_t (m,), the explicit time derivative of g."""
+    def constraints(self, states: list[BodyState], t: float, configs: list[BodyConfiguration] | None = None,
+                    frame_rows: list[tuple] | None = None):
+        """g (m,), C_v (m, n) and g_t (m,), the explicit time derivative of g (``frame_rows``: as in
+        :meth:`interface_loads`)."""
         g = np.zeros(self.n_constraints)
         C = np.zeros((self.n_constraints, self.n_vel))
         gt = np.zeros(self.n_constraints)
         row = 0
-        for j in self.joints:
-            a = self.pose(states, j.body_a, j.frame_a, configs)
-            b = self.pose(states, j.body_b, j.frame_b, configs)
-            gj, ra, rb, gtj = j.evaluate(a, b, t)
+        for j, (a, b, (gj, ra, rb, gtj)) in zip(self.joints, frame_rows or self.joint_frame_rows(states, t, configs)):
             rows = slice(row, row + j.size)
             g[rows], gt[rows] = gj, gtj
-            C[rows, self.block(j.body_a)] += ra
+            C[rows, self.block(j.body_a)] += ra @ a.G
             if j.body_b is not None:
-                C[rows, self.block(j.body_b)] += rb
+                C[rows, self.block(j.body_b)] += rb @ b.G
             row += j.size
         return g, C, gt
 
