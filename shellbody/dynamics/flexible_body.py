@@ -228,11 +228,14 @@ class FloatingBody:
             h[:3] = A @ cross3(Om, p[:3] - inv.mass * Vb)
             h[3:6] = -Mb[:3, 3:6].T @ om_vb + cross3(Om, p[3:6]) + cross3(Vb, p[:3])
             return h
+        # dM_b/dq_k w = B1_k w + (J_k Omega in the Omega rows), J_k = sum_l q_l (J2_kl + J2_lk): one
+        # product with B1 serves Mdot_b w = sum_k qdot_k dM_b/dq_k w and dT/dq_k = (dM_b/dq_k w) . w / 2
         _, B1, _, J2 = self._mass_polynomial
-        dM = B1.copy()
-        dM[:, 3:6, 3:6] += (q @ J2).reshape(m, 3, 3)
-        Mdot_w = (qd @ dM.reshape(m, n * n)).reshape(n, n) @ w
-        dT_dq = 0.5 * (dM.reshape(m * n, n) @ w).reshape(m, n) @ w
+        B1w = (B1.reshape(m * n, n) @ w).reshape(m, n)
+        JOm = (q @ J2).reshape(m, 3, 3) @ Om
+        Mdot_w = qd @ B1w
+        Mdot_w[3:6] += qd @ JOm
+        dT_dq = 0.5 * (B1w @ w + JOm @ Om)
         h[:3] = A @ (Mdot_w[:3] + cross3(Om, p[:3] - inv.mass * Vb))
         h[3:6] = Mdot_w[3:6] - Mb[:3, 3:6].T @ om_vb + cross3(Om, p[3:6]) + cross3(Vb, p[:3])
         h[6:] = Mdot_w[6:] - inv.Et.T @ om_vb - dT_dq + self.omega2 * q + self.damping * qd
