@@ -213,41 +213,33 @@ def choose_mesh(scene: Scene, h: float, coarse: dict | None,
     directions = mesh_directions(scene)
     if not directions:
         return Choice("mesh", "as given", "the scene states it; its error is not estimated"), [], {}, coarse
-    probes, estimates = scene.accuracy.probes, []
+    probes, estimates, refinements = scene.accuracy.probes, [], 0
     scales = {d: 1.0 for d in directions}
     previous: dict[str, dict | None] = {d: None for d in directions}
-    shares: dict[str, dict] = {}
-    pilots: dict[str, dict] = {}
-    differences: dict[str, dict] = {}
-    fresh: set[str] = set()
+    shares, pilots, differences, measured_on = {}, {}, {}, {}
 
     def measure(d: str) -> None:   # the share of density d on the current mesh, by one pilot
         pilots[d] = execute(h, {**scales, d: 2 * scales[d]})
         differences[d] = {p: series_difference(coarse, pilots[d], p) for p in probes}
         order = observed_order(previous[d], differences[d])
         shares[d] = {p: differences[d][p] * 2 ** order[p] / (2 ** order[p] - 1) for p in probes}
-        fresh.add(d)
+        measured_on[d] = dict(scales)
 
-    refinements = 0
+    for d in directions:
+        measure(d)
     while True:
-        for d in directions:
-            if d not in shares:
-                measure(d)
         errors = {p: sum(shares[d][p] for d in directions) for p in probes}
         ratio = within(errors, coarse, scene)
-        if ratio <= SAFETY and fresh != set(directions):   # a share from a coarser mesh: measure it here
-            for d in set(directions) - fresh:
+        bounds = {p: scene.accuracy.bound(float(np.abs(coarse[p]).max())) for p in probes}
+        largest = max(directions, key=lambda d: max(_ratio(shares[d][p], bounds[p]) for p in probes))
+        stale = [d for d in directions if measured_on[d] != scales]   # measured on a coarser mesh
+        deciding = stale if ratio <= SAFETY else [d for d in stale if d == largest]
+        if deciding:   # a share that could change the decision: measure it on this mesh first
+            for d in deciding:
                 measure(d)
             continue
-        if ratio > SAFETY:
-            bounds = {p: scene.accuracy.bound(float(np.abs(coarse[p]).max())) for p in probes}
-            d = max(directions, key=lambda d: max(_ratio(shares[d][p], bounds[p]) for p in probes))
-            if d not in fresh:   # the largest share is from a coarser mesh: measure it before refining
-                measure(d)
-                continue
         estimates.append({"mesh_scale": dict(scales), "estimated_error": errors,
-                          "shares": {d: dict(v) for d, v in shares.items()}, "fresh": sorted(fresh),
-                          "ratio": ratio})
+                          "shares": {d: dict(v) for d, v in shares.items()}, "ratio": ratio})
         if ratio <= SAFETY:
             worst = max(errors, key=errors.get)
             parts = " + ".join(f"{shares[d][worst]:.2e} along {d}" for d in directions)
@@ -257,10 +249,10 @@ def choose_mesh(scene: Scene, h: float, coarse: dict | None,
                 estimates, scales, coarse
         if refinements == MAX_REFINEMENTS:
             break
-        scales, coarse, previous[d] = {**scales, d: 2 * scales[d]}, pilots[d], differences[d]
+        scales, coarse, previous[largest] = {**scales, largest: 2 * scales[largest]}, pilots[largest], \
+            differences[largest]
         refinements += 1
-        fresh = set()
-        measure(d)   # the others' shares are kept from the coarser mesh until they could decide
+        measure(largest)   # the others keep their shares from the coarser mesh until they could decide
     raise SolveError(f"{scene.path}: [accuracy]: refining the mesh {MAX_REFINEMENTS} times, to {mesh_label(scales)}, "
                      f"left an estimated error of {ratio:.2g} times the tolerance; the pilots are written under "
                      "pilots/")
