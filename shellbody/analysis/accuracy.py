@@ -18,11 +18,12 @@
   tolerance, that mesh is chosen; else the density with the largest share is doubled, at most
   MAX_REFINEMENTS times.  After a doubling only the doubled density's share is measured again;
   the others keep theirs from the coarser mesh until they could change the decision (the sum
-  within SAFETY, or theirs the largest), and are measured on the current mesh then.  One density at a time, because a shell's cells need not refine alike:
-  on the double pendulum, doubling M (along the hinge) from N = 16, M = 10 changes the angles by
-  6e-5 rad, doubling N (around the arc) by 1.4e-3.  The mesh's share hardly depends on the step
-  (there, N = 16, 32, 64 differ by 5.2e-3, 1.4e-3, 3.7e-4 rad at h = 2.5 ms and by 5.7e-3,
-  1.6e-3, 4.8e-4 with Radau at 1e-5), so pilots at h0 measure it cheaply.  A mesh the scene
+  within SAFETY, or theirs the largest), and are measured on the current mesh then.  One density
+  at a time, because a shell's cells need not refine alike: on the double pendulum
+  (benchmarks/mesh_share.py) doubling N (around the arc) from 16 moves the angles by 1.4e-3 rad,
+  doubling M (along the hinge) by 7.4e-5.  The mesh's share hardly depends on the step: doubling
+  N from 8, 16 and 32 moves them by 5.2e-3, 1.4e-3, 3.7e-4 rad at h = 2.5 ms and by 5.8e-3,
+  1.6e-3, 4.8e-4 with Radau at tolerance 1e-5, so pilots at h0 measure it cheaply.  A mesh the scene
   states (N, or a file) is kept and its error is not estimated; so is a stated M.
 - **Step** (a scene without [simulation] step), on that mesh: Richardson from the pilots at h and
   h / 2 (h0 first): generalized-alpha is second order, so the finer pilot's error is

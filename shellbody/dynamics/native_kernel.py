@@ -104,14 +104,13 @@ class NativeBody:
         # one input buffer (R, A, q, v, damping, one spare so none is empty) and one output buffer
         # (M, h, p, A_f, G), kept for the body's life: their addresses, and so the call's arguments,
         # are fixed once, and a call copies its inputs in and its outputs out
-        self._in_bounds = np.cumsum([0, 3, 9, m, n, m, 1])
+        bounds = np.cumsum([0, 3, 9, m, n, m, 1]).tolist()
         self._out_bounds = np.cumsum([0, n * n, n, 3 * ni, 9 * ni, 6 * n * ni]).tolist()
-        self._in, self._out = np.zeros(self._in_bounds[-1]), np.zeros(self._out_bounds[-1])
+        self._in, self._out = np.zeros(bounds[-1]), np.zeros(self._out_bounds[-1])
         i, o = self._in.ctypes.data, self._out.ctypes.data
-        self._args = (ctypes.addressof(self.data), i + 8 * int(self._in_bounds[4]), self.work.ctypes.data,
-                      *(i + 8 * int(k) for k in self._in_bounds[:4]), *(o + 8 * k for k in self._out_bounds[:5]))
-        self._q, self._v, self._damping = (slice(int(a), int(b)) for a, b in zip(self._in_bounds[2:5],
-                                                                                   self._in_bounds[3:6]))
+        self._args = (ctypes.addressof(self.data), i + 8 * bounds[4], self.work.ctypes.data,
+                      *(i + 8 * k for k in bounds[:4]), *(o + 8 * k for k in self._out_bounds[:5]))
+        self._q, self._v, self._damping = (slice(a, b) for a, b in zip(bounds[2:5], bounds[3:6]))
 
     def evaluate(self, R: np.ndarray, A: np.ndarray, q: np.ndarray, v: np.ndarray, damping: np.ndarray):
         """(M, h, p, A_f, G) at (R, A, q, v) with the modal damping coefficients, in fresh arrays."""
