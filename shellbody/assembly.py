@@ -68,6 +68,7 @@ class ShellOperators:
     shear_factor: np.ndarray  # (E,) stabilisation factor on the shear stiffness
     director: NodalDirector   # the nodes with five DOFs and what each facet sees of them
     bubble: RotationBubble | None  # the element's own rotations, for bubble-enriched elements
+    element_root: sp.csr_matrix | None = None  # a curved element's own energy rows (E*18, ndof)
 
     @property
     def n_dof(self) -> int:
@@ -79,23 +80,35 @@ class ShellOperators:
         """``held_nodes`` (interfaces, rotation supports) keep six DOFs; with ``options.nodal_director``
         the smooth nodes have five (:mod:`.elements.nodal_director`), else every node has six."""
         geom = ElementGeometry.of(mesh)
-        director = NodalDirector.build(mesh, geom, held_nodes, options.nodal_director)
+        director = NodalDirector.build(mesh, geom, held_nodes, options.nodal_director, symmetry_planes)
         scatter = lambda local: operator_matrix(director.apply(to_global(local, geom)), mesh.triangles,
                                                 mesh.n_nodes)
-        shear_local, shear_w = element.shear(geom)
         factor = shear_factor(mesh, section.thickness, options.shear_stabilization)
+        if element.curved is not None:
+            # A curved element's operators act on the nodes' global DOFs already, and its directors
+            # do not see the rotation about them, so the facet completion of ``director`` is not applied.
+            curved = element.curved(mesh, geom, section, factor, director.normals)
+            own = lambda ops: operator_matrix(ops, mesh.triangles, mesh.n_nodes)
+            membrane, bending, shear = own(curved.membrane), own(curved.bending), own(curved.shear)
+            shear_w, element_root = curved.shear_area, own(curved.energy_root.reshape(-1, 18, 3, 6))
+        else:
+            shear_local, shear_w = element.shear(geom)
+            membrane, bending, shear = (scatter(membrane_local(geom)), scatter(bending_local(geom)),
+                                        scatter(shear_local))
+            element_root = None
         return ShellOperators(
             mesh=mesh, geometry=geom, element=element, section=section,
             smoothing=element.smoothing(mesh, geom, symmetry_planes, options.strain_transfer),
-            membrane=scatter(membrane_local(geom)),
-            bending=scatter(bending_local(geom)),
-            shear=scatter(shear_local),
+            membrane=membrane,
+            bending=bending,
+            shear=shear,
             shear_weights=shear_w * factor[:, None],
             drilling_strain=scatter(drilling_local(geom, EDGE_CENTRES)),
             options=options,
             shear_factor=factor,
             director=director,
             bubble=element.bubble(geom) if element.bubble else None,
+            element_root=element_root,
         )
 
     def energy_operator(self) -> sp.csr_matrix:
@@ -111,14 +124,17 @@ class ShellOperators:
         # D = E t^3 / (12 (1 - nu^2)): the element's drilling diagonal is about eps_d D / 6,
         # a fraction eps_d of its bending-rotation diagonal.
         drill_w = np.full(self.drilling_strain.shape[0], self.options.drilling * sec.flexural_rigidity / 3.0)
-        if self.bubble is None:
-            bending_shear = [_root_weighted(sm.S @ self.bending, sm.weights, sec.D_bending),
-                             _root_weighted(self.shear, self.shear_weights.ravel(), sec.D_shear)]
+        if self.element_root is not None:
+            element_rows = [self.element_root]
         else:
-            bending_shear = [self._condensed_bubble[0]]
+            membrane = _root_weighted(sm.S @ self.membrane, sm.weights, sec.D_membrane)
+            if self.bubble is None:
+                element_rows = [membrane, _root_weighted(sm.S @ self.bending, sm.weights, sec.D_bending),
+                                _root_weighted(self.shear, self.shear_weights.ravel(), sec.D_shear)]
+            else:
+                element_rows = [membrane, self._condensed_bubble[0]]
         return sp.vstack([
-            _root_weighted(sm.S @ self.membrane, sm.weights, sec.D_membrane),
-            *bending_shear,
+            *element_rows,
             sp.diags(np.sqrt(drill_w)) @ self.drilling_strain,
             np.sqrt(sec.flexural_rigidity) * self.director.drilling_rows(self.mesh, self.geometry),
         ], format="csr")

@@ -103,7 +103,7 @@ def test_free_stiffness_has_exactly_six_zero_modes(section, element, mesh):
     assert lam[6] > 1e-10
 
 
-@pytest.mark.parametrize("element", ["mitc3", "ecss-mitc3", "ns-fem", "mitc3+", "ecss-mitc3+"])
+@pytest.mark.parametrize("element", ["mitc3", "ecss-mitc3", "ns-fem", "mitc3+", "mitc3+-flat", "ecss-mitc3+"])
 def test_stiffness_does_not_depend_on_node_numbering(section, element):
     mesh = generators.cylindrical_panel(1.0, 1.0, 60.0, N=4, distortion=0.2, seed=5)
     K = ShellOperators.build(mesh, section, ELEMENTS[element]).stiffness()

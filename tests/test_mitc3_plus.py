@@ -1,8 +1,14 @@
-"""MITC3+ and ECSS-MITC3+: the bubble's condensation, the published values, drilling insensitivity."""
+"""MITC3+ (curved and on flat facets) and ECSS-MITC3+: the bubble's condensation, the curved element's
+flat limit and directors, the published values, drilling insensitivity."""
 from dataclasses import replace
 
 import numpy as np
 import pytest
+
+from test_elements import tilted_patch
+from shellbody.elements.curved_mitc3_plus import element_directors
+from shellbody.elements.nodal_director import nodal_normals
+from shellbody.mesh import generators
 
 from shellbody.analysis.static import solve_static
 from shellbody.assembly import ShellOperators
@@ -17,9 +23,9 @@ PUBLISHED = {("scordelis_lo", 16): 0.955, ("scordelis_lo", 32): 0.985, ("pinched
 SCENES = {"scordelis_lo": ("deflection", -0.3024), "pinched_cylinder": ("radial_displacement", -1.8248e-5)}
 
 
-def normalised(scene: str, element: str, N: int, **options) -> float:
+def normalised(scene: str, element: str, N: int, pattern: str = "alternate", **options) -> float:
     probe, ref = SCENES[scene]
-    sc = load_scene(shipped_scene(scene), element=element, mesh_density=N)
+    sc = load_scene(shipped_scene(scene), element=element, mesh_density=N, mesh_options={"pattern": pattern})
     body = next(iter(sc.bodies.values()))
     body.options = replace(body.options, **options)
     return solve_static(sc).probes[probe] / ref
@@ -86,7 +92,7 @@ def test_condensation_equals_the_element_written_out_by_hand():
     section = Section(Material(2.1e11, 0.3), 0.05)
     xy = np.array([[0.0, 0.0], [1.3, 0.0], [0.4, 0.9]])   # edge ij along x: the facet frame is the global one
     mesh = TriMesh(np.column_stack([xy, np.zeros(3)]), np.array([[0, 1, 2]]))
-    ops = ShellOperators.build(mesh, section, ELEMENTS["mitc3+"], ElementOptions(drilling=0.0))
+    ops = ShellOperators.build(mesh, section, ELEMENTS["mitc3+-flat"], ElementOptions(drilling=0.0))
     plate = (6 * np.arange(3)[:, None] + np.array([2, 3, 4])).ravel()
     K11 = plate_bending_shear_by_hand(xy, section)
     condensed = K11[:9, :9] - K11[:9, 9:] @ np.linalg.solve(K11[9:, 9:], K11[9:, :9])
@@ -98,17 +104,49 @@ def test_condensation_equals_the_element_written_out_by_hand():
     assert np.allclose(ops.bubble_rotations(u).ravel(), -np.linalg.solve(K11[9:, 9:], K11[9:, :9] @ q), rtol=1e-10)
 
 
-def test_published_scordelis_lo_value_at_n32():
-    """The one published MITC3+ value the flat-facet element reproduces within 0.5% (docs/elements.md)."""
-    value = normalised("scordelis_lo", "mitc3+", 32)
-    assert abs(value / PUBLISHED[("scordelis_lo", 32)] - 1) < 5e-3
+def test_the_curved_element_on_a_flat_patch_is_the_flat_element(section):
+    """All directors along the facet normal: the same stiffness and strains, to round-off."""
+    mesh, _ = tilted_patch(4)
+    curved, flat = (ShellOperators.build(mesh, section, ELEMENTS[name]) for name in ("mitc3+", "mitc3+-flat"))
+    Kc, Kf = curved.stiffness(), flat.stiffness()
+    assert abs(Kc - Kf).max() <= 1e-13 * abs(Kf).max()
+    u = np.random.default_rng(5).normal(size=curved.n_dof)
+    for op in ("membrane", "bending"):
+        a, b = getattr(curved, op) @ u, getattr(flat, op) @ u
+        assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max()
+    a, b = curved.shear_strains(u), flat.shear_strains(u)
+    assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max()
 
 
-@pytest.mark.xfail(strict=True, reason="flat facets: measured 0.9608 (SL N=16, +0.6%) and 0.9699 (pinched N=32, "
-                                       "-1.5%) against the curved continuum element (docs/elements.md)")
-@pytest.mark.parametrize("scene, N", [("scordelis_lo", 16), ("pinched_cylinder", 32)])
-def test_published_values_not_reproduced_by_flat_facets(scene, N):
-    assert abs(normalised(scene, "mitc3+", N) / PUBLISHED[(scene, N)] - 1) < 5e-3
+def test_curved_directors_are_the_surface_normals():
+    """On a uniform cylinder mesh the directors are the exact normals; without the mirror, the
+    symmetry planes' would tilt by about half a facet angle."""
+    mesh = generators.cylinder_sector(2.0, 1.0, 90.0, N=8, M=4)
+    geom = ShellOperators.build(mesh, Section(Material(1.0, 0.3), 0.01), ELEMENTS["mitc3+"]).geometry
+    planes = [(np.zeros(3), np.array([0.0, 1.0, 0.0])), (np.zeros(3), np.array([1.0, 0.0, 0.0]))]
+    x = mesh.nodes[mesh.triangles]
+    radial = x * [1, 1, 0] / np.linalg.norm(x[..., :2], axis=-1, keepdims=True)
+    V = element_directors(mesh, geom, nodal_normals(mesh, geom, planes))
+    error = np.linalg.norm(V - radial, axis=-1)
+    assert error.max() < 1e-12
+    one_sided = element_directors(mesh, geom, nodal_normals(mesh, geom))
+    on_plane = np.isclose(x[..., 0], 0) | np.isclose(x[..., 1], 0)
+    assert np.linalg.norm(one_sided - radial, axis=-1)[on_plane].min() > 0.4 * np.pi / 2 / 8   # ~ half a facet
+
+
+@pytest.mark.parametrize("pattern", ["right", "left"])
+@pytest.mark.parametrize("N", [16, 32])
+def test_published_scordelis_lo_values_on_one_way_meshes(pattern, N):
+    """Ko et al.'s uniform meshes split every cell along one diagonal (docs/elements.md)."""
+    value = normalised("scordelis_lo", "mitc3+", N, pattern)
+    assert abs(value / PUBLISHED[("scordelis_lo", N)] - 1) < 5e-3
+
+
+@pytest.mark.xfail(strict=True, reason="measured 0.9701 (right) and 0.9746 (left) against 0.9847: neither the "
+                                       "curved element nor exact directors close the gap (docs/elements.md)")
+@pytest.mark.parametrize("pattern", ["right", "left"])
+def test_published_pinched_cylinder_value(pattern):
+    assert abs(normalised("pinched_cylinder", "mitc3+", 32, pattern) / PUBLISHED[("pinched_cylinder", 32)] - 1) < 5e-3
 
 
 def test_the_bubble_softens_bending_and_the_smoothing_adds_to_it():
@@ -118,7 +156,7 @@ def test_the_bubble_softens_bending_and_the_smoothing_adds_to_it():
     assert values["ecss-mitc3"] < values["ecss-mitc3+"]
 
 
-@pytest.mark.parametrize("element", ["mitc3+", "ecss-mitc3+"])
+@pytest.mark.parametrize("element", ["mitc3+", "mitc3+-flat", "ecss-mitc3+"])
 @pytest.mark.parametrize("scene", sorted(SCENES))
 def test_bubble_elements_do_not_depend_on_the_drilling_penalty(element, scene):
     for N in (16, 32):

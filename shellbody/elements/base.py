@@ -8,7 +8,7 @@ matrices; nothing here loops over elements.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -16,6 +16,9 @@ import scipy.sparse as sp
 from ..mesh.trimesh import TriMesh
 from .geometry import ElementGeometry
 from .operators import EDGE_CENTRES, mitc3_shear_local
+
+if TYPE_CHECKING:
+    from .curved_mitc3_plus import CurvedOperators
 
 # A symmetry plane as (point, unit normal); ECSS mirrors strains across it.
 Plane = tuple[np.ndarray, np.ndarray]
@@ -52,13 +55,15 @@ class RotationBubble:
 class ShellElement:
     """``shear`` gives the shear operator on the nodal DOFs at its points and the area of each;
     ``bubble``, for bubble-enriched elements, what the element's own rotations add at those points
-    (which then are its quadrature points for bending too)."""
+    (which then are its quadrature points for bending too).  A curved element (nodal directors,
+    :mod:`.curved_mitc3_plus`) builds all its operators itself with ``curved`` instead."""
 
     name: str
     description: str
     smoothing: Callable[[TriMesh, ElementGeometry, Sequence[Plane], str], Smoothing]
-    shear: Callable[[ElementGeometry], tuple[np.ndarray, np.ndarray]]
+    shear: Callable[[ElementGeometry], tuple[np.ndarray, np.ndarray]] | None = None
     bubble: Callable[[ElementGeometry], RotationBubble] | None = None
+    curved: Callable[..., "CurvedOperators"] | None = None
 
 
 def element_constant(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane],

@@ -1,4 +1,8 @@
-"""MITC3+ (Lee, Lee & Bathe 2014) and its edge-centre smoothed variant ECSS-MITC3+.
+"""MITC3+ (Lee, Lee & Bathe 2014) on flat facets, and its edge-centre smoothed variant ECSS-MITC3+.
+
+The published MITC3+ is curved (nodal directors: :mod:`.curved_mitc3_plus`,
+``mitc3+``); ``mitc3+-flat`` is its bubble and tied shear on the flat facets
+every other element here uses, and the parent ECSS-MITC3+ smooths.
 
 MITC3+ enriches the rotations of MITC3 with a cubic bubble: with the corner
 shape functions h_i and f_4 = 27 r s (1 - r - s),
@@ -126,9 +130,9 @@ def rotation_bubble(geom: ElementGeometry) -> RotationBubble:
     return RotationBubble(QUADRATURE_POINTS, QUADRATURE_WEIGHTS, curvature, assumed_shear(geom, bubble=True))
 
 
-MITC3_PLUS = ShellElement(
-    name="mitc3+",
-    description="MITC3+: CST membrane, bubble-enriched rotations, MITC3+-tied transverse shear",
+MITC3_PLUS_FLAT = ShellElement(
+    name="mitc3+-flat",
+    description="MITC3+ on flat facets: CST membrane, bubble-enriched rotations, MITC3+-tied shear",
     smoothing=element_constant,
     shear=mitc3_plus_shear,
     bubble=rotation_bubble,

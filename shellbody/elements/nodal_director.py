@@ -26,20 +26,27 @@ condenses exactly, so k changes no other DOF (tested), and rigid motions
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 import scipy.sparse as sp
 
 from ..mesh.trimesh import TriMesh
+from .base import Plane
 from .geometry import ElementGeometry
 
 FOLD_ANGLE = np.radians(20.0)   # facets further than this from the nodal normal make a fold
 
 
-def nodal_normals(mesh: TriMesh, geom: ElementGeometry) -> np.ndarray:
-    """(n, 3) area-weighted mean facet normals."""
+def nodal_normals(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane] = ()) -> np.ndarray:
+    """(n, 3) area-weighted mean facet normals; on a symmetry plane those of the mirrored mesh (the
+    component along the plane's normal removed), where a one-sided mean would tilt by half a facet."""
     acc = np.zeros((mesh.n_nodes, 3))
     np.add.at(acc, mesh.triangles.ravel(), np.repeat(geom.area[:, None] * geom.normals, 3, axis=0))
+    size = np.ptp(mesh.nodes, axis=0).max()
+    for point, m in planes:
+        on = np.abs((mesh.nodes - point) @ m) < 1e-9 * size
+        acc[on] -= np.outer(acc[on] @ m, m)
     norm = np.linalg.norm(acc, axis=1, keepdims=True)
     return acc / np.where(norm > 0, norm, 1.0)
 
@@ -69,8 +76,8 @@ class NodalDirector:
 
     @staticmethod
     def build(mesh: TriMesh, geom: ElementGeometry, held: np.ndarray | None = None,
-              enabled: bool = True) -> "NodalDirector":
-        normals = nodal_normals(mesh, geom)
+              enabled: bool = True, planes: Sequence[Plane] = ()) -> "NodalDirector":
+        normals = nodal_normals(mesh, geom, planes)
         director = np.zeros(mesh.n_nodes, bool)
         if enabled:
             director = ~fold_nodes(mesh, geom, normals)

@@ -1,0 +1,203 @@
+"""MITC3+ as Lee, Lee & Bathe (2014) define it: a continuum-mechanics (degenerated) shell with nodal directors.
+
+The flat-facet elements of this package see the shell's curvature only between
+facets.  MITC3+ interpolates the geometry with a director V_k at each corner,
+
+    X(r, s, zeta) = sum_k h_k x_k + zeta t/2 sum_k h_k V_k,
+
+and the displacement with the director's rotation d_k = theta_k x V_k
+(Lee, Lee & Bathe 2014, Eq. 1-4), the cubic bubble included:
+
+    u = sum_k h_k u_k + zeta t/2 (sum_k f_k d_k + f_4 d_4),   f_k = h_k - f_4/3,
+
+with d_4 the bubble's own director rotation (two DOFs in the plane normal to
+V_4 = mean V_k, which is also the bubble's geometric director, so the bubble
+drops out of X).  The covariant strains e_ij = (g_i . u_,j + g_j . u_,i)/2
+with g_i = X_,i are taken at the six-point rule in (r, s) and two Gauss points
+in zeta; the transverse shears e_rz, e_sz are replaced by MITC3+'s tied field
+(:func:`.mitc3_plus._assumed_shear`, tied at each zeta) and the strains are
+carried into an orthonormal frame with e_3 along the director, where plane
+stress (sigma_33 = 0) applies.  The bubble is condensed element by element.
+
+Directors: the area-weighted nodal normal at smooth nodes (that of the
+mirrored mesh on a symmetry plane); at a fold (a facet
+more than FOLD_ANGLE from the nodal normal, or a junction edge) each facet
+uses its own normal, so the director is discontinuous there as a folded
+shell's is.  d_k = theta_k x V_k does not see theta_k . V_k: that component
+is held by the drilling rows of :mod:`.nodal_director` (smooth nodes) or the
+drilling penalty (nodes that keep six DOFs).
+
+With every V_k equal to the facet normal the element is the flat MITC3+
+(tested to round-off).  Mass and stress recovery use the facet's section: the
+membrane strain and curvature at the centroid (zeta = 0 and the difference of
+zeta = +-1 over t, where the bubble's gradient vanishes), in the frame of the
+centroid's director.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..material import Section
+from ..mesh.trimesh import TriMesh
+from .base import ShellElement, element_constant
+from .geometry import ElementGeometry
+from .mitc3_plus import (QUADRATURE_POINTS, QUADRATURE_WEIGHTS, TYING_POINTS, _assumed_shear, bubble_values)
+from .nodal_director import fold_nodes
+from .operators import shape_values
+
+THICKNESS_POINTS = np.array([-1.0, 1.0]) / np.sqrt(3.0)   # two-point Gauss in zeta, weights 1
+SHAPE_GRADIENTS = np.array([[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]])   # dh_k / d(r, s)
+CHUNK = 2048   # elements per batch: the (E, 60, 20) strain rows stay a few tens of MB
+
+
+@dataclass(frozen=True)
+class CurvedOperators:
+    """The element's own energy and strain operators, on the 18 global DOFs of each element."""
+
+    energy_root: np.ndarray   # (E, 18, 18) G_e with K_e = G_e^T G_e, bubble condensed
+    membrane: np.ndarray      # (E, 3, 3, 6) centroid membrane strain, director frame
+    bending: np.ndarray       # (E, 3, 3, 6) centroid curvature
+    shear: np.ndarray         # (E, 2Q, 3, 6) transverse shear at the quadrature points, zeta = 0
+    shear_area: np.ndarray    # (E, Q) area each shear point stands for
+    bubble: np.ndarray        # (E, 2, 18) the condensed bubble rotations per element DOF
+
+
+def element_directors(mesh: TriMesh, geom: ElementGeometry, normals: np.ndarray) -> np.ndarray:
+    """(E, 3, 3) the director of each element corner: the nodal normal, or the facet's own at a fold."""
+    V = normals[mesh.triangles]
+    fold = fold_nodes(mesh, geom, normals)[mesh.triangles]
+    V[fold] = np.broadcast_to(geom.normals[:, None, :], V.shape)[fold]
+    return V
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) [v]_x with [v]_x a = v x a."""
+    z = np.zeros(v.shape[:-1])
+    x, y, w = v[..., 0], v[..., 1], v[..., 2]
+    return np.stack([np.stack([z, -w, y], -1), np.stack([w, z, -x], -1), np.stack([-y, x, z], -1)], -2)
+
+
+def _tangent_basis(v: np.ndarray, towards: np.ndarray) -> np.ndarray:
+    """(..., 3, 2) orthonormal e_1, e_2 normal to v, e_1 along the projection of ``towards``."""
+    e3 = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    e1 = towards - np.sum(towards * e3, axis=-1, keepdims=True) * e3
+    e1 /= np.linalg.norm(e1, axis=-1, keepdims=True)
+    return np.stack([e1, np.cross(e3, e1)], axis=-1)
+
+
+class _Element:
+    """The kinematics of a batch of curved triangles; strains act on 18 nodal DOFs then 2 bubble DOFs."""
+
+    def __init__(self, x: np.ndarray, V: np.ndarray, x_axis: np.ndarray, t: float):
+        self.x, self.V, self.t, self.x_axis = x, V, t, x_axis
+        self.dx = np.stack([x[:, 1] - x[:, 0], x[:, 2] - x[:, 0]], axis=1)   # (E, 2, 3) x_,r, x_,s
+        self.dV = np.stack([V[:, 1] - V[:, 0], V[:, 2] - V[:, 0]], axis=1)
+        self.rot = -_skew(V)                                                 # (E, 3, 3, 3): d_k = rot_k theta_k
+        self.bubble_basis = _tangent_basis(V.mean(axis=1), x_axis)          # (E, 3, 2): d_4 = basis beta
+
+    def _fields(self, rs: np.ndarray, zeta: np.ndarray):
+        """Base vectors g_r, g_s, g_z (E, P, Z, 3, 3) and u_,r, u_,s, u_,z per DOF (E, P, Z, 3, 3, 20)."""
+        n_el, P, Z, t = len(self.x), len(rs), len(zeta), self.t
+        h = shape_values(rs)                                         # (P, 3)
+        r, s = rs[:, 0], rs[:, 1]
+        f4 = bubble_values(rs)
+        df4 = np.stack([27.0 * s * (1 - 2 * r - s), 27.0 * r * (1 - r - 2 * s)], axis=1)   # (P, 2)
+        f = h - f4[:, None] / 3.0
+        df = SHAPE_GRADIENTS[None] - df4[:, None, :] / 3.0          # (P, 3, 2)
+        half = 0.5 * t * zeta                                        # (Z,)
+        g = np.empty((n_el, P, Z, 3, 3))
+        g[..., :2, :] = self.dx[:, None, None] + half[None, None, :, None, None] * self.dV[:, None, None]
+        g[..., 2, :] = 0.5 * t * np.einsum("pk,ekd->epd", h, self.V)[:, :, None]
+        du = np.zeros((n_el, P, Z, 3, 3, 20))
+        for k in range(3):
+            for a in range(2):
+                du[..., a, :, 6 * k:6 * k + 3] = SHAPE_GRADIENTS[k, a] * np.eye(3)
+            rot_k = self.rot[:, k][:, None, None]                    # (E, 1, 1, 3, 3)
+            du[..., :2, :, 6 * k + 3:6 * k + 6] = (half[None, None, :, None, None, None] *
+                                                  df[None, :, None, k, :, None, None] * rot_k[:, :, :, None])
+            du[..., 2, :, 6 * k + 3:6 * k + 6] = 0.5 * t * f[None, :, None, k, None, None] * rot_k
+        B = self.bubble_basis[:, None, None]                          # (E, 1, 1, 3, 2)
+        du[..., :2, :, 18:] = half[None, None, :, None, None, None] * df4[None, :, None, :, None, None] * \
+            B[:, :, :, None]
+        du[..., 2, :, 18:] = 0.5 * t * f4[None, :, None, None, None] * B
+        return g, du
+
+    def covariant(self, rs: np.ndarray, zeta: np.ndarray):
+        """Base vectors (E, P, Z, 3, 3) and covariant strains e_ij per DOF (E, P, Z, 3, 3, 20)."""
+        g, du = self._fields(rs, zeta)
+        gu = np.einsum("epzid,epzjdq->epzijq", g, du)               # g_i . u_,j
+        return g, 0.5 * (gu + np.swapaxes(gu, 3, 4))
+
+    def local_strains(self, rs: np.ndarray, zeta: np.ndarray, tied: bool):
+        """(eps_11, eps_22, gamma_12, gamma_13, gamma_23) per DOF (E, P, Z, 5, 20) in the director frame,
+        and det J (E, P, Z); with ``tied``, e_rz and e_sz are MITC3+'s assumed field."""
+        g, e = self.covariant(rs, zeta)
+        if tied:
+            at = {name: self.covariant(np.array([p]), zeta)[1][:, 0] for name, p in TYING_POINTS.items()}
+            shears = _assumed_shear({k: (v[:, :, 0, 2], v[:, :, 1, 2]) for k, v in at.items()}, rs[:, 0], rs[:, 1])
+            for a, field in enumerate(shears):
+                e[..., a, 2, :] = e[..., 2, a, :] = field
+        frame = np.concatenate([_tangent_basis(g[..., 2, :], self.x_axis[:, None, None]),
+                                (g[..., 2, :] / np.linalg.norm(g[..., 2, :], axis=-1, keepdims=True))[..., None]],
+                               axis=-1)                               # (E, P, Z, 3, 3) columns e_a
+        lam = np.einsum("epzxi,epzxa->epzia", np.linalg.inv(g), frame)   # g^i . e_a, g^i the columns of J^-1
+        loc = np.einsum("epzia,epzijq,epzjb->epzabq", lam, e, lam)
+        voigt = np.stack([loc[..., 0, 0, :], loc[..., 1, 1, :], 2 * loc[..., 0, 1, :],
+                          2 * loc[..., 0, 2, :], 2 * loc[..., 1, 2, :]], axis=3)
+        return voigt, np.linalg.det(g)
+
+
+def _material(section: Section, shear_factor: np.ndarray) -> np.ndarray:
+    """(E, 5, 5) plane stress in the director frame, kappa G on the shears times the stabilisation factor."""
+    m = section.material
+    C = np.zeros((len(shear_factor), 5, 5))
+    C[:, :3, :3] = m.plane_stress()
+    C[:, 3, 3] = C[:, 4, 4] = section.D_shear[0, 0] / section.thickness * shear_factor
+    return C
+
+
+def _condensed_root(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """From energy rows (E, R, 20) = [R_e | G_e] the root of the Schur complement on the 18 nodal DOFs,
+    and beta = -U^-1 Q^T R_e q with G_e = Q U (as :meth:`ShellOperators._condensed_bubble`)."""
+    q, u = np.linalg.qr(rows[..., 18:])
+    nodal = rows[..., :18]
+    along = np.einsum("era,erq->eaq", q, nodal)
+    projected = nodal - q @ along
+    return np.linalg.qr(projected, mode="r"), -np.linalg.solve(u, along)
+
+
+def curved_operators(mesh: TriMesh, geom: ElementGeometry, section: Section, shear_factor: np.ndarray,
+                     normals: np.ndarray) -> CurvedOperators:
+    """The curved MITC3+ element's operators (module doc) with directors from the nodal ``normals``
+    (those of :class:`.nodal_director.NodalDirector`, so the drilling rows hold what the element does not see)."""
+    V = element_directors(mesh, geom, normals)
+    t = section.thickness
+    weights = (0.5 * QUADRATURE_WEIGHTS)[:, None] * np.ones(len(THICKNESS_POINTS))   # (Q, Z): r, s area 1/2
+    parts = []
+    for lo in range(0, mesh.n_elements, CHUNK):
+        sl = slice(lo, lo + CHUNK)
+        el = _Element(mesh.nodes[mesh.triangles[sl]], V[sl], geom.frames[sl, :, 0], t)
+        eps, det = el.local_strains(QUADRATURE_POINTS, THICKNESS_POINTS, tied=True)
+        root = np.linalg.cholesky(_material(section, shear_factor[sl])).swapaxes(1, 2)   # C = L L^T -> L^T
+        rows = np.sqrt(det * weights)[..., None, None] * np.einsum("eab,epzbq->epzaq", root, eps)
+        energy, bubble = _condensed_root(rows.reshape(len(eps), -1, 20))
+        centre, _ = el.local_strains(np.array([[1 / 3, 1 / 3]]), np.array([-1.0, 0.0, 1.0]), tied=False)
+        shear, _ = el.local_strains(QUADRATURE_POINTS, np.zeros(1), tied=True)
+        fold = lambda op: op[..., :18] + op[..., 18:] @ bubble                      # bubble condensed in
+        centre = fold(centre[:, 0, :, :3].reshape(len(eps), 9, 20)).reshape(-1, 3, 3, 18)
+        parts.append((energy, centre[:, 1], (centre[:, 2] - centre[:, 0]) / t,
+                      fold(shear[:, :, 0, 3:].reshape(len(eps), -1, 20)), bubble))
+    energy, membrane, bending, shear, bubble = (np.concatenate(p) for p in zip(*parts))
+    as_ops = lambda a: a.reshape(a.shape[:2] + (3, 6))
+    return CurvedOperators(energy, as_ops(membrane), as_ops(bending), as_ops(shear),
+                           geom.area[:, None] * QUADRATURE_WEIGHTS, bubble)
+
+
+MITC3_PLUS = ShellElement(
+    name="mitc3+",
+    description="MITC3+ (Lee, Lee & Bathe 2014): curved, nodal directors, bubble rotations, tied shear",
+    smoothing=element_constant,
+    curved=curved_operators,
+)
