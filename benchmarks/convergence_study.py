@@ -22,20 +22,26 @@ from pathlib import Path
 import numpy as np
 
 from shellbody.analysis.static import solve_static
+from shellbody.elements import get_element
 from shellbody.elements.options import ElementOptions
 from shellbody.material import Section
 from shellbody.scene.loader import load_scene, shipped_scene
 
 PROBLEMS = {"hyperboloid_clamped": "membrane", "cylinder_clamped": "membrane", "cylinder_free": "bending"}
 THICKNESSES = (1e-2, 1e-3, 1e-4)
-ELEMENTS = ("ecss-mitc3", "mitc3", "dsg3", "ns-fem", "mitc3+", "ecss-mitc3+")
+ELEMENTS = ("ecss-mitc3", "mitc3", "dsg3", "ns-fem", "mitc3+", "mitc3+-flat", "ecss-mitc3+")
 DENSITIES = (4, 8, 16, 32, 64)
 MESHES = {"regular": 0.0, "distorted": 0.25}
 REFERENCE_DENSITIES = (64, 128, 256)
 # Killed by the out-of-memory killer on the 24 GB benchmark machine (PARDISO grew past 24 GB
 # on this, the worst-conditioned case); its reference then rests on MITC3 alone.
 TOO_LARGE = {"cylinder_free|ecss-mitc3|256|0.0001|regular"}
-MODEL = repr(ElementOptions().key())   # cached energies from another element model are recomputed
+MODEL = repr(ElementOptions().key())
+
+
+def model(element: str) -> str:
+    """What a cached energy was computed with: one from another element model or formulation is recomputed."""
+    return f"{MODEL}|{get_element(element).description}"
 
 
 def strain_energy(problem: str, element: str, N: int, t: float, distortion: float, seed: int = 7) -> float:
@@ -62,10 +68,11 @@ def compute(cache: Path, densities, ref_densities) -> dict:
              product(PROBLEMS, THICKNESSES, ("mitc3", "ecss-mitc3"), ref_densities)]
     for kind, p, el, N, t, m in tqdm(jobs, desc="solves"):
         key = f"{p}|{el}|{N}|{t:g}|{m}"
-        if data.get(key, {}).get("options") != MODEL and key not in TOO_LARGE:
-            data[key] = {"energy": strain_energy(p, el, N, t, MESHES[m]), "options": MODEL}
+        if data.get(key, {}).get("options") != model(el) and key not in TOO_LARGE:
+            data[key] = {"energy": strain_energy(p, el, N, t, MESHES[m]), "options": model(el)}
             cache.write_text(json.dumps(data))
-    return {k: v["energy"] for k, v in data.items() if isinstance(v, dict) and v.get("options") == MODEL}
+    return {k: v["energy"] for k, v in data.items()
+            if isinstance(v, dict) and v.get("options") == model(k.split("|")[1])}
 
 
 def analyse(data: dict, densities, ref_densities) -> dict:
@@ -91,7 +98,7 @@ def plot(results: dict, densities, folder: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    colours = dict(zip(ELEMENTS, ("C3", "C0", "C2", "C1", "C4", "C5")))
+    colours = dict(zip(ELEMENTS, ("C3", "C0", "C2", "C1", "C4", "C6", "C5")))
     files = []
     h = 1.0 / np.array(densities)
     for p in PROBLEMS:

@@ -10,18 +10,20 @@ from __future__ import annotations
 
 import argparse
 import os
+from contextlib import contextmanager
 from dataclasses import replace
 
 import numpy as np
 
 from shellbody.analysis.modes import solve_modes
 from shellbody.analysis.static import solve_static
+from shellbody.elements import curved_mitc3_plus as curved
 from shellbody.material import Section
 from shellbody.scene.loader import load_scene, shipped_scene
 
 from report import publish
 
-ELEMENTS = ("ecss-mitc3", "mitc3", "dsg3", "ns-fem", "mitc3+", "ecss-mitc3+")
+ELEMENTS = ("ecss-mitc3", "mitc3", "dsg3", "ns-fem", "mitc3+", "mitc3+-flat", "ecss-mitc3+")
 FV12 = np.array([1.622, 2.360, 2.922, 4.190, 4.190, 7.356, 7.356, 7.668])
 CURVED = (("scordelis_lo", "deflection", -0.3024), ("pinched_cylinder", "radial_displacement", -1.8248e-5))
 
@@ -37,6 +39,28 @@ def probe(scene, name, element, N, thickness=None, mirror=True, pattern=None, **
     if not mirror:
         body.symmetry_planes = []
     return solve_static(sc).probes[name], body
+
+
+@contextmanager
+def exact_cylinder_directors():
+    """The curved MITC3+ with the cylinders' exact normals as directors instead of the nodal normals
+    (both benchmark cylinders are circular; their axes are x and z)."""
+    original = curved.element_directors
+
+    def exact(mesh, geom, normals):
+        V = original(mesh, geom, normals)
+        radii = [np.ptp(np.linalg.norm(np.delete(mesh.nodes, a, axis=1), axis=1)) for a in range(3)]
+        axis = int(np.argmin(radii))   # the coordinate axis every node is equally far from
+        radial = mesh.nodes[mesh.triangles].copy()
+        radial[..., axis] = 0.0
+        radial /= np.linalg.norm(radial, axis=-1, keepdims=True)
+        return radial * np.sign(np.sum(radial * V, axis=-1, keepdims=True))
+
+    curved.element_directors = exact
+    try:
+        yield
+    finally:
+        curved.element_directors = original
 
 
 def table(title, header, rows):
@@ -87,11 +111,16 @@ def main() -> None:
 
     published = {"mitc3+": ["0.955", "0.985", "", "0.9847"]}
     rows = []
-    for el in ("mitc3+", "ecss-mitc3+", "mitc3", "ecss-mitc3"):
-        for pattern in ("alternate", "right"):
+    for el in ("mitc3+", "mitc3+-flat", "ecss-mitc3+", "mitc3", "ecss-mitc3"):
+        for pattern in ("alternate", "right", "left"):
             rows.append([el, pattern] + [f"{probe(scene, name, el, N, pattern=pattern)[0] / ref:.4f}"
                                          for scene, name, ref in CURVED for N in (16, 32)])
         if el in published:
+            with exact_cylinder_directors():
+                for pattern in ("right", "left"):
+                    rows.append([f"{el}, exact normals", pattern] +
+                                [f"{probe(scene, name, el, N, pattern=pattern)[0] / ref:.4f}"
+                                 for scene, name, ref in CURVED for N in (16, 32)])
             rows.append([el, "published (Ko et al. 2017)"] + published[el])
     lines += table("MITC3+ and ECSS-MITC3+ beside their parents and the published MITC3+ values "
                    "(Ko, Lee, Lee & Bathe 2017, curved continuum element, uniform meshes)",

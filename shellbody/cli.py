@@ -288,7 +288,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     def common(p):
         scene_and_output(p)
-        p.add_argument("--element", help="override every body's element: mitc3, ecss-mitc3, dsg3, ns-fem, mitc3+, ecss-mitc3+")
+        p.add_argument("--element", help="override every body's element: mitc3, ecss-mitc3, dsg3, ns-fem, mitc3+, mitc3+-flat, ecss-mitc3+")
         p.add_argument("--mesh", type=COUNT, help="override the mesh density N of generated meshes")
 
     def timed(p, step_flag, step_help):

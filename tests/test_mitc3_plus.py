@@ -162,3 +162,18 @@ def test_bubble_elements_do_not_depend_on_the_drilling_penalty(element, scene):
     for N in (16, 32):
         values = np.array([normalised(scene, element, N, drilling=eps) for eps in (1e-4, 1e-2, 1.0)])
         assert np.ptp(values) / values[1] <= 3e-3, (N, values)
+
+
+def test_the_curved_element_does_not_lock_on_the_thin_free_cylinder():
+    """Bending-dominated: E(N = 8) / E(N = 32) the same from t/L = 1e-2 to 1e-4 (0.964, 0.969 measured).
+    With the director's e_zz carried into the frame the ratio was 0.0008 at N = 4 (docs/elements.md)."""
+    def ratio(t):
+        energy = {}
+        for N in (8, 32):
+            sc = load_scene(shipped_scene("cylinder_free"), element="mitc3+", mesh_density=N)
+            body = next(iter(sc.bodies.values()))
+            body.section = Section(body.section.material, t)
+            energy[N] = solve_static(sc).strain_energy
+        return energy[8] / energy[32]
+    thick, thin = ratio(1e-2), ratio(1e-4)
+    assert thin > 0.95 and abs(thin / thick - 1) < 0.01

@@ -14,7 +14,7 @@ with d_4 the bubble's own director rotation (two DOFs in the plane normal to
 V_4 = mean V_k, which is also the bubble's geometric director, so the bubble
 drops out of X).  The covariant strains e_ij = (g_i . u_,j + g_j . u_,i)/2
 with g_i = X_,i are taken at the six-point rule in (r, s) and two Gauss points
-in zeta; the transverse shears e_rz, e_sz are replaced by MITC3+'s tied field
+in zeta, without e_zz (plane stress leaves the normal strain free); the transverse shears e_rz, e_sz are replaced by MITC3+'s tied field
 (:func:`.mitc3_plus._assumed_shear`, tied at each zeta) and the strains are
 carried into an orthonormal frame with e_3 along the director, where plane
 stress (sigma_33 = 0) applies.  The bubble is condensed element by element.
@@ -134,6 +134,9 @@ class _Element:
         """(eps_11, eps_22, gamma_12, gamma_13, gamma_23) per DOF (E, P, Z, 5, 20) in the director frame,
         and det J (E, P, Z); with ``tied``, e_rz and e_sz are MITC3+'s assumed field."""
         g, e = self.covariant(rs, zeta)
+        # e_zz is an artefact of the inextensible director and plane stress leaves the normal strain
+        # free; carried into the frame it stiffens e_11, e_22 and locks thin curved shells (docs/elements.md).
+        e[..., 2, 2, :] = 0.0
         if tied:
             at = {name: self.covariant(np.array([p]), zeta)[1][:, 0] for name, p in TYING_POINTS.items()}
             shears = _assumed_shear({k: (v[:, :, 0, 2], v[:, :, 1, 2]) for k, v in at.items()}, rs[:, 0], rs[:, 1])
