@@ -49,7 +49,9 @@ from .operators import shape_values
 
 THICKNESS_POINTS = np.array([-1.0, 1.0]) / np.sqrt(3.0)   # two-point Gauss in zeta, weights 1
 SHAPE_GRADIENTS = np.array([[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]])   # dh_k / d(r, s)
-CHUNK = 2048   # elements per batch: the (E, 60, 20) strain rows stay a few tens of MB
+VOIGT_PAIRS = (np.array([0, 1, 0, 0, 1]), np.array([0, 1, 1, 2, 2]))   # (a, b) of eps_11 ... gamma_23
+VOIGT_FACTORS = np.array([1.0, 1.0, 2.0, 2.0, 2.0])
+CHUNK = 256   # elements per batch: 256 assembled fastest of 64 to 4096 (the strain arrays stay in cache)
 
 
 @dataclass(frozen=True)
@@ -72,13 +74,6 @@ def element_directors(mesh: TriMesh, geom: ElementGeometry, normals: np.ndarray)
     return V
 
 
-def _skew(v: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) [v]_x with [v]_x a = v x a."""
-    z = np.zeros(v.shape[:-1])
-    x, y, w = v[..., 0], v[..., 1], v[..., 2]
-    return np.stack([np.stack([z, -w, y], -1), np.stack([w, z, -x], -1), np.stack([-y, x, z], -1)], -2)
-
-
 def _tangent_basis(v: np.ndarray, towards: np.ndarray) -> np.ndarray:
     """(..., 3, 2) orthonormal e_1, e_2 normal to v, e_1 along the projection of ``towards``."""
     e3 = v / np.linalg.norm(v, axis=-1, keepdims=True)
@@ -94,40 +89,35 @@ class _Element:
         self.x, self.V, self.t, self.x_axis = x, V, t, x_axis
         self.dx = np.stack([x[:, 1] - x[:, 0], x[:, 2] - x[:, 0]], axis=1)   # (E, 2, 3) x_,r, x_,s
         self.dV = np.stack([V[:, 1] - V[:, 0], V[:, 2] - V[:, 0]], axis=1)
-        self.rot = -_skew(V)                                                 # (E, 3, 3, 3): d_k = rot_k theta_k
         self.bubble_basis = _tangent_basis(V.mean(axis=1), x_axis)          # (E, 3, 2): d_4 = basis beta
 
-    def _fields(self, rs: np.ndarray, zeta: np.ndarray):
-        """Base vectors g_r, g_s, g_z (E, P, Z, 3, 3) and u_,r, u_,s, u_,z per DOF (E, P, Z, 3, 3, 20)."""
+    def covariant(self, rs: np.ndarray, zeta: np.ndarray):
+        """Base vectors g_r, g_s, g_z (E, P, Z, 3, 3) and covariant strains e_ij per DOF (E, P, Z, 3, 3, 20).
+
+        g_i . u_,j term by term: a translation u_k gives g_i h_k,j, a rotation theta_k
+        g_i . (theta_k x V_k) = theta_k . (V_k x g_i), the bubble g_i . B beta."""
         n_el, P, Z, t = len(self.x), len(rs), len(zeta), self.t
         h = shape_values(rs)                                         # (P, 3)
         r, s = rs[:, 0], rs[:, 1]
         f4 = bubble_values(rs)
         df4 = np.stack([27.0 * s * (1 - 2 * r - s), 27.0 * r * (1 - r - 2 * s)], axis=1)   # (P, 2)
-        f = h - f4[:, None] / 3.0
-        df = SHAPE_GRADIENTS[None] - df4[:, None, :] / 3.0          # (P, 3, 2)
         half = 0.5 * t * zeta                                        # (Z,)
+        # d/d(r, s, zeta) of the director term's shape functions f_k (k = 1..3) and f_4, per (P, Z)
+        rot = np.empty((P, Z, 3, 3))                                 # [p, z, j, k]
+        rot[:, :, :2] = half[None, :, None, None] * (SHAPE_GRADIENTS.T[None] - df4[:, :, None] / 3.0)[:, None]
+        rot[:, :, 2] = 0.5 * t * (h - f4[:, None] / 3.0)[:, None]
+        bub = np.empty((P, Z, 3))
+        bub[:, :, :2] = half[None, :, None] * df4[:, None]
+        bub[:, :, 2] = 0.5 * t * f4[:, None]
         g = np.empty((n_el, P, Z, 3, 3))
         g[..., :2, :] = self.dx[:, None, None] + half[None, None, :, None, None] * self.dV[:, None, None]
         g[..., 2, :] = 0.5 * t * np.einsum("pk,ekd->epd", h, self.V)[:, :, None]
-        du = np.zeros((n_el, P, Z, 3, 3, 20))
+        gu = np.zeros((n_el, P, Z, 3, 3, 20))                        # [i, j, dof]
+        cross = np.cross(self.V[:, None, None, None], g[..., :, None, :])   # (E, P, Z, i, k, 3): V_k x g_i
         for k in range(3):
-            for a in range(2):
-                du[..., a, :, 6 * k:6 * k + 3] = SHAPE_GRADIENTS[k, a] * np.eye(3)
-            rot_k = self.rot[:, k][:, None, None]                    # (E, 1, 1, 3, 3)
-            du[..., :2, :, 6 * k + 3:6 * k + 6] = (half[None, None, :, None, None, None] *
-                                                  df[None, :, None, k, :, None, None] * rot_k[:, :, :, None])
-            du[..., 2, :, 6 * k + 3:6 * k + 6] = 0.5 * t * f[None, :, None, k, None, None] * rot_k
-        B = self.bubble_basis[:, None, None]                          # (E, 1, 1, 3, 2)
-        du[..., :2, :, 18:] = half[None, None, :, None, None, None] * df4[None, :, None, :, None, None] * \
-            B[:, :, :, None]
-        du[..., 2, :, 18:] = 0.5 * t * f4[None, :, None, None, None] * B
-        return g, du
-
-    def covariant(self, rs: np.ndarray, zeta: np.ndarray):
-        """Base vectors (E, P, Z, 3, 3) and covariant strains e_ij per DOF (E, P, Z, 3, 3, 20)."""
-        g, du = self._fields(rs, zeta)
-        gu = np.einsum("epzid,epzjdq->epzijq", g, du)               # g_i . u_,j
+            gu[..., :2, 6 * k:6 * k + 3] = g[..., :, None, :] * SHAPE_GRADIENTS[k][:, None]
+            gu[..., 6 * k + 3:6 * k + 6] = rot[None, :, :, None, :, k, None] * cross[..., :, None, k, :]
+        gu[..., 18:] = bub[None, :, :, None, :, None] * (g @ self.bubble_basis[:, None, None])[..., :, None, :]
         return g, 0.5 * (gu + np.swapaxes(gu, 3, 4))
 
     def local_strains(self, rs: np.ndarray, zeta: np.ndarray, tied: bool):
@@ -146,9 +136,10 @@ class _Element:
                                 (g[..., 2, :] / np.linalg.norm(g[..., 2, :], axis=-1, keepdims=True))[..., None]],
                                axis=-1)                               # (E, P, Z, 3, 3) columns e_a
         lam = np.einsum("epzxi,epzxa->epzia", np.linalg.inv(g), frame)   # g^i . e_a, g^i the columns of J^-1
-        loc = np.einsum("epzia,epzijq,epzjb->epzabq", lam, e, lam)
-        voigt = np.stack([loc[..., 0, 0, :], loc[..., 1, 1, :], 2 * loc[..., 0, 1, :],
-                          2 * loc[..., 0, 2, :], 2 * loc[..., 1, 2, :]], axis=3)
+        # (eps_11, eps_22, gamma_12, gamma_13, gamma_23) = sum_ij w_ab e_ij lam_ia lam_jb, w = 1 or 2
+        a, b = VOIGT_PAIRS
+        weights = VOIGT_FACTORS * lam[..., :, None, a] * lam[..., None, :, b]          # (E, P, Z, i, j, 5)
+        voigt = np.swapaxes(weights.reshape(weights.shape[:3] + (9, 5)), -1, -2) @ e.reshape(e.shape[:3] + (9, 20))
         return voigt, np.linalg.det(g)
 
 
