@@ -32,8 +32,8 @@ from .static_response import (anchored, centrifugal_loads, clamped_static_respon
                               modal_geometric_stiffness, relieved_loads, relieved_static_response,
                               residual_flexibility)
 
-CACHE_VERSION = "reduced-body-5"   # 2: deterministic mode signs; 3: residual flexibility; 4: attached frames;
-# 5: element options (nodal directors)
+CACHE_VERSION = "reduced-body-6"   # 2: deterministic mode signs; 3: residual flexibility; 4: attached frames;
+# 5: element options (nodal directors); 6: mitc3+ is the curved element (mitc3+-flat the old one)
 BASES = ("free", "craig-bampton")
 
 
