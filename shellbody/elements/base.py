@@ -8,7 +8,7 @@ matrices; nothing here loops over elements.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -16,9 +16,6 @@ import scipy.sparse as sp
 from ..mesh.trimesh import TriMesh
 from .geometry import ElementGeometry
 from .operators import EDGE_CENTRES, mitc3_shear_local
-
-if TYPE_CHECKING:
-    from .curved_mitc3_plus import CurvedOperators
 
 # A symmetry plane as (point, unit normal); ECSS mirrors strains across it.
 Plane = tuple[np.ndarray, np.ndarray]
@@ -52,6 +49,18 @@ class RotationBubble:
 
 
 @dataclass(frozen=True)
+class CurvedOperators:
+    """A curved element's own energy and strain operators on the 18 global DOFs of each element, its
+    bubble condensed in."""
+
+    energy_root: np.ndarray   # (E, 18, 18) G_e with K_e = G_e^T G_e, bubble condensed
+    membrane: np.ndarray      # (E, 3, 3, 6) centroid membrane strain, director frame
+    bending: np.ndarray       # (E, 3, 3, 6) centroid curvature
+    shear: np.ndarray         # (E, 2Q, 3, 6) transverse shear at the quadrature points, zeta = 0
+    shear_area: np.ndarray    # (E, Q) area each shear point stands for
+
+
+@dataclass(frozen=True)
 class ShellElement:
     """``shear`` gives the shear operator on the nodal DOFs at its points and the area of each;
     ``bubble``, for bubble-enriched elements, what the element's own rotations add at those points
@@ -63,7 +72,7 @@ class ShellElement:
     smoothing: Callable[[TriMesh, ElementGeometry, Sequence[Plane], str], Smoothing]
     shear: Callable[[ElementGeometry], tuple[np.ndarray, np.ndarray]] | None = None
     bubble: Callable[[ElementGeometry], RotationBubble] | None = None
-    curved: Callable[..., "CurvedOperators"] | None = None
+    curved: Callable[..., CurvedOperators] | None = None
 
 
 def element_constant(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane],

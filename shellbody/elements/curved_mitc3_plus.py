@@ -15,7 +15,7 @@ V_4 = mean V_k, which is also the bubble's geometric director, so the bubble
 drops out of X).  The covariant strains e_ij = (g_i . u_,j + g_j . u_,i)/2
 with g_i = X_,i are taken at the six-point rule in (r, s) and two Gauss points
 in zeta, without e_zz (plane stress leaves the normal strain free); the transverse shears e_rz, e_sz are replaced by MITC3+'s tied field
-(:func:`.mitc3_plus._assumed_shear`, tied at each zeta) and the strains are
+(:func:`.mitc3_plus.tied_shear_field`, tied at each zeta) and the strains are
 carried into an orthonormal frame with e_3 along the director, where plane
 stress (sigma_33 = 0) applies.  The bubble is condensed element by element.
 
@@ -35,15 +35,13 @@ centroid's director.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from ..material import Section
 from ..mesh.trimesh import TriMesh
-from .base import ShellElement, element_constant
+from .base import CurvedOperators, ShellElement, element_constant
 from .geometry import ElementGeometry
-from .mitc3_plus import (QUADRATURE_POINTS, QUADRATURE_WEIGHTS, TYING_POINTS, _assumed_shear, bubble_values)
+from .mitc3_plus import (QUADRATURE_POINTS, QUADRATURE_WEIGHTS, TYING_POINTS, tied_shear_field, bubble_values)
 from .nodal_director import fold_nodes
 from .operators import shape_values
 
@@ -52,18 +50,6 @@ SHAPE_GRADIENTS = np.array([[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]])   # dh_k / d(
 VOIGT_PAIRS = (np.array([0, 1, 0, 0, 1]), np.array([0, 1, 1, 2, 2]))   # (a, b) of eps_11 ... gamma_23
 VOIGT_FACTORS = np.array([1.0, 1.0, 2.0, 2.0, 2.0])
 CHUNK = 256   # elements per batch: 256 assembled fastest of 64 to 4096 (the strain arrays stay in cache)
-
-
-@dataclass(frozen=True)
-class CurvedOperators:
-    """The element's own energy and strain operators, on the 18 global DOFs of each element."""
-
-    energy_root: np.ndarray   # (E, 18, 18) G_e with K_e = G_e^T G_e, bubble condensed
-    membrane: np.ndarray      # (E, 3, 3, 6) centroid membrane strain, director frame
-    bending: np.ndarray       # (E, 3, 3, 6) centroid curvature
-    shear: np.ndarray         # (E, 2Q, 3, 6) transverse shear at the quadrature points, zeta = 0
-    shear_area: np.ndarray    # (E, Q) area each shear point stands for
-    bubble: np.ndarray        # (E, 2, 18) the condensed bubble rotations per element DOF
 
 
 def element_directors(mesh: TriMesh, geom: ElementGeometry, normals: np.ndarray) -> np.ndarray:
@@ -129,7 +115,7 @@ class _Element:
         e[..., 2, 2, :] = 0.0
         if tied:
             at = {name: self.covariant(np.array([p]), zeta)[1][:, 0] for name, p in TYING_POINTS.items()}
-            shears = _assumed_shear({k: (v[:, :, 0, 2], v[:, :, 1, 2]) for k, v in at.items()}, rs[:, 0], rs[:, 1])
+            shears = tied_shear_field({k: (v[:, :, 0, 2], v[:, :, 1, 2]) for k, v in at.items()}, rs[:, 0], rs[:, 1])
             for a, field in enumerate(shears):
                 e[..., a, 2, :] = e[..., 2, a, :] = field
         frame = np.concatenate([_tangent_basis(g[..., 2, :], self.x_axis[:, None, None]),
@@ -182,11 +168,11 @@ def curved_operators(mesh: TriMesh, geom: ElementGeometry, section: Section, she
         fold = lambda op: op[..., :18] + op[..., 18:] @ bubble                      # bubble condensed in
         centre = fold(centre[:, 0, :, :3].reshape(len(eps), 9, 20)).reshape(-1, 3, 3, 18)
         parts.append((energy, centre[:, 1], (centre[:, 2] - centre[:, 0]) / t,
-                      fold(shear[:, :, 0, 3:].reshape(len(eps), -1, 20)), bubble))
-    energy, membrane, bending, shear, bubble = (np.concatenate(p) for p in zip(*parts))
+                      fold(shear[:, :, 0, 3:].reshape(len(eps), -1, 20))))
+    energy, membrane, bending, shear = (np.concatenate(p) for p in zip(*parts))
     as_ops = lambda a: a.reshape(a.shape[:2] + (3, 6))
     return CurvedOperators(energy, as_ops(membrane), as_ops(bending), as_ops(shear),
-                           geom.area[:, None] * QUADRATURE_WEIGHTS, bubble)
+                           geom.area[:, None] * QUADRATURE_WEIGHTS)
 
 
 MITC3_PLUS = ShellElement(

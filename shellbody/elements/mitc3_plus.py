@@ -95,7 +95,7 @@ def _covariant_shear(geom: ElementGeometry, r: float, s: float, bubble: bool):
     return out
 
 
-def _assumed_shear(tied: dict, r: np.ndarray, s: np.ndarray):
+def tied_shear_field(tied: dict, r: np.ndarray, s: np.ndarray):
     """e~_rt, e~_st at the points (r, s) from the tied covariant values (module doc): (E, P, ...)."""
     (rt_a, st_a), (rt_b, st_b), (rt_c, st_c) = tied["A"], tied["B"], tied["C"]
     c = (tied["F"][0] - tied["D"][0] - tied["F"][1] + tied["E"][1])[:, None]
@@ -110,7 +110,7 @@ def assumed_shear(geom: ElementGeometry, bubble: bool) -> np.ndarray:
     """MITC3+ shear at the quadrature points: on the nodal DOFs (E, 2Q, 3, 6), or on beta (E, Q, 2, 2)."""
     tied = {name: _covariant_shear(geom, *rs, bubble) for name, rs in TYING_POINTS.items()}
     r, s = QUADRATURE_POINTS[:, 0], QUADRATURE_POINTS[:, 1]
-    gamma = np.swapaxes(covariant_to_cartesian(geom, *_assumed_shear(tied, r, s)), 1, 2)   # (E, Q, 2, ...)
+    gamma = np.swapaxes(covariant_to_cartesian(geom, *tied_shear_field(tied, r, s)), 1, 2)   # (E, Q, 2, ...)
     return gamma if bubble else gamma.reshape(len(gamma), 2 * len(r), 3, 6)
 
 
