@@ -117,7 +117,8 @@ class ShellOperators:
         Rows: smoothed membrane and bending strains at the element's sample
         points, shear strains at its shear points and drilling strains at the
         edge centres, each scaled by the square root of its weighted section;
-        with a bubble, the bending and shear rows with the bubble condensed.
+        with a bubble, the bending and shear rows with the bubble condensed; a curved
+        element's own condensed rows in place of all three.
         """
         sm, sec = self.smoothing, self.section
         # Drilling penalty gamma_d * int (theta_z - (v_x - u_y)/2)^2 dA with gamma_d = eps_d D / A_e,

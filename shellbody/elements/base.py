@@ -17,8 +17,16 @@ from ..mesh.trimesh import TriMesh
 from .geometry import ElementGeometry
 from .operators import EDGE_CENTRES, mitc3_shear_local
 
-# A symmetry plane as (point, unit normal); ECSS mirrors strains across it.
+# A symmetry plane as (point, normal); ECSS mirrors strains across it.
 Plane = tuple[np.ndarray, np.ndarray]
+ON_PLANE = 1e-8   # a point within this fraction of the mesh size of a plane lies on it
+
+
+def plane_offset(x: np.ndarray, plane: Plane) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distances of points x (..., 3) from a plane, and its unit normal."""
+    point, n = plane
+    n = np.asarray(n, float) / np.linalg.norm(n)
+    return (x - np.asarray(point, float)) @ n, n
 
 
 @dataclass(frozen=True)

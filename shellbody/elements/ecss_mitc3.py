@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..mesh.trimesh import LOCAL_EDGES, TriMesh
-from .base import Plane, ShellElement, Smoothing, mitc3_shear
+from .base import ON_PLANE, Plane, ShellElement, Smoothing, mitc3_shear, plane_offset
 from .facet_rotation import in_plane_map, rotation_between_normals, unit
 from .geometry import ElementGeometry
 from .operators import voigt_rotation
@@ -45,9 +45,9 @@ def _mirror_maps(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane], 
     size = float(np.ptp(mesh.nodes, axis=0).max())
     hit = np.zeros(boundary.shape, bool)
     normal = np.zeros(boundary.shape + (3,))
-    for point, n in planes:
-        n = np.asarray(n, float) / np.linalg.norm(n)
-        on = (np.abs((ends - np.asarray(point, float)) @ n) < 1e-8 * size).all(axis=2) & boundary & ~hit
+    for plane in planes:
+        offset, n = plane_offset(ends, plane)
+        on = (np.abs(offset) < ON_PLANE * size).all(axis=2) & boundary & ~hit
         hit |= on
         normal[on] = n
     e, m = np.nonzero(hit)

@@ -32,7 +32,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..mesh.trimesh import TriMesh
-from .base import Plane
+from .base import ON_PLANE, Plane, plane_offset
 from .geometry import ElementGeometry
 
 FOLD_ANGLE = np.radians(20.0)   # facets further than this from the nodal normal make a fold
@@ -44,8 +44,9 @@ def nodal_normals(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane] 
     acc = np.zeros((mesh.n_nodes, 3))
     np.add.at(acc, mesh.triangles.ravel(), np.repeat(geom.area[:, None] * geom.normals, 3, axis=0))
     size = np.ptp(mesh.nodes, axis=0).max()
-    for point, m in planes:
-        on = np.abs((mesh.nodes - point) @ m) < 1e-9 * size
+    for plane in planes:
+        offset, m = plane_offset(mesh.nodes, plane)
+        on = np.abs(offset) < ON_PLANE * size
         acc[on] -= np.outer(acc[on] @ m, m)
     norm = np.linalg.norm(acc, axis=1, keepdims=True)
     return acc / np.where(norm > 0, norm, 1.0)
