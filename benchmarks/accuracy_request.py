@@ -6,8 +6,9 @@ absolute tolerance over 1 s; reference h = 5e-5 s on 49 920 triangles), next to 
 fixed point of the committed study (docs/study/double_pendulum_run/points.csv) that meets the
 same tolerance against this reference, re-timed and measured in the same run.  ``--case
 four_bar`` (models/four_bar_accuracy.toml, the coupler's strain energy within a share of its
-peak; reference h = 2e-5 s on 6144 triangles),
-next to the scene as stated (models/four_bar.toml), timed and measured in the same run.
+peak; reference h = 2e-5 s on 6144 triangles).  Both next to the fixed default settings: the
+shipped scene the request leaves the settings out of (models/double_pendulum.toml,
+models/four_bar.toml) as stated, its step halved until it meets the tolerance.
 
 With ``--runner cosim`` the request is made of `shellbody cosim` instead (its Newton tolerance
 chosen with it), measured against the same reference; the cosim study's fixed points are not
@@ -33,6 +34,7 @@ from report import publish
 ROOT = Path(__file__).resolve().parent.parent
 STUDY = ROOT / "docs" / "study" / "double_pendulum_run" / "points.csv"
 OUT = ROOT / "benchmarks" / "out"
+LADDER_HALVINGS = 3    # the stated scene's step, halved down to an eighth
 
 
 @dataclass(frozen=True)
@@ -131,14 +133,31 @@ def fixed_point(case: Case, tol: float, cosim: bool, ref: dict) -> str:
                                 if passed else "")
 
 
-def stated_point(case: Case, ref: dict) -> str:
-    """The comparison: the scene as stated (the four-bar), timed and measured now."""
+def stated_ladder(case: Case, ref: dict) -> list[tuple[float, float, float]]:
+    """(step, wall s, error) of the shipped scene as stated (its mesh, modes and basis fixed), at its
+    own step and at each halving of it down to an eighth, by `run` (also for ``--runner cosim``): the
+    fixed default settings, refined in the step the way a user would, timed and measured now."""
+    from shellbody.scene.loader import load_scene, shipped_scene
+
+    stated = load_scene(shipped_scene(case.stated)).simulation.step
+    rungs = []
+    for k in range(LADDER_HALVINGS + 1):
+        seconds, _, data = timed_run(case, step=stated / 2 ** k)
+        rungs.append((stated / 2 ** k, seconds, error(data, ref, case)))
+    return rungs
+
+
+def ladder_text(case: Case, rungs: list[tuple[float, float, float]], tol: float) -> str:
+    """The first rung of the ladder that meets tol, or the errors it reached."""
     from shellbody.scene.loader import load_scene, shipped_scene
 
     body = load_scene(shipped_scene(case.stated)).bodies[case.body]
-    seconds, triangles, data = timed_run(case)
-    return (f"as stated ({body.modes} {body.basis} modes, {triangles} triangles): {seconds:.1f} s, error "
-            f"{error(data, ref, case):.1e}")
+    what = f"{body.modes} {body.basis} modes, {body.mesh.n_elements} triangles"
+    for step, seconds, measured in rungs:
+        if measured <= tol:
+            return f"{what}, h = {step * 1e3:g} ms: {seconds:.1f} s, error {measured:.1e}"
+    return (f"{what}: none down to h = {rungs[-1][0] * 1e3:g} ms (errors "
+            + ", ".join(f"{m:.1e}" for _, _, m in rungs) + f"; {rungs[-1][1]:.1f} s at the last)")
 
 
 def again_text(case: Case, pinned: Path, ref: dict, measured: float) -> str:
@@ -167,7 +186,8 @@ def main() -> None:
     ref = reference(case)
     library()   # the C kernel compiled once, before any timing: a one-time cost per machine, not per run
     cosim = args.runner == "cosim"
-    stated = None if case.stated == "double_pendulum" else stated_point(case, ref)
+    rungs = stated_ladder(case, ref)
+    no_study = case.stated != "double_pendulum"   # the four-bar has no study to compare with
     flags = (f" --case {args.case}" if args.case != "double_pendulum" else "") + (" --runner cosim" if cosim else "")
     mesh = case.reference_mesh
     triangles = load_scene(shipped_scene(case.stated), mesh_options=mesh).bodies[case.body].mesh.n_elements
@@ -181,16 +201,17 @@ def main() -> None:
              f"| {case.key} | chosen | estimated: mesh; step at the pilot, predicted at the chosen | "
              "measured error | wall, pilots included (s) | each run's steps (s; the result last) | "
              "chosen_scene.toml run again (s) | "
-             + ("the scene as stated, timed now |" if stated else "cheapest fixed point of the study meeting it, "
-                                                                   "re-timed now |"),
-             "|---:|---|---|---:|---:|---|---:|---|"]
+             + "the shipped scene's settings (`run`), step halved until it meets it, timed now |"
+             + ("" if no_study else " cheapest fixed point of the study meeting it, re-timed now |"),
+             "|---:|---|---|---:|---:|---|---:|---|" + ("" if no_study else "---|")]
     for tol in args.tolerances:
         folder = Path(tempfile.mkdtemp())
         scene_file = folder / "scene.toml"
         text = shipped_scene(case.scene).read_text()
         default = next(line for line in text.splitlines() if line.startswith(f"{case.key} = "))
         scene_file.write_text(text.replace(default, f"{case.key} = {tol!r}"))
-        fixed = stated or fixed_point(case, tol, cosim, ref)
+        fixed = ladder_text(case, rungs, tol) + ("" if no_study
+                                                 else " | " + fixed_point(case, tol, cosim, ref))
         os.environ["SHELLBODY_CACHE"] = tempfile.mkdtemp()
         start = time.perf_counter()
         try:

@@ -119,8 +119,7 @@ class CosimRun:
         if coupling_tolerance is not None:
             if coupling != "constraint":
                 raise SceneError(f"the coupling tolerance (--coupling-tolerance) is the constraint coupling's Newton "
-                                 f"tolerance, and the {coupling} coupling has none: the {coupling} coupling has no "
-                                 "iteration")
+                                 f"tolerance: the {coupling} coupling has no iteration")
             options["tol"] = coupling_tolerance
         adaptive = sim.adaptive if adaptive is None else adaptive
         tolerance = sim.tolerance if tolerance is None else tolerance

@@ -140,7 +140,7 @@ def test_the_coupling_tolerance_is_a_cosim_knob(tmp_path):
     s = run_study(PENDULUM, ["coupling=constraint,penalty", "coupling_tolerance=1e-4"], ["coupling=constraint"],
                   runner="cosim", end=0.01, out=tmp_path / "penalty")
     (penalty,) = s["points"]
-    assert penalty["status"] == "failed" and "the penalty coupling has none" in penalty["message"]
+    assert penalty["status"] == "failed" and "the penalty coupling has no iteration" in penalty["message"]
 
 
 def test_the_help_names_every_knob(capsys):
