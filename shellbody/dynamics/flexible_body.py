@@ -147,6 +147,12 @@ class FloatingBody:
         _, position, modal = self._frame_arrays
         return NativeBody(lib, self.invariants, self.omega2, position, modal)
 
+    @property
+    def native(self):
+        """This body's data laid out for the C kernel (:class:`.native_kernel.NativeBody`), or None
+        without it."""
+        return self._native
+
     def native_stepper(self, gravity: np.ndarray, rho_inf: float, newton_tolerance: float) -> NativeStepper | None:
         """This body alone, free, stepped in C (:class:`.native_kernel.NativeStepper`), its frames in
         the order of ``frames``; None without the C kernel."""

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SolveError
+from .native_kernel import native_system
 from .redundancy import redundant_equations, solve_min_norm, warn_redundant
 from .system import BodyState, MultibodySystem
 
@@ -125,6 +126,7 @@ class GeneralizedAlpha:
         self.min_norm = False   # set by start() when joints are redundant
         self._factor = None     # the inverse of the step's iteration matrix (the matrix, for minimum-norm solves)
         self.evaluations = self.factorizations = 0   # residual evaluations and matrix inversions so far
+        self._native = native_system(system, self.p, tol, max_iter, REUSE_RATE)   # None: every step in Python
 
     def start(self, t0: float, bodies: list[BodyState]) -> StepState:
         """The initial state with velocities made consistent with the joints, then its accelerations.
@@ -156,8 +158,24 @@ class GeneralizedAlpha:
             raise SolveError(f"step size must be a positive number, got {h}")
         # a diverging iteration overflows before it is caught (non-finite accelerations, or no
         # convergence): numpy's warnings then would only repeat the SolveError in its own words
+        if self._native is not None and not self.min_norm and not self.system.controllers:
+            done = self._native_step(s, h)
+            if done is not None:
+                return done
         with np.errstate(over="ignore", invalid="ignore"):
             return self._newton(s, h)
+
+    def _native_step(self, s: StepState, h: float) -> tuple[StepState, int] | None:
+        """The step in C (:class:`.native_kernel.NativeSystem`), or None where it could not be taken
+        there: the Python iteration then takes it again and says why it fails, if it does."""
+        done, (evaluations, inversions) = self._native.step(s.t, s.bodies, s.vdot, s.a, s.lam, h)
+        self.evaluations += evaluations
+        self.factorizations += inversions
+        if done is None:
+            return None
+        poses, v, vdot, a, lam, its = done
+        bodies = [BodyState(R, A, q, vi.copy()) for (R, A, q), vi in zip(poses, _split(self.system, v))]
+        return StepState(s.t + h, bodies, vdot, a, lam), its
 
     def _newton(self, s: StepState, h: float) -> tuple[StepState, int]:
         p, sys_ = self.p, self.system

@@ -28,9 +28,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SolveError
-from ..reduction.reduced_body import cache_dir
 
 BODY_MODEL = Path(__file__).with_name("native")
+SOURCES, HEADERS = ("body_model.c", "system_step.c"), ("body_model.h", "system_step.h")
 _P = ctypes.POINTER(ctypes.c_double)
 _IP = ctypes.POINTER(ctypes.c_int)
 # the integrator parameters in the order of body_model.h's P_* enumeration
@@ -64,6 +64,20 @@ class _BodyState(ctypes.Structure):
     _fields_ = [("x", _P), ("t", ctypes.c_double), *((name, _P) for name in ("R", "A", "q", "v", "vdot", "a"))]
 
 
+class _SystemModel(ctypes.Structure):
+    """system_step.h's SystemModel, field by field (arrays by address)."""
+
+    _fields_ = [*((name, ctypes.c_int) for name in ("nb", "nj", "nl", "n", "m")),
+                *((name, ctypes.c_void_p) for name in ("data", "damping", "work", "offsets", "joint_kind", "joint_a",
+                                                        "joint_fa", "joint_b", "joint_fb", "joint_axes", "joint_turned",
+                                                        "ground_p", "ground_A", "load_body", "load_frame",
+                                                        "load_values", "drive")),
+                ("gravity", ctypes.c_double * 3), ("k", ctypes.c_void_p), ("c", ctypes.c_void_p),
+                *((name, ctypes.c_double) for name in ("alpha_m", "alpha_f", "beta", "gamma", "tol", "reuse_rate")),
+                ("max_iter", ctypes.c_int), ("scratch", ctypes.c_void_p),
+                ("evaluations", ctypes.c_int), ("factorizations", ctypes.c_int), ("error", ctypes.c_char * 256)]
+
+
 def c_compiler() -> str | None:
     """The C compiler ``$CC`` or ``cc``, if this machine has one."""
     return shutil.which(os.environ.get("CC", "cc"))
@@ -77,14 +91,18 @@ def library() -> ctypes.CDLL | None:
     cc = c_compiler()
     if cc is None:
         return None
-    source = BODY_MODEL / "body_model.c"
-    digest = hashlib.sha256(source.read_bytes() + (BODY_MODEL / "body_model.h").read_bytes()).hexdigest()[:16]
+    # imported here: the reduction loads scipy.linalg, which the FMU slave importing this module must not
+    from ..reduction.reduced_body import cache_dir
+
+    sources = [BODY_MODEL / name for name in SOURCES]
+    digest = hashlib.sha256(b"".join(f.read_bytes() for f in sources + [BODY_MODEL / h for h in HEADERS]))
+    digest = digest.hexdigest()[:16]
     path = cache_dir().parent / "kernel" / f"body_kernel_{digest}.so"
     if not path.exists():
         path.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=path.parent) as tmp:
             built = Path(tmp) / path.name
-            result = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-std=c99", f"-I{BODY_MODEL}", str(source),
+            result = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-std=c99", f"-I{BODY_MODEL}", *map(str, sources),
                                      "-o", str(built), "-lm"], capture_output=True, text=True)
             if result.returncode != 0:
                 warnings.warn(f"the C kernel did not compile ({result.stderr.strip().splitlines()[-1:]}); "
@@ -104,6 +122,10 @@ def library() -> ctypes.CDLL | None:
     lib.body_advance.restype = ctypes.c_int
     lib.body_advance.argtypes = [ctypes.POINTER(_BodyModel), ctypes.POINTER(_BodyState), ctypes.c_double,
                                  ctypes.c_int]
+    lib.system_state_size.restype = lib.system_work_size.restype = lib.system_step.restype = ctypes.c_int
+    lib.system_state_size.argtypes = lib.system_work_size.argtypes = [ctypes.POINTER(_SystemModel)]
+    lib.system_step.argtypes = [ctypes.POINTER(_SystemModel), ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
+                                ctypes.c_void_p]
     return lib
 
 
@@ -186,3 +208,130 @@ class NativeStepper:
         if not self.lib.body_advance(ctypes.byref(self.model), ctypes.byref(self.state), H, substeps):
             raise SolveError(self.model.error.decode(errors="replace"))
         return (x[b[0]:b[1]].copy(), x[b[1]:b[2]].reshape(3, 3).copy(), *(x[b[k]:b[k + 1]].copy() for k in range(2, 6)))
+
+
+JOINT_KINDS = ("spherical", "revolute", "fixed", "prismatic", "driven")   # system_step.h's JOINT_* order
+
+
+def _ints(values) -> np.ndarray:
+    return np.ascontiguousarray(values, dtype=np.intc) if len(values) else np.zeros(1, dtype=np.intc)
+
+
+def _doubles(values) -> np.ndarray:
+    a = np.ascontiguousarray(values, dtype=float)
+    return a if a.size else np.zeros(1)
+
+
+class NativeSystem:
+    """A multibody system's generalized-alpha step in C (``system_step``): the Newton iteration of
+    :class:`.generalized_alpha.GeneralizedAlpha` with its tests and constants, the bodies through
+    ``body_evaluate``, the joints, frame loads and gravity.  A step of the double pendulum made some
+    fifty NumPy calls per Newton iteration in Python (docs/dynamics.md).  :func:`native_system`
+    says which systems it takes; a step it cannot take (no convergence, a singular matrix, a
+    diverging motion) returns None, and the Python solver then takes that step and says why."""
+
+    def __init__(self, lib: ctypes.CDLL, system, bodies: list[NativeBody], alpha, tol: float, max_iter: int,
+                 reuse_rate: float):
+        self.lib, self.system = lib, system
+        k, c = system.stiffness_damping()
+        frames = [list(b.frames) for b in system.bodies]
+        ground = list(system.ground)
+        joints = system.joints
+        self._arrays = {
+            "offsets": _ints(system.offsets),
+            "joint_kind": _ints([JOINT_KINDS.index(j.kind) for j in joints]),
+            "joint_a": _ints([system.index[j.body_a] for j in joints]),
+            "joint_fa": _ints([frames[system.index[j.body_a]].index(j.frame_a) for j in joints]),
+            "joint_b": _ints([system.index[j.body_b] if j.body_b is not None else -1 for j in joints]),
+            "joint_fb": _ints([frames[system.index[j.body_b]].index(j.frame_b) if j.body_b is not None
+                               else ground.index(j.frame_b) for j in joints]),
+            "joint_axes": _doubles([j.axes.ravel() for j in joints]),
+            "joint_turned": _ints([not np.array_equal(j.axes, np.eye(3)) for j in joints]),
+            "ground_p": _doubles([system.ground[g][0] for g in ground]),
+            "ground_A": _doubles([np.asarray(system.ground[g][1]).ravel() for g in ground]),
+            "drive": np.zeros(max(2 * len(joints), 1)), "k": _doubles(k), "c": _doubles(c)}
+        self._damping = [_doubles(b.damping) for b in system.bodies]
+        self._work = [np.zeros_like(nb.work) for nb in bodies]
+        self._pointers = {"data": (ctypes.c_void_p * len(bodies))(*(ctypes.addressof(nb.data) for nb in bodies)),
+                          "damping": (ctypes.c_void_p * len(bodies))(*(a.ctypes.data for a in self._damping)),
+                          "work": (ctypes.c_void_p * len(bodies))(*(a.ctypes.data for a in self._work))}
+        self._bodies = bodies   # their data must outlive the model
+        self.model = _SystemModel(nb=len(bodies), nj=len(joints), n=system.n_vel, m=system.n_constraints,
+                                  alpha_m=alpha.alpha_m, alpha_f=alpha.alpha_f, beta=alpha.beta, gamma=alpha.gamma,
+                                  tol=tol, reuse_rate=reuse_rate, max_iter=max_iter)
+        self.model.gravity[:] = [float(x) for x in system.gravity]
+        for name, a in self._arrays.items():
+            setattr(self.model, name, a.ctypes.data)
+        for name, a in self._pointers.items():
+            setattr(self.model, name, ctypes.addressof(a))
+        self._driven = [(i, j.angle) for i, j in enumerate(joints) if j.kind == "driven"]
+        self._loads_key = None
+        self._bind_loads()
+        self.scratch = np.zeros(lib.system_work_size(ctypes.byref(self.model)))
+        self.model.scratch = self.scratch.ctypes.data
+        size = lib.system_state_size(ctypes.byref(self.model))
+        self.x, self.x1 = np.zeros(size), np.zeros(size)
+        nb, n, m = len(bodies), system.n_vel, system.n_constraints
+        modes = [b.n_modes for b in system.bodies]
+        self._q = np.concatenate([[0], np.cumsum(modes)]).astype(int) + 12 * nb
+        self._v = int(self._q[-1])
+        self._layout = (nb, n, m)
+
+    def _bind_loads(self) -> None:
+        """The frame loads' bodies and frames, again where the system's loads were replaced (an FMU
+        slave sets new ones at every communication point)."""
+        loads, system = self.system.loads, self.system
+        key = tuple(map(id, loads))
+        if key == self._loads_key:
+            return
+        self._loads_key = key
+        index = system.index
+        self._load_arrays = (_ints([index[ld.body] for ld in loads]),
+                             _ints([list(system.bodies[index[ld.body]].frames).index(ld.frame) for ld in loads]),
+                             np.zeros(max(6 * len(loads), 1)))
+        self.model.nl = len(loads)
+        self.model.load_body, self.model.load_frame, self.model.load_values = (a.ctypes.data
+                                                                                for a in self._load_arrays)
+
+    def step(self, t: float, states, vdot: np.ndarray, a: np.ndarray, lam: np.ndarray, h: float):
+        """From the bodies' states (R, A, q, v) and vdot, a, lambda at t: ((R, A, q) per body, v, vdot, a,
+        lambda, Newton iterations) at t + h, or None where C could not take the step; and the residual
+        evaluations and inversions it spent."""
+        self._bind_loads()
+        t1 = t + h
+        values = self._load_arrays[2]
+        for i, load in enumerate(self.system.loads):
+            values[6 * i:6 * i + 3], values[6 * i + 3:6 * i + 6] = load.force(t1), load.torque(t1)
+        drive = self._arrays["drive"]
+        for i, angle in self._driven:
+            drive[2 * i:2 * i + 2] = angle(t1)[:2]
+        nb, n, m = self._layout
+        x, q = self.x, self._q
+        for i, b in enumerate(states):
+            x[3 * i:3 * i + 3], x[3 * nb + 9 * i:3 * nb + 9 * i + 9], x[q[i]:q[i + 1]] = b.R, b.A.ravel(), b.q
+        v = self._v
+        x[v:v + n], x[v + n:v + 2 * n], x[v + 2 * n:v + 3 * n], x[v + 3 * n:] = \
+            np.concatenate([b.v for b in states]), vdot, a, lam
+        self.model.evaluations = self.model.factorizations = 0
+        its = self.lib.system_step(ctypes.byref(self.model), x.ctypes.data, t1, h, self.x1.ctypes.data)
+        spent = (self.model.evaluations, self.model.factorizations)
+        if its < 0:
+            return None, spent
+        y = self.x1.copy()
+        bodies = [(y[3 * i:3 * i + 3], y[3 * nb + 9 * i:3 * nb + 9 * i + 9].reshape(3, 3), y[q[i]:q[i + 1]])
+                  for i in range(nb)]
+        return (bodies, y[v:v + n], y[v + n:v + 2 * n], y[v + 2 * n:v + 3 * n], y[v + 3 * n:], its), spent
+
+    @property
+    def error(self) -> str:
+        return self.model.error.decode(errors="replace")
+
+
+def native_system(system, alpha, tol: float, max_iter: int, reuse_rate: float) -> NativeSystem | None:
+    """The C step of ``system``, or None where it stays in Python: no C kernel, a body without it
+    (``use_kernel`` off) or with geometric stiffening, or controllers (their torques depend on the
+    joint angles; the step checks again, as a scene may add them later)."""
+    lib = library()
+    if lib is None or system.controllers or any(b.stiffened or b.native is None for b in system.bodies):
+        return None
+    return NativeSystem(lib, system, [b.native for b in system.bodies], alpha, tol, max_iter, reuse_rate)

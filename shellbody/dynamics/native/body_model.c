@@ -40,7 +40,7 @@ static void matmul3(const double *A, const double *B, double *C) {
 }
 
 /* exp(skew(theta)) by Rodrigues' formula (flexible_body.rotation_matrix). */
-static void rotation_matrix(const double *theta, double *Rm) {
+void body_rotation_matrix(const double *theta, double *Rm) {
     double angle = sqrt(theta[0] * theta[0] + theta[1] * theta[1] + theta[2] * theta[2]), W[9], W2[9], c1, c2;
     skew(theta, W);
     matmul3(W, W, W2);
@@ -51,7 +51,7 @@ static void rotation_matrix(const double *theta, double *Rm) {
 
 /* Solve A X = B (A n x n, B n x k, both row-major; A is destroyed) by Gaussian elimination with
  * partial pivoting, as LAPACK's gesv.  Returns 0 when A is singular. */
-static int solve(int n, double *A, double *B, int k) {
+int body_solve(int n, double *A, double *B, int k) {
     for (int c = 0; c < n; c++) {
         int p = c;
         for (int r = c + 1; r < n; r++)
@@ -298,23 +298,31 @@ static double *geometric_matrix(const BodyModel *b, const double *A, const doubl
     return Kg;
 }
 
+/* f += the generalised gravity [m g; S(q)^T A^T g; Et^T A^T g] (FloatingBody.gravity_forces). */
+void body_add_gravity(const BodyData *d, const double *A, const double *q, const double *g, double *f) {
+    int m = d->m;
+    double ga[3], S[9], STga[3];
+    matTvec3(A, g, ga);
+    inv_S(d, q, S);
+    matTvec3(S, ga, STga);
+    for (int i = 0; i < 3; i++) { f[i] += d->mass * g[i]; f[3 + i] += STga[i]; }
+    for (int k = 0; k < m; k++) {
+        double s = 0.0;
+        for (int i = 0; i < 3; i++) s += d->Et[i * m + k] * ga[i];
+        f[6 + k] += s;
+    }
+}
+
 /* Q - h (MultibodySystem.forces): gravity, interface loads at time t, minus the inertia, elastic and damping
  * forces; vdot (or NULL) for the geometric stiffness of an attached frame. */
 static void forces(const BodyModel *b, const double *A, const double *q, const double *v, const double *vdot,
                    double t, double *f) {
     const BodyData *d = b->d;
     int m = d->m;
-    double g[3] = {b->params[P_GX], b->params[P_GY], b->params[P_GZ]}, ga[3], S[9], STga[3];
+    double g[3] = {b->params[P_GX], b->params[P_GY], b->params[P_GZ]};
     quadratic_forces(b, A, q, v, f);
-    matTvec3(A, g, ga);
-    inv_S(d, q, S);
-    matTvec3(S, ga, STga);
-    for (int i = 0; i < 3; i++) { f[i] = d->mass * g[i] - f[i]; f[3 + i] = STga[i] - f[3 + i]; }
-    for (int k = 0; k < m; k++) {
-        double s = 0.0;
-        for (int i = 0; i < 3; i++) s += d->Et[i * m + k] * ga[i];
-        f[6 + k] = s - f[6 + k];
-    }
+    for (int i = 0; i < 6 + m; i++) f[i] = -f[i];
+    body_add_gravity(d, A, q, g, f);
     if (d->stiffened) {   /* minus the geometric stiffness forces K_geo q */
         const double *Kg = geometric_matrix(b, A, v, vdot, t);
         for (int k = 0; k < m; k++) {
@@ -348,7 +356,7 @@ static int accelerations(BodyModel *b, const double *A, const double *q, const d
     double *M = b->work;
     mass_matrix(b->d, A, q, M);
     forces(b, A, q, v, NULL, t, vdot);
-    if (!solve(b->n, M, vdot, 1)) {
+    if (!body_solve(b->n, M, vdot, 1)) {
         snprintf(b->error, sizeof b->error, "t = %.6g: the mass matrix is singular", t);
         return 0;
     }
@@ -366,7 +374,7 @@ int body_reset(BodyModel *b, BodyState *s, double t0) {   /* slave._reset */
     double w[3] = {b->params[P_WX0], b->params[P_WY0], b->params[P_WZ0]};
     memset(s->x, 0, sizeof(double) * body_state_size(b->d));
     state_set_time(s, t0);
-    rotation_matrix(rv, s->A);
+    body_rotation_matrix(rv, s->A);
     for (int i = 0; i < 3; i++) { s->R[i] = b->params[P_X0 + i]; s->v[i] = b->params[P_VX0 + i]; }
     matTvec3(s->A, w, s->v + 3);
     b->t_input = t0;
@@ -401,7 +409,7 @@ static void trial(const BodyModel *b, const Alpha *p, const BodyState *s, double
         else o->q[k - 6] = s->q[k - 6] + d;
     }
     for (int i = 0; i < 3; i++) o->R[i] = s->R[i] + dx[i];
-    rotation_matrix(dx + 3, Rm);
+    body_rotation_matrix(dx + 3, Rm);
     matmul3(s->A, Rm, o->A);
     state_set_time(o, s->t + h);
 }
@@ -459,7 +467,7 @@ static int alpha_step(BodyModel *b, const Alpha *p, const BodyState *s, double h
         for (int attempt = 0; attempt < 2; attempt++) {
             memcpy(S, kept, sizeof(double) * n * n);
             for (int i = 0; i < n; i++) rhs[i] = -r[i];
-            if (!solve(n, S, rhs, 1)) {
+            if (!body_solve(n, S, rhs, 1)) {
                 snprintf(b->error, sizeof b->error, "t = %.6g: the iteration matrix is singular", t1);
                 return -1;
             }
@@ -573,7 +581,7 @@ void body_interface_kinematics(const BodyModel *b, const BodyState *s, int i, do
     interface_point(d, i, s->q, x, theta);
     matvec3(s->A, x, p);
     for (int c = 0; c < 3; c++) p[c] += s->R[c];
-    rotation_matrix(theta, Rm);
+    body_rotation_matrix(theta, Rm);
     matmul3(s->A, Rm, Af);
     body_quaternion(Af, quat);
     cross(Om, x, t);   /* G v = [Rd + A (Om x x + Phi_t qd); A (Om + Phi_r qd)] */
@@ -619,7 +627,7 @@ int body_accelerations(BodyModel *b, const BodyState *s, double *acc, double *mo
     for (int r = 0; r < n; r++)
         for (int c = 0; c < k6; c++) X[r * k6 + c] = Gs[c * n + r];
     mass_matrix(d, s->A, s->q, b->work);
-    if (!solve(n, b->work, X, k6)) {
+    if (!body_solve(n, b->work, X, k6)) {
         snprintf(b->error, sizeof b->error, "the mass matrix is singular");
         return 0;
     }
@@ -740,7 +748,7 @@ void body_evaluate(const BodyData *d, double *damping, double *work, const doubl
         interface_point(d, i, q, x, theta);
         matvec3(A, x, Ax);
         for (int c = 0; c < 3; c++) p[3 * i + c] = R[c] + Ax[c];
-        rotation_matrix(theta, Rt);
+        body_rotation_matrix(theta, Rt);
         matmul3(A, Rt, Af + 9 * i);
         interface_jacobian(d, &s, i, G + 6 * n * i);
     }
