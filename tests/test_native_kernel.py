@@ -111,3 +111,83 @@ def test_the_masters_rigid_bodies_step_in_c_as_in_python():
         for x, y in ((a.R, b.R), (a.A, b.A), (a.v, b.v)):
             assert np.abs(x - y).max() <= 1e-9 * max(np.abs(y).max(), 1.0)
     assert np.abs(native.state.vdot - python.state.vdot).max() <= 1e-9 * np.abs(python.state.vdot).max()
+
+
+def turned(angle: float) -> np.ndarray:
+    return rotation_matrix(np.array([0.0, 0.0, angle]))   # joint axes turned about z: the same hinge
+
+
+JOINT_VARIANTS = {   # the double pendulum's two joints replaced: (ground hinge, plate hinge)
+    "revolute": (("revolute", None, np.eye(3)), ("revolute", None, np.eye(3))),
+    "turned axes": (("revolute", None, turned(0.4)), ("revolute", None, turned(-1.1))),
+    "spherical": (("revolute", None, np.eye(3)), ("spherical", None, np.eye(3))),
+    "fixed": (("revolute", None, np.eye(3)), ("fixed", None, turned(0.7))),
+    "prismatic": (("revolute", None, np.eye(3)), ("prismatic", None, np.eye(3))),
+    "driven": (("driven", lambda t: (0.5 * np.sin(2 * t), np.cos(2 * t), -2 * np.sin(2 * t)), np.eye(3)),
+               ("revolute", None, np.eye(3))),
+}
+
+
+@pytest.mark.parametrize("variant", list(JOINT_VARIANTS))
+def test_the_c_system_step_equals_the_python_iteration_for_every_joint_kind(variant):
+    """50 steps of 1 ms of the double pendulum with its joints of each kind (turned axes too), under
+    gravity, its torque load and a force on the plate: the C step (system_step.c) and the Python
+    iteration give the same states, multipliers and Newton iterations."""
+    built = pendulum()
+    system = built.system
+    for joint, (kind, angle, axes) in zip(system.joints, JOINT_VARIANTS[variant]):
+        joint.kind, joint.angle = kind, angle
+        joint.__post_init__()   # the rows of its new kind
+        joint.axes, joint._turned = axes, not np.array_equal(axes, np.eye(3))
+    system = MultibodySystem(system.bodies, system.joints, system.ground,
+                             system.loads + [FrameLoad("plate", "hinge", lambda t: np.array([3.0, -20 * t, 1.0]),
+                                                       lambda t: np.zeros(3))],
+                             np.array([0.0, -9.81, 0.0]))
+    runs = []
+    for native in (True, False):
+        solver = GeneralizedAlpha(system)
+        assert solver._native is not None
+        if not native:
+            solver._native = None
+        s, its = solver.start(0.0, built.states), []
+        for _ in range(50):
+            s, k = solver.step(s, 1e-3)
+            its.append(k)
+        runs.append((s, its, solver.evaluations))
+    (a, its_a, ev_a), (b, its_b, ev_b) = runs
+    assert its_a == its_b and ev_a == ev_b
+    for x, y in zip(a.bodies, b.bodies):
+        for u, w in ((x.R, y.R), (x.A, y.A), (x.q, y.q), (x.v, y.v)):
+            assert np.abs(u - w).max(initial=0.0) <= 1e-10 * max(np.abs(w).max(initial=0.0), 1.0)
+    for u, w in ((a.vdot, b.vdot), (a.a, b.a)):
+        assert np.abs(u - w).max() <= 1e-9 * np.abs(w).max()
+    # the multipliers, the saddle point's worst-conditioned part, differ by the two inversions'
+    # round-off: 2e-10 to 2e-9 of the largest at every Newton tolerance from 1e-10 to 1e-13 (measured),
+    # while the positions agree to 2e-16
+    assert np.abs(a.lam - b.lam).max() <= 1e-8 * np.abs(b.lam).max()
+
+
+def test_a_step_the_c_iteration_cannot_take_fails_with_the_python_reason():
+    """A 0.3 s step of the double pendulum: C gives up, and the Python iteration then takes the step
+    again and raises its own message, naming what failed."""
+    built = pendulum()
+    solver = GeneralizedAlpha(built.system)
+    s = solver.start(0.0, built.states)
+    with pytest.raises(SolveError, match="joint 'plate_hinge' is open by .* take a smaller step"):
+        solver.step(s, 0.3)
+    assert solver._native.error == "t = 0.3: Newton did not converge"
+
+
+def test_controllers_keep_the_step_in_python():
+    from shellbody.dynamics.system import JointController
+
+    built = pendulum()
+    system = built.system
+    solver = GeneralizedAlpha(system)
+    system.controllers.append(JointController("pd", "ground_hinge", "shell", "hinge", np.array([0.0, 0.0, 1.0]),
+                                              10.0, 1.0, lambda t: 0.0))
+    s = solver.start(0.0, built.states)
+    solver._native.step = None   # a TypeError if the step went to C
+    python = GeneralizedAlpha(system)
+    python._native = None
+    assert solver.step(s, 1e-3)[0].vdot.tolist() == python.step(s, 1e-3)[0].vdot.tolist()
