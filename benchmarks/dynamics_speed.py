@@ -1,6 +1,6 @@
 """The monolithic solver, old against new, side by side on one machine.
 
-The old code is OLD_COMMIT (the commit before the solver's speed-up), checked out in a git worktree
+The old code is OLD_COMMIT (the commit before the solver's speed-up) or ``--old COMMIT``, checked out in a git worktree
 under benchmarks/out/; every measurement runs in a fresh subprocess against one tree or the other,
 old and new interleaved, and the best of ``--repeat`` is kept.  Measured on the shell double
 pendulum with 5 Craig-Bampton modes unless said otherwise:
@@ -14,7 +14,7 @@ pendulum with 5 Craig-Bampton modes unless said otherwise:
 - the final joint angles of the default scene (5 free modes, h = 1 ms), old against new;
 - the manipulator scene's run.
 
-Usage:  python benchmarks/dynamics_speed.py [--repeat 3] [--out docs/dynamics_speed_results.md]
+Usage:  python benchmarks/dynamics_speed.py [--repeat 3] [--old COMMIT] [--out docs/dynamics_speed_results.md]
 """
 from __future__ import annotations
 
@@ -86,7 +86,7 @@ angles = [system.joint_angle_and_rate(s.bodies, j.name)[0] for j in system.joint
 solver = run.solver
 print(json.dumps({"seconds": seconds, "angles": angles, "t": s.t, "steps": steps,
                   "iterations": iterations / max(steps, 1),
-                  "evaluations": evaluations[0],
+                  "evaluations": getattr(solver, "evaluations", evaluations[0]),   # the C step calls no system.mass
                   "factorizations": getattr(solver, "factorizations", solves[0])}))
 '''
 
@@ -117,14 +117,16 @@ def error(r: dict, ref: list[float]) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--old", default=OLD_COMMIT, help="the commit to compare with")
     ap.add_argument("--out")
     args = ap.parse_args()
     cache = tempfile.mkdtemp()
-    trees = {"old": old_tree(OLD_COMMIT), "new": ROOT}
+    trees = {"old": old_tree(args.old), "new": ROOT}
     ref = reference(cache)
     cb5 = {"scene": "double_pendulum", "basis": "craig-bampton", "end": 1.0}
-    lines = [f"Machine: {os.cpu_count()} cores. `python benchmarks/dynamics_speed.py --repeat {args.repeat}`: old = "
-             f"commit {OLD_COMMIT[:10]}, new = this tree; subprocesses, old and new interleaved, best of "
+    flag = "" if args.old == OLD_COMMIT else f" --old {args.old[:10]}"
+    lines = [f"Machine: {os.cpu_count()} cores. `python benchmarks/dynamics_speed.py --repeat {args.repeat}{flag}`: old = "
+             f"commit {args.old[:10]}, new = this tree; subprocesses, old and new interleaved, best of "
              f"{args.repeat}. Shell double pendulum, 5 Craig-Bampton modes (17 velocity DOFs on the shell), "
              "generalized-alpha rho_inf = 0.9 unless said otherwise.", ""]
 
