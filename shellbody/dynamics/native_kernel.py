@@ -271,6 +271,8 @@ class NativeSystem:
         self.model.scratch = self.scratch.ctypes.data
         size = lib.system_state_size(ctypes.byref(self.model))
         self.x, self.x1 = np.zeros(size), np.zeros(size)
+        self._model_ref, self._x_address, self._x1_address = ctypes.byref(self.model), self.x.ctypes.data, \
+            self.x1.ctypes.data   # fixed once: a step's call builds no ctypes objects
         nb, n, m = len(bodies), system.n_vel, system.n_constraints
         modes = [b.n_modes for b in system.bodies]
         self._q = np.concatenate([[0], np.cumsum(modes)]).astype(int) + 12 * nb
@@ -306,14 +308,11 @@ class NativeSystem:
         for i, angle in self._driven:
             drive[2 * i:2 * i + 2] = angle(t1)[:2]
         nb, n, m = self._layout
-        x, q = self.x, self._q
-        for i, b in enumerate(states):
-            x[3 * i:3 * i + 3], x[3 * nb + 9 * i:3 * nb + 9 * i + 9], x[q[i]:q[i + 1]] = b.R, b.A.ravel(), b.q
-        v = self._v
-        x[v:v + n], x[v + n:v + 2 * n], x[v + 2 * n:v + 3 * n], x[v + 3 * n:] = \
-            np.concatenate([b.v for b in states]), vdot, a, lam
+        q, v = self._q, self._v
+        np.concatenate([*(b.R for b in states), *(b.A.ravel() for b in states), *(b.q for b in states),
+                        *(b.v for b in states), vdot, a, lam], out=self.x)
         self.model.evaluations = self.model.factorizations = 0
-        its = self.lib.system_step(ctypes.byref(self.model), x.ctypes.data, t1, h, self.x1.ctypes.data)
+        its = self.lib.system_step(self._model_ref, self._x_address, t1, h, self._x1_address)
         spent = (self.model.evaluations, self.model.factorizations)
         if its < 0:
             return None, spent
