@@ -286,7 +286,7 @@ class Transient:
         for n, (s, its, h) in enumerate(self._advance()):
             configs = system.configure(s.bodies)   # shared by the joints, powers, energies and probes
             rows = system.joint_frame_rows(s.bodies, s.t, configs)
-            g, _, gt = system.constraints(s.bodies, s.t, configs, rows)
+            g, gt = system.constraint_values(rows)
             new_power = self._power(s, gt, configs)
             if n:
                 work += 0.5 * h * (net(power) + net(new_power))

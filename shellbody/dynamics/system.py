@@ -217,6 +217,14 @@ class MultibodySystem:
         phi, rate = self.joint_angle_and_rate(states, c.joint, configs)
         return (c.kp * (c.target(t) - phi) - c.kd * rate) * c.axis
 
+    def constraint_values(self, frame_rows: list[tuple]) -> tuple[np.ndarray, np.ndarray]:
+        """g (m,) and g_t (m,) from :meth:`joint_frame_rows`, without the Jacobian :meth:`constraints`
+        assembles (a run's records need only these)."""
+        if not frame_rows:
+            return np.zeros(0), np.zeros(0)
+        return (np.concatenate([rows[0] for _, _, rows in frame_rows]),
+                np.concatenate([rows[3] for _, _, rows in frame_rows]))
+
     def constraints(self, states: list[BodyState], t: float, configs: list[BodyConfiguration] | None = None,
                     frame_rows: list[tuple] | None = None):
         """g (m,), C_v (m, n) and g_t (m,), the explicit time derivative of g (``frame_rows``: as in
