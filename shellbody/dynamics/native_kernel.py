@@ -1,14 +1,16 @@
-"""A floating body's per-iteration evaluation in C, loaded through ctypes (optional).
+"""The monolithic solver's kernel in C, loaded through ctypes (optional).
 
 The native shell FMU's body model (``native/body_model.c``, the C mirror of
 :mod:`.flexible_body`) exports ``body_evaluate``: the mass matrix, the
 quadratic-velocity, elastic and damping forces and every frame's pose and
-velocity Jacobian at one configuration, in one call.  The monolithic solver
-spends most of a Newton iteration on exactly these small dense products, so one
-C call per body replaces some fifty NumPy calls.
+velocity Jacobian at one configuration, in one call (:class:`NativeBody`).
+``native/system_step.c`` builds on it a whole generalized-alpha step of a
+multibody system, the Newton iteration of :mod:`.generalized_alpha` with the
+joints, loads and gravity (:class:`NativeSystem`); ``body_advance`` steps one
+free body (:class:`NativeStepper`, the co-simulation master's rigid bodies).
 
 The library is compiled on first use with the machine's C compiler (``$CC`` or
-``cc``) into the shellbody cache and reused while the source is unchanged.
+``cc``) into the shellbody cache and reused while the sources are unchanged.
 Without a compiler, where compiling fails, or with ``SHELLBODY_KERNEL=python``,
 the NumPy code runs instead; both give the same results to rounding (tested).
 """
