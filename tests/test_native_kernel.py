@@ -159,12 +159,11 @@ def test_the_c_system_step_equals_the_python_iteration_for_every_joint_kind(vari
     for x, y in zip(a.bodies, b.bodies):
         for u, w in ((x.R, y.R), (x.A, y.A), (x.q, y.q), (x.v, y.v)):
             assert np.abs(u - w).max(initial=0.0) <= 1e-10 * max(np.abs(w).max(initial=0.0), 1.0)
-    for u, w in ((a.vdot, b.vdot), (a.a, b.a)):
-        assert np.abs(u - w).max() <= 1e-9 * np.abs(w).max()
-    # the multipliers, the saddle point's worst-conditioned part, differ by the two inversions'
-    # round-off: 2e-10 to 2e-9 of the largest at every Newton tolerance from 1e-10 to 1e-13 (measured),
-    # while the positions agree to 2e-16
-    assert np.abs(a.lam - b.lam).max() <= 1e-8 * np.abs(b.lam).max()
+    # the accelerations and multipliers, the saddle point's solution, differ by the two solvers'
+    # round-off (an LU factorisation in C, an inverse in NumPy): 1e-10 to 2e-9 of the largest at every
+    # Newton tolerance from 1e-10 to 1e-13 (measured), while the positions agree to 5e-16
+    for u, w in ((a.vdot, b.vdot), (a.a, b.a), (a.lam, b.lam)):
+        assert np.abs(u - w).max() <= 1e-8 * np.abs(w).max()
 
 
 def test_a_step_the_c_iteration_cannot_take_fails_with_the_python_reason():

@@ -76,7 +76,7 @@ class _SystemModel(ctypes.Structure):
                                                         "load_values", "drive")),
                 ("gravity", ctypes.c_double * 3), ("k", ctypes.c_void_p), ("c", ctypes.c_void_p),
                 *((name, ctypes.c_double) for name in ("alpha_m", "alpha_f", "beta", "gamma", "tol", "reuse_rate")),
-                ("max_iter", ctypes.c_int), ("scratch", ctypes.c_void_p),
+                ("max_iter", ctypes.c_int), ("scratch", ctypes.c_void_p), ("pivots", ctypes.c_void_p),
                 ("evaluations", ctypes.c_int), ("factorizations", ctypes.c_int), ("error", ctypes.c_char * 256)]
 
 
@@ -270,7 +270,8 @@ class NativeSystem:
         self._loads_key = None
         self._bind_loads()
         self.scratch = np.zeros(lib.system_work_size(ctypes.byref(self.model)))
-        self.model.scratch = self.scratch.ctypes.data
+        self.pivots = np.zeros(system.n_vel + system.n_constraints, dtype=np.intc)
+        self.model.scratch, self.model.pivots = self.scratch.ctypes.data, self.pivots.ctypes.data
         size = lib.system_state_size(ctypes.byref(self.model))
         self.x, self.x1 = np.zeros(size), np.zeros(size)
         self._model_ref, self._x_address, self._x1_address = ctypes.byref(self.model), self.x.ctypes.data, \

@@ -31,9 +31,9 @@ static int evaluation_size(const SystemModel *s, int i) {
 int system_work_size(const SystemModel *s) {
     int N = s->n + s->m, size = 0;
     for (int i = 0; i < s->nb; i++) size += evaluation_size(s, i);
-    /* trial R, A, q, v; a1, dx, M, C, g, r, f, rhs, inverse, matrix, delta, vdot, lam, M vdot */
+    /* trial R, A, q, v; a1, dx, M, C, g, r, f, rhs, LU, delta, vdot, lam, M vdot */
     return size + 12 * s->nb + modes_before(s, s->nb) + s->n + 2 * s->n + s->n * s->n + s->m * s->n + s->m
-           + 2 * s->n + N + 2 * N * N + N + s->n + s->m + s->n;
+           + 2 * s->n + N + N * N + N + s->n + s->m + s->n;
 }
 
 /* One state's parts, bound to an array in system_step's layout. */
@@ -211,29 +211,53 @@ static void evaluate(SystemModel *s, const Parts *t, Evaluation *e, double *M, d
     }
 }
 
-/* The inverse of [[M + diag((gamma' c + k) / beta'), C^T], [C, 0]] (GeneralizedAlpha._refactor). */
-static int refactor(SystemModel *s, const double *M, const double *C, double beta_p, double gamma_p,
-                    double *matrix, double *inverse) {
-    int n = s->n, N = n + s->m;
-    memset(matrix, 0, sizeof(double) * N * N);
-    memset(inverse, 0, sizeof(double) * N * N);
+/* The LU factors (partial pivoting) of [[M + diag((gamma' c + k) / beta'), C^T], [C, 0]]
+ * (GeneralizedAlpha._refactor, which inverts it: NumPy has no LU solve; here one factorisation and
+ * two triangular solves an iteration cost a third of an inversion and its products at 100 modes). */
+static int refactor(SystemModel *s, const double *M, const double *C, double beta_p, double gamma_p, double *lu) {
+    int n = s->n, N = n + s->m, *piv = s->pivots;
+    memset(lu, 0, sizeof(double) * N * N);
     for (int i = 0; i < n; i++) {
-        memcpy(matrix + i * N, M + i * n, sizeof(double) * n);
-        matrix[i * N + i] += (gamma_p * s->c[i] + s->k[i]) / beta_p;
+        memcpy(lu + i * N, M + i * n, sizeof(double) * n);
+        lu[i * N + i] += (gamma_p * s->c[i] + s->k[i]) / beta_p;
     }
     for (int r = 0; r < s->m; r++)
-        for (int c = 0; c < n; c++) matrix[(n + r) * N + c] = matrix[c * N + n + r] = C[r * n + c];
-    for (int i = 0; i < N; i++) inverse[i * N + i] = 1.0;
+        for (int c = 0; c < n; c++) lu[(n + r) * N + c] = lu[c * N + n + r] = C[r * n + c];
     s->factorizations++;
-    if (!body_solve(N, matrix, inverse, N)) return 0;
-    return isfinite(maxabs(inverse, N * N));
+    for (int c = 0; c < N; c++) {
+        int p = c;
+        for (int r = c + 1; r < N; r++)
+            if (fabs(lu[r * N + c]) > fabs(lu[p * N + c])) p = r;
+        piv[c] = p;
+        if (!(fabs(lu[p * N + c]) > 0.0) || !isfinite(lu[p * N + c])) return 0;
+        if (p != c)
+            for (int j = 0; j < N; j++) { double t = lu[c * N + j]; lu[c * N + j] = lu[p * N + j]; lu[p * N + j] = t; }
+        double inv = 1.0 / lu[c * N + c];
+        for (int r = c + 1; r < N; r++) {
+            double f = lu[r * N + c] *= inv;
+            if (f != 0.0)
+                for (int j = c + 1; j < N; j++) lu[r * N + j] -= f * lu[c * N + j];
+        }
+    }
+    return 1;
 }
 
-static void apply(int N, const double *inverse, const double *rhs, double *delta) {
-    for (int i = 0; i < N; i++) {
-        double sum = 0.0;
-        for (int j = 0; j < N; j++) sum += inverse[i * N + j] * rhs[j];
-        delta[i] = sum;
+static void apply(const SystemModel *s, const double *lu, const double *rhs, double *x) {   /* x = A^-1 rhs */
+    int N = s->n + s->m;
+    memcpy(x, rhs, sizeof(double) * N);
+    for (int c = 0; c < N; c++) {
+        int p = s->pivots[c];
+        if (p != c) { double t = x[c]; x[c] = x[p]; x[p] = t; }
+    }
+    for (int r = 1; r < N; r++) {
+        double sum = x[r];
+        for (int c = 0; c < r; c++) sum -= lu[r * N + c] * x[c];
+        x[r] = sum;
+    }
+    for (int r = N - 1; r >= 0; r--) {
+        double sum = x[r];
+        for (int c = r + 1; c < N; c++) sum -= lu[r * N + c] * x[c];
+        x[r] = sum / lu[r * N + r];
     }
 }
 
@@ -252,8 +276,8 @@ int system_step(SystemModel *s, const double *x_in, double t1, double h, double 
         w += evaluation_size(s, b);
     }
     double *trial_x = w, *a1 = trial_x + 12 * s->nb + modes_before(s, s->nb) + n, *dx = a1 + n, *M = dx + n,
-           *C = M + n * n, *g = C + m * n, *r = g + m, *f = r + n, *rhs = f + n, *inverse = rhs + N,
-           *matrix = inverse + N * N, *delta = matrix + N * N, *vdot = delta + N, *lam = vdot + n, *Mv = lam + m;
+           *C = M + n * n, *g = C + m * n, *r = g + m, *f = r + n, *rhs = f + n, *lu = rhs + N,
+           *delta = lu + N * N, *vdot = delta + N, *lam = vdot + n, *Mv = lam + m;
     Parts x = bind(s, (double *)x_in), t = bind(s, trial_x);
     double p_beta = (1 - s->alpha_m) / (h * h * s->beta * (1 - s->alpha_f)), p_gamma = s->gamma / (h * s->beta);
     double scale = 1.0, delta_prev = INFINITY;
@@ -279,14 +303,14 @@ int system_step(SystemModel *s, const double *x_in, double t1, double h, double 
         if (!converged) {
             for (int i = 0; i < n; i++) rhs[i] = -r[i];
             for (int c = 0; c < m; c++) rhs[n + c] = -p_beta * g[c];
-            if (it == 1 && !refactor(s, M, C, p_beta, p_gamma, matrix, inverse))
+            if (it == 1 && !refactor(s, M, C, p_beta, p_gamma, lu))
                 return fail(s, t1, "the iteration matrix is singular");
-            apply(N, inverse, rhs, delta);
+            apply(s, lu, rhs, delta);
             double step = maxabs(delta, n);
             if (it > 1 && step > s->reuse_rate * delta_prev) {   /* converging too slowly: rebuild here */
-                if (!refactor(s, M, C, p_beta, p_gamma, matrix, inverse))
+                if (!refactor(s, M, C, p_beta, p_gamma, lu))
                     return fail(s, t1, "the iteration matrix is singular");
-                apply(N, inverse, rhs, delta);
+                apply(s, lu, rhs, delta);
                 step = maxabs(delta, n);
             }
             for (int i = 0; i < n; i++) vdot[i] += delta[i];

@@ -30,6 +30,7 @@ typedef struct {
     double alpha_m, alpha_f, beta, gamma, tol, reuse_rate;
     int max_iter;
     double *scratch;                   /* system_work_size doubles */
+    int *pivots;                       /* n + m: the iteration matrix's row exchanges */
     int evaluations, factorizations;   /* counted over the steps */
     char error[256];                   /* why the last step failed */
 } SystemModel;
