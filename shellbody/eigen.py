@@ -14,6 +14,7 @@ SHIFT_FRACTION = 1e-6  # sigma = -SHIFT_FRACTION * median(K_ii / M_ii) over tran
 # modes: 16 vectors, 17 solves against 21), with the same eigenvalues to 1e-16; from k = 7 up the
 # two agree
 EXTRA_LANCZOS = 6
+ACCURATE = 1e-6   # the largest relative residual of an eigenpair accepted
 
 
 def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
@@ -67,16 +68,37 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
         except sla.ArpackNoConvergence as exc:
             raise SolveError(f"{what}: the eigen-solver did not converge ({exc})") from None
         vals, vecs = np.concatenate([rigid_vals, vals]), np.hstack([Z, vecs])
+    vals, vecs = _ordered(vals, vecs)
+    residual = _relative_residual(K, M, vals, vecs, typical)
+    if residual > ACCURATE and factor is not None and Z.shape[1] == 0:
+        # K is definite (an interior with its interfaces held): Lanczos on M x = (1/omega^2) K x in K's
+        # inner product, which M's null space (rotations without inertia) cannot upset.  Shift-invert in
+        # M's inner product broke down there from about 190 of 2508 interior DOFs' modes on the double
+        # pendulum's shell (relative residual 1), and this gave 200 and 400 modes to 3e-11.
+        mu, vecs = sla.eigsh(M, k=count, M=K, Minv=sla.LinearOperator(K.shape, matvec=factor.solve, dtype=float),
+                             which="LA", v0=np.random.default_rng(0).standard_normal(K.shape[0]),
+                             ncv=min(K.shape[0], 2 * count + 1))
+        vecs = vecs / np.sqrt(np.einsum("ij,ij->j", vecs, M @ vecs))
+        vals, vecs = _ordered(1.0 / mu, vecs)
+        residual = _relative_residual(K, M, vals, vecs, typical)
+    if residual > ACCURATE:
+        raise SolveError(f"{what}: eigenpairs are inaccurate (relative residual {residual:.1e}); ask for fewer "
+                         f"modes than {count}")
+    return vals, vecs
+
+
+def _ordered(vals: np.ndarray, vecs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ascending, each vector's entry of largest magnitude positive (the sign convention)."""
     order = np.argsort(vals)
     vals, vecs = vals[order], vecs[:, order]
-    # sign convention: each vector's entry of largest magnitude is positive
-    vecs = vecs * np.sign(vecs[np.abs(vecs).argmax(axis=0), np.arange(vecs.shape[1])])
+    return vals, vecs * np.sign(vecs[np.abs(vecs).argmax(axis=0), np.arange(vecs.shape[1])])
+
+
+def _relative_residual(K, M, vals: np.ndarray, vecs: np.ndarray, typical: float) -> float:
+    """The largest |K v - omega^2 M v| over the pairs, each relative to |K v| (at least typical |M v|)."""
     Kv, Mv = K @ vecs, M @ vecs
     scale = np.maximum(np.linalg.norm(Kv, axis=0), typical * np.linalg.norm(Mv, axis=0))
-    residual = np.linalg.norm(Kv - Mv * vals, axis=0) / scale
-    if residual.max() > 1e-6:
-        raise SolveError(f"{what}: eigenpairs are inaccurate (relative residual {residual.max():.1e})")
-    return vals, vecs
+    return float((np.linalg.norm(Kv - Mv * vals, axis=0) / scale).max())
 
 
 def _deflate(y: np.ndarray, Z: np.ndarray, MZ: np.ndarray) -> np.ndarray:

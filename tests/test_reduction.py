@@ -211,3 +211,33 @@ def test_one_factorisation_of_the_held_interior_gives_modes_constraint_modes_and
     direct[free] = spsolve(K[free][:, free].tocsc(), loads[free])
     np.testing.assert_allclose(u, direct, rtol=1e-9, atol=1e-9 * np.abs(u).max())
     assert np.all(u[held_dofs[clamped]] == 0)
+
+
+def test_inaccurate_held_interior_modes_are_solved_again_in_ks_inner_product(monkeypatch):
+    """Where shift-invert Lanczos in M's inner product returns inaccurate pairs (it did for 200
+    fixed-interface modes of the double pendulum's shell: 2508 interior DOFs, M_ii singular where
+    rotations about the normal carry no inertia; relative residual 1), the interior's modes come from
+    M x = (1/omega^2) K x in K's inner product.  Here that first pass is made to fail: the modes are
+    still the dense solution's."""
+    import scipy.linalg as la
+    import scipy.sparse.linalg as sla
+    from shellbody.reduction.held_interior import HeldInterior
+
+    mesh = quarter_cylinder(8, 4)
+    ops = ShellOperators.build(mesh, SECTION, ELEMENTS["ecss-mitc3"])
+    K, M = ops.stiffness().tocsr(), ops.mass_matrix().tocsr()
+    edge = np.flatnonzero(np.isclose(mesh.nodes[:, 1], 0.0))
+    held = HeldInterior(K, (6 * edge[:, None] + np.arange(6)).ravel(), "test")
+    eigsh = sla.eigsh
+
+    def broken_first_pass(*args, **kwargs):
+        vals, vecs = eigsh(*args, **kwargs)
+        return (vals * 1.5, vecs) if kwargs.get("which") == "LM" else (vals, vecs)
+
+    monkeypatch.setattr(sla, "eigsh", broken_first_pass)
+    vals, vecs = held.fixed_modes(M, 12, "test")
+    Ki, Mi = (A[held.interior][:, held.interior].toarray() for A in (K, M))
+    mu = la.eigh(Mi, Ki, eigvals_only=True)   # M_ii is singular, K_ii definite: the largest 1/omega^2
+    reference = 1.0 / mu[::-1][:12]
+    np.testing.assert_allclose(vals, reference, rtol=1e-9)
+    np.testing.assert_allclose(vecs.T @ (Mi @ vecs), np.eye(12), atol=1e-9)
