@@ -85,6 +85,15 @@ def c_compiler() -> str | None:
     return shutil.which(os.environ.get("CC", "cc"))
 
 
+def kernel_dir() -> Path:
+    """Where the compiled kernel lives: ``$SHELLBODY_KERNEL_CACHE``, else ``kernel/`` in the shellbody
+    cache.  A study points the cache of its reductions elsewhere (to time them as builds) and keeps
+    this: the kernel is compiled once per machine, not per study and worker."""
+    if "SHELLBODY_KERNEL_CACHE" in os.environ:
+        return Path(os.environ["SHELLBODY_KERNEL_CACHE"])
+    return Path(os.environ.get("SHELLBODY_CACHE", Path.home() / ".cache" / "shellbody")) / "kernel"
+
+
 @cache
 def library() -> ctypes.CDLL | None:
     """The compiled kernel, or None where it is switched off or cannot be built."""
@@ -93,13 +102,10 @@ def library() -> ctypes.CDLL | None:
     cc = c_compiler()
     if cc is None:
         return None
-    # imported here: the reduction loads scipy.linalg, which the FMU slave importing this module must not
-    from ..reduction.reduced_body import cache_dir
-
     sources = [BODY_MODEL / name for name in SOURCES]
     digest = hashlib.sha256(b"".join(f.read_bytes() for f in sources + [BODY_MODEL / h for h in HEADERS]))
     digest = digest.hexdigest()[:16]
-    path = cache_dir().parent / "kernel" / f"body_kernel_{digest}.so"
+    path = kernel_dir() / f"body_kernel_{digest}.so"
     if not path.exists():
         path.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=path.parent) as tmp:

@@ -6,6 +6,7 @@ import json
 import os
 from pathlib import Path
 
+from ..dynamics.native_kernel import kernel_dir
 from ..errors import SceneError
 from ..scene.loader import load_scene
 from .knobs import RUNNERS, parse_reference, parse_vary
@@ -64,7 +65,9 @@ def run_study(scene_path: Path, vary: list[str], reference: list[str] = (), runn
         probes = [f"{name}.f{k + 1}" for name in scene.bodies for k in range(count)]
     out = Path(out) if out else Path("shellbody_results") / f"{scene_path.stem}_study"
     out.mkdir(parents=True, exist_ok=True)
-    # the study's own cache: reduction times are builds (the first time) and the workers share it
+    # the study's own cache: reduction times are builds (the first time) and the workers share it; the
+    # C kernel stays where it was compiled (else every study, and each of its workers, compiled it again)
+    os.environ.setdefault("SHELLBODY_KERNEL_CACHE", str(kernel_dir()))
     os.environ["SHELLBODY_CACHE"] = str((out / "cache").resolve())
     specs = plan(scene_path, runner, knobs, ref_settings, probes, end, out, count)
     records = sweep(specs, out, workers, scheduler)
