@@ -85,7 +85,11 @@ def claim_python_module(unzipped: Path, name: str, path: Path) -> None:
 
 
 def quaternion_matrix(q) -> np.ndarray:
-    w, x, y, z = np.asarray(q) / np.linalg.norm(q)
+    """The rotation matrix of the quaternion (w, x, y, z), normalised first; on Python floats, since
+    the master turns every interface's quaternion into a matrix at every coupling iteration."""
+    w, x, y, z = (float(c) for c in q)
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])

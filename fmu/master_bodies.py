@@ -74,8 +74,8 @@ class MasterBodies:
 
     def poses(self) -> dict[tuple[str, str], tuple[FramePose, np.ndarray]]:
         poses = {}
-        for body, s in zip(self.system.bodies, self.state.bodies):
-            for frame, (p, A, G) in body.frame_poses(s.R, s.A, s.q).items():
+        for body, s in zip(self.system.bodies, self.state.bodies):   # in C where the kernel is built
+            for frame, (p, A, G) in body.configure(s.R, s.A, s.q, s.v).frames.items():
                 poses[(body.name, frame)] = (FramePose(p, A, I6), G @ s.v)
         return poses
 
