@@ -89,13 +89,24 @@ def scene_joints(scene: Scene, positions: dict[tuple[str, str], np.ndarray], set
     return joints, ground
 
 
+def _remembering_last(fns: list[Callable[[float], float]]) -> Callable[[float], np.ndarray]:
+    """t -> [f(t) for f in fns], its last value kept: a step asks for the loads at its end time in the
+    iteration, the power and the interface loads (an expression is a few microseconds a call)."""
+    last: list = [None, None]
+
+    def vector(t: float) -> np.ndarray:
+        if t != last[0]:
+            last[0], last[1] = t, np.array([f(t) for f in fns])
+        return last[1].copy()
+    return vector
+
+
 def scene_frame_loads(scene: Scene) -> list[FrameLoad]:
     """The scene's forces and torques on body frames, as functions of t."""
     loads = []
     zero = lambda t: np.zeros(3)
     for load in scene.frame_loads:
-        fns = [time_function(v) for v in load.value]
-        vec = lambda t, fns=fns: np.array([f(t) for f in fns])
+        vec = _remembering_last([time_function(v) for v in load.value])
         loads.append(FrameLoad(load.body, load.frame, vec if load.kind == "force" else zero,
                                vec if load.kind == "torque" else zero))
     return loads
