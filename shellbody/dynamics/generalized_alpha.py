@@ -15,6 +15,10 @@ iteration matrix is M + (gamma' C + K)/beta' on the modal DOFs with the
 constraint Jacobian, which is what stiff modal coordinates need; the
 remaining geometric terms are left out (a modified Newton).
 
+Where the C kernel is built, a whole step runs in C with the same iteration
+(:class:`.native_kernel.NativeSystem`); this module's Python takes the systems
+and the steps it does not.
+
 ``adaptive_step`` controls h with the local error estimate of Zienkiewicz &
 Xie (1991) for Newmark-type schemes, e ~ h^2 |beta - 1/6| |vdot_{n+1} - vdot_n|,
 and halves the step when Newton fails.

@@ -316,7 +316,7 @@ class NativeSystem:
         drive = self._arrays["drive"]
         for i, angle in self._driven:
             drive[2 * i:2 * i + 2] = angle(t1)[:2]
-        nb, n, m = self._layout
+        nb, n, _ = self._layout
         q, v = self._q, self._v
         np.concatenate([*(b.R for b in states), *(b.A.ravel() for b in states), *(b.q for b in states),
                         *(b.v for b in states), vdot, a, lam], out=self.x)
