@@ -75,9 +75,13 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
         # inner product, which M's null space (rotations without inertia) cannot upset.  Shift-invert in
         # M's inner product broke down there from about 190 of 2508 interior DOFs' modes on the double
         # pendulum's shell (relative residual 1), and this gave 200 and 400 modes to 3e-11.
-        mu, vecs = sla.eigsh(M, k=count, M=K, Minv=sla.LinearOperator(K.shape, matvec=factor.solve, dtype=float),
-                             which="LA", v0=np.random.default_rng(0).standard_normal(K.shape[0]),
-                             ncv=min(K.shape[0], 2 * count + 1))
+        try:
+            mu, vecs = sla.eigsh(M, k=count, M=K, Minv=sla.LinearOperator(K.shape, matvec=factor.solve, dtype=float),
+                                 which="LA", v0=np.random.default_rng(0).standard_normal(K.shape[0]),
+                                 ncv=min(K.shape[0], 2 * count + 1))
+        except sla.ArpackNoConvergence as exc:
+            raise SolveError(f"{what}: the eigen-solver did not converge ({exc}); ask for fewer modes than "
+                             f"{count}") from None
         vecs = vecs / np.sqrt(np.einsum("ij,ij->j", vecs, M @ vecs))
         vals, vecs = _ordered(1.0 / mu, vecs)
         residual = _relative_residual(K, M, vals, vecs, typical)
