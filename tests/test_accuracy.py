@@ -10,7 +10,7 @@ import pytest
 from conftest import run_cli as run
 from shellbody.analysis.accuracy import (BUDGET, MAX_REFINEMENTS, MESH_SHARE, NEAR_PAIR, UNESTIMATED_MESH,
                                          MODES, SPLIT, Choice, choose_mesh, choose_step, densities, load_bandwidth,
-                                         mesh_label, observed_order, refined_modes, step_budget)
+                                         mesh_label, observed_order, refined_modes, split_too_often, step_budget)
 from shellbody.analysis.transient import Transient
 from shellbody.errors import SolveError
 from shellbody.output.accurate_run import monolithic_mesh_pilots
@@ -327,6 +327,20 @@ def test_a_pair_with_split_macro_steps_is_no_richardson_pair():
     choice, estimates, step, is_result = choose_step(scene, 0.05, coarse, execute, True, 0.6)
     assert ran[1:] == [0.025, 0.0125] and [e["split"] for e in estimates] == [True, False]
     assert is_result and step == 0.0125
+
+
+def test_a_pilot_with_a_few_split_macro_steps_is_still_a_richardson_pilot():
+    """One split macro step of 200 (the double pendulum's 1e-4 `cosim` pilot had its last sliver of a
+    macro step split): the pair decides, as unsplit."""
+    t = np.linspace(0.0, 1.0, 201)
+
+    def execute(h, candidate):
+        return {"t": t, "shell_angle": np.sin(t) + 0.4 * h ** 2 * t, "plate_angle": np.cos(t), SPLIT: 1}
+
+    assert not split_too_often(execute(0.05, False)) and split_too_often({**execute(0.05, False), SPLIT: 3})
+    scene = load_scene(ACCURATE)
+    _, estimates, step, is_result = choose_step(scene, 0.05, execute(0.05, False), execute, True, 0.6)
+    assert [e["split"] for e in estimates] == [False] and is_result and step == 0.025
 
 
 def test_a_stated_mesh_leaves_the_step_its_fixed_share_less_the_modes(tmp_path):

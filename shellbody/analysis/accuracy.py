@@ -65,7 +65,7 @@
   twice the steps for a miss of a few percent (on the double pendulum's `cosim` at 1e-3 the pilot
   at 0.625 ms was estimated at 0.40 of the tolerance against 0.397 allowed).  Further below the
   pair the step is halved again (at most MAX_HALVINGS times), and so it is where a pilot of the
-  pair had macro steps split after an FMU discarded them: it did not run at its step, and its
+  pair had more than 1% of its macro steps split after an FMU discarded them: it did not run at its step, and its
   difference from the other understates the error (on the four-bar's `cosim`, 72 of the 116
   macro steps of 8.7 ms were split).  Extrapolating far below
   the pair is not safe: on the double pendulum
@@ -113,6 +113,7 @@ RIGID_FRACTION = 1e-3
 FLEXIBLE_PROBES = ("strain_energy", "frame_deflection", "von_mises", "displacement")
 MODES = "modes"           # the refinement direction of the left-out modes, beside the densities N and M
 SPLIT = "split_macro_steps"   # a co-simulation's summary key, and a pilot's series': macro steps split after discards
+SPLIT_SHARE = 0.01        # of a pilot's macro steps, the most that may be split for it to count as run at its step
 
 
 @dataclass(frozen=True)
@@ -224,6 +225,15 @@ def step_budget(scene: Scene, refinements: list[dict]) -> float:
     return BUDGET - stated_mesh_reserve(scene) - (refinements[-1]["ratio"] if refinements else 0.0)
 
 
+def split_too_often(series: dict) -> bool:
+    """Whether more than SPLIT_SHARE of a pilot's macro steps were split after an FMU discarded them:
+    then it did not run at its step.  A few do not change that: the double pendulum's 1e-4 `cosim`
+    pilot at 78 us had only its last macro step (a sliver of 4.7 us) split, and taking it as split
+    halved the step down to the limit and refused the request at an estimated 0.13 of the
+    tolerance; on the four-bar 72 of 116 macro steps were split."""
+    return series.get(SPLIT, 0) > SPLIT_SHARE * max(len(series["t"]) - 1, 1)
+
+
 def choose_step(scene: Scene, h: float, coarse: dict, execute: Callable[[float, bool], dict],
                 replayable: bool, budget: float) -> tuple[Choice, list[dict], float, bool]:
     """The step by Richardson (module docstring), from the pilot ``coarse`` at step h, for an
@@ -243,7 +253,7 @@ def choose_step(scene: Scene, h: float, coarse: dict, execute: Callable[[float, 
         ratio = within(errors, fine, scene)
         predicted = min(h, fine_step * np.sqrt(budget / ratio)) if ratio > 0 else h
         # macro steps split after discards: the pilot did not run at its step, no Richardson pair
-        split = bool(coarse.get(SPLIT) or fine.get(SPLIT))
+        split = split_too_often(coarse) or split_too_often(fine)
         estimates.append({"step": fine_step, "estimated_error": errors, "ratio": ratio, "predicted_step": predicted,
                           "candidate": candidate, "split": split})
         if predicted >= NEAR_PAIR * fine_step and not split:
