@@ -74,8 +74,11 @@ class MasterBodies:
 
     def poses(self) -> dict[tuple[str, str], tuple[FramePose, np.ndarray]]:
         poses = {}
-        for body, s in zip(self.system.bodies, self.state.bodies):   # in C where the kernel is built
-            for frame, (p, A, G) in body.configure(s.R, s.A, s.q, s.v).frames.items():
+        for body, s in zip(self.system.bodies, self.state.bodies):
+            # in C where the kernel is built; without it configure would build the mass matrix too
+            frames = body.configure(s.R, s.A, s.q, s.v).frames if body.native is not None else \
+                body.frame_poses(s.R, s.A, s.q)
+            for frame, (p, A, G) in frames.items():
                 poses[(body.name, frame)] = (FramePose(p, A, I6), G @ s.v)
         return poses
 

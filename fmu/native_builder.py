@@ -32,7 +32,7 @@ from .variables import (ACCELERATIONS, FRAME_POSE, INPUT_COMPONENTS, KINEMATICS,
                         BodyFile, Variable, body_variables, modal_names)
 
 NATIVE = Path(__file__).with_name("native")
-HAND_WRITTEN = {name: BODY_MODEL / name for name in ("body_model.h", "body_model.c")} | \
+HAND_WRITTEN = {name: BODY_MODEL / name for name in ("body_model.h", "dense.h", "body_model.c")} | \
     {name: NATIVE / name for name in ("model_table.h", "fmi2_shell.c")}
 SOURCE_FILES = ("body_model.c", "fmi2_shell.c", "model_data.c")
 PLATFORMS = {"linux": ("linux64", ".so"), "darwin": ("darwin64", ".dylib")}

@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import SolveError
 
 BODY_MODEL = Path(__file__).with_name("native")
-SOURCES, HEADERS = ("body_model.c", "system_step.c"), ("body_model.h", "system_step.h")
+SOURCES, HEADERS = ("body_model.c", "system_step.c"), ("body_model.h", "dense.h", "system_step.h")
 _P = ctypes.POINTER(ctypes.c_double)
 _IP = ctypes.POINTER(ctypes.c_int)
 # the integrator parameters in the order of body_model.h's P_* enumeration

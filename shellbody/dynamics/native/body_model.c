@@ -5,53 +5,14 @@
 #include <string.h>
 
 #include "body_model.h"
+#include "dense.h"
 
 #define MAX_NEWTON 25
 #define ROUNDING 1e-6   /* generalized_alpha.ROUNDING: a step within it of what is left takes all of it */
 
-static void skew(const double *w, double *W) {
-    W[0] = 0.0;   W[1] = -w[2]; W[2] = w[1];
-    W[3] = w[2];  W[4] = 0.0;   W[5] = -w[0];
-    W[6] = -w[1]; W[7] = w[0];  W[8] = 0.0;
-}
-
-static void cross(const double *a, const double *b, double *c) {
-    double x = a[1] * b[2] - a[2] * b[1], y = a[2] * b[0] - a[0] * b[2], z = a[0] * b[1] - a[1] * b[0];
-    c[0] = x; c[1] = y; c[2] = z;
-}
-
-static void matvec3(const double *A, const double *x, double *y) {   /* y = A x */
-    double r[3];
-    for (int i = 0; i < 3; i++) r[i] = A[3 * i] * x[0] + A[3 * i + 1] * x[1] + A[3 * i + 2] * x[2];
-    memcpy(y, r, sizeof r);
-}
-
-static void matTvec3(const double *A, const double *x, double *y) {  /* y = A^T x */
-    double r[3];
-    for (int i = 0; i < 3; i++) r[i] = A[i] * x[0] + A[3 + i] * x[1] + A[6 + i] * x[2];
-    memcpy(y, r, sizeof r);
-}
-
-static void matmul3(const double *A, const double *B, double *C) {
-    double r[9];
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) r[3 * i + j] = A[3 * i] * B[j] + A[3 * i + 1] * B[3 + j] + A[3 * i + 2] * B[6 + j];
-    memcpy(C, r, sizeof r);
-}
-
-/* exp(skew(theta)) by Rodrigues' formula (flexible_body.rotation_matrix). */
-void body_rotation_matrix(const double *theta, double *Rm) {
-    double angle = sqrt(theta[0] * theta[0] + theta[1] * theta[1] + theta[2] * theta[2]), W[9], W2[9], c1, c2;
-    skew(theta, W);
-    matmul3(W, W, W2);
-    if (angle < 1e-8) { c1 = 1.0; c2 = 0.5; }
-    else { c1 = sin(angle) / angle; c2 = (1 - cos(angle)) / (angle * angle); }
-    for (int k = 0; k < 9; k++) Rm[k] = (k % 4 == 0 ? 1.0 : 0.0) + c1 * W[k] + c2 * W2[k];
-}
-
 /* Solve A X = B (A n x n, B n x k, both row-major; A is destroyed) by Gaussian elimination with
  * partial pivoting, as LAPACK's gesv.  Returns 0 when A is singular. */
-int body_solve(int n, double *A, double *B, int k) {
+static int solve(int n, double *A, double *B, int k) {
     for (int c = 0; c < n; c++) {
         int p = c;
         for (int r = c + 1; r < n; r++)
@@ -75,15 +36,6 @@ int body_solve(int n, double *A, double *B, int k) {
             B[r * k + j] = s / A[r * n + r];
         }
     return 1;
-}
-
-static double maxabs(const double *x, int n) {
-    double m = 0.0;
-    for (int i = 0; i < n; i++) {
-        if (isnan(x[i])) return NAN;
-        if (fabs(x[i]) > m) m = fabs(x[i]);
-    }
-    return m;
 }
 
 /* --- state --------------------------------------------------------------------------------- */
@@ -356,7 +308,7 @@ static int accelerations(BodyModel *b, const double *A, const double *q, const d
     double *M = b->work;
     mass_matrix(b->d, A, q, M);
     forces(b, A, q, v, NULL, t, vdot);
-    if (!body_solve(b->n, M, vdot, 1)) {
+    if (!solve(b->n, M, vdot, 1)) {
         snprintf(b->error, sizeof b->error, "t = %.6g: the mass matrix is singular", t);
         return 0;
     }
@@ -374,7 +326,7 @@ int body_reset(BodyModel *b, BodyState *s, double t0) {   /* slave._reset */
     double w[3] = {b->params[P_WX0], b->params[P_WY0], b->params[P_WZ0]};
     memset(s->x, 0, sizeof(double) * body_state_size(b->d));
     state_set_time(s, t0);
-    body_rotation_matrix(rv, s->A);
+    rotation_matrix(rv, s->A);
     for (int i = 0; i < 3; i++) { s->R[i] = b->params[P_X0 + i]; s->v[i] = b->params[P_VX0 + i]; }
     matTvec3(s->A, w, s->v + 3);
     b->t_input = t0;
@@ -409,7 +361,7 @@ static void trial(const BodyModel *b, const Alpha *p, const BodyState *s, double
         else o->q[k - 6] = s->q[k - 6] + d;
     }
     for (int i = 0; i < 3; i++) o->R[i] = s->R[i] + dx[i];
-    body_rotation_matrix(dx + 3, Rm);
+    rotation_matrix(dx + 3, Rm);
     matmul3(s->A, Rm, o->A);
     state_set_time(o, s->t + h);
 }
@@ -467,7 +419,7 @@ static int alpha_step(BodyModel *b, const Alpha *p, const BodyState *s, double h
         for (int attempt = 0; attempt < 2; attempt++) {
             memcpy(S, kept, sizeof(double) * n * n);
             for (int i = 0; i < n; i++) rhs[i] = -r[i];
-            if (!body_solve(n, S, rhs, 1)) {
+            if (!solve(n, S, rhs, 1)) {
                 snprintf(b->error, sizeof b->error, "t = %.6g: the iteration matrix is singular", t1);
                 return -1;
             }
@@ -581,7 +533,7 @@ void body_interface_kinematics(const BodyModel *b, const BodyState *s, int i, do
     interface_point(d, i, s->q, x, theta);
     matvec3(s->A, x, p);
     for (int c = 0; c < 3; c++) p[c] += s->R[c];
-    body_rotation_matrix(theta, Rm);
+    rotation_matrix(theta, Rm);
     matmul3(s->A, Rm, Af);
     body_quaternion(Af, quat);
     cross(Om, x, t);   /* G v = [Rd + A (Om x x + Phi_t qd); A (Om + Phi_r qd)] */
@@ -627,7 +579,7 @@ int body_accelerations(BodyModel *b, const BodyState *s, double *acc, double *mo
     for (int r = 0; r < n; r++)
         for (int c = 0; c < k6; c++) X[r * k6 + c] = Gs[c * n + r];
     mass_matrix(d, s->A, s->q, b->work);
-    if (!body_solve(n, b->work, X, k6)) {
+    if (!solve(n, b->work, X, k6)) {
         snprintf(b->error, sizeof b->error, "the mass matrix is singular");
         return 0;
     }
@@ -748,7 +700,7 @@ void body_evaluate(const BodyData *d, double *damping, double *work, const doubl
         interface_point(d, i, q, x, theta);
         matvec3(A, x, Ax);
         for (int c = 0; c < 3; c++) p[3 * i + c] = R[c] + Ax[c];
-        body_rotation_matrix(theta, Rt);
+        rotation_matrix(theta, Rt);
         matmul3(A, Rt, Af + 9 * i);
         interface_jacobian(d, &s, i, G + 6 * n * i);
     }

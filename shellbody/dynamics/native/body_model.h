@@ -79,10 +79,6 @@ double body_probe(const BodyModel *b, const BodyState *s, int k);
 /* peak_rotation: the largest elastic rotation over the check rows (rad) */
 double body_elastic_rotation(const BodyModel *b, const BodyState *s);
 void body_quaternion(const double *A, double *quat);
-/* exp(skew(theta)) (Rodrigues), row-major. */
-void body_rotation_matrix(const double *theta, double *Rm);
-/* Solve A X = B (A n x n, B n x k, row-major; A destroyed) with partial pivoting; 0 where A is singular. */
-int body_solve(int n, double *A, double *B, int k);
 /* f += the generalised gravity of acceleration g at (A, q) (FloatingBody.gravity_forces). */
 void body_add_gravity(const BodyData *d, const double *A, const double *q, const double *g, double *f);
 /* The monolithic solver's per-iteration evaluation of one body: see body_model.c. */

@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "dense.h"
 #include "system_step.h"
 
 static const int JOINT_SIZE[] = {3, 5, 6, 5, 6};   /* joints.KINDS */
@@ -51,28 +52,6 @@ static Parts bind(const SystemModel *s, double *x) {
     return p;
 }
 
-static double maxabs(const double *x, int n) {   /* NaN where any is */
-    double m = 0.0;
-    for (int i = 0; i < n; i++) {
-        if (isnan(x[i])) return NAN;
-        if (fabs(x[i]) > m) m = fabs(x[i]);
-    }
-    return m;
-}
-
-static void matmul3(const double *A, const double *B, double *C) {
-    double r[9];
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) r[3 * i + j] = A[3 * i] * B[j] + A[3 * i + 1] * B[3 + j] + A[3 * i + 2] * B[6 + j];
-    memcpy(C, r, sizeof r);
-}
-
-static void cross(const double *a, const double *b, double *c) {
-    c[0] = a[1] * b[2] - a[2] * b[1];
-    c[1] = a[2] * b[0] - a[0] * b[2];
-    c[2] = a[0] * b[1] - a[1] * b[0];
-}
-
 static void column(const double *A, int j, double *u) { u[0] = A[j]; u[1] = A[3 + j]; u[2] = A[6 + j]; }
 
 static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
@@ -93,7 +72,7 @@ static int trial(SystemModel *s, const Parts *x, double h, const double *vdot, P
         double Rm[9];
         int m = s->data[b]->m;
         for (int c = 0; c < 3; c++) t->R[3 * b + c] = x->R[3 * b + c] + d[c];
-        body_rotation_matrix(d + 3, Rm);
+        rotation_matrix(d + 3, Rm);
         matmul3(x->A + 9 * b, Rm, t->A + 9 * b);
         for (int j = 0; j < m; j++) t->q[k + j] = x->q[k + j] + d[6 + j];
         k += m;
