@@ -1,7 +1,9 @@
-"""The shipped benchmark scenes against published values (../shared/REFERENCES.md).
+"""The shipped benchmark scenes against published values (MacNeal & Harder 1985, Ko, Lee, Lee &
+Bathe 2017, Timoshenko's plate coefficients, NAFEMS FV12; docs/benchmarks.md).
 
-ECSS-MITC3 must reach the targets of the issue; MITC3, DSG3 and NS-FEM are
-printed beside it (run pytest -s to see them) and not forced to pass.
+ECSS-MITC3 is held to the tolerances below; the tighter goals of the element issue, and which of
+them it misses, are in docs/elements.md. MITC3, DSG3 and NS-FEM are printed beside it (run
+pytest -s to see them) and not forced to pass.
 """
 import numpy as np
 import pytest
