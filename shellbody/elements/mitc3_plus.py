@@ -123,15 +123,22 @@ def mitc3_plus_shear(geom: ElementGeometry) -> tuple[np.ndarray, np.ndarray]:
     return assumed_shear(geom, bubble=False), geom.area[:, None] * QUADRATURE_WEIGHTS
 
 
-def rotation_bubble(geom: ElementGeometry) -> RotationBubble:
-    """kappa = (theta_y,x, -theta_x,y, theta_y,y - theta_x,x) of f_4 beta, and beta's shear."""
-    grad = bubble_gradients(geom, QUADRATURE_POINTS)
+def bubble_curvature(geom: ElementGeometry, rs: np.ndarray) -> np.ndarray:
+    """(E, P, 3, 2) kappa = (theta_y,x, -theta_x,y, theta_y,y - theta_x,x) of f_4 beta per unit
+    beta (local theta_x, theta_y) at natural points rs."""
+    grad = bubble_gradients(geom, rs)
     curvature = np.zeros(grad.shape[:2] + (3, 2))
     curvature[..., 0, 1] = grad[..., 0]
     curvature[..., 1, 0] = -grad[..., 1]
     curvature[..., 2, 1] = grad[..., 1]
     curvature[..., 2, 0] = -grad[..., 0]
-    return RotationBubble(QUADRATURE_POINTS, QUADRATURE_WEIGHTS, curvature, assumed_shear(geom, bubble=True))
+    return curvature
+
+
+def rotation_bubble(geom: ElementGeometry) -> RotationBubble:
+    """The curvature of f_4 beta at the quadrature points, and beta's shear."""
+    return RotationBubble(QUADRATURE_POINTS, QUADRATURE_WEIGHTS, bubble_curvature(geom, QUADRATURE_POINTS),
+                          assumed_shear(geom, bubble=True))
 
 
 MITC3_PLUS_FLAT = ShellElement(
