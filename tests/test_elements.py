@@ -133,6 +133,43 @@ def test_ecss_element_stiffness_couples_at_most_six_nodes(section):
         assert set(mesh.triangles[e]) <= set(nodes)
 
 
+def tensor_trace_and_norm(voigt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Trace and largest absolute eigenvalue of (xx, yy, engineering xy) strain tensors, (..., 3)."""
+    xx, yy, xy = voigt[..., 0], voigt[..., 1], 0.5 * voigt[..., 2]
+    return xx + yy, np.abs(0.5 * (xx + yy)) + np.hypot(0.5 * (xx - yy), xy)
+
+
+def test_ecss_strains_agree_at_the_edge_centres_from_both_sides(section):
+    """Eq. 75-77: at an edge centre both elements carry the same smoothed tensor, so its invariants
+    agree. The proof needs an orthogonal map between the facets: with the rotation they agree to
+    round-off. The projection maps the direction across the edge onto the other facet shortened by
+    cos(phi), phi the fold angle, so in edge-aligned axes both maps are diag(1, cos phi) and the two
+    sides' traces differ by sin^2(phi) (a eps_e,nn - b eps_k,nn), a + b = 1: at most sin^2(phi) times
+    the larger of the two elements' own strains."""
+    from shellbody.mesh.trimesh import LOCAL_EDGES
+    mesh = generators.hyperboloid_octant(N=8)
+    topo = mesh.edges
+    e, m = np.nonzero(topo.neighbour >= 0)
+    k = topo.neighbour[e, m]
+    mk = np.argmax(topo.element_edges[k] == topo.element_edges[e, m][:, None], axis=1)
+    u = np.random.default_rng(3).standard_normal(6 * mesh.n_nodes) * 1e-3
+    for transfer in ("rotation", "projection"):
+        ops = ShellOperators.build(mesh, section, ELEMENTS["ecss-mitc3"], ElementOptions(strain_transfer=transfer))
+        normals = ops.geometry.normals
+        sin2 = 1.0 - np.clip(np.sum(normals[e] * normals[k], axis=1), -1, 1) ** 2
+        own = (ops.membrane @ u, ops.bending @ u)
+        for corner, raw in zip(corner_strains(ops, u), own):
+            trace, _ = tensor_trace_and_norm(corner[:, LOCAL_EDGES].mean(axis=2))   # (E, 3) at edge centres
+            _, size = tensor_trace_and_norm(raw.reshape(-1, 3))
+            jump = np.abs(trace[e, m] - trace[k, mk])
+            larger = np.maximum(size[e], size[k])
+            if transfer == "rotation":
+                assert jump.max() <= 1e-10 * larger.max()
+            else:
+                assert np.all(jump <= sin2 * larger * (1 + 1e-9) + 1e-12 * larger.max())
+                assert jump.max() > 1e-3 * larger.max()    # the bound is not met trivially
+
+
 def mirrored(mesh: TriMesh, axis: int, at: float) -> TriMesh:
     """The mesh joined with its mirror image across the plane x_axis = at."""
     image = mesh.nodes.copy()
