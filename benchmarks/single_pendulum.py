@@ -17,9 +17,9 @@ from shellbody.scene.loader import load_scene, shipped_scene
 QUANTITIES = ("angle", "rate", "tip_deflection_y", "strain_energy")
 
 
-def histories(element: str, N: int, damping: float) -> dict[str, np.ndarray]:
+def histories(element: str, N: int, damping: float, pattern: str | None = None) -> dict[str, np.ndarray]:
     scene = load_scene(shipped_scene("single_pendulum"), element=element, mesh_density=N,
-                       mesh_options={"M": max(1, N // 10)})
+                       mesh_options={"M": max(1, N // 10)} | ({"pattern": pattern} if pattern else {}))
     scene.bodies["beam"].damping = [damping]
     run = Transient(scene)
     rows = [r.values for r in run.steps()]
@@ -36,17 +36,19 @@ def main() -> None:
              "(about 5 kHz) around the quasi-static deflection, so pointwise errors of the elastic quantities "
              "measure mostly the phase of that vibration, which shifts with every small change of frequency. "
              "The study is therefore run undamped and with 5% modal damping, which lets the transient decay.", ""]
-    for damping in (0.0, 0.05):
-        ref = histories("ecss-mitc3", 160, damping)
-        check = histories("mitc3", 160, damping)
-        lines += [f"### Modal damping {damping:.0%}", "",
+    # the default alternating diagonals, undamped and damped; and the one-way diagonals of the
+    # generators' former default, damped, on which the in-plane strip converges much faster
+    for damping, pattern in ((0.0, None), (0.05, None), (0.05, "right")):
+        ref = histories("ecss-mitc3", 160, damping, pattern)
+        check = histories("mitc3", 160, damping, pattern)
+        lines += [f"### Modal damping {damping:.0%}" + (f", {pattern} diagonals" if pattern else ""), "",
                   "Reference: ECSS-MITC3 at 160 x 16 cells; MITC3 at the same mesh differs from it by " +
                   ", ".join(f"{q} {np.abs(check[q] - ref[q]).max() / np.abs(ref[q]).max():.1e}" for q in QUANTITIES) +
                   ". Max error over time relative to the reference's peak value:", "",
                   "| element | mesh | " + " | ".join(QUANTITIES) + " |", "|---|---|" + "---:|" * len(QUANTITIES)]
         for N in (10, 20, 40):
             for el in ("ecss-mitc3", "mitc3", "ns-fem"):
-                h = histories(el, N, damping)
+                h = histories(el, N, damping, pattern)
                 errs = [np.abs(h[q] - ref[q]).max() / np.abs(ref[q]).max() for q in QUANTITIES]
                 lines.append(f"| {el} | {N} x {max(1, N // 10)} | " + " | ".join(f"{e:.2e}" for e in errs) + " |")
         lines.append("")
