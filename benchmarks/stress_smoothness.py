@@ -4,9 +4,9 @@ For each element, solves the hyperboloid at N = 16 and measures how much the
 top-surface von Mises stress jumps across interior edges: each element's own
 field is evaluated at the edge centre from both sides (for the flat bubble
 elements with the bubble's curvature, which vanishes at the corners but not at
-the edge centres; the curved MITC3+ recovers its strains at the centroid).  Reports the mean jump
-over the mean stress, and the 95th percentile of the local relative jump, and
-draws each element's raw (not averaged) field.
+the edge centres; the curved MITC3+ recovers its strains at the centroid).
+Reports the mean jump over the mean stress, and the 95th percentile of the
+local relative jump, and draws each element's raw (not averaged) field.
 Usage:  python benchmarks/stress_smoothness.py [--out docs]
 """
 from __future__ import annotations

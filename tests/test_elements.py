@@ -10,7 +10,7 @@ from shellbody.assembly import ShellOperators, mass_matrix
 from shellbody.elements import ELEMENTS
 from shellbody.elements.options import ElementOptions
 from shellbody.mesh import generators
-from shellbody.mesh.trimesh import TriMesh
+from shellbody.mesh.trimesh import LOCAL_EDGES, TriMesh
 from scipy.spatial import Delaunay
 
 ALL = sorted(ELEMENTS)
@@ -140,13 +140,12 @@ def tensor_trace_and_norm(voigt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_ecss_strains_agree_at_the_edge_centres_from_both_sides(section):
-    """Eq. 75-77: at an edge centre both elements carry the same smoothed tensor, so its invariants
+    """Eq. 75-77: at an edge centre both elements carry the same smoothed tensor, so its traces
     agree. The proof needs an orthogonal map between the facets: with the rotation they agree to
     round-off. The projection maps the direction across the edge onto the other facet shortened by
     cos(phi), phi the fold angle, so in edge-aligned axes both maps are diag(1, cos phi) and the two
     sides' traces differ by sin^2(phi) (a eps_e,nn - b eps_k,nn), a + b = 1: at most sin^2(phi) times
     the larger of the two elements' own strains."""
-    from shellbody.mesh.trimesh import LOCAL_EDGES
     mesh = generators.hyperboloid_octant(N=8)
     topo = mesh.edges
     e, m = np.nonzero(topo.neighbour >= 0)
