@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections import Counter
 import os
 from itertools import product
 from pathlib import Path
@@ -163,6 +164,15 @@ def report(results: dict, densities, ref_densities, figures: list[Path]) -> str:
                      for r in results.values() for i in range(len(densities)))
         total = len(results) * len(densities)
         lines.append(f"- {m} meshes: ECSS-MITC3 has the lowest error in {lowest} of {total} (problem, t, N) cases.")
+    for m in MESHES:
+        wins = Counter(ELEMENTS[int(np.argmin([r["errors"][f"{el}|{m}"][i] for el in ELEMENTS]))]
+                       for r in results.values() for i in range(len(densities)))
+        lines.append(f"- {m} meshes, the lowest error by element: " +
+                     ", ".join(f"{el} {wins[el]}" for el in ELEMENTS) + ".")
+        curved = sum(int(r["errors"][f"mitc3+|{m}"][i] < r["errors"][f"mitc3+-flat|{m}"][i])
+                     for r in results.values() for i in range(len(densities)))
+        lines.append(f"- {m} meshes: the curved MITC3+ below mitc3+-flat in {curved} of "
+                     f"{len(results) * len(densities)} cases.")
     for m in MESHES:
         for other in ELEMENTS[1:]:
             below = sum(int(r["errors"][f"ecss-mitc3|{m}"][i] < r["errors"][f"{other}|{m}"][i])
