@@ -41,9 +41,7 @@ def interior_edges(topo):
     e, m = np.nonzero(topo.neighbour >= 0)
     keep = e < topo.neighbour[e, m]                       # each interior edge once
     e, m = e[keep], m[keep]
-    k = topo.neighbour[e, m]
-    mk = np.argmax(topo.element_edges[k] == topo.element_edges[e, m][:, None], axis=1)
-    return e, m, k, mk
+    return e, m, topo.neighbour[e, m], topo.neighbour_edge[e, m]
 
 
 def centre_jumps(topo, mid: np.ndarray):

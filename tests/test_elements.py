@@ -149,8 +149,7 @@ def test_ecss_strains_agree_at_the_edge_centres_from_both_sides(section):
     mesh = generators.hyperboloid_octant(N=8)
     topo = mesh.edges
     e, m = np.nonzero(topo.neighbour >= 0)
-    k = topo.neighbour[e, m]
-    mk = np.argmax(topo.element_edges[k] == topo.element_edges[e, m][:, None], axis=1)
+    k, mk = topo.neighbour[e, m], topo.neighbour_edge[e, m]
     u = np.random.default_rng(3).standard_normal(6 * mesh.n_nodes) * 1e-3
     for transfer in ("rotation", "projection"):
         ops = ShellOperators.build(mesh, section, ELEMENTS["ecss-mitc3"], ElementOptions(strain_transfer=transfer))

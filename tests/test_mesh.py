@@ -123,6 +123,11 @@ def test_edge_topology_pairs_neighbours():
     back = np.array([topo.neighbour[kk, np.flatnonzero(topo.element_edges[kk] == topo.element_edges[ee, mm])[0]]
                      for ee, mm, kk in zip(e, m, k)])
     np.testing.assert_array_equal(back, e)
+    # neighbour_edge names the same edge in the neighbour, and its neighbour back is e
+    mk = topo.neighbour_edge[e, m]
+    np.testing.assert_array_equal(topo.element_edges[k, mk], topo.element_edges[e, m])
+    np.testing.assert_array_equal(topo.neighbour[k, mk], e)
+    assert np.all(topo.neighbour_edge[topo.neighbour < 0] == -1)
     assert np.isclose(triangle_areas(mesh.nodes, mesh.triangles).sum(), 1.0)
 
 

@@ -79,7 +79,8 @@ class EdgeTopology:
     ``edge_nodes[g]`` its two nodes (sorted); ``edge_elements`` lists, in CSR
     form (``edge_ptr``), the elements that share edge g.  ``neighbour[e, m]``
     is the one element across a manifold edge, or -1 on a boundary or a
-    junction edge (more than two elements).
+    junction edge (more than two elements); ``neighbour_edge[e, m]`` the local
+    index of that edge in the neighbour (-1 likewise).
     """
 
     element_edges: np.ndarray
@@ -88,6 +89,7 @@ class EdgeTopology:
     edge_ptr: np.ndarray
     edge_elements: np.ndarray
     neighbour: np.ndarray
+    neighbour_edge: np.ndarray
     same_direction: np.ndarray
 
     @staticmethod
@@ -106,10 +108,12 @@ class EdgeTopology:
 
         # For a manifold edge the neighbour of one half-edge is the other one.
         neighbour = np.full(3 * n_el, -1, dtype=np.int64)
+        neighbour_edge = np.full(3 * n_el, -1, dtype=np.int64)
         same_dir = np.zeros(3 * n_el, dtype=bool)
         two = np.flatnonzero(count == 2)
         h0, h1 = order[ptr[two]], order[ptr[two] + 1]
         neighbour[h0], neighbour[h1] = half_elem[h1], half_elem[h0]
+        neighbour_edge[h0], neighbour_edge[h1] = h1 % 3, h0 % 3
         # Consistently oriented neighbours traverse a shared edge in opposite senses.
         same = a[h0] == a[h1]
         same_dir[h0], same_dir[h1] = same, same
@@ -120,6 +124,7 @@ class EdgeTopology:
             edge_ptr=ptr,
             edge_elements=edge_elements,
             neighbour=neighbour.reshape(n_el, 3),
+            neighbour_edge=neighbour_edge.reshape(n_el, 3),
             same_direction=same_dir.reshape(n_el, 3),
         )
 
