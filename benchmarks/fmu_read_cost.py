@@ -1,14 +1,14 @@
-"""What a Python-kind shell FMU costs per co-simulation cycle for what the host reads, old code
-against new in one run (benchmarks/trees.py).
+"""What a shell FMU (``--kind python`` or ``native``) costs per co-simulation cycle for what the
+host reads, old code against new in one run (benchmarks/trees.py).
 
 The double pendulum's shell (models/double_pendulum_accuracy.toml, 2 Craig-Bampton modes, with the
 scene's von Mises probe as the output ``probe.shell_stress``) at 1024, 4096 and 16 384 triangles; per
 cycle setReal of the joint loads, doStep of 1 ms and getReal of (a) the interface kinematics and
 accelerations, what a constraint coupling reads, (b) those and the stress probe, (c) every output.
-Best of ``--repeat`` over 200 cycles, the trees alternating; the FMU's build and instantiation are
-not timed.  The stress read in (b) checks that the trees give the same values.
+Best of ``--repeat`` over 200 cycles (2000 for the native kind), the trees alternating; the FMU's
+build and instantiation are not timed.  The stress read in (b) checks that the trees give the same values.
 
-Usage:  python benchmarks/fmu_read_cost.py [--old COMMIT] [--repeat 3] [--out FILE]
+Usage:  python benchmarks/fmu_read_cost.py [--kind python|native] [--old COMMIT] [--repeat 3] [--out FILE]
 """
 from __future__ import annotations
 
@@ -33,7 +33,7 @@ from shellbody.scene.loader import load_scene, shipped_scene
 job = json.loads(sys.argv[1])
 scene = load_scene(shipped_scene("double_pendulum_accuracy"), density_scale=job["scale"])
 scene.bodies["shell"] = dataclasses.replace(scene.bodies["shell"], modes=2, basis="craig-bampton")
-path = build_fmu(scene, "shell", Path(tempfile.mkdtemp()) / "shell.fmu", kind="python")
+path = build_fmu(scene, "shell", Path(tempfile.mkdtemp()) / "shell.fmu", kind=job["kind"])
 md = read_model_description(path)
 vr = {v.name: v.valueReference for v in md.modelVariables}
 outputs = [v.name for v in md.modelVariables if v.causality == "output"]
@@ -48,7 +48,7 @@ fmu.enterInitializationMode()
 fmu.exitInitializationMode()
 stress, t, h = [], 0.0, 1e-3
 start = time.perf_counter()
-for k in range(200):
+for k in range(job["cycles"]):
     fmu.setReal(inputs, [100.0 * np.sin(8 * np.pi * t), 50.0, -200.0 * np.sin(8 * np.pi * t)])
     fmu.doStep(t, h)
     t += h
@@ -62,26 +62,33 @@ print(json.dumps({"seconds": seconds, "triangles": scene.bodies["shell"].mesh.n_
 '''
 
 
+CYCLES = {"python": 200, "native": 2000}
+
+
 def main() -> None:
-    args, trees = old_and_new(__doc__, OLD_COMMIT, 3)
+    args, trees = old_and_new(__doc__, OLD_COMMIT, 3, lambda ap: ap.add_argument(
+        "--kind", choices=tuple(CYCLES), default="python"))
     caches = {name: tempfile.mkdtemp() for name in trees}
-    lines = [f"Machine: {os.cpu_count()} cores. `python benchmarks/fmu_read_cost.py --repeat {args.repeat}`: old = "
-             f"commit {args.old}, new = this tree; the Python-kind shell FMU of the double pendulum (2 Craig-Bampton "
-             f"modes, a von Mises output), 200 cycles of setReal + doStep (1 ms) + getReal, best of {args.repeat}.",
-             "", "| triangles | read | old (ms/cycle) | new (ms/cycle) | new / old | stress, largest difference |",
+    kind, cycles = args.kind, CYCLES[args.kind]
+    unit, scale_to = ("ms", 1e3) if kind == "python" else ("us", 1e6)
+    lines = [f"Machine: {os.cpu_count()} cores. `python benchmarks/fmu_read_cost.py --kind {kind} --old {args.old} "
+             f"--repeat {args.repeat}`: old = commit {args.old}, new = this tree; the {kind}-kind shell FMU of the "
+             f"double pendulum (2 Craig-Bampton modes, a von Mises output), {cycles} cycles of setReal + doStep "
+             f"(1 ms) + getReal, best of {args.repeat}.",
+             "", f"| triangles | read | old ({unit}/cycle) | new ({unit}/cycle) | new / old | "
+             "stress, largest difference |",
              "|---:|---|---:|---:|---:|---:|"]
     for scale in SCALES:
         for what in READS:
-            best = interleaved(trees, lambda tree, name: measure(tree, JOB, {"scale": scale, "read": what},
-                                                                 caches[name]), args.repeat)
-            old, new = (1e3 * best[k]["seconds"] / 200 for k in ("old", "new"))
+            job = {"scale": scale, "read": what, "kind": kind, "cycles": cycles}
+            best = interleaved(trees, lambda tree, name: measure(tree, JOB, job, caches[name]), args.repeat)
+            old, new = (scale_to * best[k]["seconds"] / cycles for k in ("old", "new"))
             diff = (max(abs(a - b) for a, b in zip(best["old"]["stress"], best["new"]["stress"]))
                     if what == "stress" else float("nan"))
             lines.append(f"| {best['new']['triangles']} | {what} | {old:.3f} | {new:.3f} | {new / old:.2f} | "
                          + (f"{diff:.1e} |" if what == "stress" else "- |"))
             print(lines[-1], flush=True)
-    publish(lines, args.out, "What a Python-kind FMU costs per cycle for what the host reads: old and new")
-
+    publish(lines, args.out, f"What a {kind}-kind FMU costs per cycle for what the host reads: old and new")
 
 if __name__ == "__main__":
     main()

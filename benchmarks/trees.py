@@ -9,6 +9,7 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import Callable
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "benchmarks" / "out"
@@ -48,12 +49,17 @@ def interleaved(trees: dict[str, Path], fn, repeat: int) -> dict[str, dict]:
     return best
 
 
-def old_and_new(doc: str, old: str, repeat: int) -> tuple[argparse.Namespace, dict[str, Path]]:
+def old_and_new(doc: str, old: str, repeat: int,
+                options: Callable[[argparse.ArgumentParser], None] | None = None,
+                ) -> tuple[argparse.Namespace, dict[str, Path]]:
     """The command line of an old-against-new benchmark (``--old COMMIT``, ``--repeat N``,
-    ``--out FILE``, with these defaults) and its two trees, {"old": ..., "new": this tree}."""
+    ``--out FILE``, with these defaults, and what ``options`` adds) and its two trees,
+    {"old": ..., "new": this tree}."""
     ap = argparse.ArgumentParser(description=doc)
     ap.add_argument("--old", default=old)
     ap.add_argument("--repeat", type=int, default=repeat)
     ap.add_argument("--out")
+    if options:
+        options(ap)
     args = ap.parse_args()
     return args, {"old": old_tree(args.old), "new": ROOT}
