@@ -37,13 +37,14 @@ t2 = time.perf_counter()
 out = {"elements": mesh.n_elements, "dofs": K.shape[0], "stiffness_s": t1 - t0, "mass_s": t2 - t1,
        "nnz": int(K.nnz)}
 if modes:
-    from shellbody.eigen import lowest_modes
+    from shellbody.analysis.modes import shell_modes
     from shellbody.linalg import solver_backend
     from shellbody.rigid_motion import rigid_body_modes
     out["solver"] = solver_backend(K.shape[0])
     t3 = time.perf_counter()
-    # as `shellbody modes` does for a free body: the 6 rigid modes deflated, 14 elastic by Lanczos
-    vals, _ = lowest_modes(K, M, modes, "free shell", null_space=rigid_body_modes(mesh.nodes))
+    # as `shellbody modes` does for a free body: on the DOFs the elements see (five at a director
+    # node), its own K without the director spring and M, the 6 rigid modes deflated, 14 elastic by Lanczos
+    vals, _ = shell_modes(ops, np.arange(ops.n_dof), modes, "free shell", rigid_body_modes(mesh.nodes))
     out["modes_s"] = time.perf_counter() - t3
     out["first_elastic_hz"] = float(np.sqrt(np.sort(vals)[6]) / (2 * np.pi))
 out["peak_rss_gb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2
@@ -86,10 +87,12 @@ def main() -> None:
         "",
         f"Log-log slope of K assembly time against elements: {slope:.2f}; of peak memory: {mem_slope:.2f}.",
         "",
-        "20 lowest modes (6 rigid) of the free shell: the rigid modes deflated, 14 elastic modes by "
-        "shift-invert Lanczos (scipy eigsh):",
+        "20 lowest modes (6 rigid) of the free shell as `shellbody modes` solves them: on the DOFs the "
+        "elements see (five at a director node), the rigid modes deflated, 14 elastic modes by "
+        "shift-invert Lanczos (scipy eigsh); the modes column includes that solve's own K (without the "
+        "director spring) and M, after the K + M of the table above:",
         "",
-        "| elements | DOFs | solver | K + M assembly (s) | factorisation + Lanczos (s) | peak RSS (GB) | first elastic f (Hz) |",
+        "| elements | DOFs | solver | K + M assembly (s) | modes: K', M, factorisation + Lanczos (s) | peak RSS (GB) | first elastic f (Hz) |",
         "|---:|---:|---|---:|---:|---:|---:|",
     ] + [f"| {m['elements']} | {m['dofs']} | {m['solver']} | {m['stiffness_s'] + m['mass_s']:.1f} | "
          f"{m['modes_s']:.1f} | {m['peak_rss_gb']:.2f} | {m['first_elastic_hz']:.5g} |" for m in modal]

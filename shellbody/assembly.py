@@ -111,14 +111,16 @@ class ShellOperators:
             element_root=element_root,
         )
 
-    def energy_operator(self) -> sp.csr_matrix:
+    def energy_operator(self, director_spring: bool = True) -> sp.csr_matrix:
         """G with K = G^T G, so K is symmetric to the last bit and positive semi-definite.
 
         Rows: smoothed membrane and bending strains at the element's sample
         points, shear strains at its shear points and drilling strains at the
         edge centres, each scaled by the square root of its weighted section;
         with a bubble, the bending and shear rows with the bubble condensed; a curved
-        element's own condensed rows in place of all three.
+        element's own condensed rows in place of all three; with ``director_spring``, the
+        spring on each director node's normal rotation (:class:`NodalDirector`), which a solve on
+        :meth:`NodalDirector.tangent_basis` leaves out.
         """
         sm, sec = self.smoothing, self.section
         # Drilling penalty gamma_d * int (theta_z - (v_x - u_y)/2)^2 dA with gamma_d = eps_d D / A_e,
@@ -134,11 +136,9 @@ class ShellOperators:
                                 _root_weighted(self.shear, self.shear_weights.ravel(), sec.D_shear)]
             else:
                 element_rows = [membrane, self._condensed_bubble[0]]
-        return sp.vstack([
-            *element_rows,
-            sp.diags(np.sqrt(drill_w)) @ self.drilling_strain,
-            np.sqrt(sec.flexural_rigidity) * self.director.drilling_rows(self.mesh, self.geometry),
-        ], format="csr")
+        spring = [np.sqrt(sec.flexural_rigidity) * self.director.drilling_rows(self.mesh, self.geometry)] \
+            if director_spring else []
+        return sp.vstack([*element_rows, sp.diags(np.sqrt(drill_w)) @ self.drilling_strain, *spring], format="csr")
 
     @cached_property
     def _condensed_bubble(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
@@ -185,9 +185,9 @@ class ShellOperators:
         sm = self.smoothing
         return (sm.corners @ (sm.S @ (self.membrane @ u))).reshape(self.mesh.n_elements, 3, 3)
 
-    def stiffness(self) -> sp.csr_matrix:
-        """The free (unsupported) stiffness matrix."""
-        G = self.energy_operator()
+    def stiffness(self, director_spring: bool = True) -> sp.csr_matrix:
+        """The free (unsupported) stiffness matrix (``director_spring``: :meth:`energy_operator`)."""
+        G = self.energy_operator(director_spring)
         return (G.T @ G).tocsr()
 
     def mass_parts(self, lumped: bool = False) -> tuple[sp.csr_matrix, sp.csr_matrix]:

@@ -92,10 +92,14 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
 
 
 def _ordered(vals: np.ndarray, vecs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Ascending, each vector's entry of largest magnitude positive (the sign convention)."""
+    """Ascending, with :func:`signed` vectors."""
     order = np.argsort(vals)
-    vals, vecs = vals[order], vecs[:, order]
-    return vals, vecs * np.sign(vecs[np.abs(vecs).argmax(axis=0), np.arange(vecs.shape[1])])
+    return vals[order], signed(vecs[:, order])
+
+
+def signed(vecs: np.ndarray) -> np.ndarray:
+    """Each column with its entry of largest magnitude positive (the modes' sign convention)."""
+    return vecs * np.sign(vecs[np.abs(vecs).argmax(axis=0), np.arange(vecs.shape[1])])
 
 
 def _relative_residual(K, M, vals: np.ndarray, vecs: np.ndarray, typical: float) -> float:

@@ -11,7 +11,7 @@ from .discretize import body_operators
 from ..errors import SolveError
 from ..scene.model import Scene, ShellBody
 from .constraints import prescribed_dofs, unrestrained_rigid_modes
-from ..eigen import lowest_modes
+from ..eigen import lowest_modes, signed
 from ..rigid_motion import rigid_body_modes
 
 
@@ -38,16 +38,27 @@ def solve_modes(scene: Scene, body: ShellBody, count: int, lumped: bool = False)
     ops = body_operators(body, scene.supports)
     if body.section.material.rho <= 0:
         raise SolveError(f"body '{body.name}': modes need a density rho > 0 in material '{body.section.material.name}'")
-    K = ops.stiffness()
-    M = ops.mass_matrix(lumped)
     fixed = prescribed_dofs(body, scene.supports)
     free = fixed.free(ops.n_dof)
     if count < 1 or count >= len(free) // 2:
         raise SolveError(f"body '{body.name}': --count must be between 1 and {len(free) // 2 - 1}, got {count}")
     rigid = rigid_body_modes(body.mesh.nodes) @ unrestrained_rigid_modes(body.mesh, fixed.dofs)
-    n_rigid = rigid.shape[1]
-    vals, vecs = lowest_modes(K[free][:, free], M[free][:, free], count, f"modes of body '{body.name}'",
-                              null_space=rigid[free])
-    shapes = np.zeros((ops.n_dof, count))
-    shapes[free] = vecs
-    return ModesResult(body, ops, vals, shapes, min(n_rigid, count), time.perf_counter() - start)
+    vals, shapes = shell_modes(ops, free, count, f"modes of body '{body.name}'", rigid, lumped)
+    return ModesResult(body, ops, vals, shapes, min(rigid.shape[1], count), time.perf_counter() - start)
+
+
+def shell_modes(ops: ShellOperators, free: np.ndarray, count: int, what: str, rigid: np.ndarray,
+                lumped: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The lowest ``count`` eigenpairs with only the DOFs ``free`` free (``rigid``: the rigid motions
+    they leave, deflated), shapes (6n, count) zero on the others.
+
+    Solved on the DOFs the elements see (five at a director node, :meth:`NodalDirector.tangent_basis`)
+    that no support holds, K without the spring on the director nodes' normal rotations; the shapes
+    are completed with them.  The basis columns are orthonormal, so B^T is their least-squares fit."""
+    basis = ops.director.tangent_basis()
+    supported = np.ones(ops.n_dof, bool)
+    supported[free] = False
+    B = basis[:, np.flatnonzero(abs(basis[supported]).sum(axis=0).A1 == 0)].tocsr()
+    K, M = ops.stiffness(director_spring=False), ops.mass_matrix(lumped)
+    vals, vecs = lowest_modes((B.T @ K @ B).tocsr(), (B.T @ M @ B).tocsr(), count, what, null_space=B.T @ rigid)
+    return vals, signed(ops.director.completed(ops.mesh, ops.geometry, B) @ vecs)

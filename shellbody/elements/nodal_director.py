@@ -127,6 +127,46 @@ class NodalDirector:
         return sp.csr_matrix((vals, (rows, cols)), shape=(len(self.nodes), 6 * mesh.n_nodes))
 
 
+    def tangent_basis(self) -> sp.csr_matrix:
+        """(6n, r) the DOFs the elements see, as columns: all six at a node without a director; at a
+        director node its three translations and two rotations in its tangent plane.
+
+        n_i . theta_i is left out: only the spring of :meth:`drilling_rows` sees it, and that spring
+        condenses exactly, so K and M solved on T^T K' T and T^T M T (K' without the spring) give
+        the spring formulation's answers, completed by :meth:`completed`, on fewer DOFs."""
+        n = len(self.director)
+        per_node = np.where(self.director, 5, 6)
+        first = np.concatenate([[0], np.cumsum(per_node)[:-1]])
+        six = np.flatnonzero(~self.director)
+        rows = [(6 * np.arange(n)[:, None] + np.arange(3)).ravel(), (6 * six[:, None] + 3 + np.arange(3)).ravel()]
+        cols = [(first[:, None] + np.arange(3)).ravel(), (first[six, None] + 3 + np.arange(3)).ravel()]
+        vals = [np.ones(3 * n), np.ones(3 * len(six))]
+        nodes = self.nodes
+        normal = self.normals[nodes]
+        # the coordinate axis furthest from the normal gives a well-conditioned first tangent
+        axis = np.eye(3)[np.argmin(np.abs(normal), axis=1)]
+        t1 = np.cross(normal, axis)
+        t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+        for k, t in enumerate((t1, np.cross(normal, t1))):
+            rows.append((6 * nodes[:, None] + 3 + np.arange(3)).ravel())
+            cols.append(np.repeat(first[nodes] + 3 + k, 3))
+            vals.append(t.ravel())
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                             shape=(6 * n, int(per_node.sum())))
+
+    def completed(self, mesh: TriMesh, geom: ElementGeometry, basis: sp.csr_matrix) -> sp.csr_matrix:
+        """``basis`` (6n, k), without normal rotations at the director nodes, with them set to the
+        facets' mean drilling rotation, where the spring of :meth:`drilling_rows` is at rest:
+        B - N (R B), R those rows and N placing n_i in node i's rotation (R N = I)."""
+        nodes = self.nodes
+        if not len(nodes):
+            return sp.csr_matrix(basis)
+        N = sp.csr_matrix((self.normals[nodes].ravel(), ((6 * nodes[:, None] + 3 + np.arange(3)).ravel(),
+                                                        np.repeat(np.arange(len(nodes)), 3))),
+                          shape=(6 * mesh.n_nodes, len(nodes)))
+        return (basis - N @ (self.drilling_rows(mesh, geom) @ basis)).tocsr()
+
+
 def _facet_rotations(mesh: TriMesh, geom: ElementGeometry, normals: np.ndarray,
                      director: np.ndarray) -> np.ndarray:
     """theta_l^e = P_i theta_i + n_i x_i^e at director nodes, theta_l^e = theta_i elsewhere."""

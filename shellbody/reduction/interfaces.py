@@ -52,10 +52,12 @@ def average_operator(nodes_xyz: np.ndarray, point: np.ndarray, index: np.ndarray
     return sp.csr_matrix((fit.ravel(), (rows.ravel(), np.tile(cols, 6))), shape=(6, 6 * n_nodes))
 
 
-def rigid_tie(nodes: np.ndarray, interfaces: list[Interface]) -> tuple[sp.csr_matrix, list[np.ndarray]]:
+def rigid_tie(nodes: np.ndarray, interfaces: list[Interface],
+              untied: sp.csr_matrix | None = None) -> tuple[sp.csr_matrix, list[np.ndarray]]:
     """Transformation u = G u_red eliminating the DOFs of nodes tied to rigid interfaces.
 
-    u_red holds the DOFs of the untied nodes, then 6 DOFs per rigid interface.
+    u_red holds the DOFs of the untied nodes (the columns of ``untied``, (6n, r) node by node, that
+    belong to untied nodes: by default all six of each node), then 6 DOFs per rigid interface.
     Returns G and, per rigid interface, the indices of its 6 DOFs in u_red.
     """
     n = len(nodes)
@@ -65,27 +67,23 @@ def rigid_tie(nodes: np.ndarray, interfaces: list[Interface]) -> tuple[sp.csr_ma
             if tied[f.nodes].any():
                 raise SceneError(f"interface '{f.name}': a node is tied to two rigid interfaces")
             tied[f.nodes] = True
-    free_nodes = np.flatnonzero(~tied)
-    n_free = 6 * len(free_nodes)
+    columns = sp.csc_matrix(untied if untied is not None else sp.identity(6 * n))
+    columns.sort_indices()
+    node_of_column = columns.indices[columns.indptr[:-1]] // 6
+    kept = columns[:, ~tied[node_of_column]]
     rows, cols, vals = [], [], []
-    free_dofs = (6 * free_nodes[:, None] + np.arange(6)).ravel()
-    rows.append(free_dofs)
-    cols.append(np.arange(n_free))
-    vals.append(np.ones(n_free))
     frame_dofs = []
-    next_col = n_free
     for f in interfaces:
         if f.kind != "rigid":
             continue
         link = rigid_link(nodes[f.nodes], f.point)                            # (6k, 6)
-        r = np.repeat((6 * f.nodes[:, None] + np.arange(6)).ravel(), 6)
-        c = np.tile(next_col + np.arange(6), 6 * len(f.nodes))
-        rows.append(r)
-        cols.append(c)
+        rows.append(np.repeat((6 * f.nodes[:, None] + np.arange(6)).ravel(), 6))
+        cols.append(np.tile(6 * len(frame_dofs) + np.arange(6), 6 * len(f.nodes)))
         vals.append(link.ravel())
-        frame_dofs.append(next_col + np.arange(6))
-        next_col += 6
-    G = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(6 * n, next_col))
+        frame_dofs.append(kept.shape[1] + 6 * len(frame_dofs) + np.arange(6))
+    frames = sp.csr_matrix((np.concatenate(vals or [np.zeros(0)]),
+                            (np.concatenate(rows or [np.zeros(0, int)]), np.concatenate(cols or [np.zeros(0, int)]))),
+                           shape=(6 * n, 6 * len(frame_dofs)))
+    G = sp.hstack([kept, frames], format="csr")
     G.eliminate_zeros()
     return G, frame_dofs

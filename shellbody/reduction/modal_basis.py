@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.linalg import qr
 
 from ..eigen import lowest_modes
 from ..errors import SolveError
@@ -53,12 +54,19 @@ def rediagonalise(basis: np.ndarray, K: sp.spmatrix, M: sp.spmatrix, expected_ra
     return basis @ (z @ q), w2
 
 
+def determinate_support(rigid: np.ndarray) -> np.ndarray:
+    """6 DOFs that hold the rigid motions ``rigid`` (n, 6) and nothing more: rigid[dofs] is regular,
+    chosen well-conditioned by QR with column pivoting of rigid^T.  One node's 6 DOFs would not do
+    at a director node, whose 5 DOFs all stay zero under the rigid rotation about its normal."""
+    return np.sort(qr(rigid.T, mode="economic", pivoting=True)[2][:6])
+
+
 def free_basis(K: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray,
                n_modes: int) -> tuple[np.ndarray, np.ndarray, HeldInterior]:
     """The lowest ``n_modes`` elastic free-free modes (6 rigid ones computed and dropped); and the
-    stiffness with the first node's 6 DOFs held (a determinate support), whose factorisation gives
-    the modes (a generalised inverse) and then the static responses."""
-    held = HeldInterior(K, np.arange(6), "free-free modes", n_clamped=6)
+    stiffness with a determinate support held, whose factorisation gives the modes (a generalised
+    inverse) and then the static responses."""
+    held = HeldInterior(K, determinate_support(rigid), "free-free modes", n_clamped=6)
     if n_modes == 0:
         return np.zeros((K.shape[0], 0)), np.zeros(0), held
     vals, vecs = lowest_modes(K, M, n_modes + 6, "free-free modes", null_space=rigid, factor=held)

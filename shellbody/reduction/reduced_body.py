@@ -174,17 +174,22 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
         raise SceneError(f"modes must be between 0 and {max_modes} for this mesh ({n_dof} DOFs), got {n_modes}")
     held_nodes = np.unique(np.concatenate([np.asarray(f.nodes, int) for f in interfaces] or [np.zeros(0, int)]))
     ops = ShellOperators.build(mesh, section, get_element(element), options, (), held_nodes)
-    K = ops.stiffness()
     M_t, M_r = ops.mass_parts()
     M = (M_t + M_r).tocsr()
     # The frame origin is the centre of mass of the translational (all of the) mass.
     weights = np.asarray(M_t.sum(axis=1)).ravel().reshape(-1, 6)[:, 0]
     origin = weights @ mesh.nodes / weights.sum()
 
-    G, frame_dofs = rigid_tie(mesh.nodes, interfaces)
-    Kr, Mr = (G.T @ K @ G).tocsr(), (G.T @ M @ G).tocsr()
+    # Solved on five DOFs at the director nodes, without the spring on their normal rotation, which
+    # then G restores (NodalDirector.tangent_basis): the same answers from a smaller, sparser system.
+    tie, frame_dofs = rigid_tie(mesh.nodes, interfaces, ops.director.tangent_basis())
+    K = ops.stiffness(director_spring=False)
+    Kr, Mr = (tie.T @ K @ tie).tocsr(), (tie.T @ M @ tie).tocsr()
+    G = ops.director.completed(mesh, ops.geometry, tie)
     rigid = rigid_link(mesh.nodes, origin)
-    rigid_r = spsolve(sp.csc_matrix(G.T @ G), sp.csc_matrix(G.T @ rigid)).toarray()
+    # the tie's own columns fit the rigid motions exactly (G adds only normal rotations), with a better
+    # conditioned Gram matrix than G's: K r is round-off, as the deflation of the rigid modes needs
+    rigid_r = spsolve(sp.csc_matrix(tie.T @ tie), sp.csc_matrix(tie.T @ rigid)).toarray()
     held = dict(zip([f.name for f in rigid_ifc], frame_dofs))
     clamped = held.pop(frame) if frame is not None else None
     boundary = np.concatenate(list(held.values())).astype(int) if basis == "craig-bampton" and held \
