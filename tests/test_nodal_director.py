@@ -103,3 +103,70 @@ def test_rigid_motions_have_the_same_inertia_with_or_without_directors():
         assert ops.director.director.any() == director
         inertia[director] = R.T @ ops.mass_matrix() @ R
     np.testing.assert_allclose(inertia[True], inertia[False], rtol=1e-12, atol=1e-12 * np.abs(inertia[False]).max())
+
+
+def box_beam_operators(name: str = "ecss-mitc3") -> ShellOperators:
+    mesh = generators.box_beam(0.2, 0.1, 1.0, N=8, M=2)   # smooth faces (directors) and four folds
+    return ShellOperators.build(mesh, Section(Material(2.1e11, 0.3, 7850.0), 0.004), ELEMENTS[name])
+
+
+def test_the_tangent_basis_leaves_out_exactly_the_director_nodes_normal_rotations():
+    ops = box_beam_operators()
+    d = ops.director
+    B = d.tangent_basis().toarray()
+    assert B.shape == (ops.n_dof, ops.n_dof - len(d.nodes))
+    np.testing.assert_allclose(B.T @ B, np.eye(B.shape[1]), atol=1e-15)   # orthonormal columns
+    rotations = B.reshape(ops.mesh.n_nodes, 6, -1)[:, 3:]
+    assert np.abs(np.einsum("nd,ndk->nk", d.normals[d.nodes], rotations[d.nodes])).max() < 1e-15
+    # the complement, spanned by B and the normal rotations, is every DOF
+    normals = np.zeros((ops.n_dof, len(d.nodes)))
+    normals[(6 * d.nodes[:, None] + 3 + np.arange(3)).ravel(), np.repeat(np.arange(len(d.nodes)), 3)] = \
+        d.normals[d.nodes].ravel()
+    assert np.linalg.matrix_rank(np.hstack([B, normals])) == ops.n_dof
+
+
+def test_the_completed_basis_holds_the_spring_at_rest_and_keeps_the_rigid_motions():
+    ops = box_beam_operators()
+    d = ops.director
+    B = d.tangent_basis()
+    C = d.completed(ops.mesh, ops.geometry, B)
+    R = d.drilling_rows(ops.mesh, ops.geometry)
+    assert np.abs((R @ C).toarray()).max() < 1e-12 * np.abs(R.toarray()).max()
+    Z = rigid_body_modes(ops.mesh.nodes)
+    np.testing.assert_allclose(C @ (B.T @ Z), Z, atol=1e-13)
+
+
+@pytest.mark.parametrize("name", ["ecss-mitc3", "mitc3", "mitc3+"])
+def test_modes_in_five_dofs_equal_the_spring_formulations(name):
+    # the spring on n . theta condenses exactly, so solving without it on the tangent basis changes
+    # nothing: the full six-DOF eigenproblem with the spring gives the same pairs
+    from shellbody.analysis.modes import shell_modes
+    from shellbody.eigen import lowest_modes
+    ops = box_beam_operators(name)
+    K, M = ops.stiffness(), ops.mass_matrix()
+    Z = rigid_body_modes(ops.mesh.nodes)
+    full, full_shapes = lowest_modes(K, M, 14, "six DOFs", null_space=Z)
+    five, shapes = shell_modes(ops, np.arange(ops.n_dof), 14, "five DOFs", Z)
+    np.testing.assert_allclose(five[6:], full[6:], rtol=1e-9)
+    # the completed shapes are eigenvectors of the six-DOF problem with the spring, M-orthonormal
+    residual = np.linalg.norm(K @ shapes[:, 6:] - (M @ shapes[:, 6:]) * five[6:], axis=0)
+    assert (residual < 1e-7 * np.linalg.norm(K @ shapes[:, 6:], axis=0)).all()
+    np.testing.assert_allclose(shapes.T @ (M @ shapes), np.eye(14), atol=1e-9)
+    elastic = np.abs(np.sum(full_shapes[:, 6:] * (M @ shapes[:, 6:]), axis=0))
+    distinct = np.r_[True, np.diff(full[6:]) > 1e-6 * full[6:-1]] & np.r_[np.diff(full[6:]) > 1e-6 * full[7:], True]
+    np.testing.assert_allclose(elastic[distinct], 1.0, atol=1e-8)   # the same shapes where not repeated
+
+
+def test_a_free_bodys_support_holds_its_rigid_motions_well_conditioned():
+    from shellbody.reduction.modal_basis import determinate_support
+    from shellbody.reduction.interfaces import rigid_tie
+    mesh = generators.cylindrical_panel(1.0, 1.0, 70.0, N=6)
+    ops = ShellOperators.build(mesh, Section(Material(2.1e11, 0.3, 7850.0), 0.05), ELEMENTS["ecss-mitc3"])
+    B, _ = rigid_tie(mesh.nodes, [], ops.director.tangent_basis())
+    rigid = B.T @ rigid_body_modes(mesh.nodes)
+    assert ops.director.director.all()
+    # the first 6 DOFs, node 0's five and the next node's first, hold the rotation about node 0's
+    # normal through that one translation only (condition 13.6 here, 2829 on the double pendulum's
+    # shell); the pivoted choice measured 3.1 here and 1.95 there
+    dofs = determinate_support(rigid)
+    assert len(dofs) == 6 and np.linalg.cond(rigid[dofs]) < 5 < np.linalg.cond(rigid[:6])

@@ -21,7 +21,9 @@ The component n_i . theta_i of the global vector is then free of element
 energy and mass.  A spring k (n_i . theta_i - mean_e x_i^e)^2 gives it the
 facets' mean drilling rotation; a massless DOF held by a single spring
 condenses exactly, so k changes no other DOF (tested), and rigid motions
-(theta = omega everywhere) keep zero energy.
+(theta = omega everywhere) keep zero energy.  Modes and reductions therefore solve
+without the spring on :meth:`NodalDirector.tangent_basis`, the DOFs the elements see,
+and restore n_i . theta_i with :meth:`NodalDirector.completed`.
 """
 from __future__ import annotations
 
