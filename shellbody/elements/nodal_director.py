@@ -128,7 +128,6 @@ class NodalDirector:
         vals = np.concatenate([(-w[:, None] * x).ravel(), self.normals[self.nodes].ravel()])
         return sp.csr_matrix((vals, (rows, cols)), shape=(len(self.nodes), 6 * mesh.n_nodes))
 
-
     def tangent_basis(self) -> sp.csr_matrix:
         """(6n, r) the DOFs the elements see, as columns: all six at a node without a director; at a
         director node its three translations and two rotations in its tangent plane.
