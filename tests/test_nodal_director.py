@@ -170,3 +170,25 @@ def test_a_free_bodys_support_holds_its_rigid_motions_well_conditioned():
     # shell); the pivoted choice measured 3.1 here and 1.95 there
     dofs = determinate_support(rigid)
     assert len(dofs) == 6 and np.linalg.cond(rigid[dofs]) < 5 < np.linalg.cond(rigid[:6])
+
+
+def test_a_static_solve_in_five_dofs_equals_the_spring_formulations_with_prescribed_values():
+    # Scordelis-Lo with its diaphragm's vertical translation prescribed (director nodes keep their
+    # five DOFs there): the same u as K u = f with six DOFs and the spring, eliminated directly
+    from shellbody.analysis.constraints import prescribed_dofs
+    from shellbody.analysis.discretize import body_operators
+    from shellbody.analysis.loads import load_vector
+    from shellbody.analysis.static import solve_body
+    sc = load_scene(shipped_scene("scordelis_lo"), mesh_density=8)
+    sc.supports[0] = replace(sc.supports[0], values=[0.0, 1e-3])
+    body = sc.bodies["roof"]
+    solution = solve_body(sc, body)
+    ops = body_operators(body, sc.supports)
+    assert ops.director.director[sc.supports[0].nodes].sum() >= len(sc.supports[0].nodes) - 1   # all but a held corner
+    K, f, fixed = ops.stiffness(), load_vector(body, sc.loads, None), prescribed_dofs(body, sc.supports)
+    free = fixed.free(ops.n_dof)
+    u = np.zeros(ops.n_dof)
+    u[fixed.dofs] = fixed.values
+    u[free] = solve_symmetric(K[free][:, free], f[free] - K[free][:, fixed.dofs] @ fixed.values, "six DOFs")
+    np.testing.assert_allclose(solution.displacement, u, atol=1e-9 * np.abs(u).max())
+    assert solution.strain_energy == pytest.approx(0.5 * u @ (K @ u), rel=1e-9)

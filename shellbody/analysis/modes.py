@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..assembly import ShellOperators
-from .discretize import body_operators
+from .discretize import body_operators, free_tangent_basis
 from ..errors import SolveError
 from ..scene.model import Scene, ShellBody
 from .constraints import prescribed_dofs, unrestrained_rigid_modes
@@ -52,13 +52,9 @@ def shell_modes(ops: ShellOperators, free: np.ndarray, count: int, what: str, ri
     """The lowest ``count`` eigenpairs with only the DOFs ``free`` free (``rigid``: the rigid motions
     they leave, deflated), shapes (6n, count) zero on the others.
 
-    Solved on the DOFs the elements see (five at a director node, :meth:`NodalDirector.tangent_basis`)
-    that no support holds, K without the spring on the director nodes' normal rotations; the shapes
-    are completed with them.  The basis columns are orthonormal, so B^T is their least-squares fit."""
-    basis = ops.director.tangent_basis()
-    supported = np.ones(ops.n_dof, bool)
-    supported[free] = False
-    B = basis[:, np.flatnonzero(abs(basis[supported]).sum(axis=0).A1 == 0)].tocsr()
+    Solved on :func:`free_tangent_basis`, K without the spring on the director nodes' normal
+    rotations; the shapes are completed with them (:meth:`NodalDirector.completed`)."""
+    B = free_tangent_basis(ops, free)
     K, M = ops.stiffness(director_spring=False), ops.mass_matrix(lumped)
     vals, vecs = lowest_modes((B.T @ K @ B).tocsr(), (B.T @ M @ B).tocsr(), count, what, null_space=B.T @ rigid)
     return vals, signed(ops.director.completed(ops.mesh, ops.geometry, B) @ vecs)

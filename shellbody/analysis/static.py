@@ -5,10 +5,11 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..assembly import ShellOperators
 from ..errors import SceneError
-from .discretize import body_operators
+from .discretize import body_operators, free_tangent_basis
 from ..scene.model import Scene, ShellBody
 from .constraints import check_supported, prescribed_dofs
 from ..linalg import solve_symmetric
@@ -43,17 +44,24 @@ def needs_mass(scene: Scene, body: ShellBody) -> bool:
 
 
 def solve_body(scene: Scene, body: ShellBody) -> BodySolution:
+    """K u = f with the supports' values, solved on the DOFs the elements see (five at a director
+    node, :func:`free_tangent_basis`) without the spring on the director nodes' normal rotations,
+    which u then takes at rest (:meth:`NodalDirector.completed`): u = u_s + C y with u_s the
+    supports' values so completed, C the completed basis, and B^T K' B y = C^T f - B^T K' u_s."""
     ops = body_operators(body, scene.supports)
-    K = ops.stiffness()
     mass = ops.mass_matrix() if needs_mass(scene, body) else None
     f = load_vector(body, scene.loads, mass)
     fixed = prescribed_dofs(body, scene.supports)
     check_supported(body, fixed)
-    free = fixed.free(ops.n_dof)
-    u = np.zeros(ops.n_dof)
-    u[fixed.dofs] = fixed.values
-    rhs = f[free] - K[free][:, fixed.dofs] @ fixed.values
-    u[free] = solve_symmetric(K[free][:, free], rhs, f"static solve of body '{body.name}'")
+    B = free_tangent_basis(ops, fixed.free(ops.n_dof))
+    complete = lambda basis: ops.director.completed(ops.mesh, ops.geometry, sp.csr_matrix(basis))
+    K = ops.stiffness(director_spring=False)
+    prescribed = np.zeros((ops.n_dof, 1))
+    prescribed[fixed.dofs, 0] = fixed.values
+    u_s = complete(prescribed).toarray().ravel()
+    C = complete(B)
+    y = solve_symmetric((B.T @ K @ B).tocsr(), C.T @ f - B.T @ (K @ u_s), f"static solve of body '{body.name}'")
+    u = u_s + C @ y
     energy = 0.5 * float(u @ (K @ u))
     return BodySolution(body, ops, u, energy, recover_stress(ops, u))
 
