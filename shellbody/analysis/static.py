@@ -45,21 +45,20 @@ def needs_mass(scene: Scene, body: ShellBody) -> bool:
 
 def solve_body(scene: Scene, body: ShellBody) -> BodySolution:
     """K u = f with the supports' values, solved on the DOFs the elements see (five at a director
-    node, :func:`free_tangent_basis`) without the spring on the director nodes' normal rotations,
-    which u then takes at rest (:meth:`NodalDirector.completed`): u = u_s + C y with u_s the
-    supports' values so completed, C the completed basis, and B^T K' B y = C^T f - B^T K' u_s."""
+    node, :func:`free_tangent_basis` B) without the spring on the director nodes' normal rotations,
+    which u then takes where that spring is at rest (:meth:`NodalDirector.completed`):
+    u = u_s + C y, u_s the supports' prescribed values and C the basis, both completed so, and
+    B^T K' B y = C^T f - B^T K' u_s."""
     ops = body_operators(body, scene.supports)
     mass = ops.mass_matrix() if needs_mass(scene, body) else None
     f = load_vector(body, scene.loads, mass)
     fixed = prescribed_dofs(body, scene.supports)
     check_supported(body, fixed)
     B = free_tangent_basis(ops, fixed.free(ops.n_dof))
-    complete = lambda basis: ops.director.completed(ops.mesh, ops.geometry, sp.csr_matrix(basis))
     K = ops.stiffness(director_spring=False)
-    prescribed = np.zeros((ops.n_dof, 1))
-    prescribed[fixed.dofs, 0] = fixed.values
-    u_s = complete(prescribed).toarray().ravel()
-    C = complete(B)
+    prescribed = sp.csr_matrix((fixed.values, (fixed.dofs, np.zeros(len(fixed.dofs), int))), shape=(ops.n_dof, 1))
+    completed = ops.director.completed(ops.mesh, ops.geometry, sp.hstack([prescribed, B], format="csr"))
+    u_s, C = completed[:, 0].toarray().ravel(), completed[:, 1:]
     y = solve_symmetric((B.T @ K @ B).tocsr(), C.T @ f - B.T @ (K @ u_s), f"static solve of body '{body.name}'")
     u = u_s + C @ y
     energy = 0.5 * float(u @ (K @ u))
