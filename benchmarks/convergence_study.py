@@ -193,7 +193,7 @@ def report(results: dict, densities, ref_densities, figures: list[Path]) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="N up to 16, references from 16, 32, 64 (a smoke run)")
-    ap.add_argument("--out", default="docs", help="folder for convergence.md and figures/")
+    ap.add_argument("--out", default="docs", help="folder for convergence_results.md and figures/")
     ap.add_argument("--cache", default="benchmarks/out/convergence_energies.json")
     ap.add_argument("--references", default=",".join(map(str, REFERENCE_DENSITIES)),
                     help="the three mesh densities of the Richardson reference")
