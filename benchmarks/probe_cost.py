@@ -43,7 +43,8 @@ print(json.dumps({"seconds": seconds, "steps": run.n_steps, "triangles": scene.b
 def main() -> None:
     args, trees = old_and_new(__doc__, OLD_COMMIT, 3)
     caches = {name: tempfile.mkdtemp() for name in trees}
-    lines = [f"Machine: {os.cpu_count()} cores. `python benchmarks/probe_cost.py --repeat {args.repeat}`: old = "
+    lines = [f"Machine: {os.cpu_count()} cores. `python benchmarks/probe_cost.py --old {args.old} "
+             f"--repeat {args.repeat}`: old = "
              f"commit {args.old}, new = this tree; the double pendulum, 2 Craig-Bampton modes, 640 steps of "
              f"78.125 us, best of {args.repeat}, reductions cached beforehand.", "",
              "| triangles | old: every probe, angles alone (ms/step) | new: every probe, angles alone (ms/step) | "

@@ -47,7 +47,8 @@ print(json.dumps({"seconds": seconds, "factorisations": calls[0], "triangles": b
 
 def main() -> None:
     args, trees = old_and_new(__doc__, OLD_COMMIT, 2)
-    lines = [f"Machine: {os.cpu_count()} cores. `python benchmarks/reduction_cost.py --repeat {args.repeat}`: old = "
+    lines = [f"Machine: {os.cpu_count()} cores. `python benchmarks/reduction_cost.py --old {args.old} "
+             f"--repeat {args.repeat}`: old = "
              f"commit {args.old}, new = this tree; the double pendulum's shell (ECSS-MITC3), cold cache, best of "
              f"{args.repeat}, SciPy SuperLU.", "",
              "| triangles | basis, modes | old (s) | new (s) | new / old | factorisations old, new | "
