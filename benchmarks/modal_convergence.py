@@ -4,12 +4,15 @@ Strain-energy histories with 2, 5, 10 and 40 modes, for the free and the
 Craig-Bampton basis, against a 40-mode Craig-Bampton reference (the 40-mode
 free basis is not converged, see the table), plus the wall time of the
 reduction and of the time integration.  Writes a Markdown table and a PNG.
+The reductions run with an empty cache of their own, so their times are those
+of the reductions, not of loading cached ones.
 Usage:  python benchmarks/modal_convergence.py [--out docs]
 """
 from __future__ import annotations
 
 import argparse
 import os
+import tempfile
 import time
 from pathlib import Path
 
@@ -34,6 +37,7 @@ def main() -> None:
     ap.add_argument("--out", default="docs")
     args = ap.parse_args()
     out = Path(args.out)
+    os.environ["SHELLBODY_CACHE"] = tempfile.mkdtemp()
     (out / "figures").mkdir(parents=True, exist_ok=True)
     scene = load_scene(shipped_scene("double_pendulum"))
     t, u_ref, a_ref, n_ref, ref_s, _ = history(scene, 40, "craig-bampton")
