@@ -38,9 +38,11 @@ out = {"elements": mesh.n_elements, "dofs": K.shape[0], "stiffness_s": t1 - t0, 
        "nnz": int(K.nnz)}
 if modes:
     from shellbody.analysis.modes import shell_modes
-    from shellbody.linalg import solver_backend
+    from shellbody.linalg import solver_backend, superlu_ordering
     from shellbody.rigid_motion import rigid_body_modes
     out["solver"] = solver_backend(K.shape[0])
+    if out["solver"] == "superlu":   # sized by K; the five-DOF matrix is smaller, but far above both thresholds
+        out["solver"] += f" ({superlu_ordering(K.shape[0])})"
     t3 = time.perf_counter()
     # as `shellbody modes` does for a free body: on the DOFs the elements see (five at a director
     # node), its own K without the director spring and M, the 6 rigid modes deflated, 14 elastic by Lanczos
@@ -53,7 +55,10 @@ print(json.dumps(out))
 
 
 def run(n: int, modes: int, solver: str | None = None) -> dict:
-    env = dict(os.environ, **({"SHELLBODY_SOLVER": solver} if solver else {}))
+    """``solver``: pardiso, superlu (its ordering by default), superlu-mmd or superlu-metis."""
+    backend, _, ordering = (solver or "").partition("-")
+    env = dict(os.environ, **({"SHELLBODY_SOLVER": backend} if backend else {}),
+               **({"SHELLBODY_ORDERING": ordering} if ordering else {}))
     proc = subprocess.run([sys.executable, "-c", CHILD, str(n), str(modes)], capture_output=True, text=True, env=env)
     if proc.returncode:
         raise SystemExit(f"size {n} failed:\n{proc.stderr}")
@@ -64,7 +69,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 25_000, 50_000, 100_000, 200_000, 400_000])
     ap.add_argument("--modal", nargs="+", default=["pardiso:100000", "pardiso:25000", "superlu:25000"],
-                    help="solver:elements of the modal runs (pardiso needs the 'fast' extra)")
+                    help="solver:elements of the modal runs, solver pardiso, superlu, superlu-mmd or "
+                         "superlu-metis (pardiso and metis need the 'fast' extra)")
     ap.add_argument("--out")
     args = ap.parse_args()
     from tqdm import tqdm

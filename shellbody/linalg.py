@@ -3,8 +3,13 @@
 Two backends: Intel MKL PARDISO through ``pypardiso`` (the ``fast`` extra;
 about 15x faster on 3e5 DOFs, docs/performance.md) when it is installed, and
 SciPy's SuperLU in symmetric mode otherwise.  ``SHELLBODY_SOLVER=superlu``
-or ``=pardiso`` forces one; otherwise PARDISO is used from 20 000 DOFs up.  PARDISO is used for positive-definite matrices
-only (supported stiffness, or K - sigma M with sigma < 0).
+or ``=pardiso`` forces one; otherwise PARDISO is used from 20 000 DOFs up.  PARDISO is used for
+positive-definite matrices only (supported stiffness, or K - sigma M with sigma < 0).
+
+SuperLU orders the matrix with METIS's nested dissection when ``pymetis`` is installed (the
+``fast`` extra) and the matrix has at least 5000 rows, and with its own minimum degree otherwise;
+``SHELLBODY_ORDERING=mmd`` or ``=metis`` forces one.  On shell meshes nested dissection made the
+factorisation 2-6 times faster from 2e4 DOFs up (docs/performance.md).
 """
 from __future__ import annotations
 
@@ -26,6 +31,9 @@ REFUSED_CONDITION, WARNED_CONDITION = 1e15, 1e12
 
 # Below this size SuperLU wins: PARDISO's set-up and threads cost more than they save.
 PARDISO_MIN_SIZE = 20_000
+# Below this size SuperLU's own ordering is as fast: 0.02 s either way at 1445 DOFs, 0.25 s
+# against 0.21 s at 5445 (docs/performance.md)
+METIS_MIN_SIZE = 5_000
 
 
 def solver_backend(size: int) -> str:
@@ -33,6 +41,38 @@ def solver_backend(size: int) -> str:
     if choice in ("superlu", "pardiso"):
         return choice
     return "pardiso" if size >= PARDISO_MIN_SIZE and importlib.util.find_spec("pypardiso") else "superlu"
+
+
+def superlu_ordering(size: int) -> str:
+    """``"metis"`` (nested dissection by ``pymetis``) or ``"mmd"`` (SuperLU's minimum degree on A^T + A)."""
+    choice = os.environ.get("SHELLBODY_ORDERING", "").lower()
+    if choice in ("mmd", "metis"):
+        return choice
+    return "metis" if size >= METIS_MIN_SIZE and importlib.util.find_spec("pymetis") else "mmd"
+
+
+def _superlu(A: sp.csc_matrix, ordering: str):
+    return sla.splu(A, permc_spec=ordering, diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+
+
+class _NestedDissectionFactor:
+    """SuperLU of P A P^T, P METIS's nested-dissection ordering of A's graph (A symmetric)."""
+
+    def __init__(self, A: sp.spmatrix):
+        import pymetis
+
+        graph = sp.csr_matrix(A, copy=True)
+        graph.setdiag(0.0)
+        graph.eliminate_zeros()
+        graph.sort_indices()
+        self._order = np.asarray(pymetis.nested_dissection(
+            adjacency=pymetis.CSRAdjacency(graph.indptr, graph.indices))[0])
+        self._lu = _superlu(sp.csc_matrix(A)[self._order][:, self._order].tocsc(), "NATURAL")
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        x = np.empty_like(b, dtype=float)
+        x[self._order] = self._lu.solve(np.asarray(b, dtype=float)[self._order])
+        return x
 
 
 class _PardisoFactor:
@@ -54,8 +94,9 @@ def factorize_symmetric(A: sp.spmatrix, what: str):
     try:
         if backend == "pardiso":
             return _PardisoFactor(sp.csr_matrix(A))
-        return sla.splu(sp.csc_matrix(A), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                        options={"SymmetricMode": True})
+        if superlu_ordering(A.shape[0]) == "metis":
+            return _NestedDissectionFactor(A)
+        return _superlu(sp.csc_matrix(A), "MMD_AT_PLUS_A")
     except Exception as exc:  # SuperLU raises RuntimeError, PARDISO its own error type
         raise SolveError(f"{what}: the matrix is singular or not positive definite ({exc}); "
                          "check supports and mesh") from None

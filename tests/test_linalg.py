@@ -1,8 +1,16 @@
-"""The sparse symmetric solve's conditioning estimate, against the exact condition number."""
+"""The sparse symmetric solve: its conditioning estimate against the exact condition number, and
+its two SuperLU orderings against each other."""
+import importlib.util
+
 import numpy as np
+import pytest
 import scipy.sparse as sp
 
-from shellbody.linalg import factorize_symmetric, scaled_condition
+from shellbody.assembly import ShellOperators
+from shellbody.elements import ELEMENTS
+from shellbody.linalg import METIS_MIN_SIZE, factorize_symmetric, scaled_condition, solve_symmetric, superlu_ordering
+from shellbody.material import Material, Section
+from shellbody.mesh.generators import cylindrical_panel
 
 
 def test_the_scaled_condition_number_is_that_of_the_jacobi_scaled_matrix():
@@ -19,3 +27,28 @@ def test_the_scaled_condition_number_is_that_of_the_jacobi_scaled_matrix():
     assert exact / 3 <= estimate <= exact * (1 + 1e-9)
     scaled_up = scaled_condition(A * 1e8, factorize_symmetric(A * 1e8, "test"))
     assert abs(scaled_up / estimate - 1) < 1e-9
+
+
+@pytest.mark.skipif(importlib.util.find_spec("pymetis") is None, reason="pymetis (the 'fast' or 'test' extra) is not installed")
+def test_nested_dissection_and_minimum_degree_orderings_give_the_same_solutions(monkeypatch):
+    """A clamped ECSS-MITC3 panel of 5766 DOFs (above the size from which METIS orders SuperLU), one
+    and two right-hand sides: the two orderings agree to round-off, and METIS is the default there."""
+    mesh = cylindrical_panel(1.0, 1.0, 60.0, N=30)
+    section = Section(Material(2.0e11, 0.3, 7800.0), 0.01)
+    K = ShellOperators.build(mesh, section, ELEMENTS["ecss-mitc3"]).stiffness()
+    free = np.arange(6 * 31, K.shape[0])   # the first generator line clamped
+    A = K[free][:, free]
+    assert A.shape[0] >= METIS_MIN_SIZE and superlu_ordering(A.shape[0]) == "metis"
+    assert superlu_ordering(METIS_MIN_SIZE - 1) == "mmd"
+    B = np.random.default_rng(0).standard_normal((A.shape[0], 2))
+    x, X = {}, {}
+    for ordering in ("mmd", "metis"):
+        monkeypatch.setenv("SHELLBODY_ORDERING", ordering)
+        x[ordering] = solve_symmetric(A, B[:, 0], ordering)
+        X[ordering] = factorize_symmetric(A, ordering).solve(B)
+    scale = np.abs(x["mmd"]).max()
+    # measured 5e-12 refined, 1e-11 unrefined; the unrefined bound is the scaled condition number
+    # (8.8e6) times the round-off
+    np.testing.assert_allclose(x["metis"], x["mmd"], rtol=0, atol=1e-10 * scale)
+    np.testing.assert_allclose(X["metis"], X["mmd"], rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(X["metis"][:, 0], x["metis"], rtol=0, atol=1e-9 * scale)
