@@ -11,6 +11,7 @@ Usage:  python benchmarks/reduction_cost.py [--old COMMIT] [--repeat 2] [--out F
 """
 from __future__ import annotations
 
+import importlib.util
 import os
 import tempfile
 
@@ -47,10 +48,12 @@ print(json.dumps({"seconds": seconds, "factorisations": calls[0], "triangles": b
 
 def main() -> None:
     args, trees = old_and_new(__doc__, OLD_COMMIT, 2)
+    ordering = ("pymetis installed: a tree that has the METIS ordering uses it from its METIS_MIN_SIZE DOFs, "
+                "older trees the minimum degree" if importlib.util.find_spec("pymetis") else "minimum-degree ordering")
     lines = [f"Machine: {os.cpu_count()} cores. `python benchmarks/reduction_cost.py --old {args.old} "
              f"--repeat {args.repeat}`: old = "
              f"commit {args.old}, new = this tree; the double pendulum's shell (ECSS-MITC3), cold cache, best of "
-             f"{args.repeat}, SciPy SuperLU.", "",
+             f"{args.repeat}, SciPy SuperLU ({ordering}).", "",
              "| triangles | basis, modes | old (s) | new (s) | new / old | factorisations old, new | "
              "eigenvalues, max relative change | residual flexibility, relative change |",
              "|---:|---|---:|---:|---:|---|---:|---:|"]

@@ -7,9 +7,10 @@ or ``=pardiso`` forces one; otherwise PARDISO is used from 20 000 DOFs up.  PARD
 positive-definite matrices only (supported stiffness, or K - sigma M with sigma < 0).
 
 SuperLU orders the matrix with METIS's nested dissection when ``pymetis`` is installed (the
-``fast`` extra) and the matrix has at least 5000 rows, and with its own minimum degree otherwise;
-``SHELLBODY_ORDERING=mmd`` or ``=metis`` forces one.  On shell meshes nested dissection made the
-factorisation 2-6 times faster from 2e4 DOFs up (docs/performance.md).
+``fast`` extra) and the matrix has at least 20 000 rows, and with its own minimum degree otherwise;
+``SHELLBODY_ORDERING=mmd`` or ``=metis`` forces one.  Nested dissection's factorisation time follows
+its fill; the minimum degree's sometimes does not, and was 1.1-4.6 times slower on curved shells
+(docs/performance.md).
 """
 from __future__ import annotations
 
@@ -31,9 +32,10 @@ REFUSED_CONDITION, WARNED_CONDITION = 1e15, 1e12
 
 # Below this size SuperLU wins: PARDISO's set-up and threads cost more than they save.
 PARDISO_MIN_SIZE = 20_000
-# Below this size SuperLU's own ordering is as fast: 0.02 s either way at 1445 DOFs, 0.25 s
-# against 0.21 s at 5445 (docs/performance.md)
-METIS_MIN_SIZE = 5_000
+# Below this size SuperLU's own minimum degree is the better bet: METIS's ordering costs up to a
+# third of the factorisation, while the minimum degree's occasional stalls (2.3 s against 0.8 s at
+# 2e4 DOFs, 25 s against 5.4 s at 8e4) grow with the size (docs/performance.md)
+METIS_MIN_SIZE = 20_000
 
 
 def solver_backend(size: int) -> str:

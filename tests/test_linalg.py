@@ -31,15 +31,15 @@ def test_the_scaled_condition_number_is_that_of_the_jacobi_scaled_matrix():
 
 @pytest.mark.skipif(importlib.util.find_spec("pymetis") is None, reason="pymetis (the 'fast' or 'test' extra) is not installed")
 def test_nested_dissection_and_minimum_degree_orderings_give_the_same_solutions(monkeypatch):
-    """A clamped ECSS-MITC3 panel of 5766 DOFs (above the size from which METIS orders SuperLU), one
-    and two right-hand sides: the two orderings agree to round-off, and METIS is the default there."""
+    """A clamped ECSS-MITC3 panel of 5766 DOFs, one and two right-hand sides: the two orderings agree
+    to round-off; METIS is the default from METIS_MIN_SIZE DOFs."""
     mesh = cylindrical_panel(1.0, 1.0, 60.0, N=30)
     section = Section(Material(2.0e11, 0.3, 7800.0), 0.01)
     K = ShellOperators.build(mesh, section, ELEMENTS["ecss-mitc3"]).stiffness()
     free = np.arange(6 * 31, K.shape[0])   # the first generator line clamped
     A = K[free][:, free]
-    assert A.shape[0] >= METIS_MIN_SIZE and superlu_ordering(A.shape[0]) == "metis"
-    assert superlu_ordering(METIS_MIN_SIZE - 1) == "mmd"
+    monkeypatch.delenv("SHELLBODY_ORDERING", raising=False)
+    assert superlu_ordering(METIS_MIN_SIZE) == "metis" and superlu_ordering(METIS_MIN_SIZE - 1) == "mmd"
     B = np.random.default_rng(0).standard_normal((A.shape[0], 2))
     x, X = {}, {}
     for ordering in ("mmd", "metis"):
