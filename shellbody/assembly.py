@@ -8,6 +8,7 @@ built from whole-mesh arrays and sparse products; no loop runs over elements.
 """
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Sequence
@@ -23,6 +24,8 @@ from .elements.operators import (EDGE_CENTRES, bending_local, drilling_local, me
                                  operator_matrix, shape_values, to_global)
 from .material import Section
 from .mesh.trimesh import TriMesh
+
+LOG = logging.getLogger(__name__)
 
 
 def shear_factor(mesh: TriMesh, thickness: float, alpha: float) -> np.ndarray:
@@ -79,6 +82,7 @@ class ShellOperators:
               symmetry_planes: Sequence[Plane] = (), held_nodes: np.ndarray | None = None) -> "ShellOperators":
         """``held_nodes`` (interfaces, rotation supports) keep six DOFs; with ``options.nodal_director``
         the smooth nodes have five (:mod:`.elements.nodal_director`), else every node has six."""
+        LOG.info("element operators: %s on %d triangles", element.name, mesh.n_elements)
         geom = ElementGeometry.of(mesh)
         director = NodalDirector.build(mesh, geom, held_nodes, options.nodal_director, symmetry_planes)
         scatter = lambda local: operator_matrix(director.apply(to_global(local, geom)), mesh.triangles,
@@ -187,11 +191,13 @@ class ShellOperators:
 
     def stiffness(self, director_spring: bool = True) -> sp.csr_matrix:
         """The free (unsupported) stiffness matrix (``director_spring``: :meth:`energy_operator`)."""
+        LOG.info("stiffness matrix: %d DOFs", self.n_dof)
         G = self.energy_operator(director_spring)
         return (G.T @ G).tocsr()
 
     def mass_parts(self, lumped: bool = False) -> tuple[sp.csr_matrix, sp.csr_matrix]:
         """:func:`mass_parts` with these operators' nodal directors."""
+        LOG.info("mass matrix: %d DOFs", self.n_dof)
         return mass_parts(self.mesh, self.section, lumped, self.director)
 
     def mass_matrix(self, lumped: bool = False) -> sp.csr_matrix:

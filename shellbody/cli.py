@@ -10,8 +10,10 @@ import argparse
 import contextlib
 import difflib
 import json
+import logging
 import math
 import sys
+import time
 import warnings
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -20,6 +22,8 @@ from .errors import SceneError, ShellbodyError, ShellbodyWarning
 
 DEFAULT_SCENE = "scordelis_lo"
 COMMANDS = ("static", "modes", "run", "build-fmu", "cosim", "study", "scenes")
+# the commands whose stages (assembly, factorisation, eigen-solve, reduction) are shown as they start
+STAGED = ("static", "modes", "run", "build-fmu", "cosim")
 
 
 def _scene_path(arg: str | None, default: str = DEFAULT_SCENE) -> Path:
@@ -443,6 +447,35 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
         sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
 
+class _SinceStart(logging.Formatter):
+    """A stage message with the seconds since the command began."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.start = time.perf_counter()
+
+    def format(self, record: logging.LogRecord) -> str:
+        return f"shellbody: {time.perf_counter() - self.start:7.1f} s  {record.getMessage()}"
+
+
+@contextlib.contextmanager
+def _stages_shown(args):
+    """The library's stage messages (logger ``shellbody``, INFO) on stderr while the command runs, where a
+    person watches (stderr a terminal, as for the progress bars) and the output is not --json."""
+    shown = args.command in STAGED and not getattr(args, "json", False) and sys.stderr.isatty()
+    logger, handler = logging.getLogger("shellbody"), logging.StreamHandler(sys.stderr)
+    handler.setFormatter(_SinceStart())
+    if shown:
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+    try:
+        yield
+    finally:
+        if shown:
+            logger.removeHandler(handler)
+            logger.setLevel(logging.NOTSET)
+
+
 def main(argv: list[str] | None = None) -> int:
     warnings.showwarning = _show_warning
     parser = build_parser()
@@ -452,7 +485,8 @@ def main(argv: list[str] | None = None) -> int:
     # lines, which fmpy's logger prints to stdout) goes to stderr
     args.summary_out = sys.stdout
     try:
-        with contextlib.redirect_stdout(sys.stderr) if getattr(args, "json", False) else contextlib.nullcontext():
+        with contextlib.redirect_stdout(sys.stderr) if getattr(args, "json", False) else contextlib.nullcontext(), \
+                _stages_shown(args):
             return args.func(args)
     except ShellbodyError as exc:
         print(f"shellbody: error: {exc}", file=sys.stderr)

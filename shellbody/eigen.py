@@ -1,12 +1,16 @@
 """The lowest eigenpairs of K x = omega^2 M x, rigid-body modes included, by shift-invert Lanczos."""
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
 from .errors import SolveError
 from .linalg import factorize_symmetric
+
+LOG = logging.getLogger(__name__)
 
 SHIFT_FRACTION = 1e-6  # sigma = -SHIFT_FRACTION * median(K_ii / M_ii) over translational DOFs
 # Lanczos vectors 2k + EXTRA_LANCZOS for k wanted pairs: SciPy's default, at least 20 vectors, made a
@@ -58,6 +62,7 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
         vals, vecs = rigid_vals[:count], Z[:, :count]
     else:
         lu = factor if factor is not None else factorize_symmetric(K - sigma * M, what)
+        LOG.info("Lanczos (%s): %d modes%s", what, wanted, f" and {Z.shape[1]} rigid" if Z.shape[1] else "")
         op = sla.LinearOperator(K.shape, matvec=lambda x: _deflate(lu.solve(x - MZ @ (Z.T @ x)), Z, MZ),
                                 dtype=float)
         try:

@@ -15,6 +15,7 @@ its fill; the minimum degree's sometimes does not, and was 1.1-4.6 times slower 
 from __future__ import annotations
 
 import importlib.util
+import logging
 import os
 import warnings
 
@@ -23,6 +24,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
 from .errors import ShellbodyWarning, SolveError
+
+LOG = logging.getLogger(__name__)
 
 
 # Conditioning of the Jacobi-scaled matrix: beyond 1/eps the solution has no correct digit (a
@@ -93,6 +96,8 @@ class _PardisoFactor:
 def factorize_symmetric(A: sp.spmatrix, what: str):
     """A factorisation of a symmetric positive-definite matrix, with a ``solve(b)`` method."""
     backend = solver_backend(A.shape[0])
+    LOG.info("factorising (%s): %d unknowns, %s", what, A.shape[0],
+             "PARDISO" if backend == "pardiso" else f"SuperLU, {superlu_ordering(A.shape[0]).upper()} ordering")
     try:
         if backend == "pardiso":
             return _PardisoFactor(sp.csr_matrix(A))

@@ -177,3 +177,24 @@ def test_a_negative_poissons_ratio_is_accepted_and_gives_the_plate_its_deflectio
         deflections.append(abs(next(iter(json.loads(out)["probes"].values()))))
     assert deflections[1] == pytest.approx(4.062e-3, rel=0.02)
     assert deflections[1] == pytest.approx(deflections[0], rel=0.01)
+
+
+def test_a_terminal_sees_each_stage_as_it_starts(capsys, monkeypatch, tmp_path):
+    """On a terminal (as the progress bars) the library's stages reach stderr with the seconds since the
+    command began; with --json, or off a terminal, they do not; the handler is gone afterwards."""
+    import logging
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)   # capsys's stderr, for this test
+    code, out, err = run(capsys, "modes", "cylinder_free", "--mesh", "8", "--out", str(tmp_path))
+    stages = [line.split(None, 3) for line in err.splitlines() if line.startswith("shellbody: ")]
+    assert code == 0 and [words[2] for words in stages] == ["s"] * len(stages)
+    seconds, messages = [float(words[1]) for words in stages], [words[3] for words in stages]
+    assert seconds == sorted(seconds)
+    for start in ("element operators: ecss-mitc3 on 128 triangles", "stiffness matrix", "mass matrix",
+                  "factorising (modes of body 'shell')", "Lanczos (modes of body 'shell'): ", "writing "):
+        assert any(m.startswith(start) for m in messages), start
+    assert not logging.getLogger("shellbody").handlers
+    code, out, err = run(capsys, "modes", "cylinder_free", "--mesh", "8", "--out", str(tmp_path), "--json")
+    assert code == 0 and "factorising" not in err and json.loads(out)
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: False)
+    code, out, err = run(capsys, "modes", "cylinder_free", "--mesh", "8", "--out", str(tmp_path))
+    assert code == 0 and "factorising" not in err

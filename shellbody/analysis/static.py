@@ -1,6 +1,7 @@
 """Linear static analysis of every shell body of a scene."""
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass, field
 
@@ -16,6 +17,8 @@ from ..linalg import solve_symmetric
 from .loads import load_vector
 from .probes import evaluate_probe
 from .stress import SurfaceStress, recover_stress
+
+LOG = logging.getLogger(__name__)
 
 
 @dataclass
@@ -62,6 +65,7 @@ def solve_body(scene: Scene, body: ShellBody) -> BodySolution:
     y = solve_symmetric((B.T @ K @ B).tocsr(), C.T @ f - B.T @ (K @ u_s), f"static solve of body '{body.name}'")
     u = u_s + C @ y
     energy = 0.5 * float(u @ (K @ u))
+    LOG.info("stress recovery: body '%s'", body.name)
     return BodySolution(body, ops, u, energy, recover_stress(ops, u))
 
 

@@ -1,6 +1,7 @@
 """VTU files for ParaView (through meshio): deformed shells with stress fields, mode shapes."""
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -8,6 +9,8 @@ import numpy as np
 from ..analysis.stress import SURFACES, SurfaceStress, recover_stress
 from ..mesh.trimesh import TriMesh
 from ..reduction.reduced_body import ReducedBody
+
+LOG = logging.getLogger(__name__)
 
 
 def _write(path: Path, mesh: TriMesh, point_data: dict, cell_data: dict | None = None) -> Path:
@@ -22,6 +25,7 @@ def _write(path: Path, mesh: TriMesh, point_data: dict, cell_data: dict | None =
 
 def write_static(path: Path, mesh: TriMesh, u: np.ndarray, stress: SurfaceStress) -> Path:
     """Displacement, rotation and von Mises stress (nodal means and element centroids)."""
+    LOG.info("writing %s", path)
     nodal = u.reshape(-1, 6)
     point = {"displacement": nodal[:, :3], "rotation": nodal[:, 3:]}
     cell = {}
@@ -33,6 +37,7 @@ def write_static(path: Path, mesh: TriMesh, u: np.ndarray, stress: SurfaceStress
 
 def write_modes(path: Path, mesh: TriMesh, shapes: np.ndarray, frequencies: np.ndarray) -> Path:
     """One point array of translations per mode, named with its frequency."""
+    LOG.info("writing %s", path)
     point = {}
     for k, f in enumerate(frequencies):
         point[f"mode_{k + 1:02d}_{f:.6g}Hz"] = shapes[:, k].reshape(-1, 6)[:, :3]

@@ -10,6 +10,7 @@ assembly and the eigen-solve.
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +32,8 @@ from .modal_basis import clamped_basis, craig_bampton_basis, free_basis
 from .static_response import (anchored, centrifugal_loads, frame_acceleration_loads,
                               modal_geometric_stiffness, relieved_loads, relieved_static_response,
                               residual_flexibility)
+
+LOG = logging.getLogger(__name__)
 
 CACHE_VERSION = "reduced-body-7"   # 2: deterministic mode signs; 3: residual flexibility; 4: attached frames;
 # 5: element options (nodal directors); 6: mitc3+ is the curved element (mitc3+-flat the old one);
@@ -166,7 +169,9 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
     key = input_key(mesh, section, element, n_modes, basis, interfaces, options, geometric, frame)
     path = cache_dir() / f"{key}.npz"
     if use_cache and path.exists():
+        LOG.info("reduced body: %d %s modes of %d triangles, from the cache (%s)", n_modes, basis, mesh.n_elements, path)
         return ReducedBody.load(path)
+    LOG.info("reduced body: %d %s modes of %d triangles", n_modes, basis, mesh.n_elements)
 
     n_dof = 6 * mesh.n_nodes
     max_modes = n_dof // 6 - 7
