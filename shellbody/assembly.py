@@ -231,18 +231,13 @@ def mass_parts(mesh: TriMesh, section: Section, lumped: bool = False,
     pair = np.eye(3) / 3.0 if lumped else (np.ones((3, 3)) + np.eye(3)) / 12.0
     a = geom.area[:, None, None] * pair                       # (E, 3, 3) int N_l N_m dA
     tris, n_nodes = mesh.triangles, mesh.n_nodes
-    rows = np.broadcast_to(tris[:, :, None], a.shape).ravel()
-    cols = np.broadcast_to(tris[:, None, :], a.shape).ravel()
-    scalar = sp.csr_matrix((rho * t * a.ravel(), (rows, cols)), shape=(n_nodes, n_nodes))
+    scalar = _blocks(rho * t * a, tris, tris, (n_nodes, n_nodes))
     translation = sp.kron(scalar, sp.diags([1.0, 1, 1, 0, 0, 0]), format="csr")
     n = geom.normals
     proj = np.eye(3) - n[:, :, None] * n[:, None, :]          # (E, 3, 3)
-    blocks = rho * t**3 / 12.0 * a[:, :, :, None, None] * proj[:, None, None]
     director = director or NodalDirector.build(mesh, geom, enabled=False)
-    element = director.element_rotary(blocks, lumped)                   # (E, 18, 18)
+    element = director.element_rotary(rho * t**3 / 12.0 * a, proj, lumped)   # (E, 18, 18)
     dofs = ((6 * tris)[:, :, None] + np.arange(6)).reshape(-1, 18)
-    r = np.broadcast_to(dofs[:, :, None], element.shape).ravel()
-    c = np.broadcast_to(dofs[:, None, :], element.shape).ravel()
-    rotary = sp.csr_matrix((element.ravel(), (r, c)), shape=(6 * n_nodes, 6 * n_nodes))
+    rotary = _blocks(element, dofs, dofs, (6 * n_nodes, 6 * n_nodes))
     rotary.eliminate_zeros()
     return translation, rotary
