@@ -462,18 +462,18 @@ class _SinceStart(logging.Formatter):
 def _stages_shown(args):
     """The library's stage messages (logger ``shellbody``, INFO) on stderr while the command runs, where a
     person watches (stderr a terminal, as for the progress bars) and the output is not --json."""
-    shown = args.command in STAGED and not getattr(args, "json", False) and sys.stderr.isatty()
+    if args.command not in STAGED or getattr(args, "json", False) or not sys.stderr.isatty():
+        yield
+        return
     logger, handler = logging.getLogger("shellbody"), logging.StreamHandler(sys.stderr)
     handler.setFormatter(_SinceStart())
-    if shown:
-        logger.addHandler(handler)
-        logger.setLevel(logging.INFO)
+    logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
     try:
         yield
     finally:
-        if shown:
-            logger.removeHandler(handler)
-            logger.setLevel(logging.NOTSET)
+        logger.removeHandler(handler)
+        logger.setLevel(logging.NOTSET)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,8 +9,8 @@ positive-definite matrices only (supported stiffness, or K - sigma M with sigma 
 SuperLU orders the matrix with METIS's nested dissection when ``pymetis`` is installed (the
 ``fast`` extra) and the matrix has at least 20 000 rows, and with its own minimum degree otherwise;
 ``SHELLBODY_ORDERING=mmd`` or ``=metis`` forces one.  Nested dissection's factorisation time follows
-its fill; the minimum degree's sometimes does not, and was 1.1-4.6 times slower on curved shells
-(docs/performance.md).
+its fill; the minimum degree's sometimes does not: from 2e4 DOFs it took 0.95-4.3 times METIS's
+time on square cylinder octants, and 0.6-0.75 times on long strips (docs/performance.md).
 """
 from __future__ import annotations
 
