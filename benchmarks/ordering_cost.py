@@ -7,7 +7,7 @@ nested dissection (pymetis, the 'fast' extra), on the matrix a free shell's moda
 
 Per matrix the factorisation as `shellbody` makes it (ordering included) and one solve. Prints a
 Markdown table; `--out FILE` also writes it.  Usage:
-    python benchmarks/ordering_cost.py [--square 30 63 100 126 150] [--strip 128 256 384] [--out FILE]
+    python benchmarks/ordering_cost.py [--square N ...] [--strip N ...] [--out FILE]
 """
 from __future__ import annotations
 
