@@ -35,9 +35,9 @@ REFUSED_CONDITION, WARNED_CONDITION = 1e15, 1e12
 
 # Below this size SuperLU wins: PARDISO's set-up and threads cost more than they save.
 PARDISO_MIN_SIZE = 20_000
-# Below this size SuperLU's own minimum degree is the better bet: METIS's ordering costs up to a
-# third of the factorisation, while the minimum degree's occasional stalls (2.3 s against 0.8 s at
-# 2e4 DOFs, 25 s against 5.4 s at 8e4) grow with the size (docs/performance.md)
+# Below this size SuperLU's own minimum degree is the better bet: METIS's ordering costs up to half
+# as much as the factorisation after it, while the minimum degree's occasional stalls (2.4 s against
+# 0.8 s at 2e4 DOFs, 26.9 s against 6.3 s at 8e4) grow with the size (docs/performance.md)
 METIS_MIN_SIZE = 20_000
 
 
@@ -95,13 +95,13 @@ class _PardisoFactor:
 
 def factorize_symmetric(A: sp.spmatrix, what: str):
     """A factorisation of a symmetric positive-definite matrix, with a ``solve(b)`` method."""
-    backend = solver_backend(A.shape[0])
+    backend, ordering = solver_backend(A.shape[0]), superlu_ordering(A.shape[0])
     LOG.info("factorising (%s): %d unknowns, %s", what, A.shape[0],
-             "PARDISO" if backend == "pardiso" else f"SuperLU, {superlu_ordering(A.shape[0]).upper()} ordering")
+             "PARDISO" if backend == "pardiso" else f"SuperLU, {ordering.upper()} ordering")
     try:
         if backend == "pardiso":
             return _PardisoFactor(sp.csr_matrix(A))
-        if superlu_ordering(A.shape[0]) == "metis":
+        if ordering == "metis":
             return _NestedDissectionFactor(A)
         return _superlu(sp.csc_matrix(A), "MMD_AT_PLUS_A")
     except Exception as exc:  # SuperLU raises RuntimeError, PARDISO its own error type

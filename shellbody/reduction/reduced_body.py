@@ -169,7 +169,8 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
     key = input_key(mesh, section, element, n_modes, basis, interfaces, options, geometric, frame)
     path = cache_dir() / f"{key}.npz"
     if use_cache and path.exists():
-        LOG.info("reduced body: %d %s modes of %d triangles, from the cache (%s)", n_modes, basis, mesh.n_elements, path)
+        LOG.info("reduced body: %d %s modes of %d triangles, from the cache (%s)", n_modes, basis,
+                 mesh.n_elements, path)
         return ReducedBody.load(path)
     LOG.info("reduced body: %d %s modes of %d triangles", n_modes, basis, mesh.n_elements)
 
