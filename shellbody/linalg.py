@@ -32,7 +32,9 @@ LOG = logging.getLogger(__name__)
 # Conditioning of the Jacobi-scaled matrix: beyond 1/eps the solution has no correct digit (a
 # shell of thickness/size 5e-7 reached 1.3e17 and gave a wrong deflection with exit 0); from
 # 1e12 on it may have lost more than 4 (docs/limits.md)
-REFUSED_CONDITION, WARNED_CONDITION = 1e15, 1e12
+REFUSED_CONDITION = 1e15
+# Refinement's estimate of the relative error beyond which a solution is warned of
+WARNED_ERROR = 1e-6
 
 # Below this size SuperLU wins: PARDISO's set-up and threads cost more than they save.
 PARDISO_MIN_SIZE = 20_000
@@ -149,12 +151,50 @@ def scaled_condition(A: sp.spmatrix, lu) -> float:
     return float(sla.onenormest(inverse) * abs(scaled).sum(axis=0).max())
 
 
-def solve_symmetric(A: sp.spmatrix, b: np.ndarray, what: str, nodes: np.ndarray | None = None) -> np.ndarray:
-    """Solve A x = b, with two steps of iterative refinement (``nodes``: :func:`factorize_symmetric`).
+# Residuals of iterative refinement are formed in x86-64's 80-bit long double (11 more bits than
+# double); where long double is double (Windows, ARM macOS) they are formed in double.
+EXTENDED = np.longdouble if np.finfo(np.longdouble).eps < np.finfo(float).eps else np.float64
+REFINEMENT_STEPS = 8
 
-    Shell stiffness mixes membrane (E t), bending (E t^3) and drilling terms;
-    refinement removes the factorisation's round-off on the softest
-    (rotational) DOFs, typically from 1e-10 to 1e-15 relative.
+
+def refined_solve(A: sp.spmatrix, b: np.ndarray, lu, root: sp.spmatrix | None = None) -> tuple[np.ndarray, float]:
+    """x with A x = b by iterative refinement on the factorisation ``lu``, and the last correction's
+    size relative to x (max-norms), an estimate of x's relative error.
+
+    Residuals in extended precision take the error to about the extended round-off times the
+    condition number instead of double's (Higham, Accuracy and Stability of Numerical Algorithms,
+    Sect. 12.1), as long as the condition number is below 1/eps.  With ``root`` (A = F^T F), the
+    residual is b - F^T (F x): the solution is then that of F^T F itself and not of A, whose
+    rounded entries moved a thin shell's energy by 1e-5 (docs/limits.md).  Refinement stops when a
+    correction is below round-off or no longer halves the one before."""
+    if root is None:
+        A_ext = A.astype(EXTENDED)
+        product = lambda x: A_ext @ x
+    else:
+        F_ext = sp.csr_matrix(root).astype(EXTENDED)
+        F_ext_T = F_ext.T.tocsr()
+        product = lambda x: F_ext_T @ (F_ext @ x)
+    b_ext = np.asarray(b, dtype=EXTENDED)
+    x = np.asarray(lu.solve(b), dtype=EXTENDED)
+    previous = error = np.inf
+    for _ in range(REFINEMENT_STEPS):
+        correction = lu.solve((b_ext - product(x)).astype(float))
+        x += correction
+        error = float(np.abs(correction).max() / max(float(np.abs(x).max()), np.finfo(float).tiny))
+        if error <= np.finfo(float).eps or error > 0.5 * previous:
+            break
+        previous = error
+    return x.astype(float), error
+
+
+def solve_symmetric(A: sp.spmatrix, b: np.ndarray, what: str, nodes: np.ndarray | None = None,
+                    root: sp.spmatrix | None = None) -> np.ndarray:
+    """Solve A x = b by :func:`refined_solve` (``nodes``: :func:`factorize_symmetric`; ``root``: F
+    with A = F^T F, whose product the solution then satisfies).
+
+    Shell stiffness mixes membrane (E t), bending (E t^3) and drilling terms; refinement removes
+    the factorisation's round-off, which would otherwise decide the last digits a thin shell's
+    solution keeps (and make them depend on the solver's ordering).
     """
     lu = factorize_symmetric(A, what, nodes)
     condition = scaled_condition(A, lu)
@@ -162,14 +202,12 @@ def solve_symmetric(A: sp.spmatrix, b: np.ndarray, what: str, nodes: np.ndarray 
         raise SolveError(f"{what}: the matrix is too ill-conditioned to trust any digit of the solution "
                          f"(scaled condition number {condition:.1e} > {REFUSED_CONDITION:.0e}); a very thin "
                          "shell (thickness/size) or extreme stiffness ratios cause this")
-    if condition > WARNED_CONDITION:
-        warnings.warn(f"{what}: scaled condition number {condition:.1e}; the solution may have lost about "
-                      f"{np.log10(condition):.0f} of its 16 significant digits", ShellbodyWarning, stacklevel=2)
-    x = lu.solve(b)
-    for _ in range(2):
-        x += lu.solve(b - A @ x)
+    x, error = refined_solve(A, b, lu, root)
     if not np.all(np.isfinite(x)):
         raise SolveError(f"{what}: the solve produced non-finite values; the matrix is singular or ill-posed")
+    if error > WARNED_ERROR:
+        warnings.warn(f"{what}: scaled condition number {condition:.1e}; iterative refinement estimates the "
+                      f"solution's relative error at {error:.0e}", ShellbodyWarning, stacklevel=2)
     # Normwise backward error: thin bending-dominated shells are so ill-conditioned that the
     # residual relative to b alone says nothing; the backward error is what a stable solve bounds.
     res = np.abs(A @ x - b).max()

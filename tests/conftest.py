@@ -43,3 +43,17 @@ def run_cli(capsys, *args):
     code = main(list(args))
     out = capsys.readouterr()
     return code, out.out, out.err
+
+
+def thin_roof(folder, scale: float):
+    """The Scordelis-Lo roof made ``scale`` times thinner, the load scaled with the bending stiffness
+    (scale^3), written into ``folder``: the scaled condition number is 5.4e9, 5.3e13, 4.8e14 and 5.8e15
+    at 1e-3, 3e-6, 1e-6 and 3e-7 (with a drilling penalty at every node instead of nodal directors
+    3.9e12, 3.9e14 and 4.0e15 at 1e-4, 1e-5 and 3e-6)."""
+    from shellbody.scene.loader import shipped_scene
+
+    text = shipped_scene("scordelis_lo").read_text()
+    path = folder / f"thin_roof_{scale:g}.toml"
+    path.write_text(text.replace("thickness = 0.25", f"thickness = {0.25 * scale:g}")
+                    .replace("value = [0.0, 0.0, -90.0]", f"value = [0.0, 0.0, {-90.0 * scale ** 3:g}]"))
+    return path

@@ -4,9 +4,11 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
-from conftest import run_cli as run
+from conftest import run_cli as run, thin_roof
+from shellbody.linalg import EXTENDED
 from shellbody.scene.loader import shipped_scene
 
 PENDULUM = shipped_scene("double_pendulum").read_text()
@@ -115,19 +117,15 @@ def test_version_scene_list_and_plain_help():
 
 
 @pytest.mark.parametrize("scale,code,message", [
-    (1e-6, 0, "shellbody: warning: static solve of body 'roof': scaled condition number"),
+    pytest.param(1e-6, 0, None, marks=pytest.mark.skipif(EXTENDED is np.float64, reason="long double is double here")),
     (3e-7, 2, "too ill-conditioned to trust any digit"),
 ])
-def test_an_ill_conditioned_static_solve_warns_or_is_refused(capsys, tmp_path, scale, code, message):
-    # the Scordelis-Lo roof made thinner, the load scaled with the bending stiffness: the scaled
-    # condition number is 6.7e13, 6.1e14 and 7.3e15 at 3e-6, 1e-6 and 3e-7 (with a drilling penalty at
-    # every node instead of nodal directors 3.9e12, 3.9e14 and 4.0e15 at 1e-4, 1e-5 and 3e-6)
-    text = shipped_scene("scordelis_lo").read_text()
-    path = tmp_path / "thin_roof.toml"
-    path.write_text(text.replace("thickness = 0.25", f"thickness = {0.25 * scale:g}")
-                    .replace("value = [0.0, 0.0, -90.0]", f"value = [0.0, 0.0, {-90.0 * scale ** 3:g}]"))
-    result, out, err = run(capsys, "static", str(path), "--json", "--out", str(tmp_path / "out"))
-    assert result == code and message in err and "Traceback" not in err
+def test_an_ill_conditioned_static_solve_is_refined_or_refused(capsys, tmp_path, scale, code, message):
+    # at 1e-6 refinement in extended precision converges (tests/test_linalg.py checks the solution
+    # against an independent solve), so the solution is not warned of; with residuals in double it was
+    result, out, err = run(capsys, "static", str(thin_roof(tmp_path, scale)), "--json", "--out", str(tmp_path / "out"))
+    assert result == code and "Traceback" not in err
+    assert (message in err) if message else ("warning" not in err)
 
 
 def test_a_newton_failure_names_what_failed(capsys, tmp_path):

@@ -1,18 +1,34 @@
-"""The sparse symmetric solve: its conditioning estimate against the exact condition number, and
-its two SuperLU orderings against each other."""
+"""The sparse symmetric solve: its conditioning estimate against the exact condition number, its two
+SuperLU orderings against each other, and iterative refinement in extended precision."""
 import importlib.util
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
+import scipy.sparse.linalg as sla
 
+from conftest import thin_roof
 from shellbody.assembly import ShellOperators
 from shellbody.elements import ELEMENTS
 from shellbody.analysis.discretize import free_tangent_basis
-from shellbody.linalg import (METIS_MIN_SIZE, column_nodes, factorize_symmetric, scaled_condition, solve_symmetric,
-                              superlu_ordering)
+from shellbody import linalg
+from shellbody.analysis import static
+from shellbody.errors import ShellbodyWarning
+from shellbody.linalg import (EXTENDED, METIS_MIN_SIZE, WARNED_ERROR, _superlu, column_nodes, factorize_symmetric,
+                              refined_solve, scaled_condition, solve_symmetric, superlu_ordering)
 from shellbody.material import Material, Section
 from shellbody.mesh.generators import cylindrical_panel
+from shellbody.scene.loader import load_scene
+
+
+def clamped_panel(thickness: float) -> tuple[sp.csr_matrix, np.ndarray, sp.csr_matrix]:
+    """A cylindrical ECSS-MITC3 panel clamped along its first generator line, in five DOFs at every
+    node (4650 unknowns): its stiffness A, the nodes of its unknowns and F with A = F^T F."""
+    mesh = cylindrical_panel(1.0, 1.0, 60.0, N=30)
+    ops = ShellOperators.build(mesh, Section(Material(2.0e11, 0.3, 7800.0), thickness), ELEMENTS["ecss-mitc3"])
+    B = free_tangent_basis(ops, np.arange(6 * 31, ops.n_dof))
+    F = (ops.energy_operator(director_spring=False) @ B).tocsr()
+    return (F.T @ F).tocsr(), column_nodes(B), F
 
 
 def test_the_scaled_condition_number_is_that_of_the_jacobi_scaled_matrix():
@@ -61,14 +77,8 @@ def test_nested_dissection_of_the_nodes_keeps_each_nodes_unknowns_together(monke
     """The panel of the test above with METIS ordering the nodes' graph: the same solutions as the
     minimum degree's, and the ordering a permutation in which each node's unknowns are consecutive,
     in their own order."""
-    mesh = cylindrical_panel(1.0, 1.0, 60.0, N=30)
-    section = Section(Material(2.0e11, 0.3, 7800.0), 0.01)
-    ops = ShellOperators.build(mesh, section, ELEMENTS["ecss-mitc3"])
-    free = np.arange(6 * 31, ops.n_dof)
-    B = free_tangent_basis(ops, free)   # five DOFs at every node of this smooth panel
-    A = (B.T @ ops.stiffness(director_spring=False) @ B).tocsr()
-    nodes = column_nodes(B)
-    assert np.array_equal(np.unique(nodes), np.arange(31, mesh.n_nodes)) and np.all(np.bincount(nodes)[31:] == 5)
+    A, nodes, _ = clamped_panel(0.01)
+    assert np.array_equal(np.unique(nodes), np.arange(31, 31 * 31)) and np.all(np.bincount(nodes)[31:] == 5)
     b = np.random.default_rng(1).standard_normal(A.shape[0])
     monkeypatch.setenv("SHELLBODY_ORDERING", "mmd")
     reference = solve_symmetric(A, b, "mmd")
@@ -85,3 +95,83 @@ def test_nested_dissection_of_the_nodes_keeps_each_nodes_unknowns_together(monke
     scale = np.abs(reference).max()
     # refined, measured 2.4e-12; the tolerance of the test above
     np.testing.assert_allclose(solve_symmetric(A, b, "metis by nodes", nodes), reference, rtol=0, atol=1e-10 * scale)
+
+
+def thin_panel_system() -> tuple[sp.csr_matrix, sp.csr_matrix, np.ndarray, list]:
+    """The panel at t = 1e-7 (scaled condition number 3.2e12): F with A = F^T F, A, a right-hand side,
+    and two factorisations of A whose round-off differs (two orderings)."""
+    A, _, F = clamped_panel(1e-7)
+    b = np.random.default_rng(1).standard_normal(A.shape[0])
+    factors = [_superlu(sp.csc_matrix(A), ordering) for ordering in ("MMD_AT_PLUS_A", "COLAMD")]
+    assert 1e12 < scaled_condition(A, factors[0]) < 1e13
+    return F, A, b, factors
+
+
+def relative_difference(x: np.ndarray, y: np.ndarray) -> float:
+    return float(np.abs(x - y).max() / np.abs(y).max())
+
+
+@pytest.mark.skipif(EXTENDED is np.float64, reason="long double is double on this platform")
+def test_refinement_in_extended_precision_makes_a_thin_shells_solution_independent_of_the_factorisation():
+    """Refined with residuals in double, the two factorisations' solutions differ by 3.5e-5 of their
+    size (the next test).  In extended precision on A they differ by 8.9e-9,
+    within the extended round-off times the condition number (3.5e-7); on A's root F by 9e-17, and
+    that solution, of F^T F, is 3.5e-5 from the one of A, whose entries are F^T F rounded."""
+    F, A, b, factors = thin_panel_system()
+    condition = scaled_condition(A, factors[0])
+    (x0, error0), (x1, error1) = (refined_solve(A, b, lu) for lu in factors)
+    assert relative_difference(x1, x0) < np.finfo(EXTENDED).eps * condition
+    assert relative_difference(x1, x0) <= error0 + error1
+    (y0, error0), (y1, error1) = (refined_solve(A, b, lu, F) for lu in factors)
+    assert relative_difference(y1, y0) < 1e-15 and max(error0, error1) < 1e-15
+    assert relative_difference(x0, y0) > 1e-6
+
+
+def test_without_extended_precision_an_inaccurate_refinement_is_warned_with_its_error(monkeypatch):
+    """Where long double is double (emulated here), the thin panel's refinement stalls: the warning
+    gives its estimate of the error (3e-5), which accounts for the difference between the two
+    factorisations' solutions (3.5e-5)."""
+    monkeypatch.setattr(linalg, "EXTENDED", np.float64)
+    _, A, b, factors = thin_panel_system()
+    with pytest.warns(ShellbodyWarning, match="iterative refinement estimates the solution's relative error at"):
+        x = solve_symmetric(A, b, "thin panel")
+    y, error = refined_solve(A, b, factors[1])
+    x0, error0 = refined_solve(A, b, factors[0])
+    assert error0 > WARNED_ERROR and relative_difference(y, x) <= error0 + error
+
+
+def augmented_solve(F: sp.spmatrix, b: np.ndarray) -> np.ndarray:
+    """y with F^T F y = b through the augmented system [[a I, F S], [S F^T, 0]] [r; z] = [0; -S b / a],
+    y = S z (S scales F's columns to unit norm, a = max |F S|): its condition is about F's, the square
+    root of F^T F's, so refinement in double makes it accurate to about eps cond(F)."""
+    m = F.shape[0]
+    S = 1.0 / np.sqrt(np.asarray(sp.csc_matrix(F).multiply(F).sum(axis=0)).ravel())
+    FS = sp.csc_matrix(F) @ sp.diags(S)
+    a = abs(FS).max()
+    system = sp.bmat([[a * sp.identity(m), FS], [FS.T, None]], format="csc")
+    rhs = np.concatenate([np.zeros(m), -S * b / a])
+    lu = sla.splu(system, permc_spec="MMD_AT_PLUS_A")
+    z = lu.solve(rhs)
+    for _ in range(10):
+        z += lu.solve(rhs - system @ z)
+    return S * z[m:]
+
+
+@pytest.mark.skipif(EXTENDED is np.float64, reason="long double is double on this platform")
+@pytest.mark.parametrize("scale", [1e-3, 1e-6])
+def test_a_thin_roofs_static_solution_is_that_of_an_independent_solve(monkeypatch, tmp_path, scale):
+    """The Scordelis-Lo roof made 1e3 and 1e6 times thinner (scaled condition numbers 5.4e9 and
+    4.8e14): the static solve equals the augmented system's solution to within that solve's own
+    accuracy, 10 eps times the square root of the condition number (measured 1.4e-13 and 7.1e-13;
+    refined in double before, the deflection at 1e-6 was 0.6-1.0% off, depending on the ordering)."""
+    seen = {}
+
+    def recorded(A, b, what, nodes=None, root=None):
+        seen.update(A=A, b=b, root=root, x=solve_symmetric(A, b, what, nodes, root))
+        return seen["x"]
+
+    monkeypatch.setattr(static, "solve_symmetric", recorded)
+    static.solve_static(load_scene(thin_roof(tmp_path, scale)))
+    condition = scaled_condition(seen["A"], factorize_symmetric(seen["A"], "roof"))
+    independent = augmented_solve(seen["root"], seen["b"])
+    assert relative_difference(seen["x"], independent) < 10 * np.finfo(float).eps * np.sqrt(condition)

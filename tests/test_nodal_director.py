@@ -192,3 +192,21 @@ def test_a_static_solve_in_five_dofs_equals_the_spring_formulations_with_prescri
     u[free] = solve_symmetric(K[free][:, free], f[free] - K[free][:, fixed.dofs] @ fixed.values, "six DOFs")
     np.testing.assert_allclose(solution.displacement, u, atol=1e-9 * np.abs(u).max())
     assert solution.strain_energy == pytest.approx(0.5 * u @ (K @ u), rel=1e-9)
+
+
+@pytest.mark.parametrize("scene,thickness,prescribed", [("cylinder_free", 1e-4, False), ("scordelis_lo", None, True)])
+def test_the_static_strain_energy_is_half_the_work_of_the_loads_and_reactions(scene, thickness, prescribed):
+    """Clapeyron's energy (what the static solve reports) against |G u|^2 / 2 summed in extended
+    precision, on the thin free cylinder (t/L = 1e-4, where u^T K u summed in double was 7e-7 off)
+    and on the roof with its diaphragm moved sideways by a prescribed 1 mm, which the crown holds
+    (reactions do work)."""
+    sc = load_scene(shipped_scene(scene), mesh_density=16)
+    body = next(iter(sc.bodies.values()))
+    if thickness:
+        body.section = Section(body.section.material, thickness)
+    if prescribed:
+        sc.supports[0] = replace(sc.supports[0], values=[1e-3, 0.0])   # the diaphragm: uy, uz
+    solution = solve_static(sc).bodies[body.name]
+    G = solution.operators.energy_operator(director_spring=False).astype(np.longdouble)
+    strains = G @ solution.displacement.astype(np.longdouble)
+    assert solution.strain_energy == pytest.approx(float(0.5 * strains @ strains), rel=1e-13)

@@ -23,14 +23,15 @@ def full_static(body: ShellBody, held: str, loads: dict[str, np.ndarray]) -> np.
     ops = body_operators(body)
     G, frame_dofs = rigid_tie(body.mesh.nodes, interfaces)
     dofs = {f.name: d for f, d in zip((f for f in interfaces if f.kind == "rigid"), frame_dofs)}
-    K = (G.T @ ops.stiffness() @ G).tocsr()
-    f = np.zeros(K.shape[0])
+    root = (ops.energy_operator() @ G).tocsc()   # G^T K G = root^T root
+    f = np.zeros(root.shape[1])
     for name, w in loads.items():
         f[dofs[name]] += w
-    free = np.setdiff1d(np.arange(K.shape[0]), dofs[held])
-    u = np.zeros(K.shape[0])
-    u[free] = solve_symmetric(sp.csr_matrix(K)[free][:, free], f[free], "the held body's static solve",
-                              column_nodes(G)[free])
+    free = np.setdiff1d(np.arange(root.shape[1]), dofs[held])
+    held_root = root[:, free].tocsr()
+    u = np.zeros(root.shape[1])
+    u[free] = solve_symmetric((held_root.T @ held_root).tocsr(), f[free], "the held body's static solve",
+                              column_nodes(G)[free], root=held_root)
     return G @ u
 
 

@@ -51,21 +51,28 @@ def solve_body(scene: Scene, body: ShellBody) -> BodySolution:
     node, :func:`free_tangent_basis` B) without the spring on the director nodes' normal rotations,
     which u then takes where that spring is at rest (:meth:`NodalDirector.completed`):
     u = u_s + C y, u_s the supports' prescribed values and C the basis, both completed so, and
-    B^T K' B y = C^T f - B^T K' u_s."""
+    B^T K' B y = C^T f - B^T K' u_s; the strain energy is (y^T C^T f + u_s^T K' u) / 2."""
     ops = body_operators(body, scene.supports)
     mass = ops.mass_matrix() if needs_mass(scene, body) else None
     f = load_vector(body, scene.loads, mass)
     fixed = prescribed_dofs(body, scene.supports)
     check_supported(body, fixed)
     B = free_tangent_basis(ops, fixed.free(ops.n_dof))
-    K = ops.stiffness(director_spring=False)
+    G = ops.energy_operator(director_spring=False)
     prescribed = sp.csr_matrix((fixed.values, (fixed.dofs, np.zeros(len(fixed.dofs), int))), shape=(ops.n_dof, 1))
     completed = ops.director.completed(ops.mesh, ops.geometry, sp.hstack([prescribed, B], format="csr"))
     u_s, C = completed[:, 0].toarray().ravel(), completed[:, 1:]
-    y = solve_symmetric((B.T @ K @ B).tocsr(), C.T @ f - B.T @ (K @ u_s), f"static solve of body '{body.name}'",
-                        column_nodes(B))
+    LOG.info("stiffness matrix: %d DOFs", B.shape[1])
+    F = (G @ B).tocsr()   # B^T K' B = F^T F, K' = G^T G
+    load = C.T @ f
+    strain_s = G @ u_s
+    y = solve_symmetric((F.T @ F).tocsr(), load - F.T @ strain_s, f"static solve of body '{body.name}'",
+                        column_nodes(B), root=F)
     u = u_s + C @ y
-    energy = 0.5 * float(u @ (K @ u))
+    # Clapeyron: the strain energy is half the work of the loads and of the supports' reactions,
+    # u^T K' u = y^T C^T f + u_s^T K' u (K' C = K' B).  Summing |G u|^2 or u^T K' u instead cancels
+    # on a thin shell, where the strains are far smaller than their terms.
+    energy = 0.5 * (float(y @ load) + float(strain_s @ (G @ u)))
     LOG.info("stress recovery: body '%s'", body.name)
     return BodySolution(body, ops, u, energy, recover_stress(ops, u))
 
