@@ -38,11 +38,15 @@ REFERENCE_DENSITIES = (64, 128, 256)
 # on this, the worst-conditioned case); its reference then rests on MITC3 alone.
 TOO_LARGE = {"cylinder_free|ecss-mitc3|256|0.0001|regular"}
 MODEL = repr(ElementOptions().key())
+# Energies cached before static solves refined on F^T F in extended precision carry up to 3.4e-5 of
+# round-off at t/L = 1e-4 (docs/static_roundoff_results.md), so they are recomputed.
+SOLVE = "F^T F refined in extended precision, Clapeyron's energy"
 
 
 def model(element: str) -> str:
-    """What a cached energy was computed with: one from another element model or formulation is recomputed."""
-    return f"{MODEL}|{get_element(element).description}"
+    """What a cached energy was computed with: one from another element model, formulation or static
+    solve is recomputed."""
+    return f"{MODEL}|{get_element(element).description}|{SOLVE}"
 
 
 def strain_energy(problem: str, element: str, N: int, t: float, distortion: float, seed: int = 7) -> float:

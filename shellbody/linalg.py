@@ -29,9 +29,10 @@ from .errors import ShellbodyWarning, SolveError
 LOG = logging.getLogger(__name__)
 
 
-# Conditioning of the Jacobi-scaled matrix: beyond 1/eps the solution has no correct digit (a
-# shell of thickness/size 5e-7 reached 1.3e17 and gave a wrong deflection with exit 0); from
-# 1e12 on it may have lost more than 4 (docs/limits.md)
+# Conditioning of the Jacobi-scaled matrix beyond which no solution is returned: refinement
+# converges only below about 1/eps (a shell of thickness/size 5e-7 reached 1.3e17 and once gave a
+# wrong deflection with exit 0; the roof at 5.8e15 refined to 8e-5 of an independent solve, at
+# 1e15 to 7e-13; docs/limits.md)
 REFUSED_CONDITION = 1e15
 # Refinement's estimate of the relative error beyond which a solution is warned of
 WARNED_ERROR = 1e-6
@@ -172,8 +173,7 @@ def refined_solve(A: sp.spmatrix, b: np.ndarray, lu, root: sp.spmatrix | None = 
         product = lambda x: A_ext @ x
     else:
         F_ext = sp.csr_matrix(root).astype(EXTENDED)
-        F_ext_T = F_ext.T.tocsr()
-        product = lambda x: F_ext_T @ (F_ext @ x)
+        product = lambda x: F_ext.T @ (F_ext @ x)
     b_ext = np.asarray(b, dtype=EXTENDED)
     x = np.asarray(lu.solve(b), dtype=EXTENDED)
     previous = error = np.inf
