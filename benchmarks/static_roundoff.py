@@ -22,11 +22,13 @@ from __future__ import annotations
 import importlib.util
 import os
 import tempfile
+from pathlib import Path
 
 from report import publish
 from trees import interleaved, measure, old_and_new
 
 OLD_COMMIT = "3bf7438"
+HERE = Path(__file__).resolve().parent
 # (scene, element, N, thickness or None for the scene's, thickness scale of the roof with its load x scale^3)
 CASES = (("cylinder_free", "mitc3", 32, 1e-4, None), ("cylinder_free", "ecss-mitc3", 32, 1e-4, None),
          ("cylinder_free", "ecss-mitc3", 32, 1e-3, None),
@@ -43,8 +45,6 @@ JOB = r'''
 import json, sys, time, warnings
 from pathlib import Path
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as sla
 import shellbody.analysis.static as static
 from shellbody.material import Section
 from shellbody.scene.loader import load_scene, shipped_scene
@@ -83,8 +83,6 @@ print(json.dumps({"seconds": seconds, "value": float(value), "energy": result.st
 INDEPENDENT = r'''
 import json, sys
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as sla
 import shellbody.analysis.static as static
 from pathlib import Path
 from shellbody.material import Section
@@ -101,18 +99,9 @@ def recorded(A, b, what, nodes=None, root=None):
     return np.zeros(A.shape[0])
 static.solve_symmetric = recorded
 static.solve_static(sc)
-F, b = sp.csc_matrix(seen["F"]), seen["b"]
-m = F.shape[0]
-S = 1.0 / np.sqrt(np.asarray(F.multiply(F).sum(axis=0)).ravel())
-FS = F @ sp.diags(S)
-a = abs(FS).max()
-system = sp.bmat([[a * sp.identity(m), FS], [FS.T, None]], format="csc")
-rhs = np.concatenate([np.zeros(m), -S * b / a])
-lu = sla.splu(system, permc_spec="MMD_AT_PLUS_A")
-z = lu.solve(rhs)
-for _ in range(10):
-    z += lu.solve(rhs - system @ z)
-y = S * z[m:]
+sys.path.insert(0, job["benchmarks"])
+from independent_solve import augmented_solve
+y = augmented_solve(seen["F"], seen["b"])
 out = {}
 for name in job["solutions"]:
     x = np.load(name)
@@ -148,7 +137,8 @@ def main() -> None:
                 return measure(tree, JOB, {**job, "y": y}, tempfile.mkdtemp(), SHELLBODY_ORDERING=ordering)
             results[ordering] = interleaved(trees, run, args.repeat)
         names = [os.path.join(folder, f"y_{t}_{o}.npy") for t in trees for o in ("mmd", "metis")]
-        distance = measure(trees["new"], INDEPENDENT, {**job, "solutions": names}, tempfile.mkdtemp()) \
+        distance = measure(trees["new"], INDEPENDENT, {**job, "solutions": names, "benchmarks": str(HERE)},
+                           tempfile.mkdtemp()) \
             if N <= INDEPENDENT_MAX_N else dict.fromkeys(names, float("nan"))
         for tree in trees:
             mmd, metis = results["mmd"][tree], results["metis"][tree]

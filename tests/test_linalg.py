@@ -1,11 +1,12 @@
 """The sparse symmetric solve: its conditioning estimate against the exact condition number, its two
 SuperLU orderings against each other, and iterative refinement in extended precision."""
 import importlib.util
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
-import scipy.sparse.linalg as sla
 
 from conftest import thin_roof
 from shellbody.assembly import ShellOperators
@@ -19,6 +20,9 @@ from shellbody.linalg import (EXTENDED, METIS_MIN_SIZE, WARNED_ERROR, _superlu, 
 from shellbody.material import Material, Section
 from shellbody.mesh.generators import cylindrical_panel
 from shellbody.scene.loader import load_scene
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from independent_solve import augmented_solve  # noqa: E402
 
 
 def clamped_panel(thickness: float) -> tuple[sp.csr_matrix, np.ndarray, sp.csr_matrix]:
@@ -138,23 +142,6 @@ def test_without_extended_precision_an_inaccurate_refinement_is_warned_with_its_
     y, error = refined_solve(A, b, factors[1])
     x0, error0 = refined_solve(A, b, factors[0])
     assert error0 > WARNED_ERROR and relative_difference(y, x) <= error0 + error
-
-
-def augmented_solve(F: sp.spmatrix, b: np.ndarray) -> np.ndarray:
-    """y with F^T F y = b through the augmented system [[a I, F S], [S F^T, 0]] [r; z] = [0; -S b / a],
-    y = S z (S scales F's columns to unit norm, a = max |F S|): its condition is about F's, the square
-    root of F^T F's, so refinement in double makes it accurate to about eps cond(F)."""
-    m = F.shape[0]
-    S = 1.0 / np.sqrt(np.asarray(sp.csc_matrix(F).multiply(F).sum(axis=0)).ravel())
-    FS = sp.csc_matrix(F) @ sp.diags(S)
-    a = abs(FS).max()
-    system = sp.bmat([[a * sp.identity(m), FS], [FS.T, None]], format="csc")
-    rhs = np.concatenate([np.zeros(m), -S * b / a])
-    lu = sla.splu(system, permc_spec="MMD_AT_PLUS_A")
-    z = lu.solve(rhs)
-    for _ in range(10):
-        z += lu.solve(rhs - system @ z)
-    return S * z[m:]
 
 
 @pytest.mark.skipif(EXTENDED is np.float64, reason="long double is double on this platform")
