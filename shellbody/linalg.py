@@ -32,7 +32,7 @@ LOG = logging.getLogger(__name__)
 # Conditioning of the Jacobi-scaled matrix beyond which no solution is returned: refinement
 # converges only below about 1/eps (a shell of thickness/size 5e-7 reached 1.3e17 and once gave a
 # wrong deflection with exit 0; the roof at 5.8e15 refined to 8e-5 of an independent solve, at
-# 1e15 to 7e-13; docs/limits.md)
+# 4.8e14 to 7e-13; docs/limits.md)
 REFUSED_CONDITION = 1e15
 # Refinement's estimate of the relative error beyond which a solution is warned of
 WARNED_ERROR = 1e-6
@@ -166,7 +166,7 @@ def refined_solve(A: sp.spmatrix, b: np.ndarray, lu, root: sp.spmatrix | None = 
     condition number instead of double's (Higham, Accuracy and Stability of Numerical Algorithms,
     Sect. 12.1), as long as the condition number is below 1/eps.  With ``root`` (A = F^T F), the
     residual is b - F^T (F x): the solution is then that of F^T F itself and not of A, whose
-    rounded entries moved a thin shell's energy by 1e-5 (docs/limits.md).  Refinement stops when a
+    rounded entries moved a thin shell's energy by up to 3.4e-5 (docs/limits.md).  Refinement stops when a
     correction is below round-off or no longer halves the one before."""
     if root is None:
         A_ext = A.astype(EXTENDED)

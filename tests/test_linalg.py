@@ -117,7 +117,7 @@ def relative_difference(x: np.ndarray, y: np.ndarray) -> float:
 
 @pytest.mark.skipif(EXTENDED is np.float64, reason="long double is double on this platform")
 def test_refinement_in_extended_precision_makes_a_thin_shells_solution_independent_of_the_factorisation():
-    """Refined with residuals in double, the two factorisations' solutions differ by 3.5e-5 of their
+    """Refined with residuals in double, the two factorisations' solutions differ by 2.4e-5 of their
     size (the next test).  In extended precision on A they differ by 8.9e-9,
     within the extended round-off times the condition number (3.5e-7); on A's root F by 9e-17, and
     that solution, of F^T F, is 3.5e-5 from the one of A, whose entries are F^T F rounded."""
@@ -133,8 +133,8 @@ def test_refinement_in_extended_precision_makes_a_thin_shells_solution_independe
 
 def test_without_extended_precision_an_inaccurate_refinement_is_warned_with_its_error(monkeypatch):
     """Where long double is double (emulated here), the thin panel's refinement stalls: the warning
-    gives its estimate of the error (3e-5), which accounts for the difference between the two
-    factorisations' solutions (3.5e-5)."""
+    gives its estimate of the error (2.2e-5 and 1.9e-5 for the two factorisations), which accounts
+    for the difference between their solutions (2.4e-5)."""
     monkeypatch.setattr(linalg, "EXTENDED", np.float64)
     _, A, b, factors = thin_panel_system()
     with pytest.warns(ShellbodyWarning, match="iterative refinement estimates the solution's relative error at"):
