@@ -172,7 +172,9 @@ def refined_solve(A: sp.spmatrix, b: np.ndarray, lu, root: sp.spmatrix | None = 
         A_ext = A.astype(EXTENDED)
         product = lambda x: A_ext @ x
     else:
-        F_ext = sp.csr_matrix(root).astype(EXTENDED)
+        F = sp.csr_matrix(root)
+        # the extended copy shares F's index arrays: at 1e5 elements F has 3e7 entries
+        F_ext = sp.csr_matrix((F.data.astype(EXTENDED), F.indices, F.indptr), shape=F.shape, copy=False)
         product = lambda x: F_ext.T @ (F_ext @ x)
     b_ext = np.asarray(b, dtype=EXTENDED)
     x = np.asarray(lu.solve(b), dtype=EXTENDED)

@@ -46,6 +46,13 @@ def needs_mass(scene: Scene, body: ShellBody) -> bool:
     return any(l.body == body.name and l.kind == "gravity" for l in scene.loads)
 
 
+def tangent_root(ops: ShellOperators, B: sp.spmatrix, u_s: np.ndarray) -> tuple[sp.csr_matrix, np.ndarray]:
+    """F = G B with B^T K' B = F^T F (K' = G^T G, G the energy operator without the director spring),
+    and the strains G u_s of the prescribed values; G itself is not kept."""
+    G = ops.energy_operator(director_spring=False)
+    return (G @ B).tocsr(), G @ u_s
+
+
 def solve_body(scene: Scene, body: ShellBody) -> BodySolution:
     """K u = f with the supports' values, solved on the DOFs the elements see (five at a director
     node, :func:`free_tangent_basis` B) without the spring on the director nodes' normal rotations,
@@ -58,21 +65,20 @@ def solve_body(scene: Scene, body: ShellBody) -> BodySolution:
     fixed = prescribed_dofs(body, scene.supports)
     check_supported(body, fixed)
     B = free_tangent_basis(ops, fixed.free(ops.n_dof))
-    G = ops.energy_operator(director_spring=False)
     prescribed = sp.csr_matrix((fixed.values, (fixed.dofs, np.zeros(len(fixed.dofs), int))), shape=(ops.n_dof, 1))
     completed = ops.director.completed(ops.mesh, ops.geometry, sp.hstack([prescribed, B], format="csr"))
     u_s, C = completed[:, 0].toarray().ravel(), completed[:, 1:]
     LOG.info("stiffness matrix: %d DOFs", B.shape[1])
-    F = (G @ B).tocsr()   # B^T K' B = F^T F, K' = G^T G
-    load = C.T @ f
-    strain_s = G @ u_s
-    y = solve_symmetric((F.T @ F).tocsr(), load - F.T @ strain_s, f"static solve of body '{body.name}'",
+    F, strain_s = tangent_root(ops, B, u_s)
+    load, support_load = C.T @ f, F.T @ strain_s
+    y = solve_symmetric((F.T @ F).tocsr(), load - support_load, f"static solve of body '{body.name}'",
                         column_nodes(B), root=F)
     u = u_s + C @ y
     # Clapeyron: the strain energy is half the work of the loads and of the supports' reactions,
-    # u^T K' u = y^T C^T f + u_s^T K' u (K' C = K' B).  Summing |G u|^2 or u^T K' u instead cancels
-    # on a thin shell, where the strains are far smaller than their terms.
-    energy = 0.5 * (float(y @ load) + float(strain_s @ (G @ u)))
+    # u^T K' u = y^T C^T f + u_s^T K' u, and u_s^T K' u = |G u_s|^2 + y^T F^T G u_s (G C = G B = F).
+    # Summing |G u|^2 or u^T K' u instead cancels on a thin shell, where the strains are far smaller
+    # than their terms.
+    energy = 0.5 * (float(y @ load) + float(strain_s @ strain_s) + float(y @ support_load))
     LOG.info("stress recovery: body '%s'", body.name)
     return BodySolution(body, ops, u, energy, recover_stress(ops, u))
 
