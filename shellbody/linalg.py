@@ -173,8 +173,10 @@ def refined_solve(A: sp.spmatrix, b: np.ndarray, lu, root: sp.spmatrix | None = 
         product = lambda x: A_ext @ x
     else:
         F = sp.csr_matrix(root)
+        F.sort_indices()   # so that nothing sorts the shared index arrays under one matrix's values
         # the extended copy shares F's index arrays: at 1e5 elements F has 3e7 entries
         F_ext = sp.csr_matrix((F.data.astype(EXTENDED), F.indices, F.indptr), shape=F.shape, copy=False)
+        F_ext.has_sorted_indices = True
         product = lambda x: F_ext.T @ (F_ext @ x)
     b_ext = np.asarray(b, dtype=EXTENDED)
     x = np.asarray(lu.solve(b), dtype=EXTENDED)
