@@ -19,6 +19,12 @@ SHIFT_FRACTION = 1e-6  # sigma = -SHIFT_FRACTION * median(K_ii / M_ii) over tran
 # two agree
 EXTRA_LANCZOS = 6
 ACCURATE = 1e-6   # the largest relative residual of an eigenpair accepted
+# The largest |K v - omega^2 M v| / |K v| of an elastic pair: the relative residual above lets a pair
+# with omega^2 far below the shift's scale pass on |M v| alone.  NAFEMS FV12 at t = 5e-8 m came out
+# 4-11 times too high with residuals of 0.3-1 here; resolved thin plates and shells (FV12 at
+# t = 5e-4, N = 16 and 64; the free cylinder at t/L = 1e-4) reach 5e-4 at most, and an eigenvalue's
+# error is about the square of this residual over its relative gap.
+RESOLVED = 1e-2
 
 
 def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
@@ -75,6 +81,7 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
             vals, vecs = sla.eigsh(K, k=wanted, M=M, sigma=sigma, which="LM", OPinv=op, v0=v0, ncv=ncv)
         except sla.ArpackNoConvergence as exc:
             raise SolveError(f"{what}: the eigen-solver did not converge ({exc})") from None
+        elastic = vals, vecs
         vals, vecs = np.concatenate([rigid_vals, vals]), np.hstack([Z, vecs])
     vals, vecs = _ordered(vals, vecs)
     residual = _relative_residual(K, M, vals, vecs, typical)
@@ -92,10 +99,15 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
                              f"{count}") from None
         vecs = vecs / np.sqrt(np.einsum("ij,ij->j", vecs, M @ vecs))
         vals, vecs = _ordered(1.0 / mu, vecs)
+        elastic = vals, vecs
         residual = _relative_residual(K, M, vals, vecs, typical)
     if residual > ACCURATE:
         raise SolveError(f"{what}: eigenpairs are inaccurate (relative residual {residual:.1e}); ask for fewer "
                          f"modes than {count}")
+    # every Lanczos pair is elastic where the rigid modes are all deflated, or K is definite (a factor
+    # and no null space); elsewhere Lanczos's own rigid pairs have no |K v| to be measured against
+    if wanted > 0 and (Z.shape[1] == null_space.shape[1] if null_space is not None else factor is not None):
+        _check_resolved(K, M, *elastic, what)
     return vals, vecs
 
 
@@ -112,9 +124,24 @@ def signed(vecs: np.ndarray) -> np.ndarray:
 
 def _relative_residual(K, M, vals: np.ndarray, vecs: np.ndarray, typical: float) -> float:
     """The largest |K v - omega^2 M v| over the pairs, each relative to |K v| (at least typical |M v|)."""
+    return float(_residuals(K, M, vals, vecs, typical).max())
+
+
+def _residuals(K, M, vals: np.ndarray, vecs: np.ndarray, floor: float) -> np.ndarray:
+    """|K v - omega^2 M v| of each pair relative to |K v|, or to floor |M v| where that is larger."""
     Kv, Mv = K @ vecs, M @ vecs
-    scale = np.maximum(np.linalg.norm(Kv, axis=0), typical * np.linalg.norm(Mv, axis=0))
-    return float((np.linalg.norm(Kv - Mv * vals, axis=0) / scale).max())
+    scale = np.maximum(np.linalg.norm(Kv, axis=0), floor * np.linalg.norm(Mv, axis=0))
+    return np.linalg.norm(Kv - Mv * vals, axis=0) / np.maximum(scale, np.finfo(float).tiny)
+
+
+def _check_resolved(K, M, vals: np.ndarray, vecs: np.ndarray, what: str) -> None:
+    """Refuse elastic pairs (none of them a rigid mode) whose residual is not small against |K v|."""
+    residual = float(_residuals(K, M, vals, vecs, 0.0).max())
+    if residual > RESOLVED:
+        raise SolveError(f"{what}: the elastic modes are not resolved (relative residual {residual:.1e} of |K v|, "
+                         f"above {RESOLVED:.0e}): the stiffness cannot separate them from round-off in double "
+                         "precision, as for a shell too thin for its size (make it thicker or coarser, or check "
+                         "its units)")
 
 
 def _deflate(y: np.ndarray, Z: np.ndarray, MZ: np.ndarray) -> np.ndarray:

@@ -168,3 +168,32 @@ def test_a_frame_on_a_missing_interface_is_refused_naming_the_key(capsys, tmp_pa
     assert code == 2
     assert "'bodies.strip.frame' must be 'mean' (mean axes) or a rigid interface of the body ['hub', 'tip'], " \
            "got 'rim'" in err
+
+
+def thin_fv12(folder, thickness: float):
+    path = folder / f"fv12_{thickness:g}.toml"
+    path.write_text(shipped_scene("fv12_free_plate").read_text().replace("thickness = 0.05", f"thickness = {thickness:g}"))
+    return path
+
+
+def test_modes_of_a_plate_too_thin_to_resolve_are_refused_and_a_thin_plate_is_not(capsys, tmp_path):
+    # NAFEMS FV12 at t = 5e-8 m: before, exit 0 with elastic frequencies 4-11 times too high (their
+    # residuals against |K v| were 0.3-1); at 5e-4 and 5e-3 m the bending frequencies scale with t
+    code, out, err = run(capsys, "modes", str(thin_fv12(tmp_path, 5e-8)), "--count", "10", "--out", str(tmp_path / "o"))
+    assert code == 2 and "the elastic modes are not resolved" in err and "Traceback" not in err
+    f = {}
+    for t in (5e-4, 5e-3):
+        code, out, err = run(capsys, "modes", str(thin_fv12(tmp_path, t)), "--count", "12", "--json",
+                             "--out", str(tmp_path / "o"))
+        assert code == 0, err
+        f[t] = np.array(json.loads(out)["elastic_frequencies_hz"])
+    # measured 2e-6 to 4e-6: the transverse shear of the thicker plate
+    np.testing.assert_allclose(10 * f[5e-4], f[5e-3], rtol=1e-5)
+
+
+def test_a_shell_too_thin_to_reduce_is_refused_naming_the_body(capsys, tmp_path):
+    # the double pendulum's shell at t = 1e-8 m: before, a message about interfaces tied to one node
+    path = tmp_path / "thin_pendulum.toml"
+    path.write_text(PENDULUM.replace("thickness = 0.01\n", "thickness = 1e-8\n", 1))
+    code, out, err = run(capsys, "run", str(path), "--end", "0.01", "--no-plot", "--out", str(tmp_path / "o"))
+    assert code == 2 and "body 'shell': free-free modes: the elastic modes are not resolved" in err

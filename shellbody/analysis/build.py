@@ -15,7 +15,7 @@ import numpy as np
 from ..dynamics.flexible_body import FloatingBody
 from ..dynamics.joints import Joint
 from ..dynamics.system import BodyState, FrameLoad, JointController, MultibodySystem
-from ..errors import SceneError
+from ..errors import SceneError, SolveError
 from ..reduction.interfaces import Interface
 from ..reduction.reduced_body import ReducedBody, reduce_shell
 from ..scene.expressions import Expression
@@ -53,9 +53,12 @@ def angle_function(expr: Expression, eps: float = 1e-6):
 
 def reduce_body(b: ShellBody, modes: int | None = None, basis: str | None = None) -> ReducedBody:
     """The reduced (modal) body of one shell body of a scene; ``modes`` and ``basis`` override the scene's."""
-    return reduce_shell(b.mesh, b.section, b.element.name, b.modes if modes is None else modes, basis or b.basis,
-                        [Interface(i.name, i.nodes, i.point, i.kind) for i in b.interfaces.values()],
-                        b.options, geometric=b.geometric_stiffening, frame=b.frame)
+    try:
+        return reduce_shell(b.mesh, b.section, b.element.name, b.modes if modes is None else modes, basis or b.basis,
+                            [Interface(i.name, i.nodes, i.point, i.kind) for i in b.interfaces.values()],
+                            b.options, geometric=b.geometric_stiffening, frame=b.frame)
+    except SolveError as exc:   # the reduction's own messages do not know the body
+        raise SolveError(f"body '{b.name}': {exc}") from None
 
 
 def reduce_scene_body(scene: Scene, body: str, modes: int | None = None, basis: str | None = None) -> ReducedBody:
