@@ -68,7 +68,7 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
     rigid_vals = np.einsum("ij,ij->j", Z, K @ Z)
     wanted = count - Z.shape[1]
     if wanted <= 0:
-        vals, vecs = rigid_vals[:count], Z[:, :count]
+        vals, vecs, elastic = rigid_vals[:count], Z[:, :count], np.zeros(count, bool)
     else:
         lu = factor if factor is not None else factorize_symmetric(K - sigma * M, what, nodes)
         LOG.info("Lanczos (%s): %d modes%s", what, wanted, f" and {Z.shape[1]} rigid" if Z.shape[1] else "")
@@ -81,10 +81,10 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
             vals, vecs = sla.eigsh(K, k=wanted, M=M, sigma=sigma, which="LM", OPinv=op, v0=v0, ncv=ncv)
         except sla.ArpackNoConvergence as exc:
             raise SolveError(f"{what}: the eigen-solver did not converge ({exc})") from None
-        elastic = vals, vecs
+        elastic = np.arange(count) >= Z.shape[1]
         vals, vecs = np.concatenate([rigid_vals, vals]), np.hstack([Z, vecs])
-    vals, vecs = _ordered(vals, vecs)
-    residual = _relative_residual(K, M, vals, vecs, typical)
+    vals, vecs, elastic = _ordered(vals, vecs, elastic)
+    residual, against_kv = _residuals(K, M, vals, vecs, typical)
     if residual > ACCURATE and factor is not None and Z.shape[1] == 0:
         # K is definite (an interior with its interfaces held): Lanczos on M x = (1/omega^2) K x in K's
         # inner product, which M's null space (rotations without inertia) cannot upset.  Shift-invert in
@@ -98,23 +98,26 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
             raise SolveError(f"{what}: the eigen-solver did not converge ({exc}); ask for fewer modes than "
                              f"{count}") from None
         vecs = vecs / np.sqrt(np.einsum("ij,ij->j", vecs, M @ vecs))
-        vals, vecs = _ordered(1.0 / mu, vecs)
-        elastic = vals, vecs
-        residual = _relative_residual(K, M, vals, vecs, typical)
+        vals, vecs, elastic = _ordered(1.0 / mu, vecs, np.ones(count, bool))
+        residual, against_kv = _residuals(K, M, vals, vecs, typical)
     if residual > ACCURATE:
         raise SolveError(f"{what}: eigenpairs are inaccurate (relative residual {residual:.1e}); ask for fewer "
                          f"modes than {count}")
-    # every Lanczos pair is elastic where the rigid modes are all deflated, or K is definite (a factor
-    # and no null space); elsewhere Lanczos's own rigid pairs have no |K v| to be measured against
-    if wanted > 0 and (Z.shape[1] == null_space.shape[1] if null_space is not None else factor is not None):
-        _check_resolved(K, M, *elastic, what)
+    # Lanczos's pairs are all elastic where every rigid mode is deflated, or where K is definite (a
+    # factor and no null space); elsewhere its own rigid pairs have no |K v| to be measured against
+    rigid_deflated = Z.shape[1] == null_space.shape[1] if null_space is not None else factor is not None
+    if rigid_deflated and elastic.any() and against_kv[elastic].max() > RESOLVED:
+        raise SolveError(f"{what}: the elastic modes are not resolved (relative residual "
+                         f"{against_kv[elastic].max():.1e} of |K v|, above {RESOLVED:.0e}): the stiffness cannot "
+                         "separate them from round-off in double precision, as for a shell too thin for its size "
+                         "(make it thicker or coarser, or check its units)")
     return vals, vecs
 
 
-def _ordered(vals: np.ndarray, vecs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Ascending, with :func:`signed` vectors."""
+def _ordered(vals: np.ndarray, vecs: np.ndarray, elastic: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Ascending, with :func:`signed` vectors (``elastic`` marks the pairs that are not rigid modes)."""
     order = np.argsort(vals)
-    return vals[order], signed(vecs[:, order])
+    return vals[order], signed(vecs[:, order]), elastic[order]
 
 
 def signed(vecs: np.ndarray) -> np.ndarray:
@@ -122,26 +125,13 @@ def signed(vecs: np.ndarray) -> np.ndarray:
     return vecs * np.sign(vecs[np.abs(vecs).argmax(axis=0), np.arange(vecs.shape[1])])
 
 
-def _relative_residual(K, M, vals: np.ndarray, vecs: np.ndarray, typical: float) -> float:
-    """The largest |K v - omega^2 M v| over the pairs, each relative to |K v| (at least typical |M v|)."""
-    return float(_residuals(K, M, vals, vecs, typical).max())
-
-
-def _residuals(K, M, vals: np.ndarray, vecs: np.ndarray, floor: float) -> np.ndarray:
-    """|K v - omega^2 M v| of each pair relative to |K v|, or to floor |M v| where that is larger."""
+def _residuals(K, M, vals: np.ndarray, vecs: np.ndarray, typical: float) -> tuple[float, np.ndarray]:
+    """The largest |K v - omega^2 M v| over the pairs, each relative to |K v| (at least typical |M v|,
+    for the rigid modes); and each pair's relative to |K v| alone."""
     Kv, Mv = K @ vecs, M @ vecs
-    scale = np.maximum(np.linalg.norm(Kv, axis=0), floor * np.linalg.norm(Mv, axis=0))
-    return np.linalg.norm(Kv - Mv * vals, axis=0) / np.maximum(scale, np.finfo(float).tiny)
-
-
-def _check_resolved(K, M, vals: np.ndarray, vecs: np.ndarray, what: str) -> None:
-    """Refuse elastic pairs (none of them a rigid mode) whose residual is not small against |K v|."""
-    residual = float(_residuals(K, M, vals, vecs, 0.0).max())
-    if residual > RESOLVED:
-        raise SolveError(f"{what}: the elastic modes are not resolved (relative residual {residual:.1e} of |K v|, "
-                         f"above {RESOLVED:.0e}): the stiffness cannot separate them from round-off in double "
-                         "precision, as for a shell too thin for its size (make it thicker or coarser, or check "
-                         "its units)")
+    r, kv = np.linalg.norm(Kv - Mv * vals, axis=0), np.linalg.norm(Kv, axis=0)
+    floored = r / np.maximum(kv, typical * np.linalg.norm(Mv, axis=0))
+    return float(floored.max()), r / np.maximum(kv, np.finfo(float).tiny)
 
 
 def _deflate(y: np.ndarray, Z: np.ndarray, MZ: np.ndarray) -> np.ndarray:
