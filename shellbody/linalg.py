@@ -19,6 +19,7 @@ import importlib.util
 import logging
 import os
 import warnings
+from typing import Callable
 
 import numpy as np
 import scipy.sparse as sp
@@ -142,6 +143,25 @@ def factorize_symmetric(A: sp.spmatrix, what: str, nodes: np.ndarray | None = No
                          "check supports and mesh") from None
 
 
+class ClampedInverse:
+    """K's inverse with the DOFs ``held`` clamped: ``solve(b)`` is x with x = 0 on them and K x = b on
+    the others (the interior).  Where the held DOFs are a statically determinate support of a free
+    body, it is a generalised inverse of the body's singular K: K x = b for every balanced b.
+    ``nodes``, the node of each DOF, is for the factorisation's ordering."""
+
+    def __init__(self, K: sp.spmatrix, held: np.ndarray, what: str, nodes: np.ndarray | None = None):
+        K = sp.csr_matrix(K)
+        self.K, self.held = K, np.asarray(held, int)
+        self.interior = np.setdiff1d(np.arange(K.shape[0]), self.held)
+        self.K_ii = K[self.interior][:, self.interior]
+        self.factor = factorize_symmetric(self.K_ii, what, None if nodes is None else nodes[self.interior])
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        x = np.zeros(b.shape)
+        x[self.interior] = self.factor.solve(b[self.interior])
+        return x
+
+
 def scaled_condition(A: sp.spmatrix, lu) -> float:
     """The 1-norm condition number of D^-1/2 A D^-1/2, D = diag(A), estimated with the factorisation
     (Higham's estimator, scipy's onenormest): the scaling removes the DOFs' mixed units."""
@@ -158,7 +178,22 @@ EXTENDED = np.longdouble if np.finfo(np.longdouble).eps < np.finfo(float).eps el
 REFINEMENT_STEPS = 8
 
 
-def refined_solve(A: sp.spmatrix, b: np.ndarray, lu, root: sp.spmatrix | None = None) -> tuple[np.ndarray, float]:
+def extended_product(A: sp.spmatrix, root: sp.spmatrix | None = None) -> Callable[[np.ndarray], np.ndarray]:
+    """x -> A x in extended precision, or with ``root`` (A = F^T F) x -> F^T (F x), which is then
+    the product of F^T F itself and not of A's rounded entries (for one vector or several)."""
+    if root is None:
+        A_ext = A.astype(EXTENDED)
+        return lambda x: A_ext @ x
+    F = sp.csr_matrix(root)
+    F.sort_indices()   # so that nothing sorts the shared index arrays under one matrix's values
+    # the extended copy shares F's index arrays: at 1e5 elements F has 3e7 entries
+    F_ext = sp.csr_matrix((F.data.astype(EXTENDED), F.indices, F.indptr), shape=F.shape, copy=False)
+    F_ext.has_sorted_indices = True
+    return lambda x: F_ext.T @ (F_ext @ x)
+
+
+def refined_solve(A: sp.spmatrix, b: np.ndarray, lu, root: sp.spmatrix | None = None,
+                  product: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[np.ndarray, float]:
     """x with A x = b by iterative refinement on the factorisation ``lu``, and the last correction's
     size relative to x (max-norms), an estimate of x's relative error.
 
@@ -166,18 +201,10 @@ def refined_solve(A: sp.spmatrix, b: np.ndarray, lu, root: sp.spmatrix | None = 
     condition number instead of double's (Higham, Accuracy and Stability of Numerical Algorithms,
     Sect. 12.1), as long as the condition number is below 1/eps.  With ``root`` (A = F^T F), the
     residual is b - F^T (F x): the solution is then that of F^T F itself and not of A, whose
-    rounded entries moved a thin shell's energy by up to 3.4e-5 (docs/limits.md).  Refinement stops when a
-    correction is below round-off or no longer halves the one before."""
-    if root is None:
-        A_ext = A.astype(EXTENDED)
-        product = lambda x: A_ext @ x
-    else:
-        F = sp.csr_matrix(root)
-        F.sort_indices()   # so that nothing sorts the shared index arrays under one matrix's values
-        # the extended copy shares F's index arrays: at 1e5 elements F has 3e7 entries
-        F_ext = sp.csr_matrix((F.data.astype(EXTENDED), F.indices, F.indptr), shape=F.shape, copy=False)
-        F_ext.has_sorted_indices = True
-        product = lambda x: F_ext.T @ (F_ext @ x)
+    rounded entries moved a thin shell's energy by up to 3.4e-5 (docs/limits.md).  ``product``, the
+    :func:`extended_product` of A and ``root`` made once, saves remaking it for every solve.
+    Refinement stops when a correction is below round-off or no longer halves the one before."""
+    product = product or extended_product(A, root)
     b_ext = np.asarray(b, dtype=EXTENDED)
     x = np.asarray(lu.solve(b), dtype=EXTENDED)
     previous = error = np.inf

@@ -8,8 +8,11 @@ import numpy as np
 import pytest
 
 from conftest import run_cli as run, thin_roof
+from shellbody import eigen
+from shellbody.analysis.modes import solve_modes
+from shellbody.errors import SolveError
 from shellbody.linalg import EXTENDED
-from shellbody.scene.loader import shipped_scene
+from shellbody.scene.loader import load_scene, shipped_scene
 
 PENDULUM = shipped_scene("double_pendulum").read_text()
 
@@ -189,6 +192,35 @@ def test_modes_of_a_plate_too_thin_to_resolve_are_refused_and_a_thin_plate_is_no
         f[t] = np.array(json.loads(out)["elastic_frequencies_hz"])
     # measured 2e-6 to 4e-6: the transverse shear of the thicker plate
     np.testing.assert_allclose(10 * f[5e-4], f[5e-3], rtol=1e-5)
+
+
+def thin_plate_modes(folder, thickness: float, clamped: bool) -> np.ndarray:
+    """The six lowest elastic frequencies of FV12 (or, ``clamped``, of FV12 with edge u0 clamped)."""
+    path = thin_fv12(folder, thickness)
+    if clamped:
+        path.write_text(path.read_text() + '\n[[supports]]\nset = "u0"\nfix = "all"\n')
+    result = solve_modes(scene := load_scene(path), scene.bodies["plate"], 6 if clamped else 12)
+    return result.frequencies[result.rigid_modes:]
+
+
+@pytest.mark.skipif(EXTENDED is np.float64, reason="long double is double here")
+@pytest.mark.parametrize("clamped", [False, True])
+def test_thin_plate_modes_scale_with_thickness_down_to_5e_6_m(tmp_path, clamped):
+    # before, FV12 at t = 5e-5 m failed ("eigenpairs are inaccurate", 27 s) and at 5e-6 m ARPACK did not
+    # converge; without refined solves, at 5e-5 the frequencies came out up to 1e-3 low.  Measured
+    # against 5e-4 m: 3.6e-8 (free) and 3.5e-7 (clamped), the transverse shear of the thicker plate
+    f = {t: thin_plate_modes(tmp_path, t, clamped) for t in (5e-4, 5e-5, 5e-6)}
+    for t in (5e-5, 5e-6):
+        np.testing.assert_allclose(f[t] * 5e-4 / t, f[5e-4], rtol=1e-6)
+    with pytest.raises(SolveError, match="the elastic modes are not resolved .refinement"):
+        thin_plate_modes(tmp_path, 1.5e-6, clamped)
+
+
+def test_thin_plate_modes_without_long_double_keep_the_ritz_values(tmp_path, monkeypatch):
+    # where long double is double, refinement cannot beat K's rounding and is not tried (emulated)
+    thick = thin_plate_modes(tmp_path, 5e-3, False)
+    monkeypatch.setattr(eigen, "EXTENDED", np.float64)
+    np.testing.assert_allclose(10 * thin_plate_modes(tmp_path, 5e-4, False), thick, rtol=1e-5)
 
 
 def test_a_shell_too_thin_to_reduce_is_refused_naming_the_body(capsys, tmp_path):

@@ -1,6 +1,7 @@
 """Natural frequencies and mode shapes: K phi = omega^2 M phi by shift-invert Lanczos."""
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass
 
@@ -14,6 +15,8 @@ from .constraints import prescribed_dofs, unrestrained_rigid_modes
 from ..eigen import lowest_modes, signed
 from ..linalg import column_nodes
 from ..rigid_motion import rigid_body_modes
+
+LOG = logging.getLogger(__name__)
 
 
 @dataclass
@@ -53,10 +56,12 @@ def shell_modes(ops: ShellOperators, free: np.ndarray, count: int, what: str, ri
     """The lowest ``count`` eigenpairs with only the DOFs ``free`` free (``rigid``: the rigid motions
     they leave, deflated), shapes (6n, count) zero on the others.
 
-    Solved on :func:`free_tangent_basis`, K without the spring on the director nodes' normal
-    rotations; the shapes are completed with them (:meth:`NodalDirector.completed`)."""
+    Solved on :func:`free_tangent_basis` B, with K = F^T F, F = G B the energy operator without the
+    spring on the director nodes' normal rotations (the eigenpairs those of F^T F itself); the
+    shapes are completed with them (:meth:`NodalDirector.completed`)."""
     B = free_tangent_basis(ops, free)
-    K, M = ops.stiffness(director_spring=False), ops.mass_matrix(lumped)
-    vals, vecs = lowest_modes((B.T @ K @ B).tocsr(), (B.T @ M @ B).tocsr(), count, what, null_space=B.T @ rigid,
-                              nodes=column_nodes(B))
+    LOG.info("stiffness matrix: %d DOFs", B.shape[1])
+    F = (ops.energy_operator(director_spring=False) @ B).tocsr()
+    vals, vecs = lowest_modes((F.T @ F).tocsr(), (B.T @ ops.mass_matrix(lumped) @ B).tocsr(), count, what,
+                              null_space=B.T @ rigid, nodes=column_nodes(B), root=F)
     return vals, signed(ops.director.completed(ops.mesh, ops.geometry, B) @ vecs)

@@ -21,21 +21,20 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..eigen import lowest_modes
-from ..linalg import factorize_symmetric
+from ..linalg import ClampedInverse
 
 
-class HeldInterior:
+class HeldInterior(ClampedInverse):
     """K with the DOFs ``held`` held: its interior factorised, the constraint modes of ``held``.
     The first ``n_clamped`` held DOFs are clamped in every use (a frame attached there), so they
-    need no constraint modes; ``nodes``, the node of each DOF, is for the factorisation's ordering."""
+    need no constraint modes; ``nodes``, the node of each DOF, is for the factorisation's ordering.
+    ``solve`` is K's inverse with every held DOF clamped (a generalised inverse of a free body's K
+    where they are a determinate support)."""
 
     def __init__(self, K: sp.spmatrix, held: np.ndarray, what: str, n_clamped: int = 0,
                  nodes: np.ndarray | None = None):
-        K = sp.csr_matrix(K)
-        self.K, self.held, self.n_clamped = K, np.asarray(held, int), n_clamped
-        self.interior = np.setdiff1d(np.arange(K.shape[0]), self.held)
-        self.K_ii = K[self.interior][:, self.interior]
-        self.factor = factorize_symmetric(self.K_ii, what, None if nodes is None else nodes[self.interior])
+        super().__init__(K, held, what, nodes)
+        self.n_clamped = n_clamped
 
     @cached_property
     def psi(self) -> np.ndarray:
@@ -47,13 +46,6 @@ class HeldInterior:
         """The lowest ``count`` eigenpairs of the interior, the held DOFs fixed (interior rows only)."""
         M_ii = sp.csr_matrix(M)[self.interior][:, self.interior]
         return lowest_modes(self.K_ii, M_ii, count, what, factor=self.factor)
-
-    def solve(self, b: np.ndarray) -> np.ndarray:
-        """x with K x = b on the interior and every held DOF zero: K's inverse with the held DOFs
-        clamped (a generalised inverse of a free body's K where they are a determinate support)."""
-        x = np.zeros(b.shape)
-        x[self.interior] = self.factor.solve(b[self.interior])
-        return x
 
     def static_response(self, loads: np.ndarray, clamped: np.ndarray) -> np.ndarray:
         """u with the held DOFs at positions ``clamped`` (indices into ``held``) zero and K u = f

@@ -24,10 +24,10 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.linalg import qr
 
 from ..eigen import lowest_modes
 from ..errors import SolveError
+from ..rigid_motion import determinate_support
 from .held_interior import HeldInterior
 
 
@@ -52,13 +52,6 @@ def rediagonalise(basis: np.ndarray, K: sp.spmatrix, M: sp.spmatrix, expected_ra
     z = v[:, keep] / np.sqrt(s[keep])
     w2, q = np.linalg.eigh(z.T @ k_hat @ z)
     return basis @ (z @ q), w2
-
-
-def determinate_support(rigid: np.ndarray) -> np.ndarray:
-    """6 DOFs that hold the rigid motions ``rigid`` (n, 6) and nothing more: rigid[dofs] is regular,
-    chosen well-conditioned by QR with column pivoting of rigid^T.  One node's 6 DOFs would not do
-    at a director node, whose 5 DOFs all stay zero under the rigid rotation about its normal."""
-    return np.sort(qr(rigid.T, mode="economic", pivoting=True)[2][:6])
 
 
 def free_basis(K: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, n_modes: int,
