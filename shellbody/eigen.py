@@ -111,7 +111,10 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
             raise SolveError(f"{what}: the eigen-solver did not converge ({exc}); ask for fewer modes than "
                              f"{count}") from None
         vecs = vecs / np.sqrt(np.einsum("ij,ij->j", vecs, M @ vecs))
-        vals, vecs, elastic = _ordered(1.0 / mu, vecs, np.ones(count, bool))
+        vals = 1.0 / mu
+        if root is not None:
+            vals, vecs = _root_ritz(root, M, vecs)
+        vals, vecs, elastic = _ordered(vals, vecs, np.ones(count, bool))
         residual, against_kv = _residuals(K, M, vals, vecs, typical)
     if residual > ACCURATE:
         raise SolveError(f"{what}: eigenpairs are inaccurate (relative residual {residual:.1e}); ask for fewer "

@@ -42,10 +42,12 @@ class HeldInterior(ClampedInverse):
         ``n_clamped``), solved when first asked for."""
         return -self.factor.solve(self.K[self.interior][:, self.held[self.n_clamped:]].toarray())
 
-    def fixed_modes(self, M: sp.spmatrix, count: int, what: str) -> tuple[np.ndarray, np.ndarray]:
-        """The lowest ``count`` eigenpairs of the interior, the held DOFs fixed (interior rows only)."""
+    def fixed_modes(self, M: sp.spmatrix, count: int, what: str,
+                    root: sp.spmatrix | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The lowest ``count`` eigenpairs of the interior, the held DOFs fixed (interior rows only;
+        ``root``, F with K_ii = F^T F: :func:`.eigen.lowest_modes`)."""
         M_ii = sp.csr_matrix(M)[self.interior][:, self.interior]
-        return lowest_modes(self.K_ii, M_ii, count, what, factor=self.factor)
+        return lowest_modes(self.K_ii, M_ii, count, what, factor=self.factor, root=root)
 
     def static_response(self, loads: np.ndarray, clamped: np.ndarray) -> np.ndarray:
         """u with the held DOFs at positions ``clamped`` (indices into ``held``) zero and K u = f

@@ -31,18 +31,22 @@ from ..rigid_motion import determinate_support
 from .held_interior import HeldInterior
 
 
-def remove_rigid(basis: np.ndarray, rigid: np.ndarray, K: sp.spmatrix, M: sp.spmatrix,
+def remove_rigid(basis: np.ndarray, rigid: np.ndarray, root: sp.spmatrix, M: sp.spmatrix,
                  expected_rank: int) -> tuple[np.ndarray, np.ndarray]:
     """Project ``basis`` onto the M-complement of ``rigid`` and :func:`rediagonalise` it."""
     MR = M @ rigid
-    return rediagonalise(basis - rigid @ np.linalg.solve(rigid.T @ MR, MR.T @ basis), K, M, expected_rank)
+    return rediagonalise(basis - rigid @ np.linalg.solve(rigid.T @ MR, MR.T @ basis), root, M, expected_rank)
 
 
-def rediagonalise(basis: np.ndarray, K: sp.spmatrix, M: sp.spmatrix, expected_rank: int) -> tuple[np.ndarray, np.ndarray]:
+def rediagonalise(basis: np.ndarray, root: sp.spmatrix, M: sp.spmatrix,
+                  expected_rank: int) -> tuple[np.ndarray, np.ndarray]:
     """An M-orthonormal, K-diagonal basis of the span of ``basis``, of rank ``expected_rank``, and its
-    eigenvalues; directions without mass are dropped."""
+    eigenvalues; directions without mass are dropped.  K = F^T F is given by its root F, so that the
+    reduced stiffness (F basis)^T (F basis) does not carry the rounding of K's entries (a thin
+    plate's frequencies moved by up to 9e-5 with it, docs/limits.md)."""
     m_hat = basis.T @ (M @ basis)
-    k_hat = basis.T @ (K @ basis)
+    strains = root @ basis
+    k_hat = strains.T @ strains
     s, v = np.linalg.eigh(0.5 * (m_hat + m_hat.T))
     keep = s > 1e-10 * s.max(initial=0.0)
     if keep.sum() != expected_rank:
@@ -54,46 +58,49 @@ def rediagonalise(basis: np.ndarray, K: sp.spmatrix, M: sp.spmatrix, expected_ra
     return basis @ (z @ q), w2
 
 
-def free_basis(K: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, n_modes: int,
+def free_basis(root: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, n_modes: int,
                nodes: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, HeldInterior]:
-    """The lowest ``n_modes`` elastic free-free modes (6 rigid ones computed and dropped); and the
-    stiffness with a determinate support held, whose factorisation gives the modes (a generalised
-    inverse) and then the static responses.  In each basis ``nodes`` is the node of each DOF
-    (:class:`HeldInterior`)."""
+    """The lowest ``n_modes`` elastic free-free modes of K = F^T F (``root`` F; 6 rigid ones computed
+    and dropped); and the stiffness with a determinate support held, whose factorisation gives the
+    modes (a generalised inverse) and then the static responses.  In each basis ``nodes`` is the node
+    of each DOF (:class:`HeldInterior`)."""
+    K = (root.T @ root).tocsr()
     held = HeldInterior(K, determinate_support(rigid), "free-free modes", n_clamped=6, nodes=nodes)
     if n_modes == 0:
         return np.zeros((K.shape[0], 0)), np.zeros(0), held
-    vals, vecs = lowest_modes(K, M, n_modes + 6, "free-free modes", null_space=rigid, factor=held)
-    return (*remove_rigid(vecs[:, 6:], rigid, K, M, n_modes), held)
+    vals, vecs = lowest_modes(K, M, n_modes + 6, "free-free modes", null_space=rigid, factor=held, root=root)
+    return (*remove_rigid(vecs[:, 6:], rigid, root, M, n_modes), held)
 
 
-def craig_bampton_basis(K: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, boundary: np.ndarray,
+def craig_bampton_basis(root: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, boundary: np.ndarray,
                         n_modes: int, nodes: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, HeldInterior]:
-    """Fixed-interface modes plus constraint modes of the ``boundary`` DOFs, rigid motion removed;
-    and the stiffness with ``boundary`` held, for the static responses."""
-    held = HeldInterior(K, boundary, "Craig-Bampton reduction", nodes=nodes)
-    basis = _fixed_interface_and_constraint_modes(held, M, n_modes)
-    return (*remove_rigid(basis, rigid, K, M, n_modes + len(boundary) - 6), held)
+    """Fixed-interface modes plus constraint modes of the ``boundary`` DOFs of K = F^T F (``root`` F),
+    rigid motion removed; and the stiffness with ``boundary`` held, for the static responses."""
+    held = HeldInterior((root.T @ root).tocsr(), boundary, "Craig-Bampton reduction", nodes=nodes)
+    basis = _fixed_interface_and_constraint_modes(held, root, M, n_modes)
+    return (*remove_rigid(basis, rigid, root, M, n_modes + len(boundary) - 6), held)
 
 
-def clamped_basis(K: sp.spmatrix, M: sp.spmatrix, clamped: np.ndarray, boundary: np.ndarray,
+def clamped_basis(root: sp.spmatrix, M: sp.spmatrix, clamped: np.ndarray, boundary: np.ndarray,
                   n_modes: int, nodes: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, HeldInterior]:
-    """A basis that vanishes on the ``clamped`` DOFs (a frame attached there): the modes with the
-    clamped and ``boundary`` DOFs held plus the constraint modes of the ``boundary`` DOFs; and the
-    stiffness with both held (``clamped`` first), for the static responses."""
-    held = HeldInterior(K, np.concatenate([clamped, boundary]).astype(int), "reduction with an attached frame",
-                        n_clamped=len(clamped), nodes=nodes)
-    basis = _fixed_interface_and_constraint_modes(held, M, n_modes)
-    return (*rediagonalise(basis, K, M, n_modes + len(boundary)), held)
+    """A basis of K = F^T F (``root`` F) that vanishes on the ``clamped`` DOFs (a frame attached
+    there): the modes with the clamped and ``boundary`` DOFs held plus the constraint modes of the
+    ``boundary`` DOFs; and the stiffness with both held (``clamped`` first), for the static responses."""
+    held = HeldInterior((root.T @ root).tocsr(), np.concatenate([clamped, boundary]).astype(int),
+                        "reduction with an attached frame", n_clamped=len(clamped), nodes=nodes)
+    basis = _fixed_interface_and_constraint_modes(held, root, M, n_modes)
+    return (*rediagonalise(basis, root, M, n_modes + len(boundary)), held)
 
 
-def _fixed_interface_and_constraint_modes(held: HeldInterior, M: sp.spmatrix, n_modes: int) -> np.ndarray:
+def _fixed_interface_and_constraint_modes(held: HeldInterior, root: sp.spmatrix, M: sp.spmatrix,
+                                          n_modes: int) -> np.ndarray:
     """(n, n_modes + len(boundary)), zero on the held DOFs clamped in every use: the lowest modes
     with every held DOF fixed, then the static constraint modes of the others (the boundary)."""
     boundary = held.held[held.n_clamped:]
     basis = np.zeros((held.K.shape[0], n_modes + len(boundary)))
     if n_modes:
-        basis[held.interior, :n_modes] = held.fixed_modes(M, n_modes, "fixed-interface modes")[1]
+        basis[held.interior, :n_modes] = held.fixed_modes(M, n_modes, "fixed-interface modes",
+                                                          root[:, held.interior])[1]
     basis[held.interior, n_modes:] = held.psi
     basis[boundary, n_modes:] = np.eye(len(boundary))
     return basis

@@ -36,9 +36,9 @@ from .static_response import (anchored, centrifugal_loads, frame_acceleration_lo
 
 LOG = logging.getLogger(__name__)
 
-CACHE_VERSION = "reduced-body-7"   # 2: deterministic mode signs; 3: residual flexibility; 4: attached frames;
+CACHE_VERSION = "reduced-body-8"   # 2: deterministic mode signs; 3: residual flexibility; 4: attached frames;
 # 5: element options (nodal directors); 6: mitc3+ is the curved element (mitc3+-flat the old one);
-# 7: the bubble elements' three-point rule
+# 7: the bubble elements' three-point rule; 8: modes and reduced stiffness of F^T F, not of K rounded
 BASES = ("free", "craig-bampton")
 
 
@@ -190,8 +190,10 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
     # Solved on five DOFs at the director nodes, without the spring on their normal rotation, which
     # then G restores (NodalDirector.tangent_basis): the same answers from a smaller, sparser system.
     tie, frame_dofs = rigid_tie(mesh.nodes, interfaces, ops.director.tangent_basis())
-    K = ops.stiffness(director_spring=False)
-    Kr, Mr = (tie.T @ K @ tie).tocsr(), (tie.T @ M @ tie).tocsr()
+    # K = F^T F through its root F = G' tie (G' the energy operator without the spring), so the modes
+    # and the reduced stiffness do not carry K's rounding (:func:`.eigen.lowest_modes`)
+    LOG.info("stiffness matrix: %d DOFs", tie.shape[1])
+    Fr, Mr = (ops.energy_operator(director_spring=False) @ tie).tocsr(), (tie.T @ M @ tie).tocsr()
     G = ops.director.completed(mesh, ops.geometry, tie)
     rigid = rigid_link(mesh.nodes, origin)
     # the tie's own columns fit the rigid motions exactly (G adds only normal rotations), with a better
@@ -204,11 +206,11 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
     # the body's stiffness factorised once with some DOFs held, reused for the static responses
     nodes = column_nodes(tie)
     if clamped is not None:
-        phi_r, omega2, held_stiffness = clamped_basis(Kr, Mr, clamped, boundary, n_modes, nodes)
+        phi_r, omega2, held_stiffness = clamped_basis(Fr, Mr, clamped, boundary, n_modes, nodes)
     elif basis == "free":
-        phi_r, omega2, held_stiffness = free_basis(Kr, Mr, rigid_r, n_modes, nodes)
+        phi_r, omega2, held_stiffness = free_basis(Fr, Mr, rigid_r, n_modes, nodes)
     else:
-        phi_r, omega2, held_stiffness = craig_bampton_basis(Kr, Mr, rigid_r, np.concatenate(frame_dofs), n_modes,
+        phi_r, omega2, held_stiffness = craig_bampton_basis(Fr, Mr, rigid_r, np.concatenate(frame_dofs), n_modes,
                                                             nodes)
     phi = G @ phi_r
     frames, maps = {}, []   # maps: each interface frame's motion from the reduced DOFs, (6, n_red)
