@@ -223,6 +223,22 @@ def test_thin_plate_modes_without_long_double_keep_the_ritz_values(tmp_path, mon
     np.testing.assert_allclose(10 * thin_plate_modes(tmp_path, 5e-4, False), thick, rtol=1e-5)
 
 
+@pytest.mark.skipif(EXTENDED is np.float64, reason="long double is double here")
+@pytest.mark.parametrize("basis", ["free", "craig-bampton"])
+def test_a_thin_shell_reduces_with_its_bending_eigenvalues_scaling_as_t_squared(tmp_path, monkeypatch, basis):
+    # the double pendulum's shell: before, at t = 1e-6 m the free basis was refused and Craig-Bampton's
+    # first eigenvalue was 3.5e-3 off in silence.  omega^2 / t^2 settles as the transverse shear's share
+    # (t^2) shrinks: from 1e-5 to 1e-6 m the first five moved by 3e-7 to 3e-5 (measured)
+    from shellbody.analysis.build import reduce_body
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
+    scaled = {}
+    for t in (1e-5, 1e-6):
+        path = tmp_path / f"pendulum_{t:g}.toml"
+        path.write_text(PENDULUM.replace("thickness = 0.01\n", f"thickness = {t!r}\n", 1))
+        scaled[t] = reduce_body(load_scene(path).bodies["shell"], 5, basis).omega2[:5] / t ** 2
+    np.testing.assert_allclose(scaled[1e-6], scaled[1e-5], rtol=1e-4)
+
+
 def test_a_shell_too_thin_to_reduce_is_refused_naming_the_body(capsys, tmp_path):
     # the double pendulum's shell at t = 1e-8 m: before, a message about interfaces tied to one node
     path = tmp_path / "thin_pendulum.toml"
