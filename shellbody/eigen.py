@@ -10,7 +10,6 @@ import scipy.sparse.linalg as sla
 
 from .errors import SolveError
 from .linalg import EXTENDED, ClampedInverse, extended_product, factorize_symmetric, refined_solve
-from .rigid_motion import determinate_support
 
 LOG = logging.getLogger(__name__)
 
@@ -34,7 +33,8 @@ RESOLVED = 1e-2
 ROUNDED = 1e-6
 # The largest error estimate of a refined solve in that second run: FV12 with N = 16 and 32, free
 # and with one edge clamped, reached 9e-9 at most where its frequencies scale with t to 4e-7 (down
-# to t = 5e-6 m), and 0.18 or more where they do not (0.03-11% off, t = 1.5e-6 m and below).
+# to t = 5e-6 m), and 0.18 or more where they do not (0.03-11% off: from t = 1.5e-6 m at N = 16,
+# from 5e-6 m at N = 32).
 REFINED = 1e-6
 
 
@@ -46,9 +46,9 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
     Shift-invert at zero wherever K's null space is given: ``null_space`` (columns, e.g. the
     unrestrained rigid-body motions, none where the supports hold them all), used when K maps it to
     zero.  Its M-orthonormalised columns are the lowest eigenvectors (omega^2 = 0 up to round-off),
-    and Lanczos runs on the M-orthogonal complement, with every solve projected (the projector commutes with K^+ M, so the operator stays
-    M-symmetric), through a generalised inverse K^+: K with a statically determinate support of
-    the null space clamped (:class:`.linalg.ClampedInverse`), or K's own factorisation where the
+    and Lanczos runs on the M-orthogonal complement, with every solve projected (the projector
+    commutes with K^+ M, so the operator stays M-symmetric), through a generalised inverse K^+: K
+    with a statically determinate support of the null space clamped (:class:`.linalg.ClampedInverse`), or K's own factorisation where the
     null space is empty.  The solves see balanced loads only (each input is projected, Z^T b = 0),
     so every generalised inverse gives the same deflated operator.  Deflation needs only
     count - rank solves' worth of Lanczos vectors: 6 fewer wanted pairs for a free shell, about 30%
@@ -67,8 +67,7 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
     is for the ordering of the factorisation (:func:`.linalg.factorize_symmetric`).  ``root``, F with
     K = F^T F, makes the eigenpairs those of F^T F and not of K's rounded entries, with which a thin
     plate's frequencies came out up to 1e-3 low (FV12 at t = 5e-5 m; :func:`_root_ritz_refined`,
-    docs/limits.md).  The residual
-    of every pair is checked.
+    docs/limits.md).  The residual of every pair is checked.
     """
     K, M = sp.csr_matrix(K), sp.csr_matrix(M)
     Z = _exact_null_space(K, M, null_space)
@@ -180,6 +179,13 @@ def _root_ritz(root: sp.spmatrix, M, vecs: np.ndarray) -> tuple[np.ndarray, np.n
     FV = root @ vecs
     w, q = scipy.linalg.eigh(FV.T @ FV, vecs.T @ (M @ vecs))
     return w, vecs @ q
+
+
+def determinate_support(rigid: np.ndarray) -> np.ndarray:
+    """k DOFs that hold the rigid motions ``rigid`` (n, k) and nothing more: rigid[dofs] is regular,
+    chosen well-conditioned by QR with column pivoting of rigid^T.  One node's 6 DOFs would not do
+    at a director node, whose 5 DOFs all stay zero under the rigid rotation about its normal."""
+    return np.sort(scipy.linalg.qr(rigid.T, mode="economic", pivoting=True)[2][: rigid.shape[1]])
 
 
 def _generalised_inverse(K: sp.csr_matrix, Z: np.ndarray, what: str, nodes: np.ndarray | None):

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import qr
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -48,10 +47,3 @@ SPIN_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 def spin_weights(omega: np.ndarray) -> np.ndarray:
     """w of the body-axes angular velocity: Omega_i Omega_j for the pairs of SPIN_PAIRS."""
     return np.array([omega[i] * omega[j] for i, j in SPIN_PAIRS])
-
-
-def determinate_support(rigid: np.ndarray) -> np.ndarray:
-    """k DOFs that hold the rigid motions ``rigid`` (n, k) and nothing more: rigid[dofs] is regular,
-    chosen well-conditioned by QR with column pivoting of rigid^T.  One node's 6 DOFs would not do
-    at a director node, whose 5 DOFs all stay zero under the rigid rotation about its normal."""
-    return np.sort(qr(rigid.T, mode="economic", pivoting=True)[2][: rigid.shape[1]])

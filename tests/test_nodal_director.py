@@ -158,7 +158,7 @@ def test_modes_in_five_dofs_equal_the_spring_formulations(name):
 
 
 def test_a_free_bodys_support_holds_its_rigid_motions_well_conditioned():
-    from shellbody.rigid_motion import determinate_support
+    from shellbody.eigen import determinate_support
     from shellbody.reduction.interfaces import rigid_tie
     mesh = generators.cylindrical_panel(1.0, 1.0, 70.0, N=6)
     ops = ShellOperators.build(mesh, Section(Material(2.1e11, 0.3, 7850.0), 0.05), ELEMENTS["ecss-mitc3"])

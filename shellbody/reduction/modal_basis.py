@@ -25,9 +25,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from ..eigen import lowest_modes
+from ..eigen import determinate_support, lowest_modes
 from ..errors import SolveError
-from ..rigid_motion import determinate_support
 from .held_interior import HeldInterior
 
 
