@@ -12,6 +12,7 @@ from shellbody.analysis.probes import evaluate_probe
 from shellbody.analysis.stress import recover_stress, von_mises
 from shellbody.analysis.transient import Transient
 from shellbody.errors import SolveError
+from shellbody.linalg import EXTENDED
 from shellbody.scene.loader import load_scene, shipped_scene
 
 
@@ -26,24 +27,46 @@ def pendulum():
     return scene, next(p for p in scene.probes if p.name == "shell_stress")
 
 
-@pytest.mark.parametrize("load", [np.array([0, 100.0, 0, 0, 0, 0]), np.array([0, 0, 0, 0, 0, 10.0])])
-def test_static_peak_stress_of_both_bases_equals_full_fe(pendulum, load):
+CASES = (("free", 5, None), ("free", 20, None), ("craig-bampton", 5, None), ("free", 5, "hinge"),
+         ("craig-bampton", 5, "hinge"))
+LOADS = [np.array([0, 100.0, 0, 0, 0, 0]), np.array([0, 0, 0, 0, 0, 10.0])]
+
+
+def peak_stress_ratios(pendulum, load) -> dict:
+    """(basis, modes, frame) -> the reduced body's peak stress over full FE's, with the static correction
+    of the interface loads and without it, the shell held at its hinge."""
     scene, probe = pendulum
     body = scene.bodies["shell"]
     u = full_static(body, "hinge", {"tip": load})
     full = evaluate_probe(probe, u, 0.0, recover_stress(reduce_body(body, 5, "free").operators(), u),
                           body.mesh.triangles)
-    plain = {}
-    for basis, modes, frame in (("free", 5, None), ("free", 20, None), ("craig-bampton", 5, None),
-                                ("free", 5, "hinge"), ("craig-bampton", 5, "hinge")):
+    ratios = {}
+    for basis, modes, frame in CASES:
         red = reduce_body(dataclasses.replace(body, frame=frame), modes, basis)
         q, f = reduced_static(red, "hinge", {"tip": load})
         mp = modal_probe(probe, red)
-        assert mp.value(q, f) == pytest.approx(full, rel=1e-8), (basis, modes, frame)
-        plain[(basis, modes, frame)] = mp.value(q, 0 * f) / full
+        ratios[(basis, modes, frame)] = mp.value(q, f) / full, mp.value(q, 0 * f) / full
+    return ratios
+
+
+@pytest.mark.parametrize("load", LOADS)
+def test_static_peak_stress_of_both_bases_equals_full_fe(pendulum, load):
+    ratios = peak_stress_ratios(pendulum, load)
+    for case, (corrected, _) in ratios.items():
+        assert corrected == pytest.approx(1.0, rel=1e-8), case
+    plain = {case: ratio for case, (_, ratio) in ratios.items()}
     # without the correction a free basis on mean axes misreads the stress, and more modes do not help
     assert abs(plain[("free", 5, None)] - 1) > 0.1 and abs(plain[("free", 20, None)] - 1) > 0.1
     assert plain[("craig-bampton", 5, None)] == pytest.approx(1.0, rel=1e-6)
+
+
+@pytest.mark.skipif(EXTENDED is np.float64, reason="long double is double here")
+@pytest.mark.parametrize("load", LOADS)
+def test_the_corrected_static_stress_is_full_fes_to_round_off(pendulum, load):
+    # the reduced body's modes, modal stiffness and static responses are those of F^T F, as the full
+    # solve's: measured 2e-16 to 4e-14; before, with K rounded, 8.5e-10 to 2.5e-9
+    for case, (corrected, _) in peak_stress_ratios(pendulum, load).items():
+        assert corrected == pytest.approx(1.0, rel=1e-12), case
 
 
 def test_double_pendulum_peak_stress_converges_for_both_bases(pendulum):

@@ -16,25 +16,28 @@ the free body's K for its free-free modes and for its inertia-relieved static re
 from __future__ import annotations
 
 from functools import cached_property
+from types import SimpleNamespace
 
 import numpy as np
 import scipy.sparse as sp
 
 from ..eigen import lowest_modes
-from ..linalg import ClampedInverse
+from ..linalg import ClampedInverse, extended_product, refined_solve
 
 
 class HeldInterior(ClampedInverse):
     """K with the DOFs ``held`` held: its interior factorised, the constraint modes of ``held``.
     The first ``n_clamped`` held DOFs are clamped in every use (a frame attached there), so they
-    need no constraint modes; ``nodes``, the node of each DOF, is for the factorisation's ordering.
+    need no constraint modes; ``nodes``, the node of each DOF, is for the factorisation's ordering;
+    ``root``, F with K = F^T F, makes the modes and the static responses those of F^T F and not of
+    K's rounded entries (:func:`.eigen.lowest_modes`, :func:`.linalg.refined_solve`).
     ``solve`` is K's inverse with every held DOF clamped (a generalised inverse of a free body's K
     where they are a determinate support)."""
 
     def __init__(self, K: sp.spmatrix, held: np.ndarray, what: str, n_clamped: int = 0,
-                 nodes: np.ndarray | None = None):
+                 nodes: np.ndarray | None = None, root: sp.spmatrix | None = None):
         super().__init__(K, held, what, nodes)
-        self.n_clamped = n_clamped
+        self.n_clamped, self.root = n_clamped, root
 
     @cached_property
     def psi(self) -> np.ndarray:
@@ -42,19 +45,31 @@ class HeldInterior(ClampedInverse):
         ``n_clamped``), solved when first asked for."""
         return -self.factor.solve(self.K[self.interior][:, self.held[self.n_clamped:]].toarray())
 
-    def fixed_modes(self, M: sp.spmatrix, count: int, what: str,
-                    root: sp.spmatrix | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """The lowest ``count`` eigenpairs of the interior, the held DOFs fixed (interior rows only;
-        ``root``, F with K_ii = F^T F: :func:`.eigen.lowest_modes`)."""
+    def fixed_modes(self, M: sp.spmatrix, count: int, what: str) -> tuple[np.ndarray, np.ndarray]:
+        """The lowest ``count`` eigenpairs of the interior, the held DOFs fixed (interior rows only)."""
         M_ii = sp.csr_matrix(M)[self.interior][:, self.interior]
+        root = None if self.root is None else self.root[:, self.interior]
         return lowest_modes(self.K_ii, M_ii, count, what, factor=self.factor, root=root)
 
     def static_response(self, loads: np.ndarray, clamped: np.ndarray) -> np.ndarray:
         """u with the held DOFs at positions ``clamped`` (indices into ``held``) zero and K u = f
-        elsewhere, for each column f of ``loads``; ``clamped`` includes the first ``n_clamped``."""
+        elsewhere, for each column f of ``loads``; ``clamped`` includes the first ``n_clamped``.
+        With ``root``, refined against F^T F (:func:`.linalg.refined_solve`)."""
         if not np.isin(np.arange(self.n_clamped), clamped).all():
             raise ValueError(f"the first {self.n_clamped} held DOFs are clamped in every static response")
         free = np.setdiff1d(np.arange(len(self.held)), clamped)
+        condensed = SimpleNamespace(solve=lambda b: self._condensed_response(b, free))
+        if self.root is None or loads.shape[1] == 0:
+            return condensed.solve(loads)
+        return refined_solve(self.K, loads, condensed, product=self._product)[0]
+
+    @cached_property
+    def _product(self):
+        return extended_product(self.K, self.root)
+
+    def _condensed_response(self, loads: np.ndarray, free: np.ndarray) -> np.ndarray:
+        """The static response with the held DOFs at positions ``free`` free, the others clamped,
+        by condensing onto the free ones (the module's block elimination)."""
         r = self.held[free]
         psi_r = self.psi[:, free - self.n_clamped] if len(free) else np.zeros((len(self.interior), 0))
         f_i, f_r = loads[self.interior], loads[r]

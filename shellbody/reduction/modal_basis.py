@@ -64,7 +64,7 @@ def free_basis(root: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, n_modes: in
     modes (a generalised inverse) and then the static responses.  In each basis ``nodes`` is the node
     of each DOF (:class:`HeldInterior`)."""
     K = (root.T @ root).tocsr()
-    held = HeldInterior(K, determinate_support(rigid), "free-free modes", n_clamped=6, nodes=nodes)
+    held = HeldInterior(K, determinate_support(rigid), "free-free modes", n_clamped=6, nodes=nodes, root=root)
     if n_modes == 0:
         return np.zeros((K.shape[0], 0)), np.zeros(0), held
     vals, vecs = lowest_modes(K, M, n_modes + 6, "free-free modes", null_space=rigid, factor=held, root=root)
@@ -75,8 +75,8 @@ def craig_bampton_basis(root: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, bo
                         n_modes: int, nodes: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, HeldInterior]:
     """Fixed-interface modes plus constraint modes of the ``boundary`` DOFs of K = F^T F (``root`` F),
     rigid motion removed; and the stiffness with ``boundary`` held, for the static responses."""
-    held = HeldInterior((root.T @ root).tocsr(), boundary, "Craig-Bampton reduction", nodes=nodes)
-    basis = _fixed_interface_and_constraint_modes(held, root, M, n_modes)
+    held = HeldInterior((root.T @ root).tocsr(), boundary, "Craig-Bampton reduction", nodes=nodes, root=root)
+    basis = _fixed_interface_and_constraint_modes(held, M, n_modes)
     return (*remove_rigid(basis, rigid, root, M, n_modes + len(boundary) - 6), held)
 
 
@@ -86,20 +86,18 @@ def clamped_basis(root: sp.spmatrix, M: sp.spmatrix, clamped: np.ndarray, bounda
     there): the modes with the clamped and ``boundary`` DOFs held plus the constraint modes of the
     ``boundary`` DOFs; and the stiffness with both held (``clamped`` first), for the static responses."""
     held = HeldInterior((root.T @ root).tocsr(), np.concatenate([clamped, boundary]).astype(int),
-                        "reduction with an attached frame", n_clamped=len(clamped), nodes=nodes)
-    basis = _fixed_interface_and_constraint_modes(held, root, M, n_modes)
+                        "reduction with an attached frame", n_clamped=len(clamped), nodes=nodes, root=root)
+    basis = _fixed_interface_and_constraint_modes(held, M, n_modes)
     return (*rediagonalise(basis, root, M, n_modes + len(boundary)), held)
 
 
-def _fixed_interface_and_constraint_modes(held: HeldInterior, root: sp.spmatrix, M: sp.spmatrix,
-                                          n_modes: int) -> np.ndarray:
+def _fixed_interface_and_constraint_modes(held: HeldInterior, M: sp.spmatrix, n_modes: int) -> np.ndarray:
     """(n, n_modes + len(boundary)), zero on the held DOFs clamped in every use: the lowest modes
     with every held DOF fixed, then the static constraint modes of the others (the boundary)."""
     boundary = held.held[held.n_clamped:]
     basis = np.zeros((held.K.shape[0], n_modes + len(boundary)))
     if n_modes:
-        basis[held.interior, :n_modes] = held.fixed_modes(M, n_modes, "fixed-interface modes",
-                                                          root[:, held.interior])[1]
+        basis[held.interior, :n_modes] = held.fixed_modes(M, n_modes, "fixed-interface modes")[1]
     basis[held.interior, n_modes:] = held.psi
     basis[boundary, n_modes:] = np.eye(len(boundary))
     return basis
