@@ -61,12 +61,18 @@ def test_static_peak_stress_of_both_bases_equals_full_fe(pendulum, load):
 
 
 @pytest.mark.skipif(EXTENDED is np.float64, reason="long double is double here")
-@pytest.mark.parametrize("load", LOADS)
-def test_the_corrected_static_stress_is_full_fes_to_round_off(pendulum, load):
-    # the reduced body's modes, modal stiffness and static responses are those of F^T F, as the full
-    # solve's: measured 2e-16 to 4e-14; before, with K rounded, 8.5e-10 to 2.5e-9
-    for case, (corrected, _) in peak_stress_ratios(pendulum, load).items():
-        assert corrected == pytest.approx(1.0, rel=1e-12), case
+@pytest.mark.parametrize("thickness", [1e-4, 1e-5])
+def test_a_thin_shells_corrected_static_stress_is_full_fes(pendulum, thickness, tmp_path):
+    # the shell 100 and 1000 times thinner, the tip torque scaled by t^3: its modes, modal stiffness and
+    # static responses are those of F^T F, as the full solve's.  Measured 3e-14 to 2.4e-10; before,
+    # from K rounded, 4.5e-6 to 1.1e-5 at 1e-4 m and 3.1e-4 to 9.5e-4 at 1e-5 m
+    path = tmp_path / "thin.toml"
+    path.write_text(shipped_scene("double_pendulum").read_text().replace("thickness = 0.01\n",
+                                                                          f"thickness = {thickness!r}\n", 1))
+    thin = (load_scene(path), pendulum[1])
+    load = np.array([0, 0, 0, 0, 0, 10.0 * (thickness / 0.01) ** 3])
+    for case, (corrected, _) in peak_stress_ratios(thin, load).items():
+        assert corrected == pytest.approx(1.0, rel=1e-8), case
 
 
 def test_double_pendulum_peak_stress_converges_for_both_bases(pendulum):

@@ -21,7 +21,7 @@ from types import SimpleNamespace
 import numpy as np
 import scipy.sparse as sp
 
-from ..eigen import lowest_modes
+from ..eigen import ROUNDED, lowest_modes
 from ..linalg import ClampedInverse, extended_product, refined_solve
 
 
@@ -54,13 +54,23 @@ class HeldInterior(ClampedInverse):
     def static_response(self, loads: np.ndarray, clamped: np.ndarray) -> np.ndarray:
         """u with the held DOFs at positions ``clamped`` (indices into ``held``) zero and K u = f
         elsewhere, for each column f of ``loads``; ``clamped`` includes the first ``n_clamped``.
-        With ``root``, refined against F^T F (:func:`.linalg.refined_solve`)."""
+
+        With ``root``, the column of the largest response is refined against F^T F first
+        (:func:`.linalg.refined_solve`); where that changes it by more than ROUNDED, every column
+        is refined.  K's rounding moved the double pendulum's shell's responses by 1e-10 at its
+        own t = 1e-2 m, and by 1.6e-5, 1.5e-3 and 1.2e-2 at 1e-4, 1e-5 and 1e-6 m (free basis;
+        Craig-Bampton 1.2e-6 to 3.0e-2)."""
         if not np.isin(np.arange(self.n_clamped), clamped).all():
             raise ValueError(f"the first {self.n_clamped} held DOFs are clamped in every static response")
         free = np.setdiff1d(np.arange(len(self.held)), clamped)
         condensed = SimpleNamespace(solve=lambda b: self._condensed_response(b, free))
+        u = condensed.solve(loads)
         if self.root is None or loads.shape[1] == 0:
-            return condensed.solve(loads)
+            return u
+        probe = [int(np.argmax(np.abs(u).max(axis=0)))]
+        refined = refined_solve(self.K, loads[:, probe], condensed, product=self._product)[0]
+        if np.abs(refined - u[:, probe]).max() <= ROUNDED * np.abs(refined).max():
+            return u
         return refined_solve(self.K, loads, condensed, product=self._product)[0]
 
     @cached_property

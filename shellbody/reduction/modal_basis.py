@@ -41,8 +41,8 @@ def rediagonalise(basis: np.ndarray, root: sp.spmatrix, M: sp.spmatrix,
                   expected_rank: int) -> tuple[np.ndarray, np.ndarray]:
     """An M-orthonormal, K-diagonal basis of the span of ``basis``, of rank ``expected_rank``, and its
     eigenvalues; directions without mass are dropped.  K = F^T F is given by its root F, so that the
-    reduced stiffness (F basis)^T (F basis) does not carry the rounding of K's entries (a thin
-    plate's frequencies moved by up to 9e-5 with it, docs/limits.md)."""
+    reduced stiffness (F basis)^T (F basis) does not carry the rounding of K's entries (rounded K's
+    Rayleigh quotients were up to 9e-5 off on NAFEMS FV12 at t = 5e-5 m, ad hoc)."""
     m_hat = basis.T @ (M @ basis)
     strains = root @ basis
     k_hat = strains.T @ strains
@@ -63,11 +63,10 @@ def free_basis(root: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, n_modes: in
     and dropped); and the stiffness with a determinate support held, whose factorisation gives the
     modes (a generalised inverse) and then the static responses.  In each basis ``nodes`` is the node
     of each DOF (:class:`HeldInterior`)."""
-    K = (root.T @ root).tocsr()
-    held = HeldInterior(K, determinate_support(rigid), "free-free modes", n_clamped=6, nodes=nodes, root=root)
+    held = _held(root, determinate_support(rigid), "free-free modes", n_clamped=6, nodes=nodes)
     if n_modes == 0:
-        return np.zeros((K.shape[0], 0)), np.zeros(0), held
-    vals, vecs = lowest_modes(K, M, n_modes + 6, "free-free modes", null_space=rigid, factor=held, root=root)
+        return np.zeros((held.K.shape[0], 0)), np.zeros(0), held
+    vals, vecs = lowest_modes(held.K, M, n_modes + 6, "free-free modes", null_space=rigid, factor=held, root=root)
     return (*remove_rigid(vecs[:, 6:], rigid, root, M, n_modes), held)
 
 
@@ -75,7 +74,7 @@ def craig_bampton_basis(root: sp.spmatrix, M: sp.spmatrix, rigid: np.ndarray, bo
                         n_modes: int, nodes: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, HeldInterior]:
     """Fixed-interface modes plus constraint modes of the ``boundary`` DOFs of K = F^T F (``root`` F),
     rigid motion removed; and the stiffness with ``boundary`` held, for the static responses."""
-    held = HeldInterior((root.T @ root).tocsr(), boundary, "Craig-Bampton reduction", nodes=nodes, root=root)
+    held = _held(root, boundary, "Craig-Bampton reduction", nodes=nodes)
     basis = _fixed_interface_and_constraint_modes(held, M, n_modes)
     return (*remove_rigid(basis, rigid, root, M, n_modes + len(boundary) - 6), held)
 
@@ -85,10 +84,16 @@ def clamped_basis(root: sp.spmatrix, M: sp.spmatrix, clamped: np.ndarray, bounda
     """A basis of K = F^T F (``root`` F) that vanishes on the ``clamped`` DOFs (a frame attached
     there): the modes with the clamped and ``boundary`` DOFs held plus the constraint modes of the
     ``boundary`` DOFs; and the stiffness with both held (``clamped`` first), for the static responses."""
-    held = HeldInterior((root.T @ root).tocsr(), np.concatenate([clamped, boundary]).astype(int),
-                        "reduction with an attached frame", n_clamped=len(clamped), nodes=nodes, root=root)
+    held = _held(root, np.concatenate([clamped, boundary]).astype(int), "reduction with an attached frame",
+                 n_clamped=len(clamped), nodes=nodes)
     basis = _fixed_interface_and_constraint_modes(held, M, n_modes)
     return (*rediagonalise(basis, root, M, n_modes + len(boundary)), held)
+
+
+def _held(root: sp.spmatrix, held: np.ndarray, what: str, n_clamped: int = 0,
+          nodes: np.ndarray | None = None) -> HeldInterior:
+    """:class:`HeldInterior` of K = F^T F, with its root F."""
+    return HeldInterior((root.T @ root).tocsr(), held, what, n_clamped, nodes, root)
 
 
 def _fixed_interface_and_constraint_modes(held: HeldInterior, M: sp.spmatrix, n_modes: int) -> np.ndarray:
