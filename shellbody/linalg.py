@@ -193,7 +193,8 @@ def extended_product(A: sp.spmatrix, root: sp.spmatrix | None = None) -> Callabl
 
 
 def refined_solve(A: sp.spmatrix, b: np.ndarray, lu, root: sp.spmatrix | None = None,
-                  product: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[np.ndarray, float]:
+                  product: Callable[[np.ndarray], np.ndarray] | None = None, start: np.ndarray | None = None,
+                  steps: int = REFINEMENT_STEPS) -> tuple[np.ndarray, float]:
     """x with A x = b by iterative refinement on the factorisation ``lu``, and the last correction's
     size relative to x (max-norms), an estimate of x's relative error.
 
@@ -202,13 +203,14 @@ def refined_solve(A: sp.spmatrix, b: np.ndarray, lu, root: sp.spmatrix | None = 
     Sect. 12.1), as long as the condition number is below 1/eps.  With ``root`` (A = F^T F), the
     residual is b - F^T (F x): the solution is then that of F^T F itself and not of A, whose
     rounded entries moved a thin shell's energy by up to 3.4e-5 (docs/limits.md).  ``product``, the
-    :func:`extended_product` of A and ``root`` made once, saves remaking it for every solve.
-    Refinement stops when a correction is below round-off or no longer halves the one before."""
+    :func:`extended_product` of A and ``root`` made once, saves remaking it for every solve;
+    ``start``, ``lu``'s own solution where the caller has it already.  Refinement stops after
+    ``steps`` corrections, or when one is below round-off or no longer halves the one before."""
     product = product or extended_product(A, root)
     b_ext = np.asarray(b, dtype=EXTENDED)
-    x = np.asarray(lu.solve(b), dtype=EXTENDED)
+    x = np.asarray(lu.solve(b) if start is None else start, dtype=EXTENDED)
     previous = error = np.inf
-    for _ in range(REFINEMENT_STEPS):
+    for _ in range(steps):
         correction = lu.solve((b_ext - product(x)).astype(float))
         x += correction
         error = float(np.abs(correction).max() / max(float(np.abs(x).max()), np.finfo(float).tiny))

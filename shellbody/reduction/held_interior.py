@@ -55,9 +55,9 @@ class HeldInterior(ClampedInverse):
         """u with the held DOFs at positions ``clamped`` (indices into ``held``) zero and K u = f
         elsewhere, for each column f of ``loads``; ``clamped`` includes the first ``n_clamped``.
 
-        With ``root``, the column of the largest response is refined against F^T F first
-        (:func:`.linalg.refined_solve`); where that changes it by more than ROUNDED, every column
-        is refined.  K's rounding moved the double pendulum's shell's responses by 1e-10 at its
+        With ``root``, the column of the largest response takes one correction of refinement
+        against F^T F first (:func:`.linalg.refined_solve`); where that changes it by more than
+        ROUNDED, every column is refined.  K's rounding moved the double pendulum's shell's responses by 1e-10 at its
         own t = 1e-2 m, and by 1.6e-5, 1.5e-3 and 1.2e-2 at 1e-4, 1e-5 and 1e-6 m (free basis;
         Craig-Bampton 1.2e-6 to 3.0e-2)."""
         if not np.isin(np.arange(self.n_clamped), clamped).all():
@@ -68,10 +68,11 @@ class HeldInterior(ClampedInverse):
         if self.root is None or loads.shape[1] == 0:
             return u
         probe = [int(np.argmax(np.abs(u).max(axis=0)))]
-        refined = refined_solve(self.K, loads[:, probe], condensed, product=self._product)[0]
-        if np.abs(refined - u[:, probe]).max() <= ROUNDED * np.abs(refined).max():
+        change = refined_solve(self.K, loads[:, probe], condensed, product=self._product, start=u[:, probe],
+                               steps=1)[1]
+        if change <= ROUNDED:
             return u
-        return refined_solve(self.K, loads, condensed, product=self._product)[0]
+        return refined_solve(self.K, loads, condensed, product=self._product, start=u)[0]
 
     @cached_property
     def _product(self):
