@@ -4,7 +4,8 @@ Two backends: Intel MKL PARDISO through ``pypardiso`` (the ``fast`` extra;
 about 15x faster on 3e5 DOFs, docs/performance.md) when it is installed, and
 SciPy's SuperLU in symmetric mode otherwise.  ``SHELLBODY_SOLVER=superlu``
 or ``=pardiso`` forces one; otherwise PARDISO is used from 20 000 DOFs up.  PARDISO is used for
-positive-definite matrices only (supported stiffness, or K - sigma M with sigma < 0).
+positive-definite matrices only (supported stiffness, a free body's K with a determinate support
+clamped, or K - sigma M with sigma < 0).
 
 SuperLU orders the matrix with METIS's nested dissection when ``pymetis`` is installed (the
 ``fast`` extra) and the matrix has at least 20 000 rows, and with its own minimum degree otherwise;
