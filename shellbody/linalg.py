@@ -141,7 +141,7 @@ def factorize_symmetric(A: sp.spmatrix, what: str, nodes: np.ndarray | None = No
         return _superlu(sp.csc_matrix(A), "MMD_AT_PLUS_A")
     except Exception as exc:  # SuperLU raises RuntimeError, PARDISO its own error type
         raise SolveError(f"{what}: the matrix is singular or not positive definite ({exc}); "
-                         "check supports and mesh") from None
+                         "check supports and mesh, or whether the shell is too thin for its size") from None
 
 
 class ClampedInverse:
