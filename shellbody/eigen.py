@@ -48,8 +48,8 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
     zero.  Its M-orthonormalised columns are the lowest eigenvectors (omega^2 = 0 up to round-off),
     and Lanczos runs on the M-orthogonal complement, with every solve projected (the projector
     commutes with K^+ M, so the operator stays M-symmetric), through a generalised inverse K^+: K
-    with a statically determinate support of the null space clamped (:class:`.linalg.ClampedInverse`), or K's own factorisation where the
-    null space is empty.  The solves see balanced loads only (each input is projected, Z^T b = 0),
+    with a statically determinate support of the null space clamped
+    (:class:`.linalg.ClampedInverse`), or K's own factorisation where the null space is empty.  The solves see balanced loads only (each input is projected, Z^T b = 0),
     so every generalised inverse gives the same deflated operator.  Deflation needs only
     count - rank solves' worth of Lanczos vectors: 6 fewer wanted pairs for a free shell, about 30%
     fewer solves (docs/performance.md).

@@ -57,9 +57,10 @@ class HeldInterior(ClampedInverse):
 
         With ``root``, the column of the largest response takes one correction of refinement
         against F^T F first (:func:`.linalg.refined_solve`); where that changes it by more than
-        ROUNDED, every column is refined.  K's rounding moved the double pendulum's shell's responses by 1e-10 at its
-        own t = 1e-2 m, and by 1.6e-5, 1.5e-3 and 1.2e-2 at 1e-4, 1e-5 and 1e-6 m (free basis;
-        Craig-Bampton 1.2e-6 to 3.0e-2)."""
+        ROUNDED, every column is refined.  K's rounding moved the double pendulum's shell's
+        responses by 1.1e-10 at its own t = 1e-2 m, and by 1.6e-5, 1.5e-3 and 1.2e-2 at 1e-4, 1e-5
+        and 1e-6 m (free basis; Craig-Bampton 2.5e-10, then 1.2e-6 to 3.0e-2).  Refining every
+        response always made reductions 1.37-1.83 times slower (docs/performance.md)."""
         if not np.isin(np.arange(self.n_clamped), clamped).all():
             raise ValueError(f"the first {self.n_clamped} held DOFs are clamped in every static response")
         free = np.setdiff1d(np.arange(len(self.held)), clamped)

@@ -38,7 +38,8 @@ LOG = logging.getLogger(__name__)
 
 CACHE_VERSION = "reduced-body-8"   # 2: deterministic mode signs; 3: residual flexibility; 4: attached frames;
 # 5: element options (nodal directors); 6: mitc3+ is the curved element (mitc3+-flat the old one);
-# 7: the bubble elements' three-point rule; 8: modes and reduced stiffness of F^T F, not of K rounded
+# 7: the bubble elements' three-point rule; 8: modes, reduced stiffness and (where K's rounding shows)
+# static responses of F^T F, not of K rounded
 BASES = ("free", "craig-bampton")
 
 
