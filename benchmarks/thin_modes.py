@@ -7,7 +7,8 @@ it moves a frequency by under 1e-7) a plate's frequencies scale with t, so each 
 the new tree's frequency at t = 5e-4 m times t / 5e-4: the table gives the largest relative gap over
 the six lowest elastic modes, or the error the solve raised, and the wall time (one run each).
 A second table gives the cost at FV12's own thickness, 0.05 m, from N = 16 to 128 (best of
-``--repeat``, the trees alternating), and how far the new frequencies are from the old.
+``--repeat``, the trees alternating), and how far the new frequencies are from the old; a third,
+from the new tree only, the measure by which `lowest_modes` judges the resolution (N = 16 and 32).
 
 Usage:  python benchmarks/thin_modes.py [--old COMMIT] [--repeat 2] [--out FILE]
 """
@@ -25,6 +26,7 @@ OLD_COMMIT = "5c3f66d"
 THICKNESSES = (5e-3, 5e-4, 5e-5, 5e-6, 5e-7, 5e-8)
 REFERENCE_THICKNESS = 5e-4
 DENSITIES = (16, 32, 64, 128)
+RESOLUTION = ((16, (5e-5, 5e-6, 1.5e-6, 5e-7)), (32, (5e-5, 5e-6, 1.5e-6)))
 PLATES = (("FV12, free", ""), ("FV16, one edge clamped", '\n[[supports]]\nset = "u0"\nfix = "all"\n'))
 
 JOB = r'''
@@ -38,6 +40,17 @@ text = text.replace("N = 16", f"N = {job['N']}")
 path = pathlib.Path(tempfile.mkdtemp()) / "plate.toml"
 path.write_text(text + job["supports"])
 scene = load_scene(path)
+estimates = []
+if job.get("unchecked"):   # the resolution's measure recorded, and its refusal lifted
+    import numpy as np
+    from shellbody import eigen
+    eigen.REFINED = np.inf
+    refined = eigen.refined_solve
+    def recorded(*args, **kwargs):
+        x, error = refined(*args, **kwargs)
+        estimates.append(error)
+        return x, error
+    eigen.refined_solve = recorded
 start = time.perf_counter()
 try:
     result = solve_modes(scene, scene.bodies["plate"], job["count"])
@@ -45,6 +58,7 @@ try:
 except ShellbodyError as exc:
     out = {"error": str(exc)}
 out["seconds"] = time.perf_counter() - start
+out["estimate"] = max(estimates) if estimates else None
 print(json.dumps(out))
 '''
 
@@ -84,6 +98,21 @@ def main() -> None:
         lines.append(f"| {n} | {2 * n * n} | {old['seconds']:.2f} | {new['seconds']:.2f} | "
                      f"{new['seconds'] / old['seconds']:.2f} | {change:.1e} |")
         print(lines[-1], flush=True)
+    lines += ["", "The resolution, new tree only: the largest error estimate of the refined solves (`REFINED`, "
+              "1e-6, refuses above it; lifted here to show the frequencies it refuses), and the gap to the same "
+              "density's f(5e-4) t / 5e-4.", "",
+              "| plate | N | t (m) | refinement's estimate | gap | verdict |", "|---|---:|---:|---:|---:|---|"]
+    for plate, supports in PLATES:
+        for n, thicknesses in RESOLUTION:
+            job = {"supports": supports, "count": 6 if supports else 12, "N": n}
+            reference = np.array(measure(trees["new"], JOB, dict(job, t=REFERENCE_THICKNESS), tempfile.mkdtemp())["hz"])
+            for t in thicknesses:
+                run = measure(trees["new"], JOB, dict(job, t=t, unchecked=True), tempfile.mkdtemp())
+                estimate = run["estimate"]
+                verdict = "no refined solve" if estimate is None else "refused" if estimate > 1e-6 else "resolved"
+                lines.append(f"| {plate} | {n} | {t:g} | {'' if estimate is None else f'{estimate:.1e}'} | "
+                             f"{outcome(run, reference, t)} | {verdict} |")
+                print(lines[-1], flush=True)
     publish(lines, args.out, "The modes of thin plates: old and new")
 
 

@@ -31,10 +31,11 @@ RESOLVED = 1e-2
 # the square of that change on NAFEMS FV12 (5e-5 m thick: a change of 1e-3, a Ritz error of 2e-7);
 # the plate 5e-3 m thick changed by 6e-8, and 5e-4 m thick by 1e-5.
 ROUNDED = 1e-6
-# The largest error estimate of a refined solve in that second run: FV12 with N = 16 and 32, free
-# and with one edge clamped, reached 9e-9 at most where its frequencies scale with t to 4e-7 (down
-# to t = 5e-6 m), and 0.18 or more where they do not (0.03-11% off: from t = 1.5e-6 m at N = 16,
-# from 5e-6 m at N = 32).
+# The largest error estimate of a refined solve in that second run (benchmarks/thin_modes.py):
+# FV12 with N = 16 and 32, free and with one edge clamped, reached 9e-9 at most where its
+# frequencies scale with t to 4e-7 (down to t = 5e-6 m), and 0.18 or more where they do not
+# (0.03-14% off: from t = 1.5e-6 m at N = 16, from 5e-6 m at N = 32), once conservatively (the
+# clamped plate at N = 32, 5e-6 m, whose frequencies were 1.1e-6 off, as at 5e-5 m).
 REFINED = 1e-6
 
 
