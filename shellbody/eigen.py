@@ -37,6 +37,8 @@ ROUNDED = 1e-6
 # (0.03-14% off: from t = 1.5e-6 m at N = 16, from 5e-6 m at N = 32), once conservatively (the
 # clamped plate at N = 32, 5e-6 m, whose frequencies were 1.1e-6 off, as at 5e-5 m).
 REFINED = 1e-6
+UNRESOLVED = ("the stiffness cannot separate them from round-off in double precision, as for a shell too thin "
+              "for its size (make it thicker or coarser, or check its units)")
 
 
 def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
@@ -50,10 +52,11 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
     and Lanczos runs on the M-orthogonal complement, with every solve projected (the projector
     commutes with K^+ M, so the operator stays M-symmetric), through a generalised inverse K^+: K
     with a statically determinate support of the null space clamped
-    (:class:`.linalg.ClampedInverse`), or K's own factorisation where the null space is empty.  The solves see balanced loads only (each input is projected, Z^T b = 0),
-    so every generalised inverse gives the same deflated operator.  Deflation needs only
-    count - rank solves' worth of Lanczos vectors: 6 fewer wanted pairs for a free shell, about 30%
-    fewer solves (docs/performance.md).
+    (:class:`.linalg.ClampedInverse`), or K's own factorisation where the null space is empty.
+    The solves see balanced loads only (each input is projected, Z^T b = 0), so every generalised
+    inverse gives the same deflated operator.  Deflation needs only count - rank solves' worth of
+    Lanczos vectors: 6 fewer wanted pairs for a free shell, about 30% fewer solves
+    (docs/performance.md).
 
     A shift at zero keeps the wanted eigenvalues apart however small they are: a negative shift
     sigma, of the scale of the membrane stiffness, squeezed the bending modes of a thin plate (whose
@@ -121,14 +124,12 @@ def lowest_modes(K: sp.spmatrix, M: sp.spmatrix, count: int, what: str,
                          f"modes than {count}")
     # Lanczos's pairs are all elastic where every rigid mode is deflated, or where K is definite (a
     # factor and no null space); elsewhere its own rigid pairs have no |K v| to be measured against
-    rigid_deflated = Z.shape[1] == null_space.shape[1] if null_space is not None else factor is not None
+    rigid_deflated = known or (null_space is None and factor is not None)
     # after refined solves the resolution is the refinement's to judge: |K v|'s residual then measures
     # ARPACK's tolerance times K's condition (3e-2 at FV12 t = 5e-6 m, whose frequencies scale to 4e-7)
     if rigid_deflated and elastic.any() and product is None and against_kv[elastic].max() > RESOLVED:
         raise SolveError(f"{what}: the elastic modes are not resolved (relative residual "
-                         f"{against_kv[elastic].max():.1e} of |K v|, above {RESOLVED:.0e}): the stiffness cannot "
-                         "separate them from round-off in double precision, as for a shell too thin for its size "
-                         "(make it thicker or coarser, or check its units)")
+                         f"{against_kv[elastic].max():.1e} of |K v|, above {RESOLVED:.0e}): {UNRESOLVED}")
     return vals, vecs
 
 
@@ -169,9 +170,7 @@ def _root_ritz_refined(K, M, root: sp.spmatrix, vals: np.ndarray, vecs: np.ndarr
     vals, vecs = _lanczos(K, M, len(vals), sigma, solve, Z, MZ, what)
     if max(errors) > REFINED:
         raise SolveError(f"{what}: the elastic modes are not resolved (refinement of the solves reached only "
-                         f"{max(errors):.0e}, above {REFINED:.0e}): the stiffness cannot separate them from "
-                         "round-off in double precision, as for a shell too thin for its size (make it thicker or "
-                         "coarser, or check its units)")
+                         f"{max(errors):.0e}, above {REFINED:.0e}): {UNRESOLVED}")
     return (*_root_ritz(root, M, vecs), stiffness)
 
 
