@@ -1,9 +1,13 @@
 """Geometric stiffening in `run`: the spin-up of an 8 m strip against a rotating Euler-Bernoulli
 beam (docs/limits.md has the full 20 s table from benchmarks/spin_up.py)."""
+import json
+
 import pytest
 
+from conftest import run_cli
 from shellbody.analysis.spin_up import compare_spin_up
 from shellbody.errors import ShellbodyWarning
+from shellbody.scene.loader import shipped_scene
 
 
 @pytest.fixture(autouse=True)
@@ -42,3 +46,42 @@ def test_without_it_the_strip_is_too_soft_and_a_warning_says_so():
     stiffened = compare_spin_up(True, end=10.0)["reference"]
     assert result["model"]["peak"] > 1.2 * stiffened["peak"]           # 2131 m at 10 s (diverging) against 0.752 m
     assert result["model"]["peak_time"] > stiffened["peak_time"] + 1.0  # still growing at 10 s; the beam peaks at 6.54 s
+
+
+def free_strip_bent_at_its_ends(tmp_path, torque: float = 1000.0):
+    """The spin-up strip free, its frame on the hub, under opposite end torques about y: the hub
+    frame's angular acceleration reaches 2500 rad/s^2, and the frame's inertial preload stiffens the
+    strip, with forces whose work the linear stiffening model's energies do not hold."""
+    text = shipped_scene("spin_up").read_text()
+    text = text[:text.index("# the hub turns")] + f"""
+[[loads]]
+type = "torque"
+frame = "strip.hub"
+value = [0.0, {torque}, 0.0]
+
+[[loads]]
+type = "torque"
+frame = "strip.tip"
+value = [0.0, {-torque}, 0.0]
+
+""" + text[text.index("[simulation]"):]
+    scene = tmp_path / "free_strip.toml"
+    scene.write_text(text)
+    return scene
+
+
+def test_the_energy_balance_holds_the_work_of_the_geometric_stiffness_forces(capsys, tmp_path):
+    """Before the balance held the work of -K_geo q, it was 12.9% of the peak energy after 20 ms at
+    every step (5e-4 to 2e-5 s), and the run warned that the step was too coarse; now it falls
+    with the step at the scheme's second order (2.08e-3 and 8.1e-5 at 5e-4 and 1e-4 s)."""
+    scene = free_strip_bent_at_its_ends(tmp_path)
+    drift = {}
+    for step in (5e-4, 2.5e-4):
+        code, out, err = run_cli(capsys, "run", str(scene), "--end", "0.02", "--step", str(step), "--json",
+                                 "--no-plot", "--out", str(tmp_path / f"h{step}"))
+        assert code == 0, err
+        assert "too coarse" not in err
+        drift[step] = json.loads(out)["energy_drift"]
+    print(f"\nenergy balance error {drift[5e-4]:.3e} at h = 5e-4, {drift[2.5e-4]:.3e} at 2.5e-4")
+    assert drift[5e-4] < 5e-3
+    assert drift[5e-4] / drift[2.5e-4] > 3.0   # second order: 4

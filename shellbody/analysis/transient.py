@@ -2,9 +2,10 @@
 
 ``Transient.steps()`` yields one :class:`StepRecord` per step, so callers can
 write results as the run goes.  The energy balance error is
-E(t) - E(0) - W_applied + W_damping - W_driven, with E = kinetic + strain +
-gravity potential and the works integrated by the trapezoidal rule; it is
-zero for an exact solution, driven or not.
+E(t) - E(0) - W_applied + W_damping - W_driven - W_geometric, with E = kinetic +
+strain + gravity potential, W_geometric the work of stiffened bodies' geometric
+stiffness forces, and the works integrated by the trapezoidal rule; it is zero for
+an exact solution, driven or not.
 """
 from __future__ import annotations
 
@@ -28,9 +29,9 @@ MODAL_BLOCK_ENTRIES = 4_000_000   # modal probe values computed at once: about 3
 MAX_BLOCK = 128                   # steps a record may wait for its modal probes
 
 
-def net(power: tuple[float, float, float]) -> float:
-    applied, damping, driven = power
-    return applied - damping + driven
+def net(power: tuple[float, float, float, float]) -> float:
+    applied, damping, driven, geometric = power
+    return applied - damping + driven + geometric
 
 
 @dataclass

@@ -31,9 +31,12 @@ class Measures:
         self.power = self._power(gt, damping)
         self._joints: dict[str, tuple[float, float]] = {}
 
-    def _power(self, gt: np.ndarray, damping: np.ndarray) -> tuple[float, float, float]:
-        """Power of the applied loads (and controllers), of the modal damping, and of driven joints
-        (lambda . g_t)."""
+    def _power(self, gt: np.ndarray, damping: np.ndarray) -> tuple[float, float, float, float]:
+        """Power of the applied loads (and controllers), of the modal damping, of driven joints
+        (lambda . g_t), and of the geometric stiffness forces -K_geo q of stiffened bodies on their
+        modal velocities: the linear stiffening model adds those forces without their energy, so a
+        balance without their work is off by it (13% of the peak energy on a free strip whose hub
+        frame accelerates hard, docs/limits.md)."""
         system, s = self.system, self.state
         applied = 0.0
         for load in system.loads:
@@ -44,8 +47,13 @@ class Measures:
             pose = system.pose(s.bodies, c.body, c.frame, self.configs)
             omega = pose.G[3:] @ s.bodies[system.index[c.body]].v
             applied += float(system.controller_torque(c, s.bodies, s.t, self.configs) @ omega)
+        geometric = 0.0
+        if any(b.stiffened for b in system.bodies):
+            for b, Kg in zip(s.bodies, system.geometric_stiffness(s.bodies, s.lam, s.t, s.vdot, self.configs)):
+                if Kg is not None:
+                    geometric -= float(b.v[6:] @ (Kg @ b.q))
         v_all = system.velocities(s.bodies)
-        return applied, float(damping @ (v_all * v_all)), float(s.lam @ gt)
+        return applied, float(damping @ (v_all * v_all)), float(s.lam @ gt), geometric
 
     def joint(self, name: str) -> tuple[float, float]:
         """The joint's angle and rate (:meth:`.Joint.angle_and_rate`)."""

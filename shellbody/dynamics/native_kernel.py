@@ -365,7 +365,7 @@ class NativeMeasures:
     def __init__(self, out: np.ndarray, layout: tuple[dict, dict], state):
         self._out, (self._joints, self._frames), self.state = out, layout, state
         self.kinetic, self.strain, self.potential, self.residual = (float(x) for x in out[:4])
-        self.power = tuple(float(x) for x in out[4:7])
+        self.power = (*(float(x) for x in out[4:7]), 0.0)   # no stiffened body steps in C
 
     def joint(self, name: str) -> tuple[float, float]:
         i = self._joints[name]
