@@ -26,7 +26,7 @@ import numpy as np
 from ..analysis.probes import ModalProbe
 from ..dynamics.native_kernel import BODY_MODEL, PARAMETER_ORDER, c_compiler
 from ..errors import SceneError
-from ..reduction.validity import ELASTIC_ROTATION_LIMIT, SOUTHWELL, STIFFENING_LIMIT
+from ..reduction.validity import ELASTIC_ROTATION_LIMIT, INERTIA_LIMIT, SOUTHWELL, STIFFENING_LIMIT
 from .description import apply_table
 from .variables import (ACCELERATIONS, FRAME_POSE, INPUT_COMPONENTS, KINEMATICS, LOADS, MOBILITY, PROBE,
                         BodyFile, Variable, body_variables, modal_names)
@@ -121,6 +121,7 @@ def model_data(data: BodyFile, variables: list[Variable]) -> str:
     parts.append(f"const char MODEL_NAME[] = {json.dumps(data.model_name)};\n")
     parts.append(f"const double ELASTIC_ROTATION_LIMIT = {ELASTIC_ROTATION_LIMIT!r};\n")
     parts.append(f"const double SOUTHWELL = {SOUTHWELL!r}, STIFFENING_LIMIT = {STIFFENING_LIMIT!r};\n")
+    parts.append(f"const double INERTIA_LIMIT = {INERTIA_LIMIT!r};\n")
     return "".join(parts)
 
 

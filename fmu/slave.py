@@ -53,8 +53,9 @@ from shellbody.errors import ShellbodyError
 from shellbody.fmu.variables import (ACCELERATION_GROUP, AXES, ENERGY_GROUP, FRAME_POSE, MODAL_GROUP, QUATERNION,
                                      TUNABLE, BodyFile, Variable, acceleration_names, body_variables, input_names,
                                      load_names, mobility_name, modal_names)
-from shellbody.reduction.validity import (ELASTIC_ROTATION_LIMIT, STIFFENING_LIMIT, peak_rotation, rotation_warning,
-                                         spin_warning, stiffening_missed)
+from shellbody.reduction.validity import (ELASTIC_ROTATION_LIMIT, INERTIA_LIMIT, STIFFENING_LIMIT, inertia_left,
+                                         inertia_warning, peak_rotation, rotation_warning, spin_warning,
+                                         stiffening_missed, with_inertia_hint)
 from shellbody.reduction.invariants import InertiaInvariants
 from shellbody.rigid_motion import cross3
 
@@ -96,6 +97,7 @@ class ShellBodySlave(Fmi2Slave):
         self.body = FloatingBody("shell", inv, self.omega2, np.zeros(len(self.omega2)), frames,
                                  data.geometric_spin, data.geometric_loads, data.geometric_accel, use_kernel=False)
         self.rotation_rows, self.warned_rotation, self.warned_spin = data.rotation_rows, False, False
+        self.warned_inertia = False
         self.probes = [ModalProbe(p.name, p.kind, p.reduce, p.unit, m)
                        for p, m in zip(self.layout.probes, data.probe_matrices)]
         # inputs as one vector: per interface F, M, dF, dM (12 values), in the order of INPUT_COMPONENTS
@@ -301,21 +303,38 @@ class ShellBodySlave(Fmi2Slave):
                 if not all(np.all(np.isfinite(b.v)) for b in s.bodies):
                     raise FloatingPointError("non-finite velocities")
         except (ShellbodyError, np.linalg.LinAlgError, FloatingPointError) as exc:
-            self.log(f"doStep from t = {self.t} with h = {step_size} failed: {exc}", Fmi2Status.discard)
+            reason, left = str(exc), self._inertia_left()
+            if left < INERTIA_LIMIT:
+                reason = with_inertia_hint(reason, f"body {self.modelName!r}", left)
+            self.log(f"doStep from t = {self.t} with h = {step_size} failed: {reason}", Fmi2Status.discard)
             return False
         self.state, self.t = s, self.t + step_size
         self._outputs()
         self._check_validity()
         return True
 
+    def _inertia_left(self) -> float:
+        """:func:`~shellbody.reduction.validity.inertia_left` of the free body (1 without an attached
+        frame's stiffening)."""
+        if not self.body.geometric_accel.size:
+            return 1.0
+        body = self.state.bodies[0]
+        return inertia_left(self.system.mass(self.state.bodies), self.body.acceleration_inertia(body.A, body.q))
+
     def _check_validity(self) -> None:
         """Log a warning, once per instance each, when the linear elastic model stops holding: a
-        large elastic rotation, or a spin that geometric stiffening (off) would have stiffened."""
+        large elastic rotation, inertia cancelled by an attached frame's stiffening, or a spin that
+        geometric stiffening (off) would have stiffened."""
         body = self.state.bodies[0]
         theta = peak_rotation(self.rotation_rows, body.q)
         if theta > ELASTIC_ROTATION_LIMIT and not self.warned_rotation:
             self.warned_rotation = True
             self.log(rotation_warning(self.modelName, theta, self.t), Fmi2Status.warning)
+        if not self.warned_inertia:
+            left = self._inertia_left()
+            if left < INERTIA_LIMIT:
+                self.warned_inertia = True
+                self.log(inertia_warning(f"body {self.modelName!r}", left, self.t), Fmi2Status.warning)
         if self.body.stiffened or not len(self.omega2) or self.warned_spin:
             return
         spin2, softest = float(np.sum(body.v[3:6] ** 2)), float(np.sqrt(self.omega2.min()))

@@ -484,6 +484,30 @@ def test_a_large_elastic_rotation_is_logged_once_as_a_warning(tmp_path, monkeypa
 
 
 @pytest.mark.parametrize("kind", ["native", "python"])
+def test_inertia_cancelled_by_the_frames_acceleration_is_logged_and_named_in_the_discard(tmp_path, monkeypatch,
+                                                                                        capsys, kind):
+    """The spin-up strip as a free FMU with its frame on the hub, bent by opposite 1 kN m end torques:
+    the frame-acceleration stiffening cancels its inertia (det(M + P) / det(M) 0.42 at 17 ms, -0.044
+    at 25 ms), where Newton fails at any step.  Both kinds warn once, and the discard says why
+    instead of asking for a smaller step (before: 'take a smaller step', and no warning)."""
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
+    path = build_fmu(shipped_scene("spin_up"), "strip", tmp_path / f"{kind}.fmu", kind=kind)
+    names = input_names(["hub", "tip"])
+    values = np.zeros(len(names))
+    values[names.index("hub.My")], values[names.index("tip.My")] = 1000.0, -1000.0
+    slave = Slave(path, {"substeps": 2}, logging=True)
+    with pytest.raises(FMICallException):
+        slave.replay([(k * 1e-3, 1e-3, values) for k in range(40)], names)
+    assert slave.fmu.getRealStatus(2) == pytest.approx(0.025)   # fmi2LastSuccessfulTime
+    out = capsys.readouterr().out
+    assert out.count("acts on its accelerations like inertia, and at t = 0.017 the determinant of its mass matrix "
+                     "with it is 0.42 of the one without") == 1, out[-2000:]
+    discard = out[out.index("[DISCARD]"):]
+    assert "a smaller step will not help" in discard and "take a smaller step" not in discard
+    assert "determinant of its mass matrix to -0.044" in discard
+
+
+@pytest.mark.parametrize("kind", ["native", "python"])
 def test_a_spin_the_missing_stiffening_would_change_is_logged_once(tmp_path, monkeypatch, capsys, kind):
     """The spin-up strip without geometric stiffening, spinning at 6 rad/s: the FMU warns once that
     its softest mode (2.9 rad/s, the frame on the hub) would be stiffened many times over, and the

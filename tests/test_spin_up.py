@@ -85,3 +85,33 @@ def test_the_energy_balance_holds_the_work_of_the_geometric_stiffness_forces(cap
     print(f"\nenergy balance error {drift[5e-4]:.3e} at h = 5e-4, {drift[2.5e-4]:.3e} at 2.5e-4")
     assert drift[5e-4] < 5e-3
     assert drift[5e-4] / drift[2.5e-4] > 3.0   # second order: 4
+
+
+def test_inertia_cancelled_by_the_frames_acceleration_is_warned_and_named_when_the_step_fails(capsys, tmp_path):
+    """The free strip's hub frame stiffens it with its acceleration, K_accel(a) q, which acts on the
+    accelerations like inertia: det(M + P) / det(M) falls to 0 at 23.6 ms, where the step fails at
+    any size (h = 5e-4 to 2e-5 s failed at 25.5 to 23.6 ms).  The run warns below 0.5 (16.5 ms), and
+    the failure names the cause instead of asking for a smaller step."""
+    scene = free_strip_bent_at_its_ends(tmp_path)
+    code, _, err = run_cli(capsys, "run", str(scene), "--end", "0.03", "--step", "5e-4", "--no-plot",
+                           "--out", str(tmp_path / "out"))
+    assert code == 2
+    assert err.count("acts on its accelerations like inertia") == 1
+    warned = float(err.split("like inertia, and at t = ")[1].split()[0])
+    assert 0.015 < warned < 0.018                                  # 0.0165
+    failure = err[err.index("error:"):]
+    assert "a smaller step will not help" in failure and "take a smaller step" not in failure
+    assert "t = 0.0255" in failure and 'use frame = "mean"' in failure
+    mean = tmp_path / "mean.toml"   # the same motion about mean axes has no such term, and runs
+    mean.write_text(scene.read_text().replace('frame = "hub"', 'frame = "mean"'))
+    code, out, err = run_cli(capsys, "run", str(mean), "--end", "0.03", "--step", "5e-4", "--no-plot", "--json",
+                             "--out", str(tmp_path / "mean"))
+    assert code == 0 and "like inertia" not in err
+    assert json.loads(out)["energy_drift"] < 1e-3
+
+
+def test_the_shipped_spin_up_keeps_its_inertia_where_its_joint_holds_the_frame(capsys, tmp_path):
+    """As a free body the spin-up strip loses the ratio at 2.65 s; in `run` the hub joint holds the
+    frame, the term moves nothing the joint allows, and the ratio stays 1: no warning."""
+    code, _, err = run_cli(capsys, "run", "spin_up", "--end", "4", "--no-plot", "--out", str(tmp_path))
+    assert code == 0 and "like inertia" not in err

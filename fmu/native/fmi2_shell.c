@@ -48,7 +48,7 @@ static const char *const LOG_CATEGORIES[N_LOG_CATEGORIES] = {"logStatusWarning",
 typedef struct {
     fmi2CallbackFunctions cb;
     char *name;
-    int logged[N_LOG_CATEGORIES], warned_rotation, warned_spin;
+    int logged[N_LOG_CATEGORIES], warned_rotation, warned_spin, warned_inertia;
     Scalars s;
     BodyModel model;
     BodyState state;
@@ -59,7 +59,7 @@ typedef struct {
 static HandleRegistry instances = HANDLE_REGISTRY_INIT, states = HANDLE_REGISTRY_INIT;
 
 static void logf_(Instance *c, fmi2Status status, int category, const char *fmt, ...) {
-    char msg[512];
+    char msg[1024];
     va_list ap;
     if (!c || !c->cb.logger || (status != fmi2Error && !c->logged[category])) return;
     va_start(ap, fmt);
@@ -401,7 +401,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
     if (c->s.phase != STEPPING) return ERROR(c, "fmi2DoStep called in %s", phase_name(c->s.phase));
     double now = c->state.t;
     const char *problem = NULL;
-    char why[300];
+    char why[700];
     if (!(isfinite(h) && h > 0)) problem = "the step size must be > 0 and finite";
     else if (!(fabs(t - now) <= 1e-9 * fmax(1.0, fabs(now)))) problem = "currentCommunicationPoint is not the FMU's time";
     if (problem) {
@@ -414,6 +414,15 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
         snprintf(why, sizeof why, "%s", c->model.error);
         memcpy(c->x, c->trial, sizeof(double) * state_doubles());   /* back to the last accepted step */
         body_state_bind(&c->state, c->x, BODY.m);
+        double left = body_inertia_left(&c->model, &c->state);
+        if (left < INERTIA_LIMIT) {   /* validity.with_inertia_hint: the cause instead of a smaller step */
+            const char *advice = "; take a smaller step";
+            size_t k = strlen(why), a = strlen(advice);
+            if (k >= a && strcmp(why + k - a, advice) == 0) why[k - a] = '\0';
+            snprintf(why + strlen(why), sizeof why - strlen(why), "; a smaller step will not help: the stiffening of "
+                     "body '%s' by its frame's acceleration has brought the determinant of its mass matrix to %.2g of "
+                     "the one without it (use frame = \"mean\")", MODEL_NAME, left);
+        }
         logf_(c, fmi2Discard, LOG_DISCARD, "doStep from t = %.17g with h = %g failed: %s", now, h, why);
         return fmi2Discard;
     }
@@ -426,6 +435,15 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
               "at t = %.4g; the floating frame's linear elastic model holds below about %g rad, so the results from "
               "here on are degraded (stiffen the body or split it into several bodies)", MODEL_NAME, theta,
               theta * 180.0 / 3.141592653589793, c->state.t, ELASTIC_ROTATION_LIMIT);
+    }
+    double left = c->warned_inertia ? 1.0 : body_inertia_left(&c->model, &c->state);
+    if (left < INERTIA_LIMIT) {   /* validity.inertia_warning */
+        c->warned_inertia = 1;
+        logf_(c, fmi2Warning, LOG_WARNING, "body '%s': the geometric stiffness of its frame's acceleration acts on "
+              "its accelerations like inertia, and at t = %.4g the determinant of its mass matrix with it is %.2g of "
+              "the one without; where that ratio reaches 0 the accelerations have no solution and a step of any size "
+              "fails: the linear stiffening of a frame attached to an interface does not hold for this motion (use "
+              "frame = \"mean\")", MODEL_NAME, c->state.t, left);
     }
     if (!BODY.stiffened && BODY.m > 0 && !c->warned_spin) {   /* validity.stiffening_missed */
         double w2 = BODY.omega2[0], spin2 = 0.0;

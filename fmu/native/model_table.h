@@ -38,5 +38,6 @@ extern const char MODEL_GUID[];   /* also the key of this body's serialized stat
 extern const char MODEL_NAME[];
 extern const double ELASTIC_ROTATION_LIMIT;   /* rad: the linear elastic model's validity */
 extern const double SOUTHWELL, STIFFENING_LIMIT;   /* a spin's missed stiffening (reduction/validity.py) */
+extern const double INERTIA_LIMIT;   /* inertia an attached frame's stiffening leaves (validity.inertia_left) */
 
 #endif

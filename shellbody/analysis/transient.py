@@ -17,8 +17,10 @@ import numpy as np
 from ..dynamics.generalized_alpha import GeneralizedAlpha, StepState, adaptive_step, next_stop, step_toward
 from ..dynamics.measures import Measures, state_measures
 from ..errors import SceneError, ShellbodyWarning, SolveError
-from ..reduction.validity import (ELASTIC_ROTATION_LIMIT, STIFFENING_LIMIT, mode_peak_rotations, nodal_rotations,
-                                  peak_rotation, rotation_warning, spin_warning, stiffening_missed)
+from ..dynamics.redundancy import RANK_TOLERANCE
+from ..reduction.validity import (ELASTIC_ROTATION_LIMIT, INERTIA_LIMIT, STIFFENING_LIMIT, inertia_left,
+                                  inertia_warning, mode_peak_rotations, nodal_rotations, peak_rotation,
+                                  rotation_warning, spin_warning, stiffening_missed, with_inertia_hint)
 from ..scene.model import Probe, Scene, check_step_count
 from .build import BuiltSystem, build_system
 from .modal_probes import body_modal_probes
@@ -94,6 +96,9 @@ class Transient:
         self.warned_rotation: set[str] = set()
         self.warned_spin: set[str] = set()
         self.softest = {name: self._held_frequency(name) for name in self.built.reduced}
+        # bodies whose frame, on an interface, stiffens them with its acceleration (reduction.validity)
+        self.accelerated = [i for i, b in enumerate(self.built.system.bodies) if b.geometric_accel.size]
+        self.warned_inertia = False
         self.trajectory: list[tuple[StepState, int, float]] | None = None
 
     def replaying(self, trajectory: list[tuple[StepState, int, float]]) -> "Transient":
@@ -188,6 +193,44 @@ class Transient:
                 warnings.warn(spin_warning(name, np.sqrt(spin2), self.softest[name], s.t, held=True),
                               ShellbodyWarning, stacklevel=2)
 
+    def _inertia_left(self, s: StepState, m: Measures | None = None) -> float:
+        """:func:`.validity.inertia_left` of the system over the velocities its joints allow (``m``: the
+        state's measures, whose configurations and joint rows it reuses)."""
+        configs, rows = (m.configs, m.rows) if m is not None else (None, None)
+        system = self.built.system
+        M = system.mass(s.bodies, configs)
+        P = np.zeros_like(M)
+        for i in self.accelerated:
+            span = slice(system.offsets[i], system.offsets[i + 1])
+            P[span, span] = system.bodies[i].acceleration_inertia(s.bodies[i].A, s.bodies[i].q)
+        if not system.n_constraints:
+            return inertia_left(M, P)
+        _, C, _ = system.constraints(s.bodies, s.t, configs, rows)
+        _, sv, vt = np.linalg.svd(C)
+        rank = int(np.sum(sv > RANK_TOLERANCE * sv.max(initial=0.0)))
+        return inertia_left(M, P, vt[rank:].T)
+
+    def _accelerated_names(self) -> str:
+        return ", ".join(f"body '{self.built.system.bodies[i].name}'" for i in self.accelerated)
+
+    def _check_inertia(self, s: StepState, m: Measures) -> None:
+        if not self.accelerated or self.warned_inertia:
+            return
+        left = self._inertia_left(s, m)   # a body with an attached frame's stiffening is measured in Python
+        if left < INERTIA_LIMIT:
+            self.warned_inertia = True
+            warnings.warn(inertia_warning(self._accelerated_names(), left, s.t), ShellbodyWarning, stacklevel=2)
+
+    def _failure_reason(self, reason: str, s: StepState) -> str:
+        """Why Newton failed from s where a smaller step cannot help: a spin the model without
+        stiffening cannot carry, or inertia the frame-acceleration stiffening has cancelled."""
+        reason += self._spin_hint(s)
+        if self.accelerated:
+            left = self._inertia_left(s)
+            if left < INERTIA_LIMIT:
+                return with_inertia_hint(reason, self._accelerated_names(), left)
+        return reason
+
     def _spin_hint(self, s: StepState) -> str:
         """Why a spinning body without geometric stiffening can make Newton fail: above its softest
         held frequency the spin softening -Omega^2 M outweighs the modal stiffness."""
@@ -216,7 +259,7 @@ class Transient:
                     yield new, self.solver.steps - done, new.t - s.t
                     s, done = new, self.solver.steps
             except SolveError as exc:
-                raise SolveError(f"{exc}{self._spin_hint(s)}") from None
+                raise SolveError(self._failure_reason(str(exc), s)) from None
             return
         h_next = self.h
         while self.end - s.t > 1e-12 * self.end:
@@ -229,7 +272,7 @@ class Transient:
                     h = step_toward(s.t, self.end, self.h)
                     s, its = self.solver.step(s, h)
             except SolveError as exc:
-                raise SolveError(f"{exc}{self._spin_hint(s)}") from None
+                raise SolveError(self._failure_reason(str(exc), s)) from None
             yield s, its, h
 
     def steps(self):
@@ -287,6 +330,7 @@ class Transient:
                 values[p.name] = unwrap(p.name, v) if p.kind == "joint_angle" else v
             self._check_elastic_rotation(s)
             self._check_spin(s)
+            self._check_inertia(s, m)
             pending.append((StepRecord(s.t, s, its, values), inputs, n))
             if len(pending) >= block:
                 yield from self._released(pending)

@@ -96,6 +96,14 @@ class FloatingBody:
         P = np.tensordot(self.geometric_accel, q, axes=([2], [0]))   # (6, M): K_accel,k q
         return np.hstack([P[3:].T @ A.T, P[:3].T])
 
+    def acceleration_inertia(self, A: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """(n_vel, n_vel) what the frame-acceleration stiffening adds to the mass matrix: P with
+        P[6:, :6] = :meth:`geometric_accel_jacobian` (``reduction.validity.inertia_left``)."""
+        P = np.zeros((self.n_vel, self.n_vel))
+        if self.geometric_accel.size:
+            P[6:, :6] = self.geometric_accel_jacobian(A, q)
+        return P
+
     @property
     def n_modes(self) -> int:
         return len(self.omega2)

@@ -49,7 +49,8 @@ class Measures:
             applied += float(system.controller_torque(c, s.bodies, s.t, self.configs) @ omega)
         geometric = 0.0
         if any(b.stiffened for b in system.bodies):
-            for b, Kg in zip(s.bodies, system.geometric_stiffness(s.bodies, s.lam, s.t, s.vdot, self.configs)):
+            for b, Kg in zip(s.bodies, system.geometric_stiffness(s.bodies, s.lam, s.t, s.vdot, self.configs,
+                                                                  self.rows)):
                 if Kg is not None:
                     geometric -= float(b.v[6:] @ (Kg @ b.q))
         v_all = system.velocities(s.bodies)

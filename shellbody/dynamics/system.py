@@ -125,17 +125,17 @@ class MultibodySystem:
         return M
 
     def geometric_stiffness(self, states: list[BodyState], lam: np.ndarray | None, t: float,
-                            vdot: np.ndarray | None = None,
-                            configs: list[BodyConfiguration] | None = None) -> list[np.ndarray | None]:
+                            vdot: np.ndarray | None = None, configs: list[BodyConfiguration] | None = None,
+                            frame_rows: list[tuple] | None = None) -> list[np.ndarray | None]:
         """Per body, the modes' geometric stiffness under its spin and, given the multipliers, its
         frame loads and, given the accelerations ``vdot``, its frame's acceleration (None for a body
-        without geometric stiffening)."""
+        without geometric stiffening; ``frame_rows``: as in :meth:`interface_loads`)."""
         out = []
         for i, (b, s) in enumerate(zip(self.bodies, states)):
             if not b.stiffened:
                 out.append(None)
                 continue
-            loads = self.interface_loads(states, lam, t, b.name, configs) if lam is not None else None
+            loads = self.interface_loads(states, lam, t, b.name, configs, frame_rows) if lam is not None else None
             accel = None
             if vdot is not None:
                 a = vdot[self.offsets[i]:self.offsets[i] + 6]

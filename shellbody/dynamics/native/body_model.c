@@ -39,6 +39,29 @@ static int solve(int n, double *A, double *B, int k) {
     return 1;
 }
 
+/* log |det A| (A n x n, destroyed) by the elimination of solve(); *sign gets det's sign (0: singular). */
+static double log_det(int n, double *A, int *sign) {
+    double logdet = 0.0;
+    *sign = 1;
+    for (int c = 0; c < n; c++) {
+        int p = c;
+        for (int r = c + 1; r < n; r++)
+            if (fabs(A[r * n + c]) > fabs(A[p * n + c])) p = r;
+        if (A[p * n + c] == 0.0) { *sign = 0; return -INFINITY; }
+        if (p != c) {
+            for (int j = 0; j < n; j++) { double t = A[c * n + j]; A[c * n + j] = A[p * n + j]; A[p * n + j] = t; }
+            *sign = -*sign;
+        }
+        if (A[c * n + c] < 0) *sign = -*sign;
+        logdet += log(fabs(A[c * n + c]));
+        for (int r = c + 1; r < n; r++) {
+            double f = A[r * n + c] / A[c * n + c];
+            for (int j = c + 1; j < n; j++) A[r * n + j] -= f * A[c * n + j];
+        }
+    }
+    return logdet;
+}
+
 /* --- state --------------------------------------------------------------------------------- */
 int body_state_size(const BodyData *d) { return 13 + d->m + 3 * (6 + d->m); }
 
@@ -367,6 +390,20 @@ static void trial(const BodyModel *b, const Alpha *p, const BodyState *s, double
     state_set_time(o, s->t + h);
 }
 
+/* S (n x n) += FloatingBody.acceleration_inertia: d(K_accel(a) q)/d(Rddot, Omega_dot) in the modal rows. */
+static void add_accel_jacobian(const BodyModel *b, const double *A, const double *q, double *S) {
+    int n = b->n, m = b->d->m;
+    for (int c = 0; d_accel(b) && c < 6; c++) {
+        const double *K = b->d->kg_accel + c * m * m;
+        for (int k = 0; k < m; k++) {
+            double Pq = 0.0;
+            for (int l = 0; l < m; l++) Pq += K[k * m + l] * q[l];
+            if (c < 3) S[(6 + k) * n + 3 + c] += Pq;                        /* a_c = Omega_dot_c */
+            else for (int j = 0; j < 3; j++) S[(6 + k) * n + j] += Pq * A[3 * j + c - 3];   /* A^T Rddot */
+        }
+    }
+}
+
 /* The iteration matrix S = M + (gamma' C + K + K_geo) / beta' (GeneralizedAlpha._refactor), into S. */
 static void iteration_matrix(BodyModel *b, const BodyState *out, const double *M, const double *vdot, double t1,
                              double beta_p, double gamma_p, double *S) {
@@ -377,16 +414,7 @@ static void iteration_matrix(BodyModel *b, const BodyState *out, const double *M
         const double *Kg = geometric_matrix(b, out->A, out->v, vdot, t1);
         for (int k = 0; k < m; k++)
             for (int l = 0; l < m; l++) S[(6 + k) * n + 6 + l] += Kg[k * m + l] / beta_p;
-        /* FloatingBody.geometric_accel_jacobian: d(K_accel(a) q)/d(Rddot, Omega_dot) */
-        for (int c = 0; d_accel(b) && c < 6; c++) {
-            const double *K = b->d->kg_accel + c * m * m;
-            for (int k = 0; k < m; k++) {
-                double Pq = 0.0;
-                for (int l = 0; l < m; l++) Pq += K[k * m + l] * out->q[l];
-                if (c < 3) S[(6 + k) * n + 3 + c] += Pq;                        /* a_c = Omega_dot_c */
-                else for (int j = 0; j < 3; j++) S[(6 + k) * n + j] += Pq * out->A[3 * j + c - 3];   /* A^T Rddot */
-            }
-        }
+        add_accel_jacobian(b, out->A, out->q, S);
     }
 }
 
@@ -649,6 +677,19 @@ double body_potential_energy(const BodyData *d, const double *g, const double *R
     com[0] = -S[7] / d->mass; com[1] = -S[2] / d->mass; com[2] = -S[3] / d->mass;
     matvec3(A, com, com);
     return -d->mass * (g[0] * (R[0] + com[0]) + g[1] * (R[1] + com[1]) + g[2] * (R[2] + com[2]));
+}
+
+/* validity.inertia_left of the free body: det(M + P) / det(M), P the frame-acceleration stiffening's
+ * part of the inertia (add_accel_jacobian); 1 without it.  Uses the scratch of M and S. */
+double body_inertia_left(BodyModel *b, const BodyState *s) {
+    if (!b->d->stiffened || !d_accel(b)) return 1.0;
+    int n = b->n, sign_m, sign_p;
+    double *M = b->work, *S = M + n * n;
+    mass_matrix(b->d, s->A, s->q, M);
+    memcpy(S, M, sizeof(double) * n * n);
+    add_accel_jacobian(b, s->A, s->q, S);
+    double with = log_det(n, S, &sign_p), without = log_det(n, M, &sign_m);
+    return sign_p == 0 ? 0.0 : sign_p * sign_m * exp(with - without);
 }
 
 double body_elastic_rotation(const BodyModel *b, const BodyState *s) {

@@ -80,6 +80,7 @@ double body_potential_energy(const BodyData *d, const double *g, const double *R
 double body_probe(const BodyModel *b, const BodyState *s, int k);
 /* peak_rotation: the largest elastic rotation over the check rows (rad) */
 double body_elastic_rotation(const BodyModel *b, const BodyState *s);
+double body_inertia_left(BodyModel *b, const BodyState *s);
 void body_quaternion(const double *A, double *quat);
 /* f += the generalised gravity of acceleration g at (A, q) (FloatingBody.gravity_forces). */
 void body_add_gravity(const BodyData *d, const double *A, const double *q, const double *g, double *f);
