@@ -175,8 +175,8 @@ class ConstraintCoupling(Coupling):
                             for k in np.flatnonzero(np.abs(v) > 1e-6 * np.abs(v).max())})
             warnings.warn(f"joints {', '.join(repr(n) for n in names)} are redundant through the bodies: "
                           f"{len(undetermined)} direction(s) of their multipliers over the macro step move no "
-                          f"frame (singular values of the coupling's Jacobian below {RANK_TOLERANCE:g} of its "
-                          "largest); their reactions there are the minimum-norm ones", ShellbodyWarning,
+                          f"frame (singular values of the coupling's equilibrated Jacobian below {RANK_TOLERANCE:g} of "
+                          "its largest); their reactions there are the minimum-norm ones", ShellbodyWarning,
                           stacklevel=2)
         return dx
 

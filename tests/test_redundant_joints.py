@@ -70,3 +70,37 @@ def test_cosim_with_a_duplicated_hinge(tmp_path):
     reference = [(r.values["shell_angle"], r.values["plate_angle"])
                  for r in Transient(load_scene(shipped_scene("double_pendulum")), end=0.1).steps()][1:]
     assert np.abs(np.array(angles) - np.array(reference)).max() < 1e-3
+
+
+def test_the_truncated_solve_drops_what_the_matrix_does_not_determine_not_what_its_units_make_small():
+    """Rows and columns 1e12 apart in scale: the unscaled SVD put the determined direction at 1e-12
+    of the largest and dropped it; equilibrated, it is solved, and only a true null direction goes."""
+    from shellbody.dynamics.redundancy import truncated_solve
+
+    scale = np.diag([1.0, 1e-6, 1e-6])
+    A = scale @ np.array([[2.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 4.0]]) @ scale
+    x = np.array([1.0, -2e6, 3e6])
+    got, dropped = truncated_solve(A, A @ x)
+    assert len(dropped) == 0
+    np.testing.assert_allclose(got, x, rtol=1e-9)
+    singular = A.copy()
+    singular[2] = singular[1] * 1e3   # a repeated equation in other units
+    singular[:, 2] = 0.0
+    b = singular @ np.array([1.0, -2e6, 0.0])
+    got, dropped = truncated_solve(singular, b)
+    assert dropped.shape == (1, 3) and np.isclose(np.linalg.norm(dropped), 1.0)
+    assert abs(dropped[0, 2]) == pytest.approx(1.0)   # the column no equation holds
+    np.testing.assert_allclose(singular @ got, b, rtol=1e-9, atol=1e-9 * np.abs(b).max())
+
+
+def test_the_single_pendulums_pin_is_not_called_redundant_in_cosim():
+    """The 1 mm strip's torsional inertia is 1e-4 of its other ones: the coupling's Jacobian had a
+    direction below 1e-9 of its largest singular value, the rank tolerance, and its pin was warned
+    redundant through the bodies at 7.7 ms; equilibrated, its smallest is about 1e-4 of the largest."""
+    import warnings
+    from shellbody.fmu.cosim_run import CosimRun
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ShellbodyWarning)
+        run = CosimRun(load_scene(shipped_scene("single_pendulum")), end=0.01)
+        assert list(run.steps())[-1].t == pytest.approx(0.01)

@@ -34,13 +34,29 @@ def redundant_equations(C: np.ndarray) -> tuple[int, list[np.ndarray]]:
     return rank, groups
 
 
+def equilibrated(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column scales (r, c) that give r A c (diag) a largest entry of 1 in every row, then
+    in every column (zero ones stay): a rank decision on it does not depend on the units of the
+    unknowns or of the equations."""
+    big = np.abs(A).max(axis=1, initial=0.0)
+    r = np.where(big > 0, 1 / np.where(big > 0, big, 1.0), 1.0)
+    big = np.abs(A * r[:, None]).max(axis=0, initial=0.0)
+    c = np.where(big > 0, 1 / np.where(big > 0, big, 1.0), 1.0)
+    return r, c
+
+
 def truncated_solve(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The minimum-norm least-squares solution of A x = b with the singular values below
-    RANK_TOLERANCE of the largest dropped, and the dropped right singular vectors (rows): the
-    directions of x that A does not determine (numerically: its response there is round-off)."""
-    U, s, Vt = np.linalg.svd(A)
+    """The least-squares solution of A x = b with the singular values of the equilibrated matrix
+    (:func:`equilibrated`) below RANK_TOLERANCE of its largest dropped, minimum-norm in its scaled
+    unknowns; and the dropped directions of x (rows, unit length): those A does not determine
+    (numerically: its response there is round-off).  Unscaled, a thin body's tiny torsional
+    inertia (mobility 1e5 times any other) put determined directions below the tolerance."""
+    r, c = equilibrated(A)
+    U, s, Vt = np.linalg.svd(A * r[:, None] * c[None, :])
     keep = s > RANK_TOLERANCE * s.max(initial=0.0)
-    return Vt[keep].T @ ((U[:, keep].T @ b) / s[keep]), Vt[~keep]
+    x = c * (Vt[keep].T @ ((U[:, keep].T @ (r * b)) / s[keep]))
+    dropped = Vt[~keep] * c[None, :]
+    return x, dropped / np.linalg.norm(dropped, axis=1, keepdims=True)
 
 
 def warn_redundant(joints, rank: int, groups: list[np.ndarray]) -> None:
