@@ -89,7 +89,7 @@ class Coupling:
         self.joints, ground = scene_joints(scene, positions, self.signals.set_points)
         self.ground = {k: FramePose(p, A, I6) for k, (p, A) in ground.items()}
         self.m = sum(j.size for j in self.joints)
-        self.reactions = np.zeros(self.m)   # the joint multipliers over the last step, at its end
+        self.reactions = np.zeros(self.m)   # the joint multipliers: their mean over the last step
         self.drive_work = 0.0   # work of the driven joints' drives since t = 0
         self.signals.start()
 
@@ -229,7 +229,8 @@ class Coupling:
         return self.joint_angle_and_rate(name)[0]
 
     def joint_reaction(self, name: str) -> np.ndarray:
-        """Force and torque (global) of the joint on its body a over the last step, at its end."""
+        """Force and torque (global) of the joint on its body a: its mean over the last macro step (the
+        step's impulse over H), in the joint's directions at the step's end."""
         start = 0
         for j in self.joints:
             if j.name == name:

@@ -52,3 +52,29 @@ def test_a_loop_force_no_mode_takes_is_warned_and_no_longer_derails_the_coupling
         t, cosim = rocker_history(CosimRun(scene, end=0.1, macro_step=1e-3))
     assert t[-1] == pytest.approx(0.1)
     assert np.abs(cosim - np.interp(t, t_run, run)).max() < 1e-6
+
+
+def test_a_cosimulated_joint_reaction_is_the_steps_mean_and_matches_run(tmp_path):
+    """The constraint scheme's multipliers at a step's two ends alternate about the reaction (the
+    drive's torque 2.78 and 0.60 N m a step about 1.7 at 0.5 s); `joint_reaction` reported the end
+    value, 82% of the peak off a run at h = 1e-4 over 0.3 s (23% over 1 s), and is now the step's
+    mean (3.2%; 0.7% over 1 s)."""
+    from shellbody.fmu.cosim_run import CosimRun
+    scene = four_bar_scene(tmp_path, "craig-bampton")
+    run = Transient(scene, end=0.3, step=1e-4)
+    names = [j.name for j in run.built.system.joints for _ in range(j.size)]
+    rows = [k for k, n in enumerate(names) if n == "crank_drive"]
+    reference = {round(s.t, 6): s.lam[rows].copy() for s, _, _ in run._advance()}
+    cosim = CosimRun(scene, end=0.3, macro_step=1e-3)
+    co, got, expected = cosim.coupling, [], []
+    for record in cosim.steps():
+        t = round(record.t, 6)
+        if t in reference and t >= 0.05:
+            _, _, frame_rows = co.constraint_values(co.frame_poses(), co.t)
+            ra = next(r for j, r, _ in frame_rows if j.name == "crank_drive")
+            got.append(co.joint_reaction("crank_drive"))
+            expected.append(-ra.T @ reference[t])
+    got, expected = np.array(got), np.array(expected)
+    error = np.abs(got - expected).max() / np.abs(expected).max()
+    print(f"\ncrank drive's reaction: cosim within {error:.1e} of the peak of run at h = 1e-4")
+    assert len(got) > 200 and error < 0.05
