@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
-from .variables import ACCELERATIONS, Variable
+from .variables import ACCELERATIONS, PROBE, Variable
 
 DEFAULT_EXPERIMENT = {"startTime": "0.0", "stopTime": "1.0", "stepSize": "0.001"}
 # the order of the elements of fmiModelDescription (FMI 2.0, section 2.2.1)
@@ -27,8 +27,9 @@ def _place(root: ET.Element, element: ET.Element) -> None:
 
 
 def directly_dependent(v: Variable) -> bool:
-    """Only the accelerations depend on the inputs directly (the loads act through M^-1)."""
-    return v.causality == "output" and v.name.rpartition(".")[2] in ACCELERATIONS
+    """The accelerations depend on the inputs directly (the loads act through M^-1), and so do the
+    probes, whose static correction takes the interface loads as they are set."""
+    return v.causality == "output" and (v.name.rpartition(".")[2] in ACCELERATIONS or v.name.startswith(PROBE))
 
 
 def apply_table(model_description: bytes, variables: list[Variable]) -> bytes:

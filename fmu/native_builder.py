@@ -52,6 +52,10 @@ def _role(v: Variable, interfaces: list[str], n_modes: int) -> tuple[str, int]:
         return "ROLE_SUBSTEPS", 0
     if v.causality == "parameter":
         return "ROLE_PARAMETER", PARAMETER_ORDER.index(v.name)
+    if v.name.startswith(MOBILITY + PROBE):   # d(probe)/d(load): numbered by probe below, then the load column
+        head, _, comp = v.name.rpartition(".")
+        iface = head.rpartition(".")[2]
+        return "ROLE_SENSITIVITY", 6 * interfaces.index(iface) + LOADS.index(comp)
     if v.name.startswith(MOBILITY):
         acc, load = v.name[len(MOBILITY):].split(".")[:2], v.name[len(MOBILITY):].split(".")[2:]
         row = 6 * interfaces.index(acc[0]) + ACCELERATIONS.index(acc[1])
@@ -107,10 +111,14 @@ def model_data(data: BodyFile, variables: list[Variable]) -> str:
                  f"PROBE_ROWS, PROBE_WIDTH, PROBE_MATRIX, {int(data.geometric_spin.size > 0)}, KG_SPIN, KG_LOADS, "
                  f"{int(data.geometric_accel.size > 0)}, KG_ACCEL, {len(data.rotation_rows)}, ROT_ROWS}};\n\n")
     rows, probe = [], 0
+    probe_index = {p.variable().name: k for k, p in enumerate(L.probes)}
     for v in variables:
         role, index = _role(v, L.interfaces, m)
         if role == "ROLE_PROBE":
             index, probe = probe, probe + 1
+        elif role == "ROLE_SENSITIVITY":   # the probe's k times 6 ni plus the load column
+            owner = v.name[len(MOBILITY):].rpartition(".")[0].rpartition(".")[0]
+            index += 6 * len(L.interfaces) * probe_index[owner]
         low = "-HUGE_VAL" if v.minimum is None else repr(float(v.minimum))
         high = "HUGE_VAL" if v.maximum is None else repr(float(v.maximum))
         rows.append(f"    {{{json.dumps(v.name)}, '{v.causality[0]}', '{v.variability[0]}', '{v.type[0]}', {role}, "

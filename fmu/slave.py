@@ -52,7 +52,7 @@ from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
 from shellbody.errors import ShellbodyError
 from shellbody.fmu.variables import (ACCELERATION_GROUP, AXES, ENERGY_GROUP, FRAME_POSE, MODAL_GROUP, QUATERNION,
                                      TUNABLE, BodyFile, Variable, acceleration_names, body_variables, input_names,
-                                     load_names, mobility_name, modal_names)
+                                     load_names, mobility_name, modal_names, sensitivity_group)
 from shellbody.reduction.validity import (ELASTIC_ROTATION_LIMIT, INERTIA_LIMIT, STIFFENING_LIMIT, inertia_left,
                                          inertia_warning, peak_rotation, rotation_warning, spin_warning,
                                          stiffening_missed, with_inertia_hint)
@@ -80,6 +80,9 @@ CAUSALITY = {"input": Fmi2Causality.input, "output": Fmi2Causality.output, "para
 VARIABILITY = {"continuous": Fmi2Variability.continuous, "fixed": Fmi2Variability.fixed,
                "tunable": Fmi2Variability.tunable}
 
+
+
+SENSITIVITY_STEP = 1e-6   # of the largest load: a probe's central differences against its loads
 
 class ShellBodySlave(Fmi2Slave):
     author = "shellbody"
@@ -121,6 +124,9 @@ class ShellBodySlave(Fmi2Slave):
         self.compute = {ACCELERATION_GROUP: self._accelerations, ENERGY_GROUP: self._energies,
                         MODAL_GROUP: self._modal_pose}
         self.compute.update({spec.variable().name: (lambda probe=probe, spec=spec: self._probe(probe, spec))
+                             for probe, spec in zip(self.probes, self.layout.probes)})
+        self.compute.update({sensitivity_group(spec.variable().name):
+                             (lambda probe=probe, spec=spec: self._probe_sensitivity(probe, spec))
                              for probe, spec in zip(self.probes, self.layout.probes)})
         self.fresh: set[str] = set()   # the groups computed since the state or the inputs changed
         self._reset()
@@ -257,11 +263,32 @@ class ShellBodySlave(Fmi2Slave):
         self.out.update(zip(modal_names(len(b.q)), b.q.tolist()))
         self.out.update(zip(FRAME_POSE, np.concatenate([b.R, quaternion(b.A)]).tolist()))
 
-    def _probe(self, probe: ModalProbe, spec) -> None:
-        """One probe, with the interface loads now in body axes (its static correction)."""
+    def _probe_loads(self) -> np.ndarray:
+        """The interface loads now, global, one F and one M per interface (6F)."""
+        return np.concatenate([self._load(n, kind, self.t) for n in self.iface for kind in "FM"])
+
+    def _probe_value(self, probe: ModalProbe, loads: np.ndarray) -> float:
+        """The probe for global interface loads ``loads`` (its static correction takes them in body axes)."""
         b = self.state.bodies[0]
-        loads = np.concatenate([b.A.T @ self._load(n, kind, self.t) for n in self.iface for kind in "FM"])
-        self.out[spec.variable().name] = probe.value(b.q, loads)
+        body_axes = (loads.reshape(-1, 3) @ b.A).ravel()
+        return probe.value(b.q, body_axes)
+
+    def _probe(self, probe: ModalProbe, spec) -> None:
+        """One probe, with the interface loads now (its static correction)."""
+        self.out[spec.variable().name] = self._probe_value(probe, self._probe_loads())
+
+    def _probe_sensitivity(self, probe: ModalProbe, spec) -> None:
+        """d(probe)/d(load) for every load input, by central differences (exact where the probe is
+        linear in the load; von Mises and the max over nodes are smooth almost everywhere), with a
+        step of SENSITIVITY_STEP of the largest load (1 N or N m at least)."""
+        loads = self._probe_loads()
+        d = SENSITIVITY_STEP * max(1.0, float(np.abs(loads).max(initial=0.0)))
+        name = spec.variable().name
+        for k, f in enumerate(load_names(self.iface)):
+            up, down = loads.copy(), loads.copy()
+            up[k] += d
+            down[k] -= d
+            self.out[mobility_name(name, f)] = (self._probe_value(probe, up) - self._probe_value(probe, down)) / (2 * d)
 
     # --- FMI calls -----------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):

@@ -109,8 +109,13 @@ def parameters(origin) -> list[Variable]:
     return out + [SUBSTEPS]
 
 
-def mobility_name(acceleration: str, load: str) -> str:
-    return f"{MOBILITY}{acceleration}.{load}"
+def mobility_name(output: str, load: str) -> str:
+    return f"{MOBILITY}{output}.{load}"
+
+
+def sensitivity_group(probe_output: str) -> str:
+    """The lazy group of a probe's d(probe)/d(load) locals: computed only when one is read."""
+    return f"{MOBILITY}{probe_output}"
 
 
 def acceleration_names(interfaces: list[str]) -> list[str]:
@@ -188,6 +193,12 @@ def body_variables(layout: Layout) -> list[Variable]:
                          f"floating frame {'origin' if len(n) == 7 else 'orientation quaternion'} ({n[-1]}), "
                          "global frame", lazy=MODAL_GROUP) for n in FRAME_POSE]
     out += [p.variable() for p in layout.probes]
+    for p in layout.probes:   # read by the status guard's fmi2GetDirectionalDerivative
+        name = p.variable().name
+        out += [Variable(mobility_name(name, f), "local", "continuous",
+                         f"{p.unit}/{'N' if f.split('.')[-1].startswith('F') else 'N.m'}",
+                         f"d({name})/d({f}): direct feedthrough of the load through the probe's static correction",
+                         lazy=sensitivity_group(name)) for f in load_names(layout.interfaces)]
     for a in acceleration_names(layout.interfaces):   # read by the status guard's fmi2GetDirectionalDerivative
         out += [Variable(mobility_name(a, f), "local", "continuous", _mobility_unit(a, f),
                          f"d({a})/d({f}): direct feedthrough of the load to the acceleration", lazy=ACCELERATION_GROUP)

@@ -388,17 +388,50 @@ def test_start_time_and_statuses(built, kind):
 
 
 @pytest.mark.parametrize("kind", ["native", "python"])
-def test_model_structure_lists_only_the_accelerations_as_direct_dependants(built, kind):
+def test_model_structure_lists_the_accelerations_and_probes_as_direct_dependants(built, kind):
+    """A probe's static correction takes the loads as they are set: the double pendulum's von Mises
+    probe went from 0 to 4.8 MPa when tip.Fy was set to 500 N after a step, with no step between,
+    while the model structure listed no dependence (before)."""
     md = read_model_description(built[kind])
     inputs = {v for v in md.modelVariables if v.causality == "input"}
+    probes = [u for u in md.outputs if u.variable.name.startswith("probe.")]
+    assert probes
     for unknown in md.outputs:
-        if unknown.variable.name.rpartition(".")[2] in ("ax", "ay", "az", "alphax", "alphay", "alphaz"):
+        name = unknown.variable.name
+        if name.rpartition(".")[2] in ("ax", "ay", "az", "alphax", "alphay", "alphaz") or name.startswith("probe."):
             assert set(unknown.dependencies) == inputs
         else:
             assert unknown.dependencies == []
     from fmpy.validation import validate_fmu
 
     assert validate_fmu(str(built[kind])) == []   # what `fmpy validate` checks
+
+
+def test_a_probes_directional_derivative_is_its_response_to_the_loads_in_both_kinds(built):
+    """d(probe)/d(load) by fmi2GetDirectionalDerivative against the probe's own change when a load is
+    set, and the two kinds against each other (before: 0, the pair declared independent)."""
+    history, start = torque_step_loads(0.05)
+    inputs = input_names(["hinge", "tip"])
+    slaves = {kind: Slave(built[kind], start) for kind in ("native", "python")}
+    derivatives = {}
+    for kind, s in slaves.items():
+        s.replay(history, inputs)
+        probe = [s.vr[o] for o in s.outputs if o.startswith("probe.")]
+        columns = []
+        for load in ("hinge.Fy", "tip.Mz", "tip.Fx"):
+            value = s.fmu.getReal([s.vr[load]])[0]
+            s.fmu.setReal([s.vr[load]], [value])   # setting an input restarts the ramps (the rates) from now
+            seed = s.fmu.getDirectionalDerivative(probe, [s.vr[load]], [1.0])
+            change = []
+            for d in (1e-3, -1e-3):   # small: at +-1 N m the max over the nodes moves to another one
+                s.fmu.setReal([s.vr[load]], [value + d])
+                change.append(s.fmu.getReal(probe))
+            s.fmu.setReal([s.vr[load]], [value])
+            np.testing.assert_allclose(seed, np.subtract(*change) / 2e-3, rtol=1e-5)
+            columns.append(seed)
+        derivatives[kind] = np.array(columns)
+        assert np.abs(derivatives[kind]).max() > 0
+    np.testing.assert_allclose(derivatives["native"], derivatives["python"], rtol=1e-6)
 
 
 def test_native_fmu_runs_in_a_c_host_with_an_empty_environment(built, tmp_path):

@@ -255,6 +255,24 @@ static fmi2Status refresh_extras(Instance *c) {
     return fmi2OK;
 }
 
+/* d(probe k)/d(load column j) (j = 6 i + F/M component, global) by central differences with a step
+ * of 1e-6 of the largest load, 1 N or N m at least (slave._probe_sensitivity). */
+static double probe_sensitivity(Instance *c, int k, int j) {
+    double big = 1.0;
+    for (int i = 0; i < BODY.ni; i++)
+        for (int comp = 0; comp < 6; comp++) {
+            double load = c->u[12 * i + comp] + (c->state.t - c->model.t_input) * c->u[12 * i + 6 + comp];
+            big = fmax(big, fabs(load));
+        }
+    double d = 1e-6 * big, *u = &c->u[12 * (j / 6) + j % 6], kept = *u;
+    *u = kept + d;
+    double up = body_probe(&c->model, &c->state, k);
+    *u = kept - d;
+    double down = body_probe(&c->model, &c->state, k);
+    *u = kept;
+    return (up - down) / (2 * d);
+}
+
 static fmi2Status real_value(Instance *c, const VarInfo *v, double *out) {
     double p[3], q[4], vel[6];
     switch (v->role) {
@@ -272,6 +290,9 @@ static fmi2Status real_value(Instance *c, const VarInfo *v, double *out) {
         else { body_quaternion(c->state.A, q); *out = q[v->index - 3]; }
         return fmi2OK;
     case ROLE_PROBE: *out = body_probe(&c->model, &c->state, v->index); return fmi2OK;
+    case ROLE_SENSITIVITY:
+        *out = probe_sensitivity(c, v->index / (6 * BODY.ni), v->index % (6 * BODY.ni));
+        return fmi2OK;
     default: break;
     }
     if (refresh_extras(c) != fmi2OK) return fmi2Error;
@@ -539,11 +560,13 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
     for (size_t r = 0; r < nu; r++) {
         const VarInfo *v = &VARS[unknown[r]];
         double s = 0.0;
-        if (v->role == ROLE_ACCELERATION)
+        if (v->role == ROLE_ACCELERATION || v->role == ROLE_PROBE)   /* the direct feedthroughs */
             for (size_t k = 0; k < nk; k++) {
                 int in = VARS[known[k]].index, i = in / 12, comp6 = in % 12;
                 double w = comp6 < 6 ? 1.0 : c->state.t - c->s.t_input;
-                s += c->mobility[v->index * k6 + 6 * i + comp6 % 6] * w * dknown[k];
+                double entry = v->role == ROLE_ACCELERATION ? c->mobility[v->index * k6 + 6 * i + comp6 % 6]
+                                                            : probe_sensitivity(c, v->index, 6 * i + comp6 % 6);
+                s += entry * w * dknown[k];
             }
         dunknown[r] = s;
     }

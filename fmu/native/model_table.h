@@ -17,7 +17,8 @@ typedef enum {
     ROLE_MODAL,        /* index: mode */
     ROLE_FRAME_POSE,   /* index: x, y, z, qw, qx, qy, qz */
     ROLE_PROBE,        /* index: probe */
-    ROLE_MOBILITY      /* index: row (acceleration) * 6 ni + column (load) */
+    ROLE_MOBILITY,     /* index: row (acceleration) * 6 ni + column (load) */
+    ROLE_SENSITIVITY   /* index: probe * 6 ni + column (load): d(probe)/d(load) */
 } Role;
 
 typedef struct {
