@@ -94,9 +94,10 @@ def test_the_truncated_solve_drops_what_the_matrix_does_not_determine_not_what_i
 
 
 def test_the_single_pendulums_pin_is_not_called_redundant_in_cosim():
-    """The 1 mm strip's torsional inertia is 1e-4 of its other ones: the coupling's Jacobian had a
-    direction below 1e-9 of its largest singular value, the rank tolerance, and its pin was warned
-    redundant through the bodies at 7.7 ms; equilibrated, its smallest is about 1e-4 of the largest."""
+    """The coupling's Jacobian had a determined direction (the pin's force along the beam ramping over
+    the step with zero mean) at 2e-9 of its largest singular value, near the rank tolerance of 1e-9,
+    and the pin was warned redundant through the bodies at 7.7 ms; equilibrated, the smallest is
+    1.6e-5 to 1.6e-4 of the largest."""
     import warnings
     from shellbody.fmu.cosim_run import CosimRun
 

@@ -17,7 +17,7 @@ import numpy as np
 from ..dynamics.generalized_alpha import GeneralizedAlpha, StepState, adaptive_step, next_stop, step_toward
 from ..dynamics.measures import Measures, state_measures
 from ..errors import SceneError, ShellbodyWarning, SolveError
-from ..dynamics.redundancy import RANK_TOLERANCE
+from ..dynamics.redundancy import null_space
 from ..reduction.validity import (ELASTIC_ROTATION_LIMIT, INERTIA_LIMIT, STIFFENING_LIMIT, inertia_left,
                                   inertia_warning, mode_peak_rotations, nodal_rotations, peak_rotation,
                                   rotation_warning, spin_warning, stiffening_missed, with_inertia_hint)
@@ -171,7 +171,7 @@ class Transient:
         if not rows:
             return free
         C = np.vstack(rows)   # (k, n_vel of the body): the joints' constraint directions on its velocities
-        null = np.linalg.svd(C)[2][np.linalg.matrix_rank(C):].T
+        null = null_space(C)
         if null.shape[1] == 0:
             return free
         M = body.mass_matrix(states[i].A, states[i].q)
@@ -205,10 +205,7 @@ class Transient:
             P[span, span] = system.bodies[i].acceleration_inertia(s.bodies[i].A, s.bodies[i].q)
         if not system.n_constraints:
             return inertia_left(M, P)
-        _, C, _ = system.constraints(s.bodies, s.t, configs, rows)
-        _, sv, vt = np.linalg.svd(C)
-        rank = int(np.sum(sv > RANK_TOLERANCE * sv.max(initial=0.0)))
-        return inertia_left(M, P, vt[rank:].T)
+        return inertia_left(M, P, null_space(system.constraints(s.bodies, s.t, configs, rows)[1]))
 
     def _accelerated_names(self) -> str:
         return ", ".join(f"body '{self.built.system.bodies[i].name}'" for i in self.accelerated)

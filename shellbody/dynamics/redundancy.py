@@ -34,6 +34,15 @@ def redundant_equations(C: np.ndarray) -> tuple[int, list[np.ndarray]]:
     return rank, groups
 
 
+def null_space(C: np.ndarray) -> np.ndarray:
+    """(n, n - rank) an orthonormal basis of the velocities C (m, n) allows, C v = 0, with the rank of
+    numpy's matrix_rank (round-off tolerance): C's rows mix units, and RANK_TOLERANCE dropped a real
+    direction of the double pendulum's joints (its held frequency fell from 1183 to 863 rad/s)."""
+    _, s, vt = np.linalg.svd(C)
+    rank = int(np.sum(s > s.max(initial=0.0) * max(C.shape) * np.finfo(float).eps))   # matrix_rank's tolerance
+    return vt[rank:].T
+
+
 def equilibrated(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Row and column scales (r, c) that give r A c (diag) a largest entry of 1 in every row, then
     in every column (zero ones stay): a rank decision on it does not depend on the units of the
@@ -49,8 +58,9 @@ def truncated_solve(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarra
     """The least-squares solution of A x = b with the singular values of the equilibrated matrix
     (:func:`equilibrated`) below RANK_TOLERANCE of its largest dropped, minimum-norm in its scaled
     unknowns; and the dropped directions of x (rows, unit length): those A does not determine
-    (numerically: its response there is round-off).  Unscaled, a thin body's tiny torsional
-    inertia (mobility 1e5 times any other) put determined directions below the tolerance."""
+    (numerically: its response there is round-off).  Unscaled, determined directions fell below the
+    tolerance: the single pendulum's pin force along the beam ramping over the step with zero mean
+    sat at 2e-9 of the largest singular value (1.6e-5 to 1.6e-4 equilibrated)."""
     r, c = equilibrated(A)
     U, s, Vt = np.linalg.svd(A * r[:, None] * c[None, :])
     keep = s > RANK_TOLERANCE * s.max(initial=0.0)
