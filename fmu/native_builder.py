@@ -29,6 +29,7 @@ from ..errors import SceneError
 from ..reduction.validity import ELASTIC_ROTATION_LIMIT, INERTIA_LIMIT, SOUTHWELL, STIFFENING_LIMIT
 from .description import apply_table
 from .variables import (ACCELERATIONS, FRAME_POSE, INPUT_COMPONENTS, KINEMATICS, LOADS, MOBILITY, PROBE,
+                        SENSITIVITY_STEP,
                         BodyFile, Variable, body_variables, modal_names)
 
 NATIVE = Path(__file__).with_name("native")
@@ -129,7 +130,7 @@ def model_data(data: BodyFile, variables: list[Variable]) -> str:
     parts.append(f"const char MODEL_NAME[] = {json.dumps(data.model_name)};\n")
     parts.append(f"const double ELASTIC_ROTATION_LIMIT = {ELASTIC_ROTATION_LIMIT!r};\n")
     parts.append(f"const double SOUTHWELL = {SOUTHWELL!r}, STIFFENING_LIMIT = {STIFFENING_LIMIT!r};\n")
-    parts.append(f"const double INERTIA_LIMIT = {INERTIA_LIMIT!r};\n")
+    parts.append(f"const double INERTIA_LIMIT = {INERTIA_LIMIT!r}, SENSITIVITY_STEP = {SENSITIVITY_STEP!r};\n")
     return "".join(parts)
 
 

@@ -51,8 +51,8 @@ from shellbody.dynamics.generalized_alpha import GeneralizedAlpha, adaptive_step
 from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
 from shellbody.errors import ShellbodyError
 from shellbody.fmu.variables import (ACCELERATION_GROUP, AXES, ENERGY_GROUP, FRAME_POSE, MODAL_GROUP, QUATERNION,
-                                     TUNABLE, BodyFile, Variable, acceleration_names, body_variables, input_names,
-                                     load_names, mobility_name, modal_names, sensitivity_group)
+                                     SENSITIVITY_STEP, TUNABLE, BodyFile, Variable, acceleration_names, body_variables,
+                                     input_names, load_names, mobility_name, modal_names, sensitivity_group)
 from shellbody.reduction.validity import (ELASTIC_ROTATION_LIMIT, INERTIA_LIMIT, STIFFENING_LIMIT, inertia_left,
                                          inertia_warning, peak_rotation, rotation_warning, spin_warning,
                                          stiffening_missed, with_inertia_hint)
@@ -80,9 +80,6 @@ CAUSALITY = {"input": Fmi2Causality.input, "output": Fmi2Causality.output, "para
 VARIABILITY = {"continuous": Fmi2Variability.continuous, "fixed": Fmi2Variability.fixed,
                "tunable": Fmi2Variability.tunable}
 
-
-
-SENSITIVITY_STEP = 1e-6   # of the largest load: a probe's central differences against its loads
 
 class ShellBodySlave(Fmi2Slave):
     author = "shellbody"

@@ -25,7 +25,8 @@ KINEMATICS = tuple(AXES) + tuple(f"q{c}" for c in QUATERNION) + tuple(f"v{c}" fo
 ACCELERATIONS = tuple(f"a{c}" for c in AXES) + tuple(f"alpha{c}" for c in AXES)
 ENERGIES = ("kinetic_energy", "strain_energy", "potential_energy")
 FRAME_POSE = tuple(f"frame.{c}" for c in AXES) + tuple(f"frame.q{c}" for c in QUATERNION)
-MOBILITY = "mobility."   # prefix of the locals d(acceleration)/d(load)
+MOBILITY = "mobility."   # prefix of the locals d(acceleration)/d(load) and d(probe)/d(load)
+SENSITIVITY_STEP = 1e-6   # of the largest load (1 N or N m at least): a probe's central differences
 PROBE = "probe."
 # Newton stops at this relative residual: well below the time-discretisation error of a step,
 # and one iteration fewer than 1e-10 on the double-pendulum shell (docs/fmu.md)

@@ -256,7 +256,7 @@ static fmi2Status refresh_extras(Instance *c) {
 }
 
 /* d(probe k)/d(load column j) (j = 6 i + F/M component, global) by central differences with a step
- * of 1e-6 of the largest load, 1 N or N m at least (slave._probe_sensitivity). */
+ * of SENSITIVITY_STEP of the largest load, 1 N or N m at least (slave._probe_sensitivity). */
 static double probe_sensitivity(Instance *c, int k, int j) {
     double big = 1.0;
     for (int i = 0; i < BODY.ni; i++)
@@ -264,7 +264,7 @@ static double probe_sensitivity(Instance *c, int k, int j) {
             double load = c->u[12 * i + comp] + (c->state.t - c->model.t_input) * c->u[12 * i + 6 + comp];
             big = fmax(big, fabs(load));
         }
-    double d = 1e-6 * big, *u = &c->u[12 * (j / 6) + j % 6], kept = *u;
+    double d = SENSITIVITY_STEP * big, *u = &c->u[12 * (j / 6) + j % 6], kept = *u;
     *u = kept + d;
     double up = body_probe(&c->model, &c->state, k);
     *u = kept - d;

@@ -40,5 +40,6 @@ extern const char MODEL_NAME[];
 extern const double ELASTIC_ROTATION_LIMIT;   /* rad: the linear elastic model's validity */
 extern const double SOUTHWELL, STIFFENING_LIMIT;   /* a spin's missed stiffening (reduction/validity.py) */
 extern const double INERTIA_LIMIT;   /* inertia an attached frame's stiffening leaves (validity.inertia_left) */
+extern const double SENSITIVITY_STEP;   /* a probe's central differences, of the largest load (variables.py) */
 
 #endif
