@@ -50,8 +50,8 @@ from shellbody.dynamics.flexible_body import BodyFrame, FloatingBody, rotation_m
 from shellbody.dynamics.generalized_alpha import GeneralizedAlpha, adaptive_step, step_toward
 from shellbody.dynamics.system import BodyState, FrameLoad, MultibodySystem
 from shellbody.errors import ShellbodyError
-from shellbody.fmu.variables import (ACCELERATION_GROUP, AXES, ENERGY_GROUP, FRAME_POSE, MODAL_GROUP, QUATERNION,
-                                     SENSITIVITY_STEP, TUNABLE, BodyFile, Variable, acceleration_names, body_variables,
+from shellbody.fmu.variables import (ACCELERATION_GROUP, AXES, ENERGY_GROUP, FRAME_POSE, LOAD_AGE, MODAL_GROUP,
+                                     QUATERNION, SENSITIVITY_STEP, TUNABLE, BodyFile, Variable, acceleration_names, body_variables,
                                      input_names, load_names, mobility_name, modal_names, sensitivity_group)
 from shellbody.reduction.validity import (ELASTIC_ROTATION_LIMIT, INERTIA_LIMIT, STIFFENING_LIMIT, inertia_left,
                                          inertia_warning, peak_rotation, rotation_warning, spin_warning,
@@ -138,6 +138,8 @@ class ShellBodySlave(Fmi2Slave):
             kwargs.update(start=v.start, getter=lambda: float(self.u[k]), setter=lambda x: self._set_input(k, x))
         elif v.name == "substeps":
             kwargs.update(start=v.start, getter=lambda: self.substeps, setter=self._set_substeps)
+        elif v.name == LOAD_AGE:
+            kwargs["getter"] = lambda: self.t - self.t_input
         elif v.causality == "parameter":
             kwargs.update(start=v.start, getter=lambda: self.params[v.name],
                           setter=lambda x: self._set_param(v.name, x))

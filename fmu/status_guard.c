@@ -74,8 +74,11 @@ typedef struct {
 } Variable;
 
 typedef struct {
-    fmi2ValueReference unknown, known, entry; /* d(unknown)/d(known) is the local variable `entry` */
+    /* d(unknown)/d(known) is the local variable `entry`, times the local `weight` unless NO_WEIGHT
+     * (a rate input acts through load_age, t - t_set) */
+    fmi2ValueReference unknown, known, entry, weight;
 } Sensitivity;
+#define NO_WEIGHT 0xFFFFFFFFu
 
 #include "guard_config.h" /* INNER_LIBRARY, PYTHON_LIBRARY, PYTHON_PATH, MODEL_GUID,
                              VARIABLES[N_VARIABLES], SENSITIVITIES[N_SENSITIVITIES],
@@ -670,10 +673,14 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
         for (size_t j = 0; j < nk; j++)
             for (size_t e = 0; e < N_SENSITIVITIES; e++)
                 if (SENSITIVITIES[e].unknown == u[i] && SENSITIVITIES[e].known == k[j]) {
-                    fmi2Real value;
+                    fmi2Real value, weight = 1.0;
                     fmi2Status s = forwarded(G, inner.fmi2GetReal(G->inner, &SENSITIVITIES[e].entry, 1, &value));
                     if (s > fmi2Warning) return s;
-                    du[i] += value * dk[j];
+                    if (SENSITIVITIES[e].weight != NO_WEIGHT) {
+                        s = forwarded(G, inner.fmi2GetReal(G->inner, &SENSITIVITIES[e].weight, 1, &weight));
+                        if (s > fmi2Warning) return s;
+                    }
+                    du[i] += value * weight * dk[j];
                     break;
                 }
     }

@@ -20,7 +20,9 @@ import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from .variables import MOBILITY
+from .variables import LOAD_AGE, MOBILITY
+
+NO_WEIGHT = 0xFFFFFFFF   # a Sensitivity that no local weights (status_guard.c)
 
 SOURCE = Path(__file__).with_name("status_guard.c")
 PLATFORMS = {"linux": ("linux64", ".so"), "darwin": ("darwin64", ".dylib")}
@@ -70,14 +72,16 @@ def _config(model_description: bytes, inner: str) -> str:
     lines.append(f"#define N_LOG_CATEGORIES {len(categories)}u")
     lines.append(f"static const char *const LOG_CATEGORIES[] = {{{', '.join(map(json.dumps, categories)) or 'NULL'}}};")
     sensitivities = _sensitivities(variables)
-    items = "".join(f"{{{u}u, {k}u, {e}u}}, " for u, k, e in sensitivities) or "{0u, 0u, 0u}"
+    items = "".join(f"{{{u}u, {k}u, {e}u, {w}u}}, " for u, k, e, w in sensitivities) or "{0u, 0u, 0u, 0u}"
     lines.append(f"#define N_SENSITIVITIES {len(sensitivities)}u")
     lines.append(f"static const Sensitivity SENSITIVITIES[] = {{{items}}};")
     return "\n".join(lines) + "\n"
 
 
-def _sensitivities(variables) -> list[tuple[int, int, int]]:
-    """(output vr, input vr, entry vr) for every local named mobility.<output>.<input>."""
+def _sensitivities(variables) -> list[tuple[int, int, int, int]]:
+    """(output vr, input vr, entry vr, weight vr) for every local named mobility.<output>.<input>,
+    weight NO_WEIGHT; and for its rate input <iface>.d<component>, where the slave has the local
+    load_age (t - t_set), the same entry weighted by it."""
     vr = {v.get("name"): int(v.get("valueReference")) for v in variables}
     outputs = {v.get("name") for v in variables if v.get("causality") == "output"}
     inputs = {v.get("name") for v in variables if v.get("causality") == "input"}
@@ -87,8 +91,13 @@ def _sensitivities(variables) -> list[tuple[int, int, int]]:
             continue
         rest = name[len(MOBILITY):]
         for cut in (i for i, ch in enumerate(rest) if ch == "."):
-            if rest[:cut] in outputs and rest[cut + 1:] in inputs:
-                out.append((vr[rest[:cut]], vr[rest[cut + 1:]], vr[name]))
+            output, load = rest[:cut], rest[cut + 1:]
+            if output in outputs and load in inputs:
+                out.append((vr[output], vr[load], vr[name], NO_WEIGHT))
+                iface, _, comp = load.rpartition(".")
+                rate = f"{iface}.d{comp}"
+                if rate in inputs and LOAD_AGE in vr:
+                    out.append((vr[output], vr[rate], vr[name], vr[LOAD_AGE]))
                 break
     return out
 

@@ -28,6 +28,7 @@ FRAME_POSE = tuple(f"frame.{c}" for c in AXES) + tuple(f"frame.q{c}" for c in QU
 MOBILITY = "mobility."   # prefix of the locals d(acceleration)/d(load) and d(probe)/d(load)
 SENSITIVITY_STEP = 1e-6   # of the largest load (1 N or N m at least): a probe's central differences
 PROBE = "probe."
+LOAD_AGE = "load_age"   # the local t - t_set, through which a rate input acts
 # Newton stops at this relative residual: well below the time-discretisation error of a step,
 # and one iteration fewer than 1e-10 on the double-pendulum shell (docs/fmu.md)
 NEWTON_TOLERANCE = 1e-10
@@ -200,6 +201,8 @@ def body_variables(layout: Layout) -> list[Variable]:
                          f"{p.unit}/{'N' if f.split('.')[-1].startswith('F') else 'N.m'}",
                          f"d({name})/d({f}): direct feedthrough of the load through the probe's static correction",
                          lazy=sensitivity_group(name)) for f in load_names(layout.interfaces)]
+    out.append(Variable(LOAD_AGE, "local", "continuous", "s", "time since the inputs were last set: a load "
+                        "F + dF (t - t_set) answers a rate input dF through it"))
     for a in acceleration_names(layout.interfaces):   # read by the status guard's fmi2GetDirectionalDerivative
         out += [Variable(mobility_name(a, f), "local", "continuous", _mobility_unit(a, f),
                          f"d({a})/d({f}): direct feedthrough of the load to the acceleration", lazy=ACCELERATION_GROUP)

@@ -434,6 +434,24 @@ def test_a_probes_directional_derivative_is_its_response_to_the_loads_in_both_ki
     np.testing.assert_allclose(derivatives["native"], derivatives["python"], rtol=1e-6)
 
 
+def test_a_rate_inputs_directional_derivative_is_the_loads_times_the_time_since_it_was_set(built):
+    """A load is F + dF (t - t_set): after a step of 1 ms with the inputs left as set, d/d(dF) is
+    1e-3 d/d(F), for the accelerations and the probes, in both kinds (before: 0 in the python kind,
+    whose status guard had entries for F and M only)."""
+    history, start = torque_step_loads(0.01)
+    inputs = input_names(["hinge", "tip"])
+    for kind in ("native", "python"):
+        s = Slave(built[kind], start)
+        s.replay(history, inputs)   # each step's inputs set at its start: t - t_set = 1 ms now
+        unknowns = s.refs(["tip.ay", "hinge.alphaz"] + [o for o in s.outputs if o.startswith("probe.")])
+        for load in ("tip.Fy", "hinge.Mz"):
+            rate = load.replace(".", ".d")
+            d_load = s.fmu.getDirectionalDerivative(unknowns, [s.vr[load]], [1.0])
+            d_rate = s.fmu.getDirectionalDerivative(unknowns, [s.vr[rate]], [1.0])
+            np.testing.assert_allclose(d_rate, 1e-3 * np.array(d_load), rtol=1e-9, err_msg=f"{kind} {rate}")
+            assert np.abs(d_rate).min() > 0
+
+
 def test_native_fmu_runs_in_a_c_host_with_an_empty_environment(built, tmp_path):
     proc = run_in_c_host(tmp_path, built["native"])
     assert_host_run(proc)

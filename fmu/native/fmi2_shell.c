@@ -293,6 +293,7 @@ static fmi2Status real_value(Instance *c, const VarInfo *v, double *out) {
     case ROLE_SENSITIVITY:
         *out = probe_sensitivity(c, v->index / (6 * BODY.ni), v->index % (6 * BODY.ni));
         return fmi2OK;
+    case ROLE_LOAD_AGE: *out = c->state.t - c->model.t_input; return fmi2OK;
     default: break;
     }
     if (refresh_extras(c) != fmi2OK) return fmi2Error;

@@ -18,7 +18,8 @@ typedef enum {
     ROLE_FRAME_POSE,   /* index: x, y, z, qw, qx, qy, qz */
     ROLE_PROBE,        /* index: probe */
     ROLE_MOBILITY,     /* index: row (acceleration) * 6 ni + column (load) */
-    ROLE_SENSITIVITY   /* index: probe * 6 ni + column (load): d(probe)/d(load) */
+    ROLE_SENSITIVITY,  /* index: probe * 6 ni + column (load): d(probe)/d(load) */
+    ROLE_LOAD_AGE      /* t - t_set, through which a rate input acts */
 } Role;
 
 typedef struct {
