@@ -78,10 +78,9 @@ typedef struct {
      * (a rate input acts through load_age, t - t_set) */
     fmi2ValueReference unknown, known, entry, weight;
 } Sensitivity;
-#define NO_WEIGHT 0xFFFFFFFFu
 
 #include "guard_config.h" /* INNER_LIBRARY, PYTHON_LIBRARY, PYTHON_PATH, MODEL_GUID,
-                             VARIABLES[N_VARIABLES], SENSITIVITIES[N_SENSITIVITIES],
+                             VARIABLES[N_VARIABLES], SENSITIVITIES[N_SENSITIVITIES], NO_WEIGHT,
                              LOG_CATEGORIES[N_LOG_CATEGORIES] */
 
 #define EXPORT __attribute__((visibility("default")))

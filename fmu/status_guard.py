@@ -73,6 +73,7 @@ def _config(model_description: bytes, inner: str) -> str:
     lines.append(f"static const char *const LOG_CATEGORIES[] = {{{', '.join(map(json.dumps, categories)) or 'NULL'}}};")
     sensitivities = _sensitivities(variables)
     items = "".join(f"{{{u}u, {k}u, {e}u, {w}u}}, " for u, k, e, w in sensitivities) or "{0u, 0u, 0u, 0u}"
+    lines.append(f"#define NO_WEIGHT {NO_WEIGHT}u")
     lines.append(f"#define N_SENSITIVITIES {len(sensitivities)}u")
     lines.append(f"static const Sensitivity SENSITIVITIES[] = {{{items}}};")
     return "\n".join(lines) + "\n"
