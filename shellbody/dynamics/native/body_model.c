@@ -39,25 +39,16 @@ static int solve(int n, double *A, double *B, int k) {
     return 1;
 }
 
-/* log |det A| (A n x n, destroyed) by the elimination of solve(); *sign gets det's sign (0: singular). */
+/* log |det A| (A n x n, destroyed: its LU factors, dense.h); *sign gets det's sign (0: singular). */
 static double log_det(int n, double *A, int *sign) {
+    int piv[n > 0 ? n : 1];
     double logdet = 0.0;
     *sign = 1;
+    if (!lu_factor(n, A, piv)) { *sign = 0; return -INFINITY; }
     for (int c = 0; c < n; c++) {
-        int p = c;
-        for (int r = c + 1; r < n; r++)
-            if (fabs(A[r * n + c]) > fabs(A[p * n + c])) p = r;
-        if (A[p * n + c] == 0.0) { *sign = 0; return -INFINITY; }
-        if (p != c) {
-            for (int j = 0; j < n; j++) { double t = A[c * n + j]; A[c * n + j] = A[p * n + j]; A[p * n + j] = t; }
-            *sign = -*sign;
-        }
+        if (piv[c] != c) *sign = -*sign;
         if (A[c * n + c] < 0) *sign = -*sign;
         logdet += log(fabs(A[c * n + c]));
-        for (int r = c + 1; r < n; r++) {
-            double f = A[r * n + c] / A[c * n + c];
-            for (int j = c + 1; j < n; j++) A[r * n + j] -= f * A[c * n + j];
-        }
     }
     return logdet;
 }

@@ -1,5 +1,5 @@
-/* Small dense algebra on 3-vectors and row-major 3 x 3 matrices, shared by the body model
- * (body_model.c) and the system step (system_step.c). */
+/* Small dense algebra on 3-vectors and row-major 3 x 3 matrices, and an LU factorisation, shared by
+ * the body model (body_model.c) and the system step (system_step.c). */
 #ifndef SHELLBODY_DENSE_H
 #define SHELLBODY_DENSE_H
 
@@ -53,6 +53,28 @@ static inline double maxabs(const double *x, int n) {
         if (fabs(x[i]) > m) m = fabs(x[i]);
     }
     return m;
+}
+
+/* The LU factors of A (N x N, row-major) in place, with partial pivoting as LAPACK's getrf: L's
+ * multipliers below the diagonal, U on and above it, piv[c] the row swapped with row c.  Returns 0
+ * at a pivot that is zero or not finite. */
+static inline int lu_factor(int N, double *lu, int *piv) {
+    for (int c = 0; c < N; c++) {
+        int p = c;
+        for (int r = c + 1; r < N; r++)
+            if (fabs(lu[r * N + c]) > fabs(lu[p * N + c])) p = r;
+        piv[c] = p;
+        if (!(fabs(lu[p * N + c]) > 0.0) || !isfinite(lu[p * N + c])) return 0;
+        if (p != c)
+            for (int j = 0; j < N; j++) { double t = lu[c * N + j]; lu[c * N + j] = lu[p * N + j]; lu[p * N + j] = t; }
+        double inv = 1.0 / lu[c * N + c];
+        for (int r = c + 1; r < N; r++) {
+            double f = lu[r * N + c] *= inv;
+            if (f != 0.0)
+                for (int j = c + 1; j < N; j++) lu[r * N + j] -= f * lu[c * N + j];
+        }
+    }
+    return 1;
 }
 
 #endif

@@ -226,22 +226,7 @@ static int refactor(SystemModel *s, const double *M, const double *C, double bet
     for (int r = 0; r < s->m; r++)
         for (int c = 0; c < n; c++) lu[(n + r) * N + c] = lu[c * N + n + r] = C[r * n + c];
     s->factorizations++;
-    for (int c = 0; c < N; c++) {
-        int p = c;
-        for (int r = c + 1; r < N; r++)
-            if (fabs(lu[r * N + c]) > fabs(lu[p * N + c])) p = r;
-        piv[c] = p;
-        if (!(fabs(lu[p * N + c]) > 0.0) || !isfinite(lu[p * N + c])) return 0;
-        if (p != c)
-            for (int j = 0; j < N; j++) { double t = lu[c * N + j]; lu[c * N + j] = lu[p * N + j]; lu[p * N + j] = t; }
-        double inv = 1.0 / lu[c * N + c];
-        for (int r = c + 1; r < N; r++) {
-            double f = lu[r * N + c] *= inv;
-            if (f != 0.0)
-                for (int j = c + 1; j < N; j++) lu[r * N + j] -= f * lu[c * N + j];
-        }
-    }
-    return 1;
+    return lu_factor(N, lu, piv);
 }
 
 static void apply(const SystemModel *s, const double *lu, const double *rhs, double *x) {   /* x = A^-1 rhs */
