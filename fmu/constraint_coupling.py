@@ -33,6 +33,7 @@ from ..errors import SceneError, ShellbodyWarning, SolveError
 from ..scene.model import Scene
 from .coupling import Coupling, CosimStep
 from .interface_jacobian import FD_STEP, InterfaceJacobian, response_from_mobility, step_geometry
+from .step_loads import StepLoads
 
 PREDICTOR_ORDER = 2
 REBUILD_RATIO = 0.5   # rebuild the Jacobian when a Newton iteration fails to halve the residual
@@ -46,6 +47,7 @@ class Trial:
     g: np.ndarray
     loads: dict         # (body, frame) -> F, M and their rates, as applied
     poses: dict         # (body, frame) -> (FramePose, twist) at the step's end
+    rows: list          # the joints' frame-level rows there
 
 
 NEWTON_TOLERANCE = 1e-4   # m/s, rad/s: the default velocity residual at which Newton stops
@@ -72,6 +74,7 @@ class ConstraintCoupling(Coupling):
         self.tol, self.max_iter = tol, max_iter
         self.redundant = self._find_redundant_joints()
         self.loop_through_bodies = False   # undetermined multipliers found by the Newton step, not at start
+        self._end: tuple[float, dict, list] | None = None   # (t, poses, rows) at the end of the last step
 
     def _find_redundant_joints(self) -> bool:
         """Redundant joints at the start (frame-level constraint rows); warn naming them."""
@@ -100,12 +103,13 @@ class ConstraintCoupling(Coupling):
     def step(self, H: float) -> CosimStep:
         self.signals.exchange(H)
         poses0 = self.frame_poses()
-        _, _, rows0 = self.constraint_values(poses0, self.t)   # joint directions frozen over the step
+        rows0 = self._rows_at(poses0)   # joint directions frozen over the step
         axes = {body: poses0[(body, frames[0])][0].A for body, frames in self.coupled_frames.items()}
-        geometry = step_geometry(self.coupled_frames, rows0, self.m, axes, H)
+        loads = self.step_loads(rows0, self.t, H)
+        geometry = step_geometry(self.coupled_frames, loads, self.m, axes, H)
         saved = self._save_bodies()
         try:   # on failure the bodies are left mid-trial: the caller rolls the whole system back
-            tr, iterations, rebuilt = self._solve(H, rows0, saved, geometry)
+            tr, iterations, rebuilt = self._solve(H, loads, saved, geometry)
         finally:
             for name, f in self.fmus.items():
                 f.free(saved["fmu"][name])
@@ -117,16 +121,25 @@ class ConstraintCoupling(Coupling):
         self.reactions = (tr.x[:self.m] + tr.x[self.m:]) / 2
         self._add_drive_work(tr.x[:self.m], tr.x[self.m:], poses0, tr.poses, H)
         self.t += H
+        self._end = (self.t, tr.poses, tr.rows)
         return CosimStep(self.t, float(np.abs(tr.r).max()), float(np.abs(tr.g).max(initial=0.0)), iterations, rebuilt)
 
-    def _trial(self, x, rows0, saved, H) -> Trial:
+    def _rows_at(self, poses: dict) -> list:
+        """The joints' frame-level rows at ``poses`` and t: the last step's final ones while no body has
+        moved since (a restore or a step makes every body give new pose objects)."""
+        if self._end is not None and self._end[0] == self.t and poses.keys() == self._end[1].keys() \
+                and all(poses[k] is self._end[1][k] for k in poses):
+            return self._end[2]
+        return self.constraint_values(poses, self.t)[2]
+
+    def _trial(self, x, step_loads: StepLoads, saved, H) -> Trial:
         """Every body stepped over H from the step's start for lambda linear over the step,
         x = (lambda_start, lambda_end); the residual is [g / H; gdot] at t + H."""
-        loads = self._loads_for(x[:self.m], x[self.m:], rows0, self.t, H)
+        loads = step_loads.at(x)
         self._step_all(loads, H, saved)
         poses = self.frame_poses()
-        g, gd, _ = self.constraint_values(poses, self.t + H)
-        return Trial(x, np.concatenate([g / H, gd]), g, loads, poses)
+        g, gd, rows = self.constraint_values(poses, self.t + H)
+        return Trial(x, np.concatenate([g / H, gd]), g, loads, poses, rows)
 
     def _measure_responses(self, jac: InterfaceJacobian, base: Trial, saved, H, geometry, exact: bool) -> None:
         """Each body's response: from its mobility where its FMU provides directional derivatives
@@ -184,21 +197,21 @@ class ConstraintCoupling(Coupling):
                           stacklevel=2)
         return dx
 
-    def _solve(self, H, rows0, saved, geometry):
+    def _solve(self, H, loads, saved, geometry):
         """Newton on (lambda_start, lambda_end) with the Jacobian assembled from the bodies'
         interface responses (:mod:`.interface_jacobian`); the bodies end at the result."""
-        tr = self._trial(self._predictor(H), rows0, saved, H)
+        tr = self._trial(self._predictor(H), loads, saved, H)
         rebuilt = H not in self.jacobians
         if rebuilt:
             self.jacobians[H] = InterfaceJacobian(self.coupled_frames, H)
             self._measure_responses(self.jacobians[H], tr, saved, H, geometry, exact=False)
-            tr = self._trial(tr.x, rows0, saved, H)   # the bodies end at x, not at the last perturbation
+            tr = self._trial(tr.x, loads, saved, H)   # the bodies end at x, not at the last perturbation
         jac, measured = self.jacobians[H], False   # measured: by finite differences in this step
         for it in range(self.max_iter + 1):
             if np.abs(tr.r).max(initial=0.0) <= self.tol:
                 return tr, it, rebuilt
             dx = -self._newton_step(jac.assemble(geometry), tr.r)
-            new = self._trial(tr.x + dx, rows0, saved, H)
+            new = self._trial(tr.x + dx, loads, saved, H)
             if np.abs(new.r).max() > REBUILD_RATIO * np.abs(tr.r).max() and not measured:
                 self._measure_responses(jac, tr, saved, H, geometry, exact=True)
                 rebuilt = measured = True

@@ -31,6 +31,7 @@ from .builder import scene_fmu
 from .fmus import I6, ShellFmu
 from .master_bodies import MasterBodies
 from .signals import SignalExchange
+from .step_loads import StepLoads, step_loads
 
 # probes a co-simulation can evaluate; the others are refused when the run starts
 PROBE_KINDS = ("joint_angle", "joint_rate", "frame_position", "frame_deflection", "strain_energy",
@@ -85,6 +86,8 @@ class Coupling:
             raise
         self.applied = scene_frame_loads(scene)
         self.master = MasterBodies(scene, substeps) if scene.rigid_bodies else None
+        self.load_keys = [(n, i) for n, f in self.fmus.items() for i in f.interfaces] + \
+            list(self.master.forces if self.master is not None else ())
         positions = {key: pose.p for key, (pose, _) in self.frame_poses().items()}
         self.joints, ground = scene_joints(scene, positions, self.signals.set_points)
         self.ground = {k: FramePose(p, A, I6) for k, (p, A) in ground.items()}
@@ -130,32 +133,16 @@ class Coupling:
         g, gd, rows = [], [], []
         for j in self.joints:
             (a, va), (b, vb) = self._pose(poses, j.body_a, j.frame_a), self._pose(poses, j.body_b, j.frame_b)
-            gj, ra, rb, gt = j.evaluate(a, b, t)
+            gj, ra, rb, gt = j.frame_rows(a, b, t)   # every pose here has G = I6
             g.append(gj)
             gd.append(ra @ va + rb @ vb + gt)
             rows.append((j, ra, rb))
         return np.concatenate(g), np.concatenate(gd), rows
 
-    def _loads_for(self, lam0, lam1, rows, t, H):
-        """Force and torque at the step start and their rates, per frame, for lambda linear from lam0 to
-        lam1; applied loads (functions of t) are linearised over the step the same way, signal loads held."""
-        loads = {(n, i): np.zeros(12) for n, f in self.fmus.items() for i in f.interfaces}
-        loads.update({k: np.zeros(12) for k in (self.master.forces if self.master is not None else ())})
-        start = 0
-        for j, ra, rb in rows:
-            l0, l1 = lam0[start:start + j.size], lam1[start:start + j.size]
-            start += j.size
-            for body, frame, r in ((j.body_a, j.frame_a, ra), (j.body_b, j.frame_b, rb)):
-                if body is not None:
-                    loads[(body, frame)][:6] -= r.T @ l0
-                    loads[(body, frame)][6:] -= r.T @ (l1 - l0) / H
-        for load in self.applied:
-            w0, w1 = (np.concatenate([load.force(s), load.torque(s)]) for s in (t, t + H))
-            loads[(load.body, load.frame)][:6] += w0
-            loads[(load.body, load.frame)][6:] += (w1 - w0) / H
-        for key, value in self.signals.loads.items():
-            loads[key][:6] += value
-        return loads
+    def step_loads(self, rows, t: float, H: float) -> StepLoads:
+        """Every frame's loads over [t, t + H] for the joint rows ``rows``, affine in the multipliers
+        (:mod:`.step_loads`)."""
+        return step_loads(self.load_keys, rows, self.m, self.applied, self.signals.loads, t, H)
 
     def _add_drive_work(self, lam0, lam1, poses0, poses1, H) -> None:
         """Work of the drives over the step from t: lambda . g_t (the constraint force -G^T lambda on

@@ -26,7 +26,7 @@ import numpy as np
 from fmpy import calloc, extract, free
 from fmpy.fmi1 import FMICallException, printLogMessage
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                       fmi2CallbackLoggerTYPE)
+                       fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference)
 from fmpy.logging import addLoggerProxy
 
 from ..dynamics.joints import FramePose
@@ -134,6 +134,18 @@ def quaternion_matrix(q) -> np.ndarray:
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+class RealBuffer:
+    """The value references and values of a fixed list of Real variables, laid out once for
+    fmi2GetReal and fmi2SetReal at every call (fmpy's getReal and setReal build both arrays each
+    call); ``view`` is the values as a NumPy array."""
+
+    def __init__(self, refs: list[int]):
+        self.n = len(refs)
+        self.refs = (fmi2ValueReference * self.n)(*refs)
+        self.values = (fmi2Real * self.n)()
+        self.view = np.ctypeslib.as_array(self.values)
 
 
 class FmuInstance:
@@ -286,18 +298,19 @@ class ShellFmu(FmuInstance):
         self.interfaces = interfaces
         self.loads: dict[str, np.ndarray] = {}   # the last loads set (F, M and their rates), per interface
         self.step_size = 0.0
-        self.inputs = [self.vr[n] for n in input_names(interfaces)]
-        self.kin = [self.vr[f"{i}.{k}"] for i in interfaces for k in KINEMATICS]
+        self.inputs = RealBuffer([self.vr[n] for n in input_names(interfaces)])
+        self.kin = RealBuffer([self.vr[f"{i}.{k}"] for i in interfaces for k in KINEMATICS])
         self.directional = bool(self.description.coSimulation.providesDirectionalDerivative)
         self.energy_refs = [self.vr[n] for n in ENERGIES] if all(n in self.vr for n in ENERGIES) else None
         self.modal = list(takewhile(self.vr.__contains__, modal_names(len(self.vr))))   # q1 .. qM, if output
         self._poses: tuple[int, dict] | None = None   # (version, poses) of the last read
 
     def set_loads(self, loads: dict[str, np.ndarray]) -> None:
-        self.loads = {i: np.asarray(loads[i], float) for i in self.interfaces}
+        self.loads = {i: np.array(loads[i], float) for i in self.interfaces}
         self.version += 1
-        self._call("fmi2SetReal(loads)", self.fmu.setReal, self.inputs,
-                   [float(v) for i in self.interfaces for v in loads[i]])
+        self.inputs.view[:] = np.concatenate([self.loads[i] for i in self.interfaces])
+        self._call("fmi2SetReal(loads)", self.fmu.fmi2SetReal, self.fmu.component, self.inputs.refs, self.inputs.n,
+                   self.inputs.values)
 
     def step(self, t: float, H: float) -> None:
         self.step_size = H
@@ -320,7 +333,9 @@ class ShellFmu(FmuInstance):
         return self._poses[1]
 
     def _read_poses(self) -> dict[str, tuple[FramePose, np.ndarray]]:
-        vals = np.array(self._call("fmi2GetReal(kinematics)", self.fmu.getReal, self.kin)).reshape(-1, 13)
+        self._call("fmi2GetReal(kinematics)", self.fmu.fmi2GetReal, self.fmu.component, self.kin.refs, self.kin.n,
+                   self.kin.values)
+        vals = self.kin.view.reshape(-1, 13).copy()
         if not np.isfinite(vals).all():   # a foreign FMU's: ours discard such a step themselves
             i = int(np.flatnonzero(~np.isfinite(vals).all(axis=1))[0])
             raise CouplingError("error", f"FMU '{self.name}' gave non-finite kinematics for interface "

@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .step_loads import StepLoads
+
 FD_STEP = 1e-4   # relative load perturbation for the measured responses
 
 
@@ -75,27 +77,22 @@ class StepGeometry:
         return self.blocks[body][1]
 
 
-def step_geometry(frames: dict[str, list[str]], rows: list, m: int, axes: dict[str, np.ndarray],
+def step_geometry(frames: dict[str, list[str]], loads: StepLoads, m: int, axes: dict[str, np.ndarray],
                   H: float) -> StepGeometry:
-    """The joint rows ``rows`` [(joint, ra, rb)], frozen at the step start, as B_b and D_b."""
+    """B_b and D_b of every body from the step's loads (joint rows frozen at the step's start).
+
+    D_b is B_b's transpose, scaled: a joint's row R both gives the loads -R^T lambda and moves g by
+    R dy, so over the residual [g / H; gdot] and y = (p, theta, v, omega) per frame,
+    D[:m, (p, theta)] = -B[(F, M), :m]^T / H and D[m:, (v, omega)] = -H B[(dF, dM), m:]^T (zero
+    elsewhere)."""
     blocks = {}
     for body, body_frames in frames.items():
-        n = 12 * len(body_frames)
-        B, D = np.zeros((n, 2 * m)), np.zeros((2 * m, n))
-        start = 0
-        for joint, ra, rb in rows:
-            sl0, sl1 = slice(start, start + joint.size), slice(m + start, m + start + joint.size)
-            for b, f, R in ((joint.body_a, joint.frame_a, ra), (joint.body_b, joint.frame_b, rb)):
-                if b != body:
-                    continue
-                o = 12 * body_frames.index(f)
-                B[o:o + 6, sl0] -= R.T
-                B[o + 6:o + 12, sl0] += R.T / H
-                B[o + 6:o + 12, sl1] -= R.T / H
-                D[sl0, o:o + 6] += R / H
-                D[sl1, o + 6:o + 12] += R
-            start += joint.size
-        blocks[body] = (D, block_rotation(axes[body], 4 * len(body_frames)), B)
+        B = loads.rows(body, body_frames)
+        by_frame = B.reshape(len(body_frames), 2, 6, 2 * m)   # frame, (load | rate), component, x
+        D = np.zeros((2 * m, len(body_frames), 2, 6))
+        D[:m, :, 0] = -by_frame[:, 0, :, :m].transpose(2, 0, 1) / H
+        D[m:, :, 1] = -H * by_frame[:, 1, :, m:].transpose(2, 0, 1)
+        blocks[body] = (D.reshape(2 * m, -1), block_rotation(axes[body], 4 * len(body_frames)), B)
     return StepGeometry(blocks)
 
 

@@ -35,7 +35,7 @@ class PenaltyCoupling(Coupling):
                                      for _, ra, rb in rows])
         scale = np.where(rotational, self.ROTATION_ARM**2, 1.0)
         lam = scale * (self.k * g + self.c * gd)
-        self._step_all(self._loads_for(lam, lam, rows, self.t, H), H)
+        self._step_all(self.step_loads(rows, self.t, H).at(np.concatenate([lam, lam])), H)
         self.reactions = lam
         poses1 = self.frame_poses()
         self._add_drive_work(lam, lam, poses0, poses1, H)

@@ -241,8 +241,11 @@ def test_non_finite_kinematics_from_a_shell_fmu_stop_the_step_naming_it(monkeypa
     co = ConstraintCoupling(load_scene(shipped_scene("double_pendulum")))
     try:
         shell = co.fmus["shell"]
-        n = len(shell.kin)
-        monkeypatch.setattr(shell.fmu, "getReal", lambda refs: [0.0] * 13 + [float("nan")] * (n - 13))
+        def second_interface_nan(component, refs, n, values):
+            values[:n] = [0.0] * 13 + [float("nan")] * (n - 13)
+            return 0
+
+        monkeypatch.setattr(shell.fmu, "fmi2GetReal", second_interface_nan)
         with pytest.raises(CouplingError, match="FMU 'shell' gave non-finite kinematics for interface 'tip'"):
             co.step(1e-3)
     finally:
@@ -257,9 +260,10 @@ def test_kinematics_are_read_again_after_a_call_that_may_change_them_and_only_th
     co = ConstraintCoupling(load_scene(shipped_scene("double_pendulum")))
     try:
         shell, reads = co.fmus["shell"], []
-        real = shell.fmu.getReal
-        monkeypatch.setattr(shell.fmu, "getReal", lambda refs: reads.append(list(refs)) or real(refs))
-        kinematics = lambda: sum(r == shell.kin for r in reads)
+        real = shell.fmu.fmi2GetReal
+        monkeypatch.setattr(shell.fmu, "fmi2GetReal",
+                            lambda c, refs, n, values: reads.append(list(refs[:n])) or real(c, refs, n, values))
+        kinematics = lambda: sum(r == list(shell.kin.refs) for r in reads)
         before = co.frame_poses()
         co.frame_poses(), co.joint_angle_and_rate("plate_hinge"), co.joint_angle_and_rate("ground_hinge")
         assert kinematics() <= 1 and co.master.poses() is co.master.poses()
@@ -418,9 +422,10 @@ def test_the_assembled_interface_jacobian_matches_finite_differences_of_the_resi
 
     co, rows, axes, saved = moving_double_pendulum()
     H = 1e-3
-    base = co._trial(co._predictor(H), rows, saved, H)
+    loads = co.step_loads(rows, co.t, H)
+    base = co._trial(co._predictor(H), loads, saved, H)
     jac = InterfaceJacobian(co.coupled_frames, H)
-    geometry = step_geometry(co.coupled_frames, rows, co.m, axes, H)
+    geometry = step_geometry(co.coupled_frames, loads, co.m, axes, H)
     co._measure_responses(jac, base, saved, H, geometry, exact=True)
     J = jac.assemble(geometry)
     full = np.empty_like(J)
@@ -428,7 +433,7 @@ def test_the_assembled_interface_jacobian_matches_finite_differences_of_the_resi
         d = 1e-3 * max(1.0, abs(base.x[i]))
         x = base.x.copy()
         x[i] += d
-        full[:, i] = (co._trial(x, rows, saved, H).r - base.r) / d
+        full[:, i] = (co._trial(x, loads, saved, H).r - base.r) / d
     rel = np.linalg.norm(J - full) / np.linalg.norm(full)
     print(f"\nassembled vs full finite-difference Jacobian: relative difference {rel:.1e}")
     assert rel < 1e-2
@@ -441,11 +446,12 @@ def test_responses_from_directional_derivatives_cost_no_steps_and_approach_the_m
     assert co.fmus["shell"].directional
     differences = []
     for H in (1e-3, 2.5e-4):
-        base = co._trial(co._predictor(1e-3), rows, saved, H)
+        loads = co.step_loads(rows, co.t, H)
+        base = co._trial(co._predictor(1e-3), loads, saved, H)
         J = {}
         for exact in (True, False):
             jac, calls = InterfaceJacobian(co.coupled_frames, H), co.fmu_calls()
-            geometry = step_geometry(co.coupled_frames, rows, co.m, axes, H)
+            geometry = step_geometry(co.coupled_frames, loads, co.m, axes, H)
             co._measure_responses(jac, base, saved, H, geometry, exact=exact)
             J[exact] = jac.assemble(geometry)
             assert co.fmu_calls() - calls == (24 if exact else 0)   # the shell: 2 frames x 12 loads, or none

@@ -76,7 +76,7 @@ def recorded_cosim_loads(end):
     history, original = {}, fmus.ShellFmu.step
 
     def step(self, t, H):
-        history[t] = (t, H, self.fmu.getReal(self.inputs))   # the last doStep from t is the accepted one
+        history[t] = (t, H, self.fmu.getReal(list(self.inputs.refs)))   # the last doStep from t is the accepted one
         return original(self, t, H)
 
     fmus.ShellFmu.step = step

@@ -62,7 +62,12 @@ def truncated_solve(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarra
     tolerance: the single pendulum's pin force along the beam ramping over the step with zero mean
     sat at 2e-9 of the largest singular value (1.6e-5 to 1.6e-4 equilibrated)."""
     r, c = equilibrated(A)
-    U, s, Vt = np.linalg.svd(A * r[:, None] * c[None, :])
+    scaled = A * r[:, None] * c[None, :]
+    if scaled.shape[0] == scaled.shape[1]:   # the singular values alone, then LU: half the SVD's cost
+        s = np.linalg.svd(scaled, compute_uv=False)
+        if s.size and s[-1] > RANK_TOLERANCE * s[0]:
+            return c * np.linalg.solve(scaled, r * b), np.zeros((0, A.shape[1]))
+    U, s, Vt = np.linalg.svd(scaled)
     keep = s > RANK_TOLERANCE * s.max(initial=0.0)
     x = c * (Vt[keep].T @ ((U[:, keep].T @ (r * b)) / s[keep]))
     dropped = Vt[~keep] * c[None, :]
