@@ -1,8 +1,11 @@
 """Wall time of the co-simulated double pendulum against `shellbody run` on the same reduced model.
 
 Both integrate 1 s at h = H = 1 ms in this process, alternating, best of ``--repeats``, the
-co-simulation once per FMU kind of ``--kind`` and coupling tolerance of ``--tol``; the reduced body
-and the FMUs are built (and cached) before the clock starts.  Prints a table.
+co-simulation once per FMU kind of ``--kind`` and coupling tolerance of ``--tol``: its coupling
+loop alone (macro steps and the two joint angles), and as `shellbody cosim` runs it, with every
+probe, energy and record (``CosimRun.steps()``, the counterpart of ``Transient.steps()``, which
+`run`'s time includes); the reduced body and the FMUs are built (and cached) before the clock
+starts.  Prints a table.
 Usage:  python benchmarks/cosim_overhead.py [--end 1.0] [--repeats 2] [--tol 1e-4 ...]
         [--kind native python] [--out FILE]
 """
@@ -28,6 +31,7 @@ def main() -> None:
     args = ap.parse_args()
     os.environ.setdefault("SHELLBODY_CACHE", tempfile.mkdtemp())
     from shellbody.analysis.transient import Transient
+    from shellbody.fmu.cosim_run import CosimRun
     from shellbody.fmu.constraint_coupling import ConstraintCoupling
     from shellbody.fmu.stepping import advance
     from shellbody.scene.loader import load_scene, shipped_scene
@@ -39,7 +43,7 @@ def main() -> None:
     for kind in args.kind:   # builds and caches the FMUs and the reduced body
         os.environ["SHELLBODY_FMU_KIND"] = kind
         ConstraintCoupling(scene).close()
-    walls = {"run": [], **{case: [] for case in cases}}
+    walls = {"run": [], **{case: [] for case in cases}, **{("records", *case): [] for case in cases}}
     results = {}
     for _ in range(args.repeats):
         start = time.perf_counter()
@@ -56,16 +60,21 @@ def main() -> None:
             walls[(kind, tol)].append(time.perf_counter() - start)
             results[(kind, tol)] = (co.fmu_calls() / n, float(np.abs(np.array(angles) - np.array(mono)).max()))
             co.close()
+            start = time.perf_counter()
+            for _ in CosimRun(scene, args.end, H, coupling_tolerance=tol).steps():
+                pass
+            walls[("records", kind, tol)].append(time.perf_counter() - start)
     run = min(walls["run"])
     lines = [
         f"Machine: {os.cpu_count()} cores. `python benchmarks/cosim_overhead.py --end {args.end} --tol "
         f"{' '.join(f'{t:g}' for t in args.tol)} --kind {' '.join(args.kind)}`: the double pendulum, {args.end} s at h = H = 1 ms, best of "
         f"{args.repeats}, in one process. `shellbody run`: {run:.2f} s.",
         "",
-        "| FMU kind | coupling tolerance (m/s) | cosim (s) | ratio to run | FMU doSteps per macro step | "
-        "max joint-angle difference (rad) |",
-        "|---|---:|---:|---:|---:|---:|",
-    ] + [f"| {kind} | {tol:g} | {min(walls[case]):.2f} | {min(walls[case]) / run:.2f} | {results[case][0]:.2f} | "
+        "| FMU kind | coupling tolerance (m/s) | coupling loop (s) | ratio to run | with the records (s) | "
+        "ratio to run | FMU doSteps per macro step | max joint-angle difference (rad) |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ] + [f"| {kind} | {tol:g} | {min(walls[case]):.2f} | {min(walls[case]) / run:.2f} | "
+         f"{min(walls[('records', *case)]):.2f} | {min(walls[('records', *case)]) / run:.2f} | {results[case][0]:.2f} | "
          f"{results[case][1]:.1e} |" for case in cases for kind, tol in [case]]
     publish(lines, args.out, "Co-simulation overhead: results")
 

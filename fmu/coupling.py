@@ -10,7 +10,8 @@ bodies through the scene's joints.  Its contract:
   the whole system (time, master state, every FMU's state, the scheme's
   history), so a failed step can be retried (:mod:`.stepping`);
 - ``probe(p)``, ``energies()``, ``applied_power()`` and ``frame_poses()`` read
-  the state at ``t``; ``close()`` frees every FMU.
+  the state at ``t``; ``close()`` frees every FMU (after it, what calls an FMU raises
+  :class:`.fmus.CouplingError`).
 
 The schemes are the subclasses: :class:`.constraint_coupling.ConstraintCoupling`
 (the multipliers solved by Newton every step) and
@@ -68,6 +69,8 @@ class Coupling:
             raise SceneError(f"{scene.path}: [[controllers]] are done by `shellbody run` only; in a co-simulation "
                              "give the controller as a signal FMU ([[fmus]] and [[connections]])")
         self.scene, self.t = scene, 0.0
+        self._frames: tuple[list[int], object, dict] | None = None   # (FMU versions, master state, frame poses)
+        self._angles: tuple[dict | None, dict] = (None, {})   # (frame poses, joint -> angle and rate there)
         self.first_retry: str | None = None   # why the first macro step that was retried as halves failed
         sim = scene.simulation
         self.snapshot_times = list(sim.snapshots)
@@ -118,9 +121,15 @@ class Coupling:
 
     # --- kinematics and forces -----------------------------------------------------------------
     def frame_poses(self) -> dict[tuple[str, str], tuple[FramePose, np.ndarray]]:
+        """Every frame's pose and velocity, gathered again only after a call that may change them
+        (a record's probes ask for them one by one); not to be changed by the caller."""
+        key = ([f.version for f in self.fmus.values()], self.master.state if self.master is not None else None)
+        if self._frames is not None and self._frames[0] == key[0] and self._frames[1] is key[1]:
+            return self._frames[2]
         poses = {(name, iface): value for name, f in self.fmus.items() for iface, value in f.poses().items()}
         if self.master is not None:
             poses.update(self.master.poses())
+        self._frames = (*key, poses)
         return poses
 
     def _pose(self, poses, body, frame):
@@ -207,10 +216,16 @@ class Coupling:
         return points, self.signals.output_values()
 
     def joint_angle_and_rate(self, name: str) -> tuple[float, float]:
-        j = next(j for j in self.joints if j.name == name)
+        """A joint's angle and rate, once per state (a record's angle and rate probes ask for both)."""
         poses = self.frame_poses()
-        (a, va), (b, vb) = self._pose(poses, j.body_a, j.frame_a), self._pose(poses, j.body_b, j.frame_b)
-        return j.angle_and_rate(a, b, va, vb)
+        if self._angles[0] is not poses:
+            self._angles = (poses, {})
+        known = self._angles[1]
+        if name not in known:
+            j = next(j for j in self.joints if j.name == name)
+            (a, va), (b, vb) = self._pose(poses, j.body_a, j.frame_a), self._pose(poses, j.body_b, j.frame_b)
+            known[name] = j.angle_and_rate(a, b, va, vb)
+        return known[name]
 
     def joint_angle(self, name: str) -> float:
         return self.joint_angle_and_rate(name)[0]

@@ -164,7 +164,7 @@ class FmuInstance:
                              f"(variables: {sorted(self.vr)[:12]}{' ...' if len(self.vr) > 12 else ''})")
         self.can_roll_back = bool(md.coSimulation.canGetAndSetFMUstate)
         self.variable_steps = bool(md.coSimulation.canHandleVariableCommunicationStepSize)
-        self.calls, self.fatal = 0, False
+        self.calls, self.fatal, self.closed = 0, False, False
         self.version = 0   # counts the calls that may change its outputs: what read outputs are kept against
         self.unzipped = extract(str(self.path))
         try:
@@ -217,6 +217,8 @@ class FmuInstance:
         return self.vr[var]
 
     def _call(self, what: str, fn, *args):
+        if self.closed:   # fmpy unloaded its library with the instance: a call would jump into freed code
+            raise CouplingError("error", f"FMU '{self.name}' is closed (its instance is freed); {what} was not called")
         self.messages.clear()
         try:
             return fn(*args)
@@ -267,7 +269,7 @@ class FmuInstance:
         self._call("fmi2SetFMUstate", self.fmu.setFMUstate, state)
 
     def free(self, state) -> None:
-        if state is None or self.fatal:   # an FMU that failed fatally cannot free its states
+        if state is None or self.fatal or self.closed:   # an FMU that failed fatally cannot free its states
             return
         try:
             self.fmu.freeFMUstate(state)
@@ -275,7 +277,10 @@ class FmuInstance:
             pass
 
     def close(self) -> None:
-        """Terminate and free the instance, and remove its extracted folder."""
+        """Terminate and free the instance, and remove its extracted folder; once."""
+        if self.closed:
+            return
+        self.closed = True
         if not self.fatal:
             # a fatal pythonfmu instance is left alone: it has already released its Python object,
             # and freeing it again corrupted the host's heap (measured)
@@ -353,9 +358,9 @@ class ShellFmu(FmuInstance):
         """The floating frame's origin and orientation and the modal coordinates, if the FMU outputs them."""
         if not self.modal or FRAME_POSE[0] not in self.vr:
             return None
-        pose = self.fmu.getReal([self.vr[n] for n in FRAME_POSE])
+        pose = self._call("fmi2GetReal(frame)", self.fmu.getReal, [self.vr[n] for n in FRAME_POSE])
         return (np.array(pose[:3]), quaternion_matrix(pose[3:]),
-                np.array(self.fmu.getReal([self.vr[n] for n in self.modal])))
+                np.array(self._call("fmi2GetReal(modes)", self.fmu.getReal, [self.vr[n] for n in self.modal])))
 
     def output(self, name: str) -> float:
         if name not in self.vr:
@@ -364,4 +369,5 @@ class ShellFmu(FmuInstance):
 
     def energies(self) -> np.ndarray | None:
         """Kinetic, strain and gravity potential energy; None if the FMU does not expose them."""
-        return None if self.energy_refs is None else np.array(self.fmu.getReal(self.energy_refs))
+        return None if self.energy_refs is None else \
+            np.array(self._call("fmi2GetReal(energies)", self.fmu.getReal, self.energy_refs))

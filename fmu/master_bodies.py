@@ -42,7 +42,7 @@ class MasterBodies:
         self.steppers = steppers if steppers and all(s is not None for s in steppers) else None
         self.state: StepState = self.solver.start(0.0, [BodyState(r.centre.copy(), np.eye(3), np.zeros(0), np.zeros(6))
                                                         for r in scene.rigid_bodies.values()])
-        self._poses: tuple[StepState, dict] | None = None   # (state, poses) of the last call of poses()
+        self._at: tuple[StepState, dict, list | None] | None = None   # (state, frame poses, configurations)
 
     def _load(self, key, t):
         f = self.forces[key]
@@ -76,19 +76,28 @@ class MasterBodies:
     def poses(self) -> dict[tuple[str, str], tuple[FramePose, np.ndarray]]:
         """Each frame's pose and velocity at :attr:`state`, computed again only for a new state (a step
         or a restore assigns one; none is changed in place)."""
-        if self._poses is None or self._poses[0] is not self.state:
-            self._poses = (self.state, self._frame_poses())
-        return self._poses[1]
+        return self._evaluated()[1]
 
-    def _frame_poses(self) -> dict[tuple[str, str], tuple[FramePose, np.ndarray]]:
-        poses = {}
+    def _evaluated(self) -> tuple[StepState, dict, list | None]:
+        """(state, frame poses, the bodies' configurations from the C kernel or None without it) at
+        :attr:`state`, once per state."""
+        if self._at is None or self._at[0] is not self.state:
+            self._at = (self.state, *self._frame_poses())
+        return self._at
+
+    def _frame_poses(self) -> tuple[dict[tuple[str, str], tuple[FramePose, np.ndarray]], list | None]:
+        poses, configs = {}, []
         for body, s in zip(self.system.bodies, self.state.bodies):
-            # in C where the kernel is built; without it configure would build the mass matrix too
-            frames = body.configure(s.R, s.A, s.q, s.v).frames if body.native is not None else \
-                body.frame_poses(s.R, s.A, s.q)
+            # in C where the kernel is built, the mass matrix with them; without it configure would
+            # build the mass matrix in Python
+            if body.native is not None:
+                configs.append(body.configure(s.R, s.A, s.q, s.v))
+                frames = configs[-1].frames
+            else:
+                frames = body.frame_poses(s.R, s.A, s.q)
             for frame, (p, A, G) in frames.items():
                 poses[(body.name, frame)] = (FramePose(p, A, I6), G @ s.v)
-        return poses
+        return poses, configs if len(configs) == len(self.system.bodies) else None
 
     def acceleration(self, body: str, frame: str) -> np.ndarray:
         """[a; alpha] of a frame (global axes) from the rigid body's accelerations."""
@@ -113,4 +122,4 @@ class MasterBodies:
         return np.array(out).reshape(-1, 9)
 
     def energies(self) -> np.ndarray:
-        return np.array(self.system.energies(self.state.bodies))
+        return np.array(self.system.energies(self.state.bodies, self._evaluated()[2]))

@@ -584,3 +584,21 @@ def test_a_light_rigid_body_gets_substeps_and_the_accuracy_of_run(tmp_path):
           f"run at h = 1 ms {np.abs(monolithic - reference[:len(monolithic)]).max():.1e}")
     assert errors[None] <= np.abs(monolithic - reference[:len(monolithic)]).max()   # at least run's accuracy
     assert errors[None] < errors[1] / 5
+
+
+def test_a_closed_coupling_refuses_calls_into_its_fmus_instead_of_crashing():
+    """fmpy unloads an FMU's library when it frees the instance; a call after close() (a script that
+    reads run.coupling after CosimRun.steps() ended) jumped into the unloaded code: a segmentation
+    fault, measured. It is refused, naming the FMU, and a second close is harmless."""
+    from shellbody.fmu.cosim_run import CosimRun
+    from shellbody.fmu.fmus import CouplingError
+
+    run = CosimRun(load_scene(shipped_scene("double_pendulum")), end=2e-3, macro_step=1e-3)
+    records = list(run.steps())
+    assert len(records) == 3
+    co = run.coupling
+    with pytest.raises(CouplingError, match="FMU 'shell' is closed"):
+        co.energies()
+    with pytest.raises(CouplingError, match="FMU 'shell' is closed"):
+        co.step(1e-3)
+    co.close()
