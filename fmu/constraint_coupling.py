@@ -206,10 +206,12 @@ class ConstraintCoupling(Coupling):
             self.jacobians[H] = InterfaceJacobian(self.coupled_frames, H)
             self._measure_responses(self.jacobians[H], tr, saved, H, geometry, exact=False)
             tr = self._trial(tr.x, loads, saved, H)   # the bodies end at x, not at the last perturbation
-        jac, measured = self.jacobians[H], False   # measured: by finite differences in this step
-        for it in range(self.max_iter + 1):
-            if np.abs(tr.r).max(initial=0.0) <= self.tol:
-                return tr, it, rebuilt
+        jac, measured, it = self.jacobians[H], False, 0   # measured: by finite differences in this step
+        while np.abs(tr.r).max(initial=0.0) > self.tol:
+            if it == self.max_iter:
+                raise SolveError(f"t = {self.t:.6g}: the coupling did not converge in {self.max_iter} iterations "
+                                 f"(residual {np.abs(tr.r).max():.1e}){self._failure_hint()}")
+            it += 1
             dx = -self._newton_step(jac.assemble(geometry), tr.r)
             new = self._trial(tr.x + dx, loads, saved, H)
             if np.abs(new.r).max() > REBUILD_RATIO * np.abs(tr.r).max() and not measured:
@@ -220,8 +222,17 @@ class ConstraintCoupling(Coupling):
                 jac.update(body, jac.inputs(new.loads, body) - jac.inputs(tr.loads, body),
                            jac.outputs_change(new.poses, tr.poses, body), geometry.rotation(body))
             tr = new
-        hint = ("; the joints close a loop whose forces out of its plane no body's modes take (docs/limits.md): "
-                "a craig-bampton basis for the flexible bodies in the loop gives them the interface "
-                "deformations that do") if self.loop_through_bodies and self.fmus else ""
-        raise SolveError(f"t = {self.t:.6g}: the coupling did not converge in {self.max_iter} iterations "
-                         f"(residual {np.abs(tr.r).max():.1e}); take a smaller macro step{hint}")
+        return tr, it, rebuilt
+
+    def _failure_hint(self) -> str:
+        """What to change when Newton fails: a smaller macro step, or with substeps fewer of them."""
+        if self.substeps > 1:
+            hint = (f"; with {self.substeps} substeps per macro step the coupled motion can be unstable, whatever "
+                    "the macro step (the shipped four-bar with 3 or more, docs/limits.md): take fewer substeps")
+        else:
+            hint = "; take a smaller macro step"
+        if self.loop_through_bodies and self.fmus:
+            hint += ("; the joints close a loop whose forces out of its plane no body's modes take (docs/limits.md): "
+                     "a craig-bampton basis for the flexible bodies in the loop gives them the interface "
+                     "deformations that do")
+        return hint

@@ -68,7 +68,7 @@ class Coupling:
         if scene.controllers:
             raise SceneError(f"{scene.path}: [[controllers]] are done by `shellbody run` only; in a co-simulation "
                              "give the controller as a signal FMU ([[fmus]] and [[connections]])")
-        self.scene, self.t = scene, 0.0
+        self.scene, self.t, self.substeps = scene, 0.0, substeps
         self._frames: tuple[list[int], object, dict] | None = None   # (FMU versions, master state, frame poses)
         self._angles: tuple[dict | None, dict] = (None, {})   # (frame poses, joint -> angle and rate there)
         self.first_retry: str | None = None   # why the first macro step that was retried as halves failed

@@ -78,3 +78,36 @@ def test_a_cosimulated_joint_reaction_is_the_steps_mean_and_matches_run(tmp_path
     error = np.abs(got - expected).max() / np.abs(expected).max()
     print(f"\ncrank drive's reaction: cosim within {error:.1e} of the peak of run at h = 1e-4")
     assert len(got) > 200 and error < 0.05
+
+
+def test_substeps_that_make_the_coupling_unstable_are_named_and_a_converged_last_iteration_is_not_a_failure():
+    """The shipped four-bar with 10 FMU substeps a macro step: the coupled motion grows about 4 times a
+    macro step from 10 ms on and Newton gives up near 40 ms at H = 1 ms (with 4 substeps at H = 0.5 ms near
+    44 ms: a smaller macro step does not help; docs/limits.md).
+    The error says so, not "take a smaller macro step"; and the residual it reports is that of an
+    iteration that did not converge (before, a last iteration that did was reported as the failure,
+    "residual 6.8e-05" against the tolerance 1e-4). With 2 substeps the same 60 ms run through."""
+    from shellbody.errors import SolveError
+    from shellbody.fmu.constraint_coupling import NEWTON_TOLERANCE, ConstraintCoupling
+    from shellbody.fmu.stepping import advance
+    from shellbody.scene.loader import load_scene, shipped_scene
+    import re
+
+    scene = load_scene(shipped_scene("four_bar"))
+    co = ConstraintCoupling(scene, substeps=10)
+    try:
+        with pytest.raises(SolveError, match="with 10 substeps per macro step the coupled motion can be unstable") as err:
+            for _ in range(60):
+                advance(co, 1e-3)
+        assert "take a smaller macro step" not in str(err.value)
+        assert float(re.search(r"residual ([0-9.e+-]+)\)", str(err.value)).group(1)) > NEWTON_TOLERANCE
+        assert 0.02 < co.t < 0.06
+    finally:
+        co.close()
+    co = ConstraintCoupling(scene, substeps=2)
+    try:
+        for _ in range(60):
+            advance(co, 1e-3)
+        assert np.abs(co.reactions).max() < 10   # N, N m: the shell's loads stay physical
+    finally:
+        co.close()
