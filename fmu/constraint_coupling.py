@@ -228,7 +228,8 @@ class ConstraintCoupling(Coupling):
         """What to change when Newton fails: a smaller macro step, or with substeps fewer of them."""
         if self.substeps > 1:
             hint = (f"; with {self.substeps} substeps per macro step the coupled motion can be unstable, whatever "
-                    "the macro step (the shipped four-bar with 3 or more, docs/limits.md): take fewer substeps")
+                    "the macro step (the shipped four-bar with 3 or more, docs/limits.md): take fewer substeps, or one "
+                    "and a smaller macro step (the four-bar is stable with one at 0.1 ms)")
         else:
             hint = "; take a smaller macro step"
         if self.loop_through_bodies and self.fmus:
