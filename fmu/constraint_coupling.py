@@ -126,9 +126,8 @@ class ConstraintCoupling(Coupling):
 
     def _rows_at(self, poses: dict) -> list:
         """The joints' frame-level rows at ``poses`` and t: the last step's final ones while no body has
-        moved since (a restore or a step makes every body give new pose objects)."""
-        if self._end is not None and self._end[0] == self.t and poses.keys() == self._end[1].keys() \
-                and all(poses[k] is self._end[1][k] for k in poses):
+        moved since (``frame_poses`` gives the same dict until a call may have moved one)."""
+        if self._end is not None and self._end[0] == self.t and self._end[1] is poses:
             return self._end[2]
         return self.constraint_values(poses, self.t)[2]
 
