@@ -82,7 +82,7 @@ def test_a_cosimulated_joint_reaction_is_the_steps_mean_and_matches_run(tmp_path
 
 def test_substeps_that_make_the_coupling_unstable_are_named_and_a_converged_last_iteration_is_not_a_failure():
     """The shipped four-bar with 10 FMU substeps a macro step: the coupled motion grows about 4 times a
-    macro step from 10 ms on and Newton gives up near 40 ms at H = 1 ms (with 4 substeps at H = 0.5 ms near
+    macro step from about 7 ms on and Newton gives up near 40 ms at H = 1 ms (with 4 substeps at H = 0.5 ms near
     44 ms: a smaller macro step does not help; docs/limits.md).
     The error says so, not "take a smaller macro step"; and the residual it reports is that of an
     iteration that did not converge (before, a last iteration that did was reported as the failure,
