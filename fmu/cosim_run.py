@@ -16,6 +16,7 @@ import numpy as np
 
 from ..analysis.accuracy import SPLIT, Choice
 from ..analysis.build import reduce_scene_body
+from ..analysis.load_sampling import warn_if_step_misses_loads
 from ..analysis.probes import AngleUnwrap, column_units
 from ..dynamics.generalized_alpha import next_stop, step_toward
 from ..errors import SceneError, ShellbodyWarning
@@ -142,6 +143,7 @@ class CosimRun:
             if self.e0 is None and any(p.kind in ENERGY_PROBES for p in scene.probes):
                 raise SceneError(f"{scene.path}: an energy probe needs energy outputs from every shell FMU, and a "
                                  "ready FMU of this scene has none (build it with --energies)")
+            warn_if_step_misses_loads(scene, self.end, self.H, "macro step", self.coupling.scheme.nodes)
         except BaseException:
             self.coupling.close()
             raise

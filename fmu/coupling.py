@@ -150,6 +150,11 @@ class Coupling:
             rows.append((j, ra, rb))
         return np.concatenate(g), np.concatenate(gd), rows
 
+    @property
+    def scheme(self) -> MultiplierScheme:
+        """How the applied loads and the multipliers run over a macro step (:mod:`.step_loads`)."""
+        return LINEAR
+
     def step_loads(self, rows, t: float, H: float, scheme: MultiplierScheme = LINEAR,
                    lam_start: np.ndarray | None = None) -> StepLoads:
         """Every frame's loads over [t, t + H] for the joint rows ``rows``, affine in the multipliers

@@ -7,7 +7,6 @@ import numpy as np
 from ..errors import SceneError, SolveError
 from ..scene.model import Scene
 from .coupling import Coupling, CosimStep
-from .step_loads import LINEAR
 
 
 class PenaltyCoupling(Coupling):
@@ -42,11 +41,11 @@ class PenaltyCoupling(Coupling):
                                      for _, ra, rb in rows])
         scale = np.where(rotational, self.ROTATION_ARM**2, 1.0)
         lam = scale * (self.k * g + self.c * gd)
-        self._step_all(self.step_loads(rows, self.t, H).at(np.concatenate([lam, lam])), H)
+        self._step_all(self.step_loads(rows, self.t, H, self.scheme).at(np.concatenate([lam, lam])), H)
         self.reactions = lam
         poses1 = self.frame_poses()
-        self._add_drive_work(LINEAR.quadrature(self.substeps, self.scene.simulation.rho_inf), np.vstack([lam, lam]),
-                             poses0, poses1, H)
+        self._add_drive_work(self.scheme.quadrature(self.substeps, self.scene.simulation.rho_inf),
+                             np.vstack([lam, lam]), poses0, poses1, H)
         self.t += H
         g, gd, _ = self.constraint_values(poses1, self.t)
         self._check_open(g, rotational)

@@ -23,6 +23,7 @@ from ..reduction.validity import (ELASTIC_ROTATION_LIMIT, INERTIA_LIMIT, STIFFEN
                                   rotation_warning, spin_warning, stiffening_missed, with_inertia_hint)
 from ..scene.model import Probe, Scene, check_step_count
 from .build import BuiltSystem, build_system
+from .load_sampling import warn_if_step_misses_loads
 from .modal_probes import body_modal_probes
 from .probes import AngleUnwrap, column_units
 
@@ -68,6 +69,8 @@ class Transient:
         if self.integrator == "radau" and self.adaptive:
             raise SceneError(f"{scene.path}: [simulation] adaptive applies to the generalized-alpha integrator; "
                              "radau always controls its error by tolerance")
+        if self.integrator != "radau":   # Radau's stages sample the loads where its error control puts them
+            warn_if_step_misses_loads(scene, self.end, self.h, "step")
         self.scene = scene
         self.built: BuiltSystem = build_system(scene, modes, basis)
         if self.integrator == "radau":
