@@ -56,6 +56,15 @@ def test_a_failing_point_is_reported_and_the_others_complete(tmp_path):
     assert "\n" not in failed["message"] and np.isnan(failed["error"])
 
 
+def test_a_points_warnings_are_in_its_row_of_the_report(tmp_path):
+    s = run_study(PENDULUM, ["step=1e-3,0.125"], ["step=1e-3"], end=0.5, out=tmp_path / "study")
+    (coarse,) = s["points"]
+    assert coarse["status"] == "ok" and any("cannot follow load" in w for w in coarse["warnings"])
+    row = next(line for line in (tmp_path / "study" / "study.md").read_text().splitlines()
+               if line.startswith("| 0.125 |"))
+    assert "the step 0.125 s cannot follow load 'loads[0]'" in row
+
+
 def test_a_local_dask_cluster_gives_the_serial_table(tmp_path):
     pytest.importorskip("dask.distributed")
     vary = ["modes=2,3,4,5,6", "step=2e-3"]

@@ -134,7 +134,7 @@ def markdown(rows: list[dict], probes: list[str], knobs: list[str], header: list
                       f"error ({unit}) | peak strain energy | concurrent | note |",
                       "|" + "---|" * len(knobs) + "---:|---:|---:|---:|---:|---:|---|---|"]
     for r in rows:
-        note = "reference" if r["reference"] else r["error_message"]
+        note = "reference" if r["reference"] else r["error_message"] or "; ".join(r["warnings"])
         lines.append("| " + " | ".join(str(r["settings"].get(k)) for k in knobs) +
                      f" | {num(r['seconds'], '.3g')} | {num(r['reduction_seconds'], '.3g')} | "
                      f"{num(r['solve_seconds'], '.3g')} | {num(r['peak_memory_mb'], '.3g')} | "
