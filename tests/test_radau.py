@@ -80,6 +80,19 @@ def test_radau_converges_and_agrees_with_generalized_alpha():
     assert np.abs(converged - reference).max() < 2e-5
 
 
+def test_radaus_energy_balance_is_its_integrations_whatever_the_output_step():
+    """The works are integrated along Radau's internal steps, not between its outputs: the double
+    pendulum's torque (period 0.25 s) does work between outputs 0.125 s apart that a rule over the
+    outputs cannot see (the balance was off by the whole peak energy at 0.25 s, docs/dynamics.md)."""
+    drifts = {}
+    for step in (0.125, 0.01):
+        _, records = pendulum_angles("radau", 0.5, step, 1e-6)
+        peak = max(r.values["kinetic_energy"] + r.values["strain_energy"] for r in records)
+        drifts[step] = max(abs(r.values["energy_error"]) for r in records) / peak
+    print(drifts)
+    assert max(drifts.values()) < 1e-6
+
+
 def test_radau_refuses_adaptive_and_an_unknown_integrator(tmp_path):
     text = shipped_scene("double_pendulum").read_text()
     for extra, message in (('integrator = "radau"\nadaptive = true\n', "adaptive"),

@@ -242,24 +242,17 @@ class Transient:
                        for name in fast)
 
     def _advance(self):
-        """(state, work, step) from t = 0 to the end: generalized-alpha steps (work: Newton iterations),
-        or Radau's states at every ``step`` (work: its internal steps since the last one); or the
-        trajectory being replayed."""
+        """(state, work, step, energy in) from t = 0 to the end: generalized-alpha steps (work: Newton
+        iterations), or Radau's states at every ``step`` (work: its internal steps since the last
+        one); or the trajectory being replayed.  Energy in: the net work since the last state, where
+        it is integrated over finer steps than the states' (Radau's own), else None."""
         if self.trajectory is not None:
-            yield from self.trajectory
+            yield from ((s, its, h, None) for s, its, h in self.trajectory)
             return
         s = self.solver.start(0.0, self.built.states)
-        yield s, 0, 0.0
+        yield s, 0, 0.0, None
         if self.integrator == "radau":
-            count = int(np.ceil(self.end / self.h - 1e-9))
-            times = np.minimum(self.h * np.arange(1, count + 1), self.end)
-            done = 0
-            try:
-                for new in self.solver.run(s, times):
-                    yield new, self.solver.steps - done, new.t - s.t
-                    s, done = new, self.solver.steps
-            except SolveError as exc:
-                raise SolveError(self._failure_reason(str(exc), s)) from None
+            yield from self._radau_states(s)
             return
         h_next = self.h
         while self.end - s.t > 1e-12 * self.end:
@@ -273,7 +266,23 @@ class Transient:
                     s, its = self.solver.step(s, h)
             except SolveError as exc:
                 raise SolveError(self._failure_reason(str(exc), s)) from None
-            yield s, its, h
+            yield s, its, h, None
+
+    def _radau_states(self, s: StepState):
+        """Radau's states at every ``step``, with the net work between them integrated along its
+        internal steps (:meth:`.RadauIntegrator.run`).  At the output steps' resolution the works
+        missed what happened between them, and the energy balance measured the output step, not the
+        integration: on the double pendulum, whose run is the same at any output step, 7.0e-5,
+        4.9e-3 and 1.00 of the peak energy at output steps of 1 ms, 10 ms and 0.25 s."""
+        count = int(np.ceil(self.end / self.h - 1e-9))
+        times = np.minimum(self.h * np.arange(1, count + 1), self.end)
+        done = 0
+        try:
+            for new, work in self.solver.run(s, times, power=lambda state: net(self.measures(state).power)):
+                yield new, self.solver.steps - done, new.t - s.t, work
+                s, done = new, self.solver.steps
+        except SolveError as exc:
+            raise SolveError(self._failure_reason(str(exc), s)) from None
 
     def steps(self):
         """One record a step, in blocks of steps where the scene has modal probes (:meth:`_released`);
@@ -309,10 +318,10 @@ class Transient:
         e0 = work = 0.0
         power = None
         unwrap = AngleUnwrap()
-        for n, (s, its, h) in enumerate(self._advance()):
+        for n, (s, its, h, energy_in) in enumerate(self._advance()):
             m = self.measures(s)
             if n:
-                work += 0.5 * h * (net(power) + net(m.power))
+                work += 0.5 * h * (net(power) + net(m.power)) if energy_in is None else energy_in
             power = m.power
             energy = m.kinetic + m.strain + m.potential
             if not n:

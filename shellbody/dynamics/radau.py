@@ -24,6 +24,8 @@ come from its dense output.
 """
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 from scipy.integrate import Radau
 
@@ -54,6 +56,11 @@ class RadauIntegrator:
             raise SolveError(f"the Radau tolerance must be positive, got {tol}")
         self.system, self.tol, self.alpha, self.max_step = system, tol, baumgarte, max_step
         self.evaluations = self.steps = self.jacobians = 0
+        self._last: tuple = (None, None, None, None)   # (t, y, vdot, lambda) of the last right-hand side
+        # the power of a state needs its multipliers for driven joints (lambda . g_t) and its
+        # accelerations for stiffened bodies (K_geo), and neither else (dynamics.measures)
+        self._power_uses_accelerations = any(j.kind == "driven" for j in system.joints) or \
+            any(b.stiffened for b in system.bodies)
 
     def start(self, t0: float, bodies: list[BodyState]) -> StepState:
         bodies = project_velocities(self.system, t0, bodies)
@@ -98,7 +105,8 @@ class RadauIntegrator:
         def f(t: float, y: np.ndarray) -> np.ndarray:
             self.evaluations += 1
             bodies = self._bodies(y, refs)
-            vdot, _ = self.accelerations(t, bodies)
+            vdot, lam = self.accelerations(t, bodies)
+            self._last = (t, y.copy(), vdot, lam)
             xdot = np.concatenate([np.concatenate([b.v[:3], dexp_inv(xi[3:6]) @ b.v[3:6], b.v[6:]])
                                    for b, xi in zip(bodies, _split(sys_, y[:sys_.n_vel]))])
             return np.concatenate([xdot, vdot])
@@ -131,11 +139,46 @@ class RadauIntegrator:
             return J
         return jac
 
-    def run(self, s: StepState, times: np.ndarray):
-        """Yield the state at each of ``times`` (increasing, after s.t)."""
+    def _state(self, t: float, y: np.ndarray, refs: list[np.ndarray]) -> StepState:
+        """The state at (t, y); the accelerations and multipliers of the last right-hand side where it
+        was evaluated there (Radau's last evaluation in a step is at the step's end)."""
+        bodies = self._bodies(y, refs)
+        last_t, last_y, vdot, lam = self._last
+        if not (last_t == t and np.array_equal(last_y, y)):
+            vdot, lam = self.accelerations(t, bodies)
+        return StepState(t, bodies, vdot, vdot.copy(), lam)
+
+    def _power_integral(self, power: Callable[[StepState], float], dense, a: float, b: float, y_b: np.ndarray,
+                        p_a: float, refs) -> tuple[Callable[[float, float], float], float]:
+        """The integral of ``power`` along the internal step [a, b] between any two of its times, and
+        the power at b: the quadratic through the power at a (``p_a``), at the step's middle (on the
+        dense output) and at b (the state y_b), integrated; over the whole step, Simpson's rule."""
+        mid, half = 0.5 * (a + b), 0.5 * (b - a)
+        if self._power_uses_accelerations:
+            middle = self._state(mid, dense(mid), refs)
+        else:   # no multiplier or acceleration enters the power: spare the middle its KKT solve
+            zeros = np.zeros(self.system.n_vel)
+            middle = StepState(mid, self._bodies(dense(mid), refs), zeros, zeros, np.zeros(self.system.n_constraints))
+        values = [p_a, power(middle), power(self._state(b, y_b, refs))]
+        c0, c1, c2 = values[1], (values[2] - values[0]) / 2, (values[0] - 2 * values[1] + values[2]) / 2
+
+        def antiderivative(t: float) -> float:   # of c0 + c1 x + c2 x^2, x = (t - mid) / half in [-1, 1]
+            x = (t - mid) / half
+            return half * x * (c0 + x * (c1 / 2 + x * c2 / 3))
+
+        def integral(t0: float, t1: float) -> float:
+            return antiderivative(t1) - antiderivative(t0)
+        return integral, values[-1]
+
+    def run(self, s: StepState, times: np.ndarray, power: Callable[[StepState], float] | None = None):
+        """Yield the state at each of ``times`` (increasing, after s.t); with ``power`` (of a
+        state), (state, the integral of the power since the last state): along every internal step
+        (:meth:`_power_integral`), split at the output times, so that it does not depend on how far
+        apart they are."""
         sys_ = self.system
         times = np.asarray(times, float)
-        k, h = 0, None
+        k, h, work = 0, None, 0.0
+        p_end = power(s) if power is not None else None   # at the end of the last internal step
         while k < len(times):
             refs = [b.A.copy() for b in s.bodies]
             y0 = np.concatenate([np.concatenate([np.concatenate([b.R, np.zeros(3), b.q]) for b in s.bodies]),
@@ -148,16 +191,22 @@ class RadauIntegrator:
                 if solver.status == "failed":
                     raise SolveError(f"t = {solver.t:.6g}: the Radau integrator failed: {message}")
                 self.steps += 1
-                dense = solver.dense_output()
+                dense, start = solver.dense_output(), solver.t_old
+                if power is not None:
+                    integral, p_end = self._power_integral(power, dense, solver.t_old, solver.t, solver.y, p_end,
+                                                           refs)
                 while k < len(times) and times[k] <= solver.t + 1e-12 * max(1.0, abs(solver.t)):
-                    bodies = self._bodies(dense(times[k]), refs)
-                    vdot, lam = self.accelerations(times[k], bodies)
-                    yield StepState(float(times[k]), bodies, vdot, vdot.copy(), lam)
+                    out = self._state(float(times[k]), dense(times[k]), refs)
+                    if power is None:
+                        yield out
+                    else:
+                        yield out, work + integral(start, out.t)
+                        work, start = 0.0, out.t
                     k += 1
+                if power is not None and k < len(times):
+                    work += integral(start, solver.t)
                 phi = solver.y[:sys_.n_vel]
                 if max(np.linalg.norm(xi[3:6]) for xi in _split(sys_, phi)) > PHI_RECENTRE:
-                    bodies = self._bodies(solver.y, refs)
-                    vdot, lam = self.accelerations(solver.t, bodies)
-                    s, h = StepState(solver.t, bodies, vdot, vdot.copy(), lam), solver.step_size
+                    s, h = self._state(solver.t, solver.y, refs), solver.step_size
                     break
             self.jacobians += solver.njev
