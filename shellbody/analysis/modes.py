@@ -14,7 +14,6 @@ from ..scene.model import Scene, ShellBody
 from .constraints import prescribed_dofs, unrestrained_rigid_modes
 from ..eigen import lowest_modes, signed
 from ..linalg import column_nodes
-from ..rigid_motion import rigid_body_modes
 
 LOG = logging.getLogger(__name__)
 
@@ -46,7 +45,7 @@ def solve_modes(scene: Scene, body: ShellBody, count: int, lumped: bool = False)
     free = fixed.free(ops.n_dof)
     if count < 1 or count >= len(free) // 2:
         raise SolveError(f"body '{body.name}': --count must be between 1 and {len(free) // 2 - 1}, got {count}")
-    rigid = rigid_body_modes(body.mesh.nodes) @ unrestrained_rigid_modes(body.mesh, fixed.dofs)
+    rigid = unrestrained_rigid_modes(body.mesh, fixed.dofs)
     vals, shapes = shell_modes(ops, free, count, f"modes of body '{body.name}'", rigid, lumped)
     return ModesResult(body, ops, vals, shapes, min(rigid.shape[1], count), time.perf_counter() - start)
 

@@ -5,6 +5,8 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 # Local edge m of triangle (i, j, k) joins these local nodes: E1 = ij, E2 = jk,
 # E3 = ki, the order of the edge centres in the paper's Eq. 55-56.
@@ -69,6 +71,23 @@ class TriMesh:
     @cached_property
     def edges(self) -> "EdgeTopology":
         return EdgeTopology.build(self.triangles, self.n_nodes)
+
+    @cached_property
+    def parts(self) -> tuple[int, np.ndarray]:
+        """(count, the part of each node) of the connected parts: nodes joined through elements.
+        Each part moves rigidly on its own, so each has six rigid-body motions."""
+        t = self.triangles
+        rows, cols = np.concatenate([t[:, 0], t[:, 1]]), np.concatenate([t[:, 1], t[:, 2]])
+        graph = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(self.n_nodes, self.n_nodes))
+        count, labels = connected_components(graph, directed=False)
+        return int(count), labels
+
+    def part_names(self) -> list[str]:
+        """One line per connected part: its size and its first element."""
+        count, labels = self.parts
+        first = labels[self.triangles[:, 0]]
+        return [f"{int(np.sum(first == p))} elements from {self.element_name(int(np.argmax(first == p)))}"
+                for p in range(count)]
 
 
 @dataclass(frozen=True)

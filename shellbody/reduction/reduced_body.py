@@ -22,7 +22,7 @@ from scipy.sparse.linalg import spsolve
 from ..assembly import ShellOperators
 from ..elements import get_element
 from ..elements.options import ElementOptions
-from ..errors import SceneError
+from ..errors import SceneError, SolveError
 from ..linalg import column_nodes
 from ..material import Material, Section
 from ..mesh.trimesh import TriMesh
@@ -161,6 +161,10 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
         raise SceneError(f"unknown modal basis '{basis}', expected one of {list(BASES)}")
     if section.material.rho <= 0:
         raise SceneError(f"a flexible body needs a density rho > 0 (material '{section.material.name}')")
+    if mesh.parts[0] > 1:   # its parts would move apart in modes of zero frequency, which no basis has
+        raise SolveError(f"its mesh '{mesh.name}' falls into {mesh.parts[0]} parts that share no node "
+                         f"({'; '.join(mesh.part_names())}): a flexible body is one connected shell; make each "
+                         "part a body of its own and join them with [[joints]]")
     interfaces = list(interfaces)
     rigid_ifc = [f for f in interfaces if f.kind == "rigid"]
     if basis == "craig-bampton" and (not rigid_ifc or len(rigid_ifc) != len(interfaces)):
