@@ -64,7 +64,7 @@ def test_a_cosimulated_joint_reaction_is_the_steps_mean_and_matches_run(tmp_path
     run = Transient(scene, end=0.3, step=1e-4)
     names = [j.name for j in run.built.system.joints for _ in range(j.size)]
     rows = [k for k, n in enumerate(names) if n == "crank_drive"]
-    reference = {round(s.t, 6): s.lam[rows].copy() for s, _, _ in run._advance()}
+    reference = {round(s.t, 6): s.lam[rows].copy() for s, *_ in run._advance()}
     cosim = CosimRun(scene, end=0.3, macro_step=1e-3)
     co, got, expected = cosim.coupling, [], []
     for record in cosim.steps():

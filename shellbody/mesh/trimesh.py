@@ -6,7 +6,6 @@ from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 # Local edge m of triangle (i, j, k) joins these local nodes: E1 = ij, E2 = jk,
 # E3 = ki, the order of the edge centres in the paper's Eq. 55-56.
@@ -76,6 +75,9 @@ class TriMesh:
     def parts(self) -> tuple[int, np.ndarray]:
         """(count, the part of each node) of the connected parts: nodes joined through elements.
         Each part moves rigidly on its own, so each has six rigid-body motions."""
+        # here, not at the top: csgraph loads scipy.linalg, which an FMU's Python must not (docs/fmu.md)
+        from scipy.sparse.csgraph import connected_components
+
         t = self.triangles
         rows, cols = np.concatenate([t[:, 0], t[:, 1]]), np.concatenate([t[:, 1], t[:, 2]])
         graph = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(self.n_nodes, self.n_nodes))
