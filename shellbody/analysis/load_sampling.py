@@ -9,9 +9,11 @@ and middle). The loads as the step sees them are that piecewise polynomial g_h. 
     e(h) = rms(f - g_h) / rms(f - mean f)
 
 over the run says whether the step can follow them at all. At e = 1 a sampled sine has vanished:
-with one step per period of a sine, every sample is the same. The shell double pendulum's drive
-M0 sin(8 pi t) at a 0.25 s step has e = 1.0, and the pendulum never moves. The energy balance
-cannot tell, because then no energy enters. Against the error of the joint angle at t = 1 s
+with one step per period of a sine, every sample is the same. The shell double pendulum's torque
+M0 sin(8 pi t) at a 0.25 s step has e = 1.0, and the pendulum never moves. Its energy balance
+cannot tell: no energy enters, and the balance divides round-off by round-off (it read 5.4% at
+0.25 s and 446% at 0.125 s, where the samples are all zeros too). Against the error of the joint
+angle at t = 1 s
 (``shellbody run double_pendulum --end 1 --step h``, against h = 1 ms):
 
 | steps per period | 1 | 2 | 2.5 | 4 | 5 | 12.5 | 25 |

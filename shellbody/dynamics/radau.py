@@ -184,6 +184,7 @@ class RadauIntegrator:
             y0 = np.concatenate([np.concatenate([np.concatenate([b.R, np.zeros(3), b.q]) for b in s.bodies]),
                                  sys_.velocities(s.bodies)])
             first = None if h is None else min(h, times[-1] - s.t)
+            self._last = (None, None, None, None)   # its y was about the last references
             solver = Radau(self._rhs(refs), s.t, y0, times[-1], rtol=self.tol, atol=self.tol,
                            max_step=self.max_step, first_step=first, jac=self._jacobian(refs))
             while k < len(times):
