@@ -95,7 +95,8 @@ from typing import Callable
 
 from ..errors import SolveError
 from ..scene.model import RigidBody, Scene
-from .build import angle_function, reduce_body, time_function
+from .build import angle_function, reduce_body
+from .load_sampling import time_signals
 from .probes import series_difference
 
 CUTOFF_FACTOR = 5.0
@@ -131,13 +132,11 @@ def load_bandwidth(scene: Scene, end: float) -> float:
     angular accelerations and the controllers' targets over [0, end]: a sine's frequency over
     whole periods, and close to it over part of one (an FFT's 99% bandwidth is not: a short run
     cannot resolve it); 1 / end where nothing varies."""
-    signals = [time_function(v) for load in scene.frame_loads for v in load.value]
-    signals += [(lambda t, f=angle_function(j.angle): f(t)[2]) for j in scene.joints if j.angle is not None]
-    signals += [time_function(c.target) for c in scene.controllers]
     t = np.linspace(0.0, end, SAMPLES)
+    series = [f(t) for _, f in time_signals(scene, drives=False)]
+    series += [np.array([angle_function(j.angle)(s)[2] for s in t]) for j in scene.joints if j.angle is not None]
     bandwidth = 0.0
-    for f in signals:
-        x = np.array([f(s) for s in t])
+    for x in series:
         rate = np.gradient(x, t)
         if np.mean(x * x) > 0:
             bandwidth = max(bandwidth, float(np.sqrt(np.mean(rate * rate) / np.mean(x * x))) / (2 * np.pi))

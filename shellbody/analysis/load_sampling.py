@@ -50,14 +50,15 @@ LOST = 0.95                    # e(h) from which the samples no longer carry the
 Signal = Callable[[np.ndarray], np.ndarray]
 
 
-def time_signals(scene: Scene) -> list[tuple[str, Signal]]:
-    """(name, f) of every time-varying load component, drive angle and controller target of the
-    scene; f takes an array of times (the expressions are numpy's)."""
+def time_signals(scene: Scene, drives: bool = True) -> list[tuple[str, Signal]]:
+    """(name, f) of every time-varying load component, drive angle (with ``drives``) and controller
+    target of the scene; f takes an array of times (the expressions are numpy's)."""
     signals: list[tuple[str, Expression]] = []
     for load in scene.frame_loads:
         signals += [(f"load '{load.name}' ({load.kind} on {load.body}.{load.frame}), {axis} component", v)
                     for axis, v in zip("xyz", load.value) if isinstance(v, Expression)]
-    signals += [(f"the drive of joint '{j.name}'", j.angle) for j in scene.joints if j.angle is not None]
+    if drives:
+        signals += [(f"the drive of joint '{j.name}'", j.angle) for j in scene.joints if j.angle is not None]
     signals += [(f"the target of controller '{c.name}'", c.target) for c in scene.controllers
                 if isinstance(c.target, Expression)]
     return [(name, lambda t, e=expr: np.broadcast_to(e(t=t), np.shape(t))) for name, expr in signals]
