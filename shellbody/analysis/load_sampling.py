@@ -77,8 +77,9 @@ def sampling_error(f: Signal, end: float, h: float, nodes: tuple[float, ...] = (
         for m, nm in enumerate(nodes_):
             if m != j:
                 basis[:, j] *= (s - nm) / (nj - nm)
-    at_nodes = f(np.minimum(starts[:, None] + h * nodes_, end))
-    inside = f(np.minimum(starts[:, None] + h * s, end))
+    length = np.minimum(h, end - starts)[:, None]   # the last step ends at the end
+    at_nodes = f(starts[:, None] + length * nodes_)
+    inside = f(starts[:, None] + length * s)
     error = np.sqrt(np.mean((inside - at_nodes @ basis.T) ** 2))
     whole = f(np.linspace(0.0, end, SPREAD_POINTS))
     spread = np.sqrt(np.mean((whole - whole.mean()) ** 2))
