@@ -81,6 +81,13 @@ def test_snapshots_off_the_steps_are_written_from_the_next_step_and_say_so(capsy
     assert 'timestep="0.006" part="0" file="shell_t0.0055.vtu"' in collection
 
 
+def test_snapshots_after_a_shortened_end_are_named_as_not_written(capsys, tmp_path):
+    code, out, err = run(capsys, "run", "double_pendulum", "--end", "0.3", "--out", str(tmp_path))
+    assert code == 0
+    assert "snapshot time(s) 0.5, 0.75, 1 lie after the run's end (t = 0.3); no VTU file was written" in err
+    assert sorted(p.name for p in tmp_path.glob("*.vtu")) == ["shell_t0.2500.vtu"]
+
+
 def test_adaptive_steps_end_on_the_snapshot_times(capsys, tmp_path):
     scene = write(tmp_path, PENDULUM.replace("snapshots = [0.25, 0.5, 0.75, 1.0]",
                                              "snapshots = [0.0025, 0.0055]\nadaptive = true\ntolerance = 1e-6"))

@@ -64,6 +64,9 @@ def write_run(run, out: Path, prefix: str = "", quiet: bool = False, plot: bool 
             kept = f"results up to t = {last_t:.6g} are in {csv_path}" if n else "before its first record"
             raise SceneError(f"{run.name} stopped: {exc}; {kept}") from None
     seconds = time.perf_counter() - start
+    if snapshots:
+        warnings.warn(f"{run.name}: snapshot time(s) {', '.join(f'{t:g}' for t in snapshots)} lie after the run's "
+                      f"end (t = {last_t:.6g}); no VTU file was written for them", ShellbodyWarning, stacklevel=2)
     if late:
         warnings.warn(f"{run.name}: no step ended at snapshot time(s) "
                       f"{', '.join(f'{a:g}' for a, _ in late)}; each was written from the first step after it "
