@@ -300,6 +300,7 @@ def test_a_quad_mesh_file_gives_the_crossed_generators_answer(tmp_path):
 
 
 ABAQUS_ASSEMBLY = """*Heading
+** PARTS
 *Part, name=PLATE
 *Node
 1, 0., 0., 0.
@@ -308,35 +309,76 @@ ABAQUS_ASSEMBLY = """*Heading
 4, 0., 1., 0.
 *Element, type=S4R
 1, 1, 2, 3, 4
+*Nset, nset=EDGE
+ 1, 2
 *End Part
+** ASSEMBLY
 *Assembly, name=Assembly
-{instances}*Nset, nset=FIX, instance=PLATE-1
+{instances}*Node
+1, 0.5, 0.5, 1.
+*Nset, nset=RP, internal
+ 1,
+*Nset, nset=FIX, instance=PLATE-1
  1, 4
 *End Assembly
 """
+CORNERS = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+
+
+@pytest.mark.parametrize("placement,corners", [
+    ("", CORNERS),
+    ("0., 0., 0.\n", CORNERS),
+    ("5., 0., 0.\n", CORNERS + [5, 0, 0]),
+    # translated to x = 5, then turned 90 degrees about the vertical through (5, 0): x goes to y
+    ("5., 0., 0.\n5., 0., 0., 5., 0., 1., 90.\n", [[5.0, 0, 0], [5, 1, 0], [4, 1, 0], [4, 0, 0]]),
+])
+def test_an_abaqus_instance_is_read_where_the_assembly_places_it(tmp_path, placement, corners):
+    """Before, meshio read the part in its own coordinates (a moved instance in the wrong place, in
+    silence), and the assembly's reference point replaced the part's nodes (a KeyError)."""
+    path = tmp_path / "assembly.inp"
+    path.write_text(ABAQUS_ASSEMBLY.format(instances=f"*Instance, name=PLATE-1, part=PLATE\n{placement}*End Instance\n"))
+    mesh = read_mesh(path)
+    assert mesh.n_elements == 4 and mesh.n_nodes == 5   # the quad in four about its centre
+    assert np.allclose(mesh.nodes[:4], corners, atol=1e-12) and np.allclose(mesh.nodes[4], np.mean(corners, axis=0))
+    assert mesh.node_list(mesh.node_sets["FIX"]) == [1, 4] and mesh.node_list(mesh.node_sets["EDGE"]) == [1, 2]
+    assert "RP" not in mesh.node_sets   # a reference point is no shell node
+
+
+def test_an_abaqus_part_may_come_through_an_include_file(tmp_path):
+    part = ABAQUS_ASSEMBLY.split("*End Part")[0].split("*Part, name=PLATE\n")[1]
+    (tmp_path / "plate_mesh.inp").write_text(part)
+    path = tmp_path / "assembly.inp"
+    path.write_text(ABAQUS_ASSEMBLY.replace(part, "*Include, input=plate_mesh.inp\n").format(
+        instances="*Instance, name=PLATE-1, part=PLATE\n0., 0., 2.\n*End Instance\n"))
+    mesh = read_mesh(path)
+    assert np.allclose(mesh.nodes[:4], CORNERS + [0, 0, 2]) and mesh.node_list(mesh.node_sets["FIX"]) == [1, 4]
 
 
 @pytest.mark.parametrize("instances,match", [
-    ("*Instance, name=PLATE-1, part=PLATE\n*End Instance\n", None),
-    ("*Instance, name=PLATE-1, part=PLATE\n0., 0., 0.\n*End Instance\n", None),
-    ("*Instance, name=PLATE-1, part=PLATE\n5., 0., 0.\n*End Instance\n",
-     "instance 'PLATE-1' is moved or rotated from its part's coordinates, which meshio does not apply"),
-    ("*Instance, name=PLATE-1, part=PLATE\n0., 0., 0.\n0., 0., 0., 0., 0., 1., 90.\n*End Instance\n",
-     "instance 'PLATE-1' is moved or rotated"),
     ("*Instance, name=PLATE-1, part=PLATE\n*End Instance\n*Instance, name=PLATE-2, part=PLATE\n0., 5., 0.\n"
-     "*End Instance\n", r"has 2 part instances \(PLATE-1, PLATE-2\); meshio reads each part once"),
+     "*End Instance\n", r"has 2 part instances \(PLATE-1, PLATE-2\); shellbody reads one instance as a mesh"),
+    ("", "has 0 part instances; shellbody reads one instance"),
+    ("*Instance, name=PLATE-1, part=SHELL\n*End Instance\n",
+     "instance 'PLATE-1' is of part 'SHELL', which the file does not define"),
+    ("*Instance, name=PLATE-1, part=PLATE\n5., 0.\n*End Instance\n",
+     "instance 'PLATE-1' has placement lines that are not a translation"),
+    ("*Instance, name=PLATE-1, part=PLATE\n0., 0., 0.\n1., 1., 1., 1., 1., 1., 30.\n*End Instance\n",
+     "instance 'PLATE-1' is rotated about an axis whose two points coincide"),
 ])
-def test_abaqus_instances_that_meshio_would_drop_or_misplace_are_refused(tmp_path, instances, match):
-    """meshio reads a part once, in its own coordinates: before, a moved instance came in at the
-    wrong place and a second instance was lost, in silence."""
+def test_abaqus_assemblies_that_are_not_one_placed_instance_are_refused(tmp_path, instances, match):
     path = tmp_path / "assembly.inp"
     path.write_text(ABAQUS_ASSEMBLY.format(instances=instances))
-    if match is None:
-        mesh = read_mesh(path)
-        assert mesh.n_elements == 4 and mesh.node_list(mesh.node_sets["FIX"]) == [1, 4]
-    else:
-        with pytest.raises(MeshError, match=match):
-            read_mesh(path)
+    with pytest.raises(MeshError, match=match):
+        read_mesh(path)
+
+
+def test_a_bad_node_line_of_an_instanced_part_is_named(tmp_path):
+    path = tmp_path / "assembly.inp"
+    path.write_text(ABAQUS_ASSEMBLY.replace("3, 1., 1., 0.", "3, 1., one, 0.").format(
+        instances="*Instance, name=PLATE-1, part=PLATE\n*End Instance\n"))
+    with pytest.raises(MeshError, match="a \\*Node line of the instanced part is not a label and up to three "
+                                        "coordinates: '3, 1., one, 0.'"):
+        read_mesh(path)
 
 
 ABAQUS_ZERO_AREA = """*HEADING

@@ -1,6 +1,8 @@
 """Mesh import through meshio (Gmsh .msh, VTU, Abaqus .inp and the rest)."""
 from __future__ import annotations
 
+import io
+import logging
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -8,11 +10,12 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MeshError
-from .abaqus_instances import check_instances
+from .abaqus_assembly import flatten_assembly
 from .labels import file_labels, file_text
 from .quads import split_quads
 from .trimesh import TriMesh
 
+LOG = logging.getLogger(__name__)
 SURFACE_CELLS = {"triangle": 1, "quad": 4}   # meshio's cell types that become elements: triangles a cell
 
 
@@ -115,13 +118,19 @@ def read_mesh(path: str | Path) -> TriMesh:
     if not path.is_file():
         raise MeshError(f"mesh file '{path}' does not exist")
     text = file_text(path)
-    if path.suffix.lower() == ".inp":
-        check_instances(path, text if text is not None else path.read_text(errors="replace"))
+    source, kind = path, None
+    flat = flatten_assembly(path, text if text is not None else path.read_text(errors="replace")) \
+        if path.suffix.lower() == ".inp" else None
+    if flat is not None:
+        text, source, kind = flat.text, io.StringIO(flat.text), "abaqus"
+        if flat.unread_sets:
+            LOG.info("%s: read instance '%s'; the assembly's own sets %s (of reference points) are not shell "
+                     "nodes and are not read", path, flat.instance, flat.unread_sets)
     try:
         # meshio's numpy overflows on a corrupt count or tag: the validation names what is wrong
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore", RuntimeWarning)
-            m = meshio.read(path)
+            m = meshio.read(source, file_format=kind)
     except (Exception, SystemExit) as exc:  # meshio raises many types, and exits on unknown formats
         why = "it could not parse the file" if isinstance(exc, SystemExit) or not str(exc) else \
             f"{type(exc).__name__}: {exc}"
