@@ -381,6 +381,40 @@ def test_a_bad_node_line_of_an_instanced_part_is_named(tmp_path):
         read_mesh(path)
 
 
+ABAQUS_TWO_NODE_BLOCKS = """*Heading
+*Node
+1, 0., 0., 0.
+2, 1., 0., 0.
+3, 1., 1., 0.
+4, 0., 1., 0.
+*Element, type=S3
+1, 1, 2, 3
+2, 1, 3, 4
+*Node, nset=FAR
+5, 2., 0., 0.
+6, 2., 1., 0.
+7, 3., 0., 0.
+8, 3., 1., 0.
+*Element, type=S3
+3, 5, 7, 8
+4, 5, 8, 6
+"""
+
+
+def test_abaqus_nodes_in_several_blocks_are_all_read(tmp_path):
+    """meshio's reader makes each *Node block replace the ones before: before, the first plate's
+    nodes were lost and its elements took the second block's nodes by index, in silence."""
+    path = tmp_path / "two.inp"
+    path.write_text(ABAQUS_TWO_NODE_BLOCKS)
+    mesh = read_mesh(path)
+    assert mesh.n_nodes == 8 and np.allclose(mesh.nodes[[0, 7]], [[0, 0, 0], [3, 1, 0]])
+    assert mesh.triangles.tolist() == [[0, 1, 2], [0, 2, 3], [4, 6, 7], [4, 7, 5]]
+    assert mesh.node_list(mesh.node_sets["FAR"]) == [5, 6, 7, 8]   # the nset of a *Node block
+    path.write_text(ABAQUS_TWO_NODE_BLOCKS.replace("7, 3., 0., 0.", "2, 3., 0., 0."))
+    with pytest.raises(MeshError, match="node 2 is defined 2 times"):
+        read_mesh(path)
+
+
 ABAQUS_ZERO_AREA = """*HEADING
 two triangles, the second with collinear nodes
 *NODE

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MeshError
-from .abaqus_assembly import flatten_assembly
+from .abaqus_input import flat_input
 from .labels import file_labels, file_text
 from .quads import split_quads
 from .trimesh import TriMesh
@@ -119,9 +119,8 @@ def read_mesh(path: str | Path) -> TriMesh:
         raise MeshError(f"mesh file '{path}' does not exist")
     text = file_text(path)
     source, kind = path, None
-    flat = flatten_assembly(path, text if text is not None else path.read_text(errors="replace")) \
-        if path.suffix.lower() == ".inp" else None
-    if flat is not None:
+    if path.suffix.lower() == ".inp":
+        flat = flat_input(path, text if text is not None else path.read_text(errors="replace"))
         text, source, kind = flat.text, io.StringIO(flat.text), "abaqus"
         if flat.unread_sets:
             LOG.info("%s: read instance '%s'; the assembly's own sets %s (of reference points) are not shell "

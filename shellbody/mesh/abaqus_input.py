@@ -1,21 +1,24 @@
-"""Abaqus input written with parts and an assembly (Abaqus/CAE's default), made flat for meshio.
+"""Abaqus input made flat for meshio: one ``*Node`` block, then the elements and sets.
 
-Such a file holds each part's mesh in the part's own coordinates, between ``*Part`` and
-``*End Part``, and places it in the ``*Assembly`` by an ``*Instance``: its first data line a
-translation, its second a rotation (points a and b on the axis, in the assembly's coordinates, and
-the angle in degrees, right-handed about a to b), the translation applied first.  The assembly may
-add nodes of its own (reference points) and sets of the instance's nodes and elements
-(``instance=`` on ``*Nset`` and ``*Elset``).
+meshio's reader makes each ``*Node`` block replace the nodes before it, so a file whose nodes come
+in several blocks lost all but the last, and the elements before it took the last block's nodes by
+their indices, in silence.  It also reads no parts and assemblies (Abaqus/CAE's default): such a
+file holds each part's mesh in the part's own coordinates, between ``*Part`` and ``*End Part``,
+and places it in the ``*Assembly`` by an ``*Instance``, whose first data line is a translation
+and second a rotation (points a and b on the axis, in the assembly's coordinates, and the angle in
+degrees, right-handed about a to b), the translation applied first.  The assembly may add nodes of
+its own (reference points) and sets of the instance's nodes and elements (``instance=`` on
+``*Nset`` and ``*Elset``).
 
-meshio reads none of this structure: it ignores the instances, and each ``*Node`` block replaces
-the nodes before it, so a moved instance came in at the wrong place and a reference point in the
-assembly broke the read.  :func:`flatten_assembly` rewrites the file as one flat mesh: the
-instanced part's nodes placed, its elements and sets, and the assembly's sets of the instance under
-their own names.  One instance is read; a mesh of several would be bodies with no shared node (the
-ties between them are not read), and is refused.
+:func:`flat_input` rewrites a file as one flat mesh: every node in one block (the instance's
+placed), the elements and sets in file order (a ``*Node, nset=`` block's set as an ``*Nset``), and
+the assembly's sets of the instance under their own names; ``*Include`` files are read in place.
+One instance is read; a mesh of several would be bodies with no shared node (the ties between
+them are not read), and is refused.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,7 +46,7 @@ class FlatInput:
     """The flat text that meshio reads right, and what of the assembly it leaves out."""
 
     text: str
-    instance: str
+    instance: str | None   # the instance read, for a file with an assembly
     unread_sets: list[str]   # the assembly's sets of its own nodes (reference points), which are no shell nodes
 
 
@@ -131,12 +134,9 @@ def _sections(path: Path, blocks: list[_Block]):
     return parts, instances, assembly
 
 
-def flatten_assembly(path: Path, text: str) -> FlatInput | None:
-    """The flat input of an Abaqus file with parts and an assembly (module docstring), or None for a
-    flat file."""
-    blocks = _blocks(path, text)
-    if not any(b.keyword in ("part", "instance") for b in blocks):
-        return None
+def _instance_blocks(path: Path, blocks: list[_Block]) -> tuple[list[_Block], str, list[str]]:
+    """The mesh blocks of a file's one instance (its nodes placed, the assembly's sets of it without
+    ``instance=``), its name, and the names of the assembly's sets of its own nodes (module docstring)."""
     parts, instances, assembly = _sections(path, blocks)
     if len(instances) != 1:
         names = ", ".join(name for name, *_ in instances)
@@ -147,10 +147,8 @@ def flatten_assembly(path: Path, text: str) -> FlatInput | None:
     if part and part not in parts:
         raise MeshError(f"mesh file '{path}': instance '{name}' is of part '{part}', which the file does not define")
     place = _placement(path, name, placement)
-    lines: list[str] = []
-    for block in (parts.get(part, []) + own):
-        if block.keyword in MESH_KEYWORDS:
-            lines += [block.line, *(_placed_nodes(path, block, place) if block.keyword == "node" else block.data)]
+    mesh = [dataclasses.replace(b, data=_placed_nodes(path, b, place)) if b.keyword == "node" else b
+            for b in parts.get(part, []) + own if b.keyword in MESH_KEYWORDS]
     unread = []
     for block in assembly:
         if block.keyword not in ("nset", "elset"):
@@ -158,7 +156,45 @@ def flatten_assembly(path: Path, text: str) -> FlatInput | None:
         if block.options.get("instance", "").lower() != name.lower():
             unread.append(block.options.get(block.keyword, "?"))
             continue
+        options = {k: v for k, v in block.options.items() if k != "instance"}
         keyword = "Nset" if block.keyword == "nset" else "Elset"
-        options = [f"{k}={v}" if v else k for k, v in block.options.items() if k != "instance"]
-        lines += [f"*{keyword}, " + ", ".join(options), *block.data]
-    return FlatInput("\n".join(lines) + "\n", name, unread)
+        mesh.append(_Block(f"*{keyword}, " + ", ".join(f"{k}={v}" if v else k for k, v in options.items()),
+                           block.keyword, options, block.data))
+    return mesh, name, unread
+
+
+def _node_labels(path: Path, lines: list[str]) -> list[str]:
+    """The labels of ``*Node`` data lines; a label defined twice is refused."""
+    labels = [line.split(",", 1)[0].strip() for line in lines]
+    try:
+        numbers = np.array([int(label) for label in labels], dtype=np.int64)
+    except ValueError:
+        bad = next(line for line, label in zip(lines, labels) if not label.lstrip("-").isdigit())
+        raise MeshError(f"mesh file '{path}': the *Node line '{bad}' does not start with a node label") from None
+    unique, counts = np.unique(numbers, return_counts=True)
+    if (counts > 1).any():
+        twice = unique[counts > 1]
+        raise MeshError(f"mesh file '{path}': node {twice[0]} is defined {counts[counts > 1][0]} times "
+                        f"({len(twice)} labels are defined more than once)")
+    return labels
+
+
+def flat_input(path: Path, text: str) -> FlatInput:
+    """The Abaqus input ``text`` of ``path`` as one flat mesh that meshio reads right (module docstring)."""
+    blocks = _blocks(path, text)
+    instance, unread = None, []
+    if any(b.keyword in ("part", "instance") for b in blocks):
+        blocks, instance, unread = _instance_blocks(path, blocks)
+    nodes = [b for b in blocks if b.keyword == "node"]
+    node_lines = [line for b in nodes for line in b.data]
+    labels = _node_labels(path, node_lines)
+    lines = ["*Node", *node_lines]
+    first = 0
+    for b in nodes:   # a *Node block's nset option: meshio reads no option of *Node
+        if b.options.get("nset"):
+            lines += [f"*Nset, nset={b.options['nset']}", *labels[first:first + len(b.data)]]
+        first += len(b.data)
+    for b in blocks:
+        if b.keyword in MESH_KEYWORDS and b.keyword != "node":
+            lines += [b.line, *b.data]
+    return FlatInput("\n".join(lines) + "\n", instance, unread)
