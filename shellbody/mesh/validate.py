@@ -50,7 +50,9 @@ def validate_mesh(mesh: TriMesh, allow_junctions: bool = False, area_tol: float 
     used[tris.ravel()] = True
     if not used.all():
         n = int(np.flatnonzero(~used)[0])
-        raise MeshError(f"{where}: {mesh.node_name(n)} is used by no element ({int((~used).sum())} unused nodes)")
+        raise MeshError(f"{where}: {mesh.node_name(n)} is used by no element ({int((~used).sum())} unused nodes); "
+                        "a node outside the shell, such as a reference point, has no place in its mesh: remove it "
+                        "(interfaces and loads take a point with 'at')")
 
     size = float(np.ptp(nodes, axis=0).max()) or 1.0
     pairs = cKDTree(nodes).query_pairs(1e-9 * size, output_type="ndarray")
