@@ -181,7 +181,7 @@ def compile_binary(sources: Path, model_identifier: str, out: Path) -> None:
     if sys.platform == "linux":
         # never unloaded: a host may dlclose the binary while an instance lives and load it again for
         # its next one (Ecos 0.7.2 does), which emptied the registry of instances in its static memory
-        cmd += ["-Wl,-z,nodelete", SELF_BOUND]
+        cmd += ["-Wl,-z,nodelete", SELF_BOUND, "-DSHELLBODY_LINKED_NODELETE"]
     result = subprocess.run(cmd, capture_output=True, text=True)
     if result.returncode != 0:
         raise SceneError(f"the native FMU did not compile: {result.stderr.strip().splitlines()[-1]}")

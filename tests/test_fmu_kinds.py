@@ -353,17 +353,24 @@ def test_an_instance_outlives_its_binary_being_unloaded_and_loaded_again(built, 
 
 
 @pytest.mark.skipif(sys.platform != "linux", reason="RTLD_GLOBAL's flat scope is Linux's")
-@pytest.mark.parametrize("kind", ["native", "python"])
-def test_a_shell_fmu_runs_as_itself_beside_another_loaded_into_the_global_scope(built, kind, tmp_path):
+@pytest.mark.parametrize("kind", ["native", "python", "native rebuilt by fmpy"])
+def test_a_shell_fmu_runs_as_itself_beside_another_loaded_into_the_global_scope(built, kind, tmp_path, request):
     """Two different shell FMUs in one host that loads the first with RTLD_GLOBAL: the second must give
     what it gives alone.  Before they were linked -Bsymbolic, the second one's own references bound to
     the first one's symbols: the native kind checked its GUID against the first's and refused to
     instantiate (its body data, exported as BODY by both, bound the same way), and the
     python kind's guard, which finds its folder from the address of its fmi2Instantiate, looked for
-    its inner library in the first one's folder."""
-    coupler = build_fmu(shipped_scene("four_bar"), "coupler", tmp_path / "coupler.fmu", energies=True, kind=kind)
+    its inner library in the first one's folder.  Rebuilt by fmpy's CMake, without those flags, both
+    binaries exported their body data and model, and the second refused to instantiate."""
+    coupler = build_fmu(shipped_scene("four_bar"), "coupler", tmp_path / "coupler.fmu", energies=True,
+                        kind=kind.split()[0])
+    first_fmu = built[kind.split()[0]]
+    if kind.endswith("fmpy"):
+        if shutil.which("cmake") is None:
+            pytest.skip("fmpy builds source FMUs with cmake")
+        coupler, first_fmu = rebuilt_with_fmpy(coupler, tmp_path), request.getfixturevalue("rebuilt")
     outputs = {}
-    for first in ("-", str(built[kind])):
+    for first in ("-", str(first_fmu)):
         out = tmp_path / f"alone{first == '-'}.npy"
         proc = subprocess.run([sys.executable, str(GLOBAL_SCOPE), first, str(coupler), str(out)], capture_output=True,
                               text=True, timeout=120)
@@ -564,25 +571,54 @@ def test_native_fmu_runs_in_a_c_host_with_an_empty_environment(built, tmp_path):
     assert "fixed parameter 'damping_ratio' cannot be set after initialization" in proc.stderr
 
 
-@pytest.mark.skipif(shutil.which("cmake") is None, reason="fmpy builds source FMUs with cmake")
-def test_fmpy_rebuilds_the_binary_from_the_sources(built, tmp_path):
+def rebuilt_with_fmpy(fmu: Path, where: Path) -> Path:
+    """``fmu`` with its binary built again from its sources by fmpy's CMake, which passes no flags."""
     from fmpy.build import build_platform_binary
 
-    unpacked = tmp_path / "fmu"
-    zipfile.ZipFile(built["native"]).extractall(unpacked)
+    unpacked, build = where / f"{fmu.stem}_unpacked", where / f"{fmu.stem}_build"
+    zipfile.ZipFile(fmu).extractall(unpacked)
     shutil.rmtree(unpacked / "binaries")
-    (tmp_path / "build").mkdir()
-    build_platform_binary(unpacked, build_dir=tmp_path / "build")
-    rebuilt = tmp_path / "rebuilt.fmu"
+    build.mkdir()
+    build_platform_binary(unpacked, build_dir=build)
+    rebuilt = where / f"{fmu.stem}_rebuilt.fmu"
     with zipfile.ZipFile(rebuilt, "w") as z:
         for path in unpacked.rglob("*"):
             z.write(path, path.relative_to(unpacked).as_posix())
+    return rebuilt
+
+
+needs_cmake = pytest.mark.skipif(shutil.which("cmake") is None, reason="fmpy builds source FMUs with cmake")
+
+
+@pytest.fixture(scope="module")
+def rebuilt(built, tmp_path_factory):
+    return rebuilt_with_fmpy(built["native"], tmp_path_factory.mktemp("rebuilt"))
+
+
+@needs_cmake
+def test_fmpy_rebuilds_the_binary_from_the_sources(built, rebuilt):
     history, start = torque_step_loads(0.05)
     inputs = input_names(["hinge", "tip"])
     a = Slave(rebuilt, start).replay(history, inputs)
     b = Slave(built["native"], start).replay(history, inputs)
     np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12 * np.abs(b).max())
-    assert os.path.getsize(rebuilt) > 0
+
+
+@needs_cmake
+@pytest.mark.skipif(shutil.which("nm") is None or sys.platform != "linux", reason="needs nm (binutils)")
+def test_a_binary_rebuilt_without_our_flags_exports_only_the_fmi_functions_and_outlives_an_unload(rebuilt, tmp_path):
+    """fmpy's CMake passes neither -fvisibility=hidden, -z nodelete nor -Bsymbolic.  Before, its
+    binary exported the body's data and model (BODY, MODEL_GUID, body_advance, ...), and a host that
+    unloaded it between two instances left the first one's four calls with fmi2Error."""
+    zipfile.ZipFile(rebuilt).extractall(tmp_path)
+    binary = next((tmp_path / "binaries" / "linux64").glob("*.so"))
+    symbols = subprocess.run(["nm", "-D", "--defined-only", str(binary)], capture_output=True, text=True,
+                             check=True).stdout.split()[2::3]
+    assert len(symbols) > 30 and all(name.startswith("fmi2") for name in symbols), symbols
+    proc = subprocess.run([sys.executable, str(UNLOAD_BETWEEN_INSTANCES), str(rebuilt)], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert json.loads(proc.stdout.splitlines()[-1]) == {"first": [0, 0, 0, 0], "second": [0, 0, 0, 0]}
 
 
 @pytest.mark.parametrize("frame", ["mean", "hub"])

@@ -14,6 +14,11 @@
  * logging is on (fmi2Instantiate's loggingOn, fmi2SetDebugLogging) for their category, as the
  * python kind does.
  */
+#if !defined(SHELLBODY_LINKED_NODELETE) && (defined(__linux__) || defined(__APPLE__))
+#define PIN_AT_RUN_TIME
+#define _GNU_SOURCE   /* dladdr, RTLD_NODELETE */
+#include <dlfcn.h>
+#endif
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -56,9 +61,29 @@ typedef struct {
     double *acc, *mobility, energies[3];   /* the lazily computed outputs, valid while s.fresh_extras */
 } Instance;
 
-/* Static memory that must outlive a host's dlclose of a live instance's binary: the binary is
- * linked with -z nodelete (native_builder.compile_binary). */
+/* Static memory that must outlive a host's dlclose of a live instance's binary (Ecos 0.7.2 closes it
+ * after an instance and opens it again for the next): the binary built by native_builder is linked
+ * with -z nodelete; one built from these sources without that flag (fmpy's CMake) pins itself at
+ * its first instance. */
 static HandleRegistry instances = HANDLE_REGISTRY_INIT, states = HANDLE_REGISTRY_INIT;
+
+#ifdef PIN_AT_RUN_TIME
+#ifdef __linux__
+/* Before glibc 2.34 these are libdl's, which a binary built without -ldl finds only where its host
+ * loaded libdl: where it did not, the binary still loads, unpinned. */
+#pragma weak dladdr
+#pragma weak dlopen
+#endif
+static void pin_binary(void) {
+    static int pinned;
+    Dl_info self;
+    if (pinned || !dladdr || !dlopen) return;
+    if (dladdr((void *)&pin_binary, &self) && self.dli_fname)
+        pinned = dlopen(self.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE) != NULL;
+}
+#else
+static void pin_binary(void) {}
+#endif
 
 static void logf_(Instance *c, fmi2Status status, int category, const char *fmt, ...) {
     char msg[1024];
@@ -122,6 +147,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
               guid ? guid : "(null)", MODEL_GUID);
         return NULL;
     }
+    pin_binary();
     Instance *c = calloc(1, sizeof *c);
     int k6 = 6 * BODY.ni;
     if (!c) return NULL;

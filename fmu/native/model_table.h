@@ -7,6 +7,13 @@
 
 #include "body_model.h"
 
+/* This body's data is internal to the binary, whatever flags built it (fmpy's CMake passes none):
+ * it binds to its own definitions, not to another shell FMU's of the same names that a host loaded
+ * into the global scope first (body_model.c hides the body model's functions likewise). */
+#if defined(__GNUC__) && !defined(_WIN32)
+#pragma GCC visibility push(hidden)
+#endif
+
 typedef enum {
     ROLE_INPUT,        /* index: into the inputs (per interface F, M, dF, dM, ddF, ddM) */
     ROLE_PARAMETER,    /* index: into BodyModel.params */
@@ -42,5 +49,9 @@ extern const double ELASTIC_ROTATION_LIMIT;   /* rad: the linear elastic model's
 extern const double SOUTHWELL, STIFFENING_LIMIT;   /* a spin's missed stiffening (reduction/validity.py) */
 extern const double INERTIA_LIMIT;   /* inertia an attached frame's stiffening leaves (validity.inertia_left) */
 extern const double SENSITIVITY_STEP;   /* a probe's central differences, of the largest load (variables.py) */
+
+#if defined(__GNUC__) && !defined(_WIN32)
+#pragma GCC visibility pop
+#endif
 
 #endif

@@ -117,7 +117,7 @@ def library() -> ctypes.CDLL | None:
         path.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=path.parent) as tmp:
             built = Path(tmp) / path.name
-            result = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-std=c99", f"-I{BODY_MODEL}", *map(str, sources),
+            result = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-std=c99", "-DSHELLBODY_KERNEL", f"-I{BODY_MODEL}", *map(str, sources),
                                      "-o", str(built), "-lm"], capture_output=True, text=True)
             if result.returncode != 0:
                 warnings.warn(f"the C kernel did not compile ({result.stderr.strip().splitlines()[-1:]}); "

@@ -5,6 +5,12 @@
 #include <stdio.h>
 #include <string.h>
 
+/* Internal to an FMU's binary, whatever flags build it (fmpy's CMake passes none): another shell
+ * FMU's body model, loaded into a host's global scope first, cannot stand in for this one.  The
+ * solver's kernel, which Python calls by name, is built with SHELLBODY_KERNEL (native_kernel.py). */
+#if defined(__GNUC__) && !defined(_WIN32) && !defined(SHELLBODY_KERNEL)
+#pragma GCC visibility push(hidden)
+#endif
 #include "body_model.h"
 #include "dense.h"
 
