@@ -297,6 +297,17 @@ def test_a_quad_mesh_file_gives_the_crossed_generators_answer(tmp_path):
     a, b = solve_static(load_scene(crossed)).probes, solve_static(load_scene(from_file)).probes
     assert a["centre_deflection"] == pytest.approx(b["centre_deflection"], rel=1e-10)
     assert a["centre_deflection"] == pytest.approx(1.267e-3, rel=0.02)   # not locked (one-way diagonals: 0.24)
+    # the same plate as the second instance of a part, lifted to z = 5 and turned a quarter about its centre
+    (tmp_path / "assembly.inp").write_text(
+        "*Part, name=PLATE\n" + (tmp_path / "plate.inp").read_text() + "*End Part\n*Assembly, name=A\n"
+        "*Instance, name=PLATE-1, part=PLATE\n*End Instance\n*Instance, name=PLATE-2, part=PLATE\n0., 0., 5.\n"
+        "0.5, 0.5, 5., 0.5, 0.5, 6., 90.\n*End Instance\n*End Assembly\n")
+    second = tmp_path / "second.toml"
+    second.write_text(from_file.read_text().replace('file = "plate.inp"', 'file = "assembly.inp"\ninstance = "PLATE-2"'))
+    scene = load_scene(second)
+    assert np.ptp(scene.bodies["plate"].mesh.nodes[:, 2]) < 1e-12 and scene.bodies["plate"].mesh.nodes[0, 2] == 5.0
+    c = solve_static(scene).probes
+    assert c["centre_deflection"] == pytest.approx(b["centre_deflection"], rel=1e-9)
 
 
 ABAQUS_ASSEMBLY = """*Heading
@@ -356,7 +367,8 @@ def test_an_abaqus_part_may_come_through_an_include_file(tmp_path):
 
 @pytest.mark.parametrize("instances,match", [
     ("*Instance, name=PLATE-1, part=PLATE\n*End Instance\n*Instance, name=PLATE-2, part=PLATE\n0., 5., 0.\n"
-     "*End Instance\n", r"has 2 part instances \(PLATE-1, PLATE-2\); shellbody reads one instance as a mesh"),
+     "*End Instance\n", r"has 2 part instances \['PLATE-1', 'PLATE-2'\]; shellbody reads one instance as a mesh "
+                         r".*: name it with instance = \"...\" in the mesh table"),
     ("", "has 0 part instances; shellbody reads one instance"),
     ("*Instance, name=PLATE-1, part=SHELL\n*End Instance\n",
      "instance 'PLATE-1' is of part 'SHELL', which the file does not define"),
@@ -370,6 +382,25 @@ def test_abaqus_assemblies_that_are_not_one_placed_instance_are_refused(tmp_path
     path.write_text(ABAQUS_ASSEMBLY.format(instances=instances))
     with pytest.raises(MeshError, match=match):
         read_mesh(path)
+
+
+def test_the_named_instance_of_several_is_read(tmp_path):
+    path = tmp_path / "assembly.inp"
+    path.write_text(ABAQUS_ASSEMBLY.format(instances="*Instance, name=PLATE-1, part=PLATE\n*End Instance\n"
+                                                     "*Instance, name=PLATE-2, part=PLATE\n0., 5., 0.\n*End Instance\n"))
+    mesh = read_mesh(path, instance="plate-2")   # Abaqus names are case-insensitive
+    assert np.allclose(mesh.nodes[:4], CORNERS + [0, 5, 0]) and "FIX" not in mesh.node_sets   # PLATE-1's set
+    assert mesh.node_list(mesh.node_sets["EDGE"]) == [1, 2]
+    with pytest.raises(MeshError, match=r"has no part instance 'PLATE-3' \(it has \['PLATE-1', 'PLATE-2'\]\)"):
+        read_mesh(path, instance="PLATE-3")
+    flat = tmp_path / "flat.inp"
+    flat.write_text(ABAQUS_TWO_NODE_BLOCKS)
+    with pytest.raises(MeshError, match="has no parts and assembly, so no instance 'PLATE-1' to read"):
+        read_mesh(flat, instance="PLATE-1")
+    points, quads = quad_grid(1)
+    meshio.write(tmp_path / "q.vtu", meshio.Mesh(points, [("quad", quads)]))
+    with pytest.raises(MeshError, match="only Abaqus .inp files have part instances"):
+        read_mesh(tmp_path / "q.vtu", instance="PLATE-1")
 
 
 def test_a_bad_node_line_of_an_instanced_part_is_named(tmp_path):

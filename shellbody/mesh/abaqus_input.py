@@ -13,8 +13,8 @@ its own (reference points) and sets of the instance's nodes and elements (``inst
 :func:`flat_input` rewrites a file as one flat mesh: every node in one block (the instance's
 placed), the elements and sets in file order (a ``*Node, nset=`` block's set as an ``*Nset``), and
 the assembly's sets of the instance under their own names; ``*Include`` files are read in place.
-One instance is read; a mesh of several would be bodies with no shared node (the ties between
-them are not read), and is refused.
+One instance is read: the file's only one, or the one named (``instance`` in the scene's mesh
+table); a mesh of several would be bodies with no shared node (the ties between them are not read).
 """
 from __future__ import annotations
 
@@ -134,16 +134,23 @@ def _sections(path: Path, blocks: list[_Block]):
     return parts, instances, assembly
 
 
-def _instance_blocks(path: Path, blocks: list[_Block]) -> tuple[list[_Block], str, list[str]]:
-    """The mesh blocks of a file's one instance (its nodes placed, the assembly's sets of it without
-    ``instance=``), its name, and the names of the assembly's sets of its own nodes (module docstring)."""
+def _instance_blocks(path: Path, blocks: list[_Block], instance: str | None) -> tuple[list[_Block], str, list[str]]:
+    """The mesh blocks of the file's instance named ``instance``, or of its one instance (its nodes
+    placed, the assembly's sets of it without ``instance=``), its name, and the names of the
+    assembly's sets of its own nodes (module docstring)."""
     parts, instances, assembly = _sections(path, blocks)
-    if len(instances) != 1:
-        names = ", ".join(name for name, *_ in instances)
-        raise MeshError(f"mesh file '{path}' has {len(instances)} part instances{f' ({names})' if names else ''}; "
+    names = [name for name, *_ in instances]
+    if instance is not None:
+        chosen = [i for i in instances if i[0].lower() == instance.lower()]
+        if not chosen:
+            raise MeshError(f"mesh file '{path}' has no part instance '{instance}' (it has {names})")
+    elif len(instances) != 1:
+        raise MeshError(f"mesh file '{path}' has {len(instances)} part instances{f' {names}' if names else ''}; "
                         "shellbody reads one instance as a mesh (instances share no node, and the ties between "
-                        f"them are not read): {WAY_OUT}")
-    name, part, placement, own = instances[0]
+                        f"them are not read): name it with instance = \"...\" in the mesh table, or {WAY_OUT}")
+    else:
+        chosen = instances
+    name, part, placement, own = chosen[0]
     if part and part not in parts:
         raise MeshError(f"mesh file '{path}': instance '{name}' is of part '{part}', which the file does not define")
     place = _placement(path, name, placement)
@@ -153,8 +160,10 @@ def _instance_blocks(path: Path, blocks: list[_Block]) -> tuple[list[_Block], st
     for block in assembly:
         if block.keyword not in ("nset", "elset"):
             continue
-        if block.options.get("instance", "").lower() != name.lower():
+        of = block.options.get("instance")
+        if of is None:
             unread.append(block.options.get(block.keyword, "?"))
+        if of is None or of.lower() != name.lower():   # the assembly's own nodes, or another instance's
             continue
         options = {k: v for k, v in block.options.items() if k != "instance"}
         keyword = "Nset" if block.keyword == "nset" else "Elset"
@@ -179,12 +188,15 @@ def _node_labels(path: Path, lines: list[str]) -> list[str]:
     return labels
 
 
-def flat_input(path: Path, text: str) -> FlatInput:
-    """The Abaqus input ``text`` of ``path`` as one flat mesh that meshio reads right (module docstring)."""
+def flat_input(path: Path, text: str, instance: str | None = None) -> FlatInput:
+    """The Abaqus input ``text`` of ``path`` as one flat mesh that meshio reads right (module
+    docstring): the part instance named ``instance``, which a file of several needs."""
     blocks = _blocks(path, text)
-    instance, unread = None, []
+    unread: list[str] = []
     if any(b.keyword in ("part", "instance") for b in blocks):
-        blocks, instance, unread = _instance_blocks(path, blocks)
+        blocks, instance, unread = _instance_blocks(path, blocks, instance)
+    elif instance is not None:
+        raise MeshError(f"mesh file '{path}' has no parts and assembly, so no instance '{instance}' to read")
     nodes = [b for b in blocks if b.keyword == "node"]
     node_lines = [line for b in nodes for line in b.data]
     labels = _node_labels(path, node_lines)

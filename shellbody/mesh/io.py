@@ -104,9 +104,10 @@ def _labels(path: Path, text: str | None, m, blocks: dict[int, _Block],
     return node_labels, element_labels
 
 
-def read_mesh(path: str | Path) -> TriMesh:
+def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
     """Read the linear triangles and quads of a mesh file (each quad as four triangles about its
-    centre, :func:`.quads.split_quads`); physical groups and sets become named sets.
+    centre, :func:`.quads.split_quads`); physical groups and sets become named sets.  Of an Abaqus
+    input with an assembly, the part ``instance`` is read (:mod:`.abaqus_input`).
 
     Gmsh physical groups on triangles or quads become element sets (and the node
     set of their nodes, quad centres included); groups on lines or points become
@@ -119,8 +120,10 @@ def read_mesh(path: str | Path) -> TriMesh:
         raise MeshError(f"mesh file '{path}' does not exist")
     text = file_text(path)
     source, kind = path, None
+    if instance is not None and path.suffix.lower() != ".inp":
+        raise MeshError(f"mesh file '{path}': only Abaqus .inp files have part instances to choose from")
     if path.suffix.lower() == ".inp":
-        flat = flat_input(path, text if text is not None else path.read_text(errors="replace"))
+        flat = flat_input(path, text if text is not None else path.read_text(errors="replace"), instance)
         text, source, kind = flat.text, io.StringIO(flat.text), "abaqus"
         if flat.unread_sets:
             LOG.info("%s: read instance '%s'; the assembly's own sets %s (of reference points) are not shell "

@@ -152,8 +152,9 @@ def _mesh(t: Table, base: Path, overrides: dict) -> TriMesh:
         if scale is not None:
             raise t.error("file", "is a mesh file: a mesh scale applies to generated meshes only")
         file = base / t.get("file", str)
+        instance = t.get("instance", str, None)
         t.finish()
-        return read_mesh(file)
+        return read_mesh(file, instance)
     gen_name = t.get("generator", str, check=one_of(*generators.GENERATORS))
     kwargs = {k: t.get(k, (int, float, str, bool)) for k in t.keys() if k != "generator"}
     if scale is not None:   # the scene's N and M, or the generator's own N (M follows it by default)
