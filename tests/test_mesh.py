@@ -384,6 +384,22 @@ def test_abaqus_assemblies_that_are_not_one_placed_instance_are_refused(tmp_path
         read_mesh(path)
 
 
+@pytest.mark.parametrize("kind,family", [("R3D3", "rigid"), ("CAX4P", "axisymmetric")])
+def test_abaqus_elements_that_meshio_reads_as_surfaces_but_are_no_shells_are_refused(tmp_path, kind, family):
+    """meshio reads R3D3 as triangles and CAX4P as quads: before, a rigid triangle beside a shell
+    one became a shell element, in silence.  Alone they are what meshio writes for a surface mesh."""
+    path = tmp_path / "rigid.inp"
+    path.write_text(ABAQUS_TWO_NODE_BLOCKS.replace("*Element, type=S3\n3, 5, 7, 8\n4, 5, 8, 6",
+                                                   f"*Element, type={kind}\n3, 5, 7, 8, 6"
+                                                   if kind.startswith("CAX") else f"*Element, type={kind}\n3, 5, 7, 8"))
+    with pytest.raises(MeshError, match=rf"elements of type {kind} \(from element 3\) are {family} elements beside "
+                                        "the shell's"):
+        read_mesh(path)
+    path.write_text(path.read_text().replace("type=S3", f"type={kind}", 1) if kind == "R3D3" else
+                    path.read_text().replace("*Element, type=S3\n1, 1, 2, 3\n2, 1, 3, 4", "*Element, type=CAX4P\n1, 1, 2, 3, 4"))
+    assert read_mesh(path).n_elements == (3 if kind == "R3D3" else 8)
+
+
 def test_the_named_instance_of_several_is_read(tmp_path):
     path = tmp_path / "assembly.inp"
     path.write_text(ABAQUS_ASSEMBLY.format(instances="*Instance, name=PLATE-1, part=PLATE\n*End Instance\n"

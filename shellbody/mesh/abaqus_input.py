@@ -29,6 +29,10 @@ from ..errors import MeshError
 WAY_OUT = ("write the input file without parts and an assembly (Abaqus/CAE: Model > Edit Attributes > "
            "'Do not use parts and assemblies in input files'), or export the mesh as one part")
 MESH_KEYWORDS = ("node", "element", "nset", "elset")   # what meshio reads of a part
+# element families that meshio reads as triangles or quads but that are no shells: rigid surfaces
+# and axisymmetric sections.  meshio's own writer gives every triangle R3D3 and every quad CAX4P, so a
+# file of those alone is a surface mesh; beside shell elements they are another part of the model.
+NOT_SHELLS = {"R3D": "rigid", "R2D": "rigid", "CAX": "axisymmetric", "SAX": "axisymmetric"}
 
 
 @dataclass
@@ -188,6 +192,22 @@ def _node_labels(path: Path, lines: list[str]) -> list[str]:
     return labels
 
 
+def _family(block: _Block) -> str | None:
+    kind = block.options.get("type", "").upper()
+    return next((name for prefix, name in NOT_SHELLS.items() if kind.startswith(prefix)), None)
+
+
+def _refuse_non_shells(path: Path, elements: list[_Block]) -> None:
+    """Refuse rigid or axisymmetric elements beside shell elements (``NOT_SHELLS``)."""
+    other = [b for b in elements if _family(b)]
+    if other and len(other) < len(elements):
+        b = other[0]
+        first = b.data[0].split(",")[0].strip() if b.data else "?"
+        raise MeshError(f"mesh file '{path}': elements of type {b.options['type'].upper()} (from element {first}) are "
+                        f"{_family(b)} elements beside the shell's: leave them out of its mesh (a rigid part is a "
+                        "rigid body of the scene)")
+
+
 def flat_input(path: Path, text: str, instance: str | None = None) -> FlatInput:
     """The Abaqus input ``text`` of ``path`` as one flat mesh that meshio reads right (module
     docstring): the part instance named ``instance``, which a file of several needs."""
@@ -206,6 +226,7 @@ def flat_input(path: Path, text: str, instance: str | None = None) -> FlatInput:
         if b.options.get("nset"):
             lines += [f"*Nset, nset={b.options['nset']}", *labels[first:first + len(b.data)]]
         first += len(b.data)
+    _refuse_non_shells(path, [b for b in blocks if b.keyword == "element"])
     for b in blocks:
         if b.keyword in MESH_KEYWORDS and b.keyword != "node":
             lines += [b.line, *b.data]
