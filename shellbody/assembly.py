@@ -28,7 +28,7 @@ from .mesh.trimesh import TriMesh
 LOG = logging.getLogger(__name__)
 
 
-def shear_factor(mesh: TriMesh, thickness: float, alpha: float) -> np.ndarray:
+def shear_factor(mesh: TriMesh, thickness: float | np.ndarray, alpha: float) -> np.ndarray:
     """Per-element factor t^2 / (t^2 + alpha h_e^2) on the shear stiffness, h_e the longest edge.
 
     The stabilisation of Lyly, Stenberg & Vihinen (1993), used for DSG3 and
@@ -87,7 +87,7 @@ class ShellOperators:
         director = NodalDirector.build(mesh, geom, held_nodes, options.nodal_director, symmetry_planes)
         scatter = lambda local: operator_matrix(director.apply(to_global(local, geom)), mesh.triangles,
                                                 mesh.n_nodes)
-        factor = shear_factor(mesh, section.thickness, options.shear_stabilization)
+        factor = shear_factor(mesh, section.element_thickness(mesh.n_elements), options.shear_stabilization)
         if element.curved is not None:
             # A curved element's operators act on the nodes' global DOFs already, and its directors
             # do not see the rotation about them, so the facet completion of ``director`` is not applied.
@@ -102,7 +102,8 @@ class ShellOperators:
             element_root = None
         return ShellOperators(
             mesh=mesh, geometry=geom, element=element, section=section,
-            smoothing=element.smoothing(mesh, geom, symmetry_planes, options.strain_transfer),
+            smoothing=element.smoothing(mesh, geom, symmetry_planes, options.strain_transfer,
+                                        section.regions(mesh.n_elements)),
             membrane=membrane,
             bending=bending,
             shear=shear,
@@ -126,23 +127,42 @@ class ShellOperators:
         spring on each director node's normal rotation (:class:`NodalDirector`), which a solve on
         :meth:`NodalDirector.tangent_basis` leaves out.
         """
-        sm, sec = self.smoothing, self.section
+        sm, (ref, r) = self.smoothing, self._thickness_ratio
         # Drilling penalty gamma_d * int (theta_z - (v_x - u_y)/2)^2 dA with gamma_d = eps_d D / A_e,
         # D = E t^3 / (12 (1 - nu^2)): the element's drilling diagonal is about eps_d D / 6,
         # a fraction eps_d of its bending-rotation diagonal.
-        drill_w = np.full(self.drilling_strain.shape[0], self.options.drilling * sec.flexural_rigidity / 3.0)
+        drill_w = np.repeat(self.options.drilling * ref.flexural_rigidity * r**3 / 3.0, 3)
         if self.element_root is not None:
             element_rows = [self.element_root]
         else:
-            membrane = _root_weighted(sm.S @ self.membrane, sm.weights, sec.D_membrane)
+            membrane = _root_weighted(sm.S @ self.membrane, sm.weighted(r), ref.D_membrane)
             if self.bubble is None:
-                element_rows = [membrane, _root_weighted(sm.S @ self.bending, sm.weights, sec.D_bending),
-                                _root_weighted(self.shear, self.shear_weights.ravel(), sec.D_shear)]
+                element_rows = [membrane, _root_weighted(sm.S @ self.bending, sm.weighted(r**3), ref.D_bending),
+                                self._shear_rows]
             else:
                 element_rows = [membrane, self._condensed_bubble[0]]
-        spring = [np.sqrt(sec.flexural_rigidity) * self.director.drilling_rows(self.mesh, self.geometry)] \
+        spring = [np.sqrt(ref.flexural_rigidity) * sp.diags(np.sqrt(self.director.node_mean(
+            self.mesh, self.geometry, r**3))) @ self.director.drilling_rows(self.mesh, self.geometry)] \
             if director_spring else []
         return sp.vstack([*element_rows, sp.diags(np.sqrt(drill_w)) @ self.drilling_strain, *spring], format="csr")
+
+    @property
+    def thickness(self) -> np.ndarray:
+        """(E,) each element's thickness."""
+        return self.section.element_thickness(self.mesh.n_elements)
+
+    @property
+    def _thickness_ratio(self) -> tuple[Section, np.ndarray]:
+        """The section at the largest thickness t_ref, and each element's t / t_ref: the energy rows
+        weigh t_ref's section matrices by powers of the ratio, which is 1 for a uniform shell."""
+        ref = Section(self.section.material, self.section.max_thickness)
+        return ref, self.thickness / ref.thickness
+
+    @property
+    def _shear_rows(self) -> sp.csr_matrix:
+        """The shear energy rows: D_s = t kappa G I at each shear point, its element's t."""
+        ref, r = self._thickness_ratio
+        return _root_weighted(self.shear, (self.shear_weights * r[:, None]).ravel(), ref.D_shear)
 
     @cached_property
     def _condensed_bubble(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
@@ -153,15 +173,15 @@ class ShellOperators:
         (static condensation) leaves (I - Q_e Q_e^T) R_e q with G_e = Q_e U_e, and
         beta_e = -U_e^-1 Q_e^T R_e q.
         """
-        bub, sec, sm = self.bubble, self.section, self.smoothing
+        bub, sm, (ref, r) = self.bubble, self.smoothing, self._thickness_ratio
         n_el, n_q = self.mesh.n_elements, len(bub.weights)
         at_points = sp.kron(sp.identity(n_el), sp.kron(shape_values(bub.points), np.eye(3)), format="csr")
-        bend_w = (self.geometry.area[:, None] * bub.weights).ravel()
-        rows = sp.vstack([_root_weighted(at_points @ sm.corners @ sm.S @ self.bending, bend_w, sec.D_bending),
-                          _root_weighted(self.shear, self.shear_weights.ravel(), sec.D_shear)], format="csr")
-        g_bend = np.sqrt(bend_w).reshape(n_el, n_q, 1, 1) * (np.linalg.cholesky(sec.D_bending).T @ bub.curvature)
-        g_shear = np.sqrt(self.shear_weights).reshape(n_el, n_q, 1, 1) * \
-            (np.linalg.cholesky(sec.D_shear).T @ bub.shear)
+        bend_w = (self.geometry.area[:, None] * bub.weights * (r**3)[:, None]).ravel()
+        rows = sp.vstack([_root_weighted(at_points @ sm.corners @ sm.S @ self.bending, bend_w, ref.D_bending),
+                          self._shear_rows], format="csr")
+        g_bend = np.sqrt(bend_w).reshape(n_el, n_q, 1, 1) * (np.linalg.cholesky(ref.D_bending).T @ bub.curvature)
+        g_shear = np.sqrt(self.shear_weights * r[:, None]).reshape(n_el, n_q, 1, 1) * \
+            (np.linalg.cholesky(ref.D_shear).T @ bub.shear)
         g = np.concatenate([g_bend.reshape(n_el, 3 * n_q, 2), g_shear.reshape(n_el, 2 * n_q, 2)], axis=1)
         q, u = np.linalg.qr(g)                                               # (E, 5Q, 2), (E, 2, 2)
         e = np.arange(n_el)[:, None]
@@ -227,7 +247,7 @@ def mass_parts(mesh: TriMesh, section: Section, lumped: bool = False,
     third on its nodes, giving a block-diagonal matrix.
     """
     geom = ElementGeometry.of(mesh)
-    rho, t = section.material.rho, section.thickness
+    rho, t = section.material.rho, section.element_thickness(mesh.n_elements)[:, None, None]
     pair = np.eye(3) / 3.0 if lumped else (np.ones((3, 3)) + np.eye(3)) / 12.0
     a = geom.area[:, None, None] * pair                       # (E, 3, 3) int N_l N_m dA
     tris, n_nodes = mesh.triangles, mesh.n_nodes

@@ -25,15 +25,38 @@ class Material:
         return E / (1 - nu**2) * np.array([[1, nu, 0], [nu, 1, 0], [0, 0, (1 - nu) / 2]])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Section:
-    """A material at a thickness: D_m = t D0, D_b = t^3/12 D0, D_s = kappa t G I (Eq. 78)."""
+    """A material at a thickness, one for the whole shell or one per element (E,):
+    D_m = t D0, D_b = t^3/12 D0, D_s = kappa t G I (Eq. 78)."""
 
     material: Material
-    thickness: float
+    thickness: float | np.ndarray
+
+    @property
+    def uniform(self) -> bool:
+        return np.ndim(self.thickness) == 0
+
+    def element_thickness(self, n_elements: int) -> np.ndarray:
+        """(E,) each element's thickness."""
+        return np.broadcast_to(np.asarray(self.thickness, float), (n_elements,))
+
+    def regions(self, n_elements: int) -> np.ndarray | None:
+        """(E,) labels of the elements of one thickness, or None for a uniform section."""
+        return None if self.uniform else np.unique(self.element_thickness(n_elements), return_inverse=True)[1]
+
+    @property
+    def max_thickness(self) -> float:
+        return float(np.max(self.thickness))
+
+    @property
+    def shear_modulus(self) -> float:
+        """kappa G: D_s = t kappa G I."""
+        return SHEAR_CORRECTION * self.material.G
 
     @property
     def D_membrane(self) -> np.ndarray:
+        """Of a uniform section, as all the D_ below."""
         return self.thickness * self.material.plane_stress()
 
     @property
@@ -42,9 +65,10 @@ class Section:
 
     @property
     def D_shear(self) -> np.ndarray:
-        return SHEAR_CORRECTION * self.thickness * self.material.G * np.eye(2)
+        return self.shear_modulus * self.thickness * np.eye(2)
 
     @property
-    def flexural_rigidity(self) -> float:
+    def flexural_rigidity(self) -> float | np.ndarray:
+        """E t^3 / (12 (1 - nu^2)): one, or one per element."""
         m = self.material
-        return m.E * self.thickness**3 / (12.0 * (1 - m.nu**2))
+        return m.E * np.asarray(self.thickness) ** 3 / (12.0 * (1 - m.nu**2))

@@ -34,16 +34,21 @@ class Smoothing:
     """Sample points of the smoothed membrane/bending strain and how to reach them.
 
     ``S`` maps the stacked constant element strains (3E, each in its element
-    frame) to strains at P sample points (3P); ``weights`` is the area each
-    sample point integrates, so K = B^T S^T diag(weights * D) S B is exact.
+    frame) to strains at P sample points (3P); ``domain`` (P, E) holds the area
+    of element e that sample point p integrates, so that with the elements'
+    section matrices D_e, K = B^T S^T diag(sum_e domain_pe D_e) S B is exact.
     ``corners`` maps the sample-point strains to the strains at the three
     corners of every element, in that element's frame (9E), which defines the
     element's strain field for stress recovery.
     """
 
     S: sp.csr_matrix
-    weights: np.ndarray
+    domain: sp.csr_matrix
     corners: sp.csr_matrix
+
+    def weighted(self, per_element: np.ndarray) -> np.ndarray:
+        """(P,) each sample point's integral of an element-wise constant field (a thickness power)."""
+        return self.domain @ per_element
 
 
 @dataclass(frozen=True)
@@ -77,19 +82,19 @@ class ShellElement:
 
     name: str
     description: str
-    smoothing: Callable[[TriMesh, ElementGeometry, Sequence[Plane], str], Smoothing]
+    smoothing: Callable[[TriMesh, ElementGeometry, Sequence[Plane], str, np.ndarray | None], Smoothing]
     shear: Callable[[ElementGeometry], tuple[np.ndarray, np.ndarray]] | None = None
     bubble: Callable[[ElementGeometry], RotationBubble] | None = None
     curved: Callable[..., CurvedOperators] | None = None
 
 
 def element_constant(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane],
-                     transfer: str) -> Smoothing:
+                     transfer: str, regions: np.ndarray | None = None) -> Smoothing:
     """No smoothing: one sample point per element at its own constant strain."""
     n_el = mesh.n_elements
     return Smoothing(
         S=sp.identity(3 * n_el, format="csr"),
-        weights=geom.area.copy(),
+        domain=sp.diags(geom.area, format="csr"),
         corners=sp.kron(sp.identity(n_el), sp.kron(np.ones((3, 1)), np.eye(3)), format="csr"),
     )
 

@@ -134,7 +134,7 @@ def _material(section: Section, shear_factor: np.ndarray) -> np.ndarray:
     m = section.material
     C = np.zeros((len(shear_factor), 5, 5))
     C[:, :3, :3] = m.plane_stress()
-    C[:, 3, 3] = C[:, 4, 4] = section.D_shear[0, 0] / section.thickness * shear_factor
+    C[:, 3, 3] = C[:, 4, 4] = section.shear_modulus * shear_factor
     return C
 
 
@@ -153,12 +153,15 @@ def curved_operators(mesh: TriMesh, geom: ElementGeometry, section: Section, she
     """The curved MITC3+ element's operators (module doc) with directors from the nodal ``normals``
     (those of :class:`.nodal_director.NodalDirector`, so the drilling rows hold what the element does not see)."""
     V = element_directors(mesh, geom, normals)
-    t = section.thickness
+    thickness = section.element_thickness(mesh.n_elements)
     weights = (0.5 * QUADRATURE_WEIGHTS)[:, None] * np.ones(len(THICKNESS_POINTS))   # (Q, Z): r, s area 1/2
-    parts = []
-    for lo in range(0, mesh.n_elements, CHUNK):
-        sl = slice(lo, lo + CHUNK)
-        el = _Element(mesh.nodes[mesh.triangles[sl]], V[sl], geom.frames[sl, :, 0], t)
+    parts, order = [], []
+    # the kinematics take one thickness a batch: batches of elements of one thickness (few values)
+    batches = [(t, group[lo:lo + CHUNK]) for t in np.unique(thickness) for group in [np.flatnonzero(thickness == t)]
+               for lo in range(0, len(group), CHUNK)]
+    for t, sl in batches:
+        order.append(sl)
+        el = _Element(mesh.nodes[mesh.triangles[sl]], V[sl], geom.frames[sl, :, 0], float(t))
         eps, det = el.local_strains(QUADRATURE_POINTS, THICKNESS_POINTS, tied=True)
         root = np.linalg.cholesky(_material(section, shear_factor[sl])).swapaxes(1, 2)   # C = L L^T -> L^T
         rows = np.sqrt(det * weights)[..., None, None] * np.einsum("eab,epzbq->epzaq", root, eps)
@@ -169,7 +172,8 @@ def curved_operators(mesh: TriMesh, geom: ElementGeometry, section: Section, she
         centre = fold(centre[:, 0, :, :3].reshape(len(eps), 9, 20)).reshape(-1, 3, 3, 18)
         parts.append((energy, centre[:, 1], (centre[:, 2] - centre[:, 0]) / t,
                       fold(shear[:, :, 0, 3:].reshape(len(eps), -1, 20))))
-    energy, membrane, bending, shear = (np.concatenate(p) for p in zip(*parts))
+    back = np.argsort(np.concatenate(order))
+    energy, membrane, bending, shear = (np.concatenate(p)[back] for p in zip(*parts))
     as_ops = lambda a: a.reshape(a.shape[:2] + (3, 6))
     return CurvedOperators(energy, as_ops(membrane), as_ops(bending), as_ops(shear),
                            geom.area[:, None] * QUADRATURE_WEIGHTS)

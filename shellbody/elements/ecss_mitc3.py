@@ -13,7 +13,8 @@ shared by more than two elements (a junction) is treated as a boundary edge:
 strains of plates meeting at a junction are not continuous across it, so
 averaging them would be wrong.  A boundary edge that lies in a declared
 symmetry plane is smoothed with the mirror image of the element, so a
-symmetric part model smooths as the full model does.
+symmetric part model smooths as the full model does.  An edge between sections of different
+thickness is a boundary edge too: the strains jump there (the resultants are continuous).
 """
 from __future__ import annotations
 
@@ -63,12 +64,15 @@ def _mirror_maps(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane], 
 
 
 def edge_centre_smoothing(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane],
-                          transfer: str) -> Smoothing:
+                          transfer: str, regions: np.ndarray | None = None) -> Smoothing:
     """Smoothing matrix of Eq. 59-64 with one sample point per edge centre (3E points); ``transfer``
-    carries the neighbour's strain into e's frame (:mod:`.facet_rotation`)."""
+    carries the neighbour's strain into e's frame (:mod:`.facet_rotation`); an edge between elements
+    of different ``regions`` (sections) is a boundary edge."""
     n_el = mesh.n_elements
     topo = mesh.edges
     nb = topo.neighbour
+    if regions is not None:
+        nb = np.where((nb >= 0) & (regions[np.maximum(nb, 0)] != regions[:, None]), -1, nb)
     area = geom.area
     axes = _edge_axes(mesh)
     point = np.arange(3 * n_el).reshape(n_el, 3)
@@ -97,7 +101,9 @@ def edge_centre_smoothing(mesh: TriMesh, geom: ElementGeometry, planes: Sequence
     S = sp.csr_matrix((np.concatenate([v1, v2]), (np.concatenate([r1, r2]), np.concatenate([c1, c2]))),
                       shape=(9 * n_el, 3 * n_el))
     corners = sp.kron(sp.identity(n_el), sp.kron(J_EC_INV, np.eye(3)), format="csr")
-    return Smoothing(S=S, weights=np.repeat(area / 3.0, 3), corners=corners)
+    domain = sp.csr_matrix((np.repeat(area / 3.0, 3), (np.arange(3 * n_el), np.repeat(np.arange(n_el), 3))),
+                           shape=(3 * n_el, n_el))
+    return Smoothing(S=S, domain=domain, corners=corners)
 
 
 ECSS_MITC3 = ShellElement(

@@ -115,6 +115,13 @@ class NodalDirector:
         R = (root @ (proj[:, None] @ Z).reshape(len(Z), 3, 54)).reshape(len(Z), 9, 18)
         return R.transpose(0, 2, 1) @ R
 
+    def node_mean(self, mesh: TriMesh, geom: ElementGeometry, per_element: np.ndarray) -> np.ndarray:
+        """(d,) the area-weighted mean of an element-wise field over each director node's elements."""
+        tris = mesh.triangles
+        area = np.repeat(geom.area, 3)
+        total = np.bincount(tris.ravel(), area * np.repeat(per_element, 3), minlength=mesh.n_nodes)
+        return (total / np.bincount(tris.ravel(), area, minlength=mesh.n_nodes))[self.nodes]
+
     def drilling_rows(self, mesh: TriMesh, geom: ElementGeometry) -> sp.csr_matrix:
         """(d, 6n) rows n_i . theta_i - mean_e x_i^e of the director nodes (mean weighted by area)."""
         tris = mesh.triangles

@@ -1,6 +1,7 @@
 """NS-FEM (node-based smoothed FEM, Liu and co-authors) for shells, with MITC3 shear.
 
-Each node's smoothing domain takes a third of every element around it.  The
+Each node's smoothing domain takes a third of every element around it (of each section's elements
+apart, where sections of different thickness meet at the node).  The
 membrane and bending strains are smoothed over that domain in a node frame
 (normal = area-weighted mean of the facet normals); facet strains are rotated
 into it by the smallest rotation between the normals.  Transverse shear is
@@ -32,13 +33,17 @@ def node_frames(mesh: TriMesh, geom: ElementGeometry) -> np.ndarray:
 
 
 def node_smoothing(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane],
-                   transfer: str) -> Smoothing:
-    n_el, n_nodes = mesh.n_elements, mesh.n_nodes
-    tris = mesh.triangles
-    node_area = np.bincount(tris.ravel(), np.repeat(geom.area / 3.0, 3), minlength=n_nodes)
-    frames = node_frames(mesh, geom)
+                   transfer: str, regions: np.ndarray | None = None) -> Smoothing:
+    """One smoothing domain per node, or per node and region (section) where ``regions`` meet at it:
+    strains differ between sections, so no domain takes elements of two."""
+    n_el, tris = mesh.n_elements, mesh.triangles
     el = np.repeat(np.arange(n_el), 3)
-    nd = tris.ravel()
+    regions = np.zeros(n_el, int) if regions is None else regions
+    stride = int(regions.max()) + 1
+    domains, nd = np.unique(tris.ravel() * stride + regions[el], return_inverse=True)   # each corner's domain
+    n_domains = len(domains)
+    node_area = np.bincount(nd, np.repeat(geom.area / 3.0, 3), minlength=n_domains)
+    frames = node_frames(mesh, geom)[domains // stride]
     axis, cos, sin = rotation_between_normals(geom.normals[el], frames[nd, :, 2])
     q = in_plane_map(frames[nd], geom.frames[el], axis, cos, sin, transfer)
     to_node = voigt_rotation(q)                        # element frame -> node frame
@@ -51,15 +56,16 @@ def node_smoothing(mesh: TriMesh, geom: ElementGeometry, planes: Sequence[Plane]
     shape = to_node.shape
     S = sp.csr_matrix(((w[:, None, None] * to_node).ravel(),
                        (np.broadcast_to(rows, shape).ravel(), np.broadcast_to(cols, shape).ravel())),
-                      shape=(3 * n_nodes, 3 * n_el))
+                      shape=(3 * n_domains, 3 * n_el))
     # Corner c of element e gets the mean over e's nodes of their strains in e's frame.
     corner_rows = (9 * el)[:, None, None, None] + 3 * np.arange(3)[None, :, None, None] + a[None, None, :, None]
     corner_cols = (3 * nd)[:, None, None, None] + a[None, None, None, :]
     blocks = np.broadcast_to((to_elem / 3.0)[:, None], (len(el), 3, 3, 3))
     corners = sp.csr_matrix((blocks.ravel(), (np.broadcast_to(corner_rows, blocks.shape).ravel(),
                                               np.broadcast_to(corner_cols, blocks.shape).ravel())),
-                            shape=(9 * n_el, 3 * n_nodes))
-    return Smoothing(S=S, weights=node_area, corners=corners)
+                            shape=(9 * n_el, 3 * n_domains))
+    domain = sp.csr_matrix((geom.area[el] / 3.0, (nd, el)), shape=(n_domains, n_el))
+    return Smoothing(S=S, domain=domain, corners=corners)
 
 
 NS_FEM = ShellElement(

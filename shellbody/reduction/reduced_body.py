@@ -119,12 +119,16 @@ class ReducedBody:
         interfaces = {k[6:]: InterfaceFrame(d[k], d["ifmod_" + k[6:]]) for k in d.files if k.startswith("ifpos_")}
         E, nu, rho = d["material"]
         return ReducedBody(basis=str(d["basis"]), origin=d["origin"], mesh=TriMesh(d["nodes"], d["triangles"]),
-                           section=Section(Material(float(E), float(nu), float(rho)), float(d["thickness"])),
+                           section=Section(Material(float(E), float(nu), float(rho)), _thickness(d["thickness"])),
                            element=str(d["element"]), options=_options(d["options"]), held_nodes=d["held_nodes"],
                            phi=d["phi"], omega2=d["omega2"],
                            invariants=inv, interfaces=interfaces, residual=d["residual"],
                            geometric_spin=d["geometric_spin"], geometric_loads=d["geometric_loads"],
                            geometric_accel=d["geometric_accel"], frame=str(d["frame"]), key=str(d["key"]))
+
+
+def _thickness(saved: np.ndarray) -> float | np.ndarray:
+    return float(saved) if saved.ndim == 0 else saved
 
 
 def _options(saved: np.ndarray) -> ElementOptions:
@@ -143,8 +147,8 @@ def input_key(mesh: TriMesh, section: Section, element: str, n_modes: int, basis
     for a in (mesh.nodes, mesh.triangles):
         h.update(np.ascontiguousarray(a).tobytes())
     m = section.material
-    h.update(repr((m.E, m.nu, m.rho, section.thickness, element, n_modes, basis, options.key(),
-                   geometric, frame or "")).encode())
+    h.update(repr((m.E, m.nu, m.rho, element, n_modes, basis, options.key(), geometric, frame or "")).encode())
+    h.update(repr(section.thickness).encode() if section.uniform else np.asarray(section.thickness).tobytes())
     for f in interfaces:
         h.update(repr((f.name, f.kind, np.asarray(f.point, float).tolist())).encode())
         h.update(np.ascontiguousarray(f.nodes, dtype=np.int64).tobytes())

@@ -172,6 +172,37 @@ def _mesh(t: Table, base: Path, overrides: dict) -> TriMesh:
         raise SceneError(f"{t.source}: [{t.path}] bad arguments for generator '{gen_name}': {exc}") from None
 
 
+def _thickness_by_region(t: Table, mesh: TriMesh, selections: dict[str, np.ndarray]) -> float | np.ndarray:
+    """A thickness per element from ``[bodies.NAME.thickness]``: ``default`` and one thickness per
+    region, an element set of the mesh or a node selection (the elements whose nodes it holds all)."""
+    default = t.get("default", float, check=positive)
+    per_element = np.full(mesh.n_elements, default)
+    owner = np.full(mesh.n_elements, "", dtype=object)
+    for region in t.keys():
+        if region == "default":
+            continue
+        value = t.get(region, float, check=positive)
+        if region in mesh.element_sets:
+            elements = np.asarray(mesh.element_sets[region])
+        elif region in selections or region in mesh.node_sets:
+            nodes = np.zeros(mesh.n_nodes, bool)
+            nodes[selections.get(region, mesh.node_sets.get(region))] = True
+            elements = np.flatnonzero(nodes[mesh.triangles].all(axis=1))
+        else:
+            raise t.error(region, f"names no element set of mesh '{mesh.name}' {sorted(mesh.element_sets)} and no "
+                                  f"node selection {sorted(selections) + sorted(mesh.node_sets)}")
+        if not len(elements):
+            raise t.error(region, "holds no whole element (a node selection gives the elements whose three nodes "
+                                  "it holds)")
+        twice = elements[(owner[elements] != "") & (per_element[elements] != value)]
+        if len(twice):
+            raise t.error(region, f"gives {mesh.element_name(twice[0])} a thickness {value:g}, and "
+                                  f"'{owner[twice[0]]}' gives it {per_element[twice[0]]:g}")
+        per_element[elements], owner[elements] = value, region
+    t.finish()
+    return per_element
+
+
 def left_out_densities(generator: str, stated: dict, density: dict[str, float]) -> dict[str, int]:
     """The N, and M where the generator has one and ``stated`` (the mesh table's arguments) leaves it
     out, of a generated mesh that leaves N out, each the generator's own times its factor in
@@ -194,7 +225,7 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
     mat = t.get("material", str)
     if mat not in materials:
         raise t.error("material", f"names an undefined material '{mat}' (defined: {sorted(materials)})")
-    thickness = t.get("thickness", float, check=positive)
+    thickness = t.get("thickness", float, check=positive) if not isinstance(t.data.get("thickness"), dict) else None
     el_name = t.get("element", str, "ecss-mitc3")
     if element is not None:
         el = get_element(element)  # a command-line override: its error names no scene key
@@ -215,17 +246,20 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
         validate_mesh(mesh, allow_junctions=junctions)
     except MeshError as exc:
         raise SceneError(f"{t.source}: [{mesh_t.path}] {exc}") from None
-    span = np.sqrt(triangle_areas(mesh.nodes, mesh.triangles).sum())
-    if thickness > 0.5 * span:
-        warnings.warn(f"{t.source}: '{t.key_path('thickness')}' = {thickness:g} is {thickness / span:.2g} times the "
-                      f"square root of the mid-surface area ({span:.3g}): no shell model holds for so thick a body",
-                      ShellbodyWarning, stacklevel=2)
     selections: dict[str, np.ndarray] = {}
     sets = t.table("sets", None)
     if sets is not None:
         for sname in sets.keys():
             selections[sname] = select_nodes(mesh, sets.table(sname), selections)
         sets.finish()
+    if thickness is None:
+        thickness = _thickness_by_region(t.table("thickness"), mesh, selections)
+    span = np.sqrt(triangle_areas(mesh.nodes, mesh.triangles).sum())
+    thickest = float(np.max(thickness))
+    if thickest > 0.5 * span:
+        warnings.warn(f"{t.source}: '{t.key_path('thickness')}' = {thickest:g} is {thickest / span:.2g} times the "
+                      f"square root of the mid-surface area ({span:.3g}): no shell model holds for so thick a body",
+                      ShellbodyWarning, stacklevel=2)
     modes = t.get("modes", int, 5, lambda v: None if v >= 0 else f"must be >= 0, got {v}")
     max_modes = mesh.n_nodes - 7
     if "modes" in t and modes > max_modes:

@@ -1,0 +1,129 @@
+"""Thickness per region: [bodies.NAME.thickness] with a default and a thickness per element set or
+node selection, for every element, in statics, mass, rigid motions and reduced bodies."""
+import numpy as np
+import pytest
+
+from shellbody.analysis.discretize import body_operators
+from shellbody.analysis.static import solve_static
+from shellbody.errors import SceneError
+from shellbody.reduction.reduced_body import ReducedBody, reduce_shell
+from shellbody.rigid_motion import rigid_body_modes
+from shellbody.scene.loader import load_scene
+
+E, B, L, T_ROOT, T_TIP, P = 2.0e11, 0.2, 2.0, 0.02, 0.01, 10.0
+STEPPED = """
+[scene]
+name = "stepped cantilever"
+units = "consistent"
+
+[materials.steel]
+E = 2.0e11
+nu = 0.0
+rho = 7850.0
+
+[bodies.strip]
+material = "steel"
+element = "{element}"
+{thickness}
+
+[bodies.strip.mesh]
+generator = "rectangular_plate"
+a = 2.0
+b = 0.2
+N = 20
+M = 2
+
+[bodies.strip.sets]
+root = {{ box = {{ min = [-1.0, -1.0, -1.0], max = [1.0, 1.0, 1.0] }} }}
+
+[[supports]]
+set = "u0"
+fix = "all"
+
+[[loads]]
+type = "point"
+set = "u1"
+force = [0.0, 0.0, {force}]
+
+[probes.tip]
+type = "displacement"
+set = "u1"
+component = "uz"
+"""
+REGIONS = "[bodies.strip.thickness]\ndefault = 0.01\nroot = 0.02"
+ELEMENTS = ["mitc3", "ecss-mitc3", "dsg3", "ns-fem", "mitc3+", "mitc3+-flat", "ecss-mitc3+"]
+SMOOTHED = {"ecss-mitc3", "ecss-mitc3+"}
+
+
+def scene(tmp_path, element="ecss-mitc3", thickness=REGIONS, force=P / 3):
+    path = tmp_path / f"{element}.toml"
+    path.write_text(STEPPED.format(element=element, thickness=thickness, force=force))
+    return load_scene(path)
+
+
+@pytest.mark.parametrize("element", ELEMENTS)
+def test_a_stepped_cantilever_deflects_as_the_stepped_beam(tmp_path, element):
+    """Tip load P on a strip 0.02 thick over its first metre and 0.01 over its second (nu = 0):
+    P/(3E) (7/I_1 + 1/I_2) by the unit-load method, shear deformation 3e-5 of it.  Smoothing across
+    the step, where the strains jump, had ECSS-MITC3 3.3% low at this mesh (N = 20), 1.7% at N = 40."""
+    tip = solve_static(scene(tmp_path, element)).probes["tip"]
+    I1, I2 = B * T_ROOT**3 / 12, B * T_TIP**3 / 12
+    ratio = tip / (P / (3 * E) * ((L**3 - 1) / I1 + 1 / I2))
+    assert ratio == pytest.approx(1.0, abs=5e-3)
+    if element in SMOOTHED:
+        assert ratio == pytest.approx(1.0, abs=5e-4)
+
+
+def test_one_thickness_given_as_a_table_gives_the_numbers_of_the_plain_key(tmp_path):
+    plain = solve_static(scene(tmp_path, thickness="thickness = 0.01")).probes["tip"]
+    table = solve_static(scene(tmp_path, thickness=REGIONS.replace("root = 0.02", "root = 0.01"))).probes["tip"]
+    assert table == plain
+
+
+def test_mass_and_rigid_motions_of_a_shell_of_two_thicknesses(tmp_path):
+    body = scene(tmp_path).bodies["strip"]
+    thickness = body.section.element_thickness(body.mesh.n_elements)
+    assert sorted(np.unique(thickness)) == [T_TIP, T_ROOT] and np.sum(thickness == T_ROOT) == 40
+    for element in ELEMENTS:
+        ops = body_operators(scene(tmp_path, element).bodies["strip"])
+        translation = ops.mass_parts()[0]
+        x = np.zeros(ops.n_dof)
+        x[0::6] = 1.0
+        assert x @ translation @ x == pytest.approx(7850.0 * B * (T_ROOT + T_TIP), rel=1e-12)
+        K, R = ops.stiffness(), rigid_body_modes(ops.mesh.nodes)
+        assert np.abs(K @ R).max() < 1e-9 * abs(K).max(), element
+
+
+def test_a_reduced_body_of_two_thicknesses_comes_back_from_the_cache(tmp_path):
+    body = scene(tmp_path).bodies["strip"]
+    red = reduce_shell(body.mesh, body.section, "ecss-mitc3", 4, use_cache=False)
+    red.save(tmp_path / "red.npz")
+    back = ReducedBody.load(tmp_path / "red.npz")
+    assert np.array_equal(back.section.thickness, red.section.thickness)
+    assert np.array_equal(back.omega2, red.omega2) and red.omega2.min() > 0
+    uniform = reduce_shell(body.mesh, scene(tmp_path, thickness="thickness = 0.01").bodies["strip"].section,
+                           "ecss-mitc3", 4, use_cache=False)
+    assert red.omega2[0] > uniform.omega2[0]   # the thicker root stiffens the first bending mode
+
+
+@pytest.mark.parametrize("table,match", [
+    ("default = 0.01\nflange = 0.02", r"'bodies.strip.thickness.flange' names no element set of mesh"),
+    ("default = 0.01\nroot = -0.02", r"'bodies.strip.thickness.root' must be > 0"),
+    ("root = 0.02", r"missing key 'bodies.strip.thickness.default'"),
+    ("default = 0.01\nu1 = 0.03", r"'bodies.strip.thickness.u1' holds no whole element"),
+    ("default = 0.01\nroot = 0.02\nu0 = 0.03", r"'bodies.strip.thickness.u0' holds no whole element"),
+])
+def test_bad_thickness_tables_are_named(tmp_path, table, match):
+    with pytest.raises(SceneError, match=match):
+        scene(tmp_path, thickness=f"[bodies.strip.thickness]\n{table}")
+
+
+def test_regions_that_give_one_element_two_thicknesses_are_refused(tmp_path):
+    overlap = REGIONS + "\nall_of_it = 0.03\n"
+    text = STEPPED.format(element="mitc3", thickness=overlap, force=1.0).replace(
+        'root = { box', 'all_of_it = { all = true }\nroot = { box')
+    path = tmp_path / "overlap.toml"
+    path.write_text(text)
+    with pytest.raises(SceneError, match=r"'bodies.strip.thickness.all_of_it' gives element \d+ \(0-based\) a "
+                                         r"thickness 0.03, and 'root' gives it 0.02"):
+        load_scene(path)
