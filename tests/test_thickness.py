@@ -127,3 +127,17 @@ def test_regions_that_give_one_element_two_thicknesses_are_refused(tmp_path):
     with pytest.raises(SceneError, match=r"'bodies.strip.thickness.all_of_it' gives element \d+ \(0-based\) a "
                                          r"thickness 0.03, and 'root' gives it 0.02"):
         load_scene(path)
+
+
+def test_the_vtu_files_carry_each_elements_thickness(capsys, tmp_path, monkeypatch):
+    import meshio
+
+    from conftest import run_cli
+
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
+    path = tmp_path / "stepped.toml"
+    path.write_text(STEPPED.format(element="ecss-mitc3", thickness=REGIONS, force=P / 3))
+    code, out, err = run_cli(capsys, "static", str(path), "--out", str(tmp_path / "out"))
+    assert code == 0, err
+    cells = meshio.read(tmp_path / "out" / "strip_static.vtu").cell_data["thickness"][0]
+    assert sorted(np.unique(cells)) == [T_TIP, T_ROOT] and np.sum(cells == T_ROOT) == 40

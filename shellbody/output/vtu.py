@@ -23,34 +23,37 @@ def _write(path: Path, mesh: TriMesh, point_data: dict, cell_data: dict | None =
     return path
 
 
-def write_static(path: Path, mesh: TriMesh, u: np.ndarray, stress: SurfaceStress) -> Path:
-    """Displacement, rotation and von Mises stress (nodal means and element centroids)."""
+def write_static(path: Path, mesh: TriMesh, u: np.ndarray, stress: SurfaceStress, thickness: np.ndarray) -> Path:
+    """Displacement, rotation and von Mises stress (nodal means and element centroids), and each
+    element's thickness."""
     LOG.info("writing %s", path)
     nodal = u.reshape(-1, 6)
     point = {"displacement": nodal[:, :3], "rotation": nodal[:, 3:]}
-    cell = {}
+    cell = {"thickness": thickness}
     for s in SURFACES:
         point[f"von_mises_{s}"] = stress.nodal(s, mesh.triangles, mesh.n_nodes)
         cell[f"von_mises_{s}"] = stress.element(s)
     return _write(path, mesh, point, cell)
 
 
-def write_modes(path: Path, mesh: TriMesh, shapes: np.ndarray, frequencies: np.ndarray) -> Path:
-    """One point array of translations per mode, named with its frequency."""
+def write_modes(path: Path, mesh: TriMesh, shapes: np.ndarray, frequencies: np.ndarray,
+                thickness: np.ndarray) -> Path:
+    """One point array of translations per mode, named with its frequency, and each element's thickness."""
     LOG.info("writing %s", path)
     point = {}
     for k, f in enumerate(frequencies):
         point[f"mode_{k + 1:02d}_{f:.6g}Hz"] = shapes[:, k].reshape(-1, 6)[:, :3]
-    return _write(path, mesh, point)
+    return _write(path, mesh, point, {"thickness": thickness})
 
 
 def write_deformed(path: Path, mesh: TriMesh, positions: np.ndarray, elastic: np.ndarray,
-                   von_mises: dict[str, np.ndarray]) -> Path:
-    """A snapshot of a moving shell: current node positions, elastic displacement, von Mises fields."""
+                   von_mises: dict[str, np.ndarray], thickness: np.ndarray) -> Path:
+    """A snapshot of a moving shell: current node positions, elastic displacement, von Mises fields,
+    each element's thickness."""
     deformed = TriMesh(positions, mesh.triangles)
     point = {"elastic_displacement": elastic}
     point.update({f"von_mises_{k}": v for k, v in von_mises.items()})
-    return _write(path, deformed, point)
+    return _write(path, deformed, point, {"thickness": thickness})
 
 
 def write_collection(path: Path, files: list[tuple[float, Path]]) -> Path:
@@ -76,4 +79,5 @@ def write_body_snapshot(path: Path, body: ReducedBody, R: np.ndarray, A: np.ndar
     positions = R + (body.mesh.nodes - body.origin + ut) @ A.T
     stress = recover_stress(body.operators(), u)
     vm = {k: stress.nodal(k, body.mesh.triangles, body.mesh.n_nodes) for k in SURFACES}
-    return write_deformed(path, body.mesh, positions, ut @ A.T, vm)
+    return write_deformed(path, body.mesh, positions, ut @ A.T, vm,
+                          body.section.element_thickness(body.mesh.n_elements))
