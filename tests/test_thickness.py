@@ -141,3 +141,44 @@ def test_the_vtu_files_carry_each_elements_thickness(capsys, tmp_path, monkeypat
     assert code == 0, err
     cells = meshio.read(tmp_path / "out" / "strip_static.vtu").cell_data["thickness"][0]
     assert sorted(np.unique(cells)) == [T_TIP, T_ROOT] and np.sum(cells == T_ROOT) == 40
+
+
+def stepped_inp(tmp_path, sections: str):
+    """The stepped strip as an Abaqus file: the generator's mesh, element sets ROOT and TIP, and
+    ``sections`` appended."""
+    import meshio
+
+    mesh = scene(tmp_path).bodies["strip"].mesh
+    root = np.flatnonzero(mesh.nodes[mesh.triangles][:, :, 0].max(axis=1) <= 1.0 + 1e-9)
+    tip = np.setdiff1d(np.arange(mesh.n_elements), root)
+    path = tmp_path / "strip.inp"
+    meshio.write(path, meshio.Mesh(mesh.nodes, [("triangle", mesh.triangles)],
+                                   cell_sets={"ROOT": [root], "TIP": [tip]}), file_format="abaqus")
+    path.write_text(path.read_text().replace("R3D3", "S3") + sections)
+    edges = "u0 = { plane = { point = [0.0, 0.0, 0.0], normal = [1.0, 0.0, 0.0] } }\n" \
+            "u1 = { plane = { point = [2.0, 0.0, 0.0], normal = [1.0, 0.0, 0.0] } }\n"
+    text = STEPPED.format(element="ecss-mitc3", thickness='thickness = "mesh"', force=P / 3)
+    text = text[:text.index("[bodies.strip.mesh]")] + '[bodies.strip.mesh]\nfile = "strip.inp"\n\n' \
+        "[bodies.strip.sets]\n" + edges + text[text.index("[[supports]]"):]
+    (tmp_path / "from_file.toml").write_text(text)
+    return tmp_path / "from_file.toml"
+
+
+SECTIONS = "*Shell Section, elset=ROOT, material=STEEL\n0.02, 5\n*Shell Section, elset=TIP, material=STEEL\n0.01, 5\n"
+
+
+def test_thickness_mesh_takes_the_abaqus_shell_sections(tmp_path):
+    from_file = solve_static(load_scene(stepped_inp(tmp_path, SECTIONS))).probes["tip"]
+    assert from_file == solve_static(scene(tmp_path)).probes["tip"]
+
+
+@pytest.mark.parametrize("sections,match", [
+    (SECTIONS.split("*Shell Section, elset=TIP")[0],
+     r"is \"mesh\", but no shell section of mesh 'strip.inp' holds element \d+ \(40 elements without one\)"),
+    (SECTIONS.replace("elset=TIP,", "elset=TOP,"), r"the shell section of element set 'TOP' names no element set"),
+    (SECTIONS.replace("elset=TIP,", "elset=TIP, composite,"), r"elset=TIP is a composite or nodal-thickness"),
+    ("", r"is \"mesh\", but mesh 'strip.inp' gives no thickness"),
+])
+def test_shell_sections_that_do_not_give_every_element_one_thickness_are_refused(tmp_path, sections, match):
+    with pytest.raises(SceneError, match=match):
+        load_scene(stepped_inp(tmp_path, sections))

@@ -28,7 +28,7 @@ from ..errors import MeshError
 
 WAY_OUT = ("write the input file without parts and an assembly (Abaqus/CAE: Model > Edit Attributes > "
            "'Do not use parts and assemblies in input files'), or export the mesh as one part")
-MESH_KEYWORDS = ("node", "element", "nset", "elset")   # what meshio reads of a part
+MESH_KEYWORDS = ("node", "element", "nset", "elset", "shell section")   # what a mesh takes of a part
 # element families that meshio reads as triangles or quads but that are no shells: rigid surfaces
 # and axisymmetric sections.  meshio's own writer gives every triangle R3D3 and every quad CAX4P, so a
 # file of those alone is a surface mesh; beside shell elements they are another part of the model.
@@ -52,6 +52,7 @@ class FlatInput:
     text: str
     instance: str | None   # the instance read, for a file with an assembly
     unread_sets: list[str]   # the assembly's sets of its own nodes (reference points), which are no shell nodes
+    shell_sections: dict[str, float]   # element set -> thickness, of the *Shell Section blocks
 
 
 def _blocks(path: Path, text: str) -> list[_Block]:
@@ -228,6 +229,20 @@ def flat_input(path: Path, text: str, instance: str | None = None) -> FlatInput:
         first += len(b.data)
     _refuse_non_shells(path, [b for b in blocks if b.keyword == "element"])
     for b in blocks:
-        if b.keyword in MESH_KEYWORDS and b.keyword != "node":
+        if b.keyword in MESH_KEYWORDS and b.keyword not in ("node", "shell section"):
             lines += [b.line, *b.data]
-    return FlatInput("\n".join(lines) + "\n", instance, unread)
+    sections = dict(_shell_section(path, b) for b in blocks if b.keyword == "shell section")
+    return FlatInput("\n".join(lines) + "\n", instance, unread, sections)
+
+
+def _shell_section(path: Path, block: _Block) -> tuple[str, float]:
+    """(element set, thickness) of a homogeneous ``*Shell Section``: its first data line's first number."""
+    where = f"mesh file '{path}': *Shell Section, elset={block.options.get('elset', '?')}"
+    if "composite" in block.options or "nodal thickness" in block.options:
+        raise MeshError(f"{where} is a composite or nodal-thickness section; shellbody takes one thickness an "
+                        "element (give it in the scene's thickness table)")
+    try:
+        thickness = float(block.data[0].split(",")[0])
+    except (IndexError, ValueError):
+        raise MeshError(f"{where} has no thickness on its data line") from None
+    return block.options.get("elset", "?"), thickness

@@ -119,12 +119,12 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
     if not path.is_file():
         raise MeshError(f"mesh file '{path}' does not exist")
     text = file_text(path)
-    source, kind = path, None
+    source, kind, sections = path, None, {}
     if instance is not None and path.suffix.lower() != ".inp":
         raise MeshError(f"mesh file '{path}': only Abaqus .inp files have part instances to choose from")
     if path.suffix.lower() == ".inp":
         flat = flat_input(path, text if text is not None else path.read_text(errors="replace"), instance)
-        text, source, kind = flat.text, io.StringIO(flat.text), "abaqus"
+        text, source, kind, sections = flat.text, io.StringIO(flat.text), "abaqus", flat.shell_sections
         if flat.unread_sets:
             LOG.info("%s: read instance '%s'; the assembly's own sets %s (of reference points) are not shell "
                      "nodes and are not read", path, flat.instance, flat.unread_sets)
@@ -174,6 +174,7 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
         name=path.name,
         node_labels=node_labels,
         element_labels=element_labels if element_labels is not None and len(element_labels) == len(tris) else None,
+        shell_sections=sections,
     )
     _refuse_collapsed_quads(mesh, blocks, path)
     return mesh

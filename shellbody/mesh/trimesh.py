@@ -25,7 +25,8 @@ class TriMesh:
     ``node_sets`` and ``element_sets`` map names to sorted index arrays.
     ``node_labels`` and ``element_labels`` are the file's own numbers of the
     nodes and triangles (:mod:`.labels`), which messages give; without them,
-    messages give 0-based indices.
+    messages give 0-based indices.  ``shell_sections`` maps element sets to the thickness the file
+    gives them (Abaqus ``*Shell Section``).
     """
 
     nodes: np.ndarray
@@ -35,6 +36,7 @@ class TriMesh:
     name: str = "mesh"
     node_labels: np.ndarray | None = None
     element_labels: np.ndarray | None = None
+    shell_sections: dict[str, float] = field(default_factory=dict)
 
     def node_name(self, i: int) -> str:
         return f"node {self.node_labels[i]}" if self.node_labels is not None else f"node {i} (0-based)"

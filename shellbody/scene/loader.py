@@ -25,6 +25,8 @@ from .selections import select_nodes
 from .signals import connection, signal_fmu
 from .table import Table, non_negative, one_of, positive
 
+FROM_MESH = "mesh"   # thickness = "mesh": the mesh file's shell sections
+
 REDUCTIONS = ("mean", "max", "min", "maxabs")
 
 
@@ -172,12 +174,27 @@ def _mesh(t: Table, base: Path, overrides: dict) -> TriMesh:
         raise SceneError(f"{t.source}: [{t.path}] bad arguments for generator '{gen_name}': {exc}") from None
 
 
-def _thickness_by_region(t: Table, mesh: TriMesh, selections: dict[str, np.ndarray]) -> float | np.ndarray:
+class _Thicknesses:
+    """Each element's thickness as regions give it, refusing two for one element."""
+
+    def __init__(self, mesh: TriMesh, default: float):
+        self.mesh, self.values = mesh, np.full(mesh.n_elements, default)
+        self.owner = np.full(mesh.n_elements, "", dtype=object)
+
+    def give(self, elements: np.ndarray, value: float, region: str, error) -> None:
+        if not len(elements):
+            raise error("holds no whole element (a node selection gives the elements whose three nodes it holds)")
+        twice = elements[(self.owner[elements] != "") & (self.values[elements] != value)]
+        if len(twice):
+            raise error(f"gives {self.mesh.element_name(twice[0])} a thickness {value:g}, and "
+                        f"'{self.owner[twice[0]]}' gives it {self.values[twice[0]]:g}")
+        self.values[elements], self.owner[elements] = value, region
+
+
+def _thickness_by_region(t: Table, mesh: TriMesh, selections: dict[str, np.ndarray]) -> np.ndarray:
     """A thickness per element from ``[bodies.NAME.thickness]``: ``default`` and one thickness per
     region, an element set of the mesh or a node selection (the elements whose nodes it holds all)."""
-    default = t.get("default", float, check=positive)
-    per_element = np.full(mesh.n_elements, default)
-    owner = np.full(mesh.n_elements, "", dtype=object)
+    given = _Thicknesses(mesh, t.get("default", float, check=positive))
     for region in t.keys():
         if region == "default":
             continue
@@ -191,16 +208,30 @@ def _thickness_by_region(t: Table, mesh: TriMesh, selections: dict[str, np.ndarr
         else:
             raise t.error(region, f"names no element set of mesh '{mesh.name}' {sorted(mesh.element_sets)} and no "
                                   f"node selection {sorted(selections) + sorted(mesh.node_sets)}")
-        if not len(elements):
-            raise t.error(region, "holds no whole element (a node selection gives the elements whose three nodes "
-                                  "it holds)")
-        twice = elements[(owner[elements] != "") & (per_element[elements] != value)]
-        if len(twice):
-            raise t.error(region, f"gives {mesh.element_name(twice[0])} a thickness {value:g}, and "
-                                  f"'{owner[twice[0]]}' gives it {per_element[twice[0]]:g}")
-        per_element[elements], owner[elements] = value, region
+        given.give(elements, value, region, lambda message: t.error(region, message))
     t.finish()
-    return per_element
+    return given.values
+
+
+def _thickness_from_sections(t: Table, mesh: TriMesh) -> np.ndarray:
+    """``thickness = "mesh"``: each element's thickness from the mesh file's shell sections, which
+    must give every element one."""
+    if not mesh.shell_sections:
+        raise t.error("thickness", f"is \"{FROM_MESH}\", but mesh '{mesh.name}' gives no thickness (only Abaqus "
+                                   "*Shell Section blocks do)")
+    given = _Thicknesses(mesh, np.nan)
+    for elset, value in mesh.shell_sections.items():
+        error = lambda message: t.error("thickness", f"the shell section of element set '{elset}' {message}")
+        if elset not in mesh.element_sets:
+            raise error(f"names no element set of mesh '{mesh.name}' {sorted(mesh.element_sets)}")
+        if not value > 0:
+            raise error(f"has thickness {value:g}, which must be > 0")
+        given.give(np.asarray(mesh.element_sets[elset]), value, elset, error)
+    missing = np.flatnonzero(np.isnan(given.values))
+    if len(missing):
+        raise t.error("thickness", f"is \"{FROM_MESH}\", but no shell section of mesh '{mesh.name}' holds "
+                                   f"{mesh.element_name(missing[0])} ({len(missing)} elements without one)")
+    return given.values
 
 
 def left_out_densities(generator: str, stated: dict, density: dict[str, float]) -> dict[str, int]:
@@ -225,7 +256,8 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
     mat = t.get("material", str)
     if mat not in materials:
         raise t.error("material", f"names an undefined material '{mat}' (defined: {sorted(materials)})")
-    thickness = t.get("thickness", float, check=positive) if not isinstance(t.data.get("thickness"), dict) else None
+    given = t.data.get("thickness")
+    thickness = None if isinstance(given, dict) or given == FROM_MESH else t.get("thickness", float, check=positive)
     el_name = t.get("element", str, "ecss-mitc3")
     if element is not None:
         el = get_element(element)  # a command-line override: its error names no scene key
@@ -252,7 +284,10 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
         for sname in sets.keys():
             selections[sname] = select_nodes(mesh, sets.table(sname), selections)
         sets.finish()
-    if thickness is None:
+    if given == FROM_MESH:
+        t.get("thickness", str)
+        thickness = _thickness_from_sections(t, mesh)
+    elif thickness is None:
         thickness = _thickness_by_region(t.table("thickness"), mesh, selections)
     span = np.sqrt(triangle_areas(mesh.nodes, mesh.triangles).sum())
     thickest = float(np.max(thickness))
