@@ -170,13 +170,19 @@ SECTIONS = "*Shell Section, elset=ROOT, material=STEEL\n0.02, 5\n*Shell Section,
 def test_thickness_mesh_takes_the_abaqus_shell_sections(tmp_path):
     from_file = solve_static(load_scene(stepped_inp(tmp_path, SECTIONS))).probes["tip"]
     assert from_file == solve_static(scene(tmp_path)).probes["tip"]
+    # a section shellbody cannot use does not stop a scene that gives the thickness itself
+    path = stepped_inp(tmp_path, SECTIONS.replace("elset=TIP,", "elset=TIP, composite,"))
+    path.write_text(path.read_text().replace('thickness = "mesh"', "thickness = 0.01"))
+    assert load_scene(path).bodies["strip"].section.thickness == 0.01
 
 
 @pytest.mark.parametrize("sections,match", [
     (SECTIONS.split("*Shell Section, elset=TIP")[0],
      r"is \"mesh\", but no shell section of mesh 'strip.inp' holds element \d+ \(40 elements without one\)"),
     (SECTIONS.replace("elset=TIP,", "elset=TOP,"), r"the shell section of element set 'TOP' names no element set"),
-    (SECTIONS.replace("elset=TIP,", "elset=TIP, composite,"), r"elset=TIP is a composite or nodal-thickness"),
+    (SECTIONS.replace("elset=TIP,", "elset=TIP, composite,"),
+     r"the shell section of element set 'TIP' gives no one thickness \(a composite"),
+    (SECTIONS.replace("0.01, 5", "-0.01, 5"), r"the shell section of element set 'TIP' has thickness -0.01"),
     ("", r"is \"mesh\", but mesh 'strip.inp' gives no thickness"),
 ])
 def test_shell_sections_that_do_not_give_every_element_one_thickness_are_refused(tmp_path, sections, match):

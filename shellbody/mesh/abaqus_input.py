@@ -52,7 +52,7 @@ class FlatInput:
     text: str
     instance: str | None   # the instance read, for a file with an assembly
     unread_sets: list[str]   # the assembly's sets of its own nodes (reference points), which are no shell nodes
-    shell_sections: dict[str, float]   # element set -> thickness, of the *Shell Section blocks
+    shell_sections: dict[str, float]   # element set -> thickness of the *Shell Section blocks (NaN: none)
 
 
 def _blocks(path: Path, text: str) -> list[_Block]:
@@ -114,7 +114,7 @@ def _placed_nodes(path: Path, block: _Block, place) -> list[str]:
     return [f"{f[0].strip()}, {p[0]!r}, {p[1]!r}, {p[2]!r}" for f, p in zip(fields, place(x).tolist())]
 
 
-def _sections(path: Path, blocks: list[_Block]):
+def _sections(blocks: list[_Block]):
     """The parts' blocks by name, the instances (name, part, placement lines, own blocks), and the
     assembly's other blocks."""
     parts: dict[str, list[_Block]] = {}
@@ -143,7 +143,7 @@ def _instance_blocks(path: Path, blocks: list[_Block], instance: str | None) -> 
     """The mesh blocks of the file's instance named ``instance``, or of its one instance (its nodes
     placed, the assembly's sets of it without ``instance=``), its name, and the names of the
     assembly's sets of its own nodes (module docstring)."""
-    parts, instances, assembly = _sections(path, blocks)
+    parts, instances, assembly = _sections(blocks)
     names = [name for name, *_ in instances]
     if instance is not None:
         chosen = [i for i in instances if i[0].lower() == instance.lower()]
@@ -231,18 +231,16 @@ def flat_input(path: Path, text: str, instance: str | None = None) -> FlatInput:
     for b in blocks:
         if b.keyword in MESH_KEYWORDS and b.keyword not in ("node", "shell section"):
             lines += [b.line, *b.data]
-    sections = dict(_shell_section(path, b) for b in blocks if b.keyword == "shell section")
+    sections = dict(_shell_section(b) for b in blocks if b.keyword == "shell section")
     return FlatInput("\n".join(lines) + "\n", instance, unread, sections)
 
 
-def _shell_section(path: Path, block: _Block) -> tuple[str, float]:
-    """(element set, thickness) of a homogeneous ``*Shell Section``: its first data line's first number."""
-    where = f"mesh file '{path}': *Shell Section, elset={block.options.get('elset', '?')}"
+def _shell_section(block: _Block) -> tuple[str, float]:
+    """(element set, thickness) of a ``*Shell Section``: its first data line's first number, NaN for
+    a composite or nodal-thickness section, or one without (no one thickness an element)."""
     if "composite" in block.options or "nodal thickness" in block.options:
-        raise MeshError(f"{where} is a composite or nodal-thickness section; shellbody takes one thickness an "
-                        "element (give it in the scene's thickness table)")
+        return block.options.get("elset", "?"), np.nan
     try:
-        thickness = float(block.data[0].split(",")[0])
+        return block.options.get("elset", "?"), float(block.data[0].split(",")[0])
     except (IndexError, ValueError):
-        raise MeshError(f"{where} has no thickness on its data line") from None
-    return block.options.get("elset", "?"), thickness
+        return block.options.get("elset", "?"), np.nan
