@@ -155,10 +155,10 @@ def curved_operators(mesh: TriMesh, geom: ElementGeometry, section: Section, she
     V = element_directors(mesh, geom, normals)
     thickness = section.element_thickness(mesh.n_elements)
     weights = (0.5 * QUADRATURE_WEIGHTS)[:, None] * np.ones(len(THICKNESS_POINTS))   # (Q, Z): r, s area 1/2
-    parts, order = [], []
-    # the kinematics take one thickness a batch: batches of elements of one thickness (few values)
-    batches = [(t, group[lo:lo + CHUNK]) for t in np.unique(thickness) for group in [np.flatnonzero(thickness == t)]
-               for lo in range(0, len(group), CHUNK)]
+    parts, order, batches = [], [], []
+    for t in np.unique(thickness):   # the kinematics take one thickness a batch (a shell has few)
+        group = np.flatnonzero(thickness == t)
+        batches += [(t, group[lo:lo + CHUNK]) for lo in range(0, len(group), CHUNK)]
     for t, sl in batches:
         order.append(sl)
         el = _Element(mesh.nodes[mesh.triangles[sl]], V[sl], geom.frames[sl, :, 0], float(t))
