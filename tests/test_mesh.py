@@ -558,3 +558,40 @@ def test_a_triangle_folded_over_its_neighbour_is_refused_with_its_label():
                                         r"\(0-based\): their normals differ by 180 degrees"):
         validate_mesh(mesh)
     validate_mesh(generators.box_beam(1.0, 0.5, 4.0, N=8))   # a real 90-degree fold is not refused
+
+
+NASTRAN_PLATES = """BEGIN BULK
+$ a free-field PSHELL, a small-field one with Nastran's exponent without E, and a large-field one
+PSHELL,1,1,.01
+PSHELL         2       1    2.-2
+PSHELL*                3               1            0.03
+GRID          11              0.      0.      0.
+GRID          12              1.      0.      0.
+GRID          13              1.      1.      0.
+GRID          14              0.      1.      0.
+GRID          15              2.      0.      0.
+GRID          16              2.      1.      0.
+CTRIA3       101       1      11      12      13
+CTRIA3       102       1      11      13      14
+CQUAD4       103       2      12      15      16      13
+ENDDATA
+"""
+
+
+def test_a_nastran_file_keeps_its_ids_its_properties_and_their_thicknesses(tmp_path):
+    path = tmp_path / "plates.bdf"
+    path.write_text(NASTRAN_PLATES)
+    mesh = read_mesh(path)
+    assert mesh.node_name(0) == "node 11" and mesh.element_name(4) == "element 103"   # before: 0-based indices
+    assert mesh.element_sets["property_1"].tolist() == [0, 1] and len(mesh.element_sets["property_2"]) == 4
+    assert mesh.shell_sections == {"property_1": 0.01, "property_2": 0.02, "property_3": 0.03}
+
+
+def test_nastran_grids_in_a_local_coordinate_system_are_refused(tmp_path):
+    """meshio reads a grid's CP field and applies nothing: before, such grids came in at the wrong place."""
+    path = tmp_path / "local.bdf"
+    grids = [line for line in NASTRAN_PLATES.splitlines() if line.startswith("GRID")]
+    local = [f"{'GRID':<8}{line[8:16]}{'5':>8}{line[24:]}" for line in grids]   # CP = 5 in field 3
+    path.write_text(NASTRAN_PLATES.replace("\n".join(grids), "\n".join(local)))
+    with pytest.raises(MeshError, match=r"GRID 11 is given in coordinate system 5 \(6 grids in local systems\)"):
+        read_mesh(path)

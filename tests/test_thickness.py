@@ -188,3 +188,18 @@ def test_thickness_mesh_takes_the_abaqus_shell_sections(tmp_path):
 def test_shell_sections_that_do_not_give_every_element_one_thickness_are_refused(tmp_path, sections, match):
     with pytest.raises(SceneError, match=match):
         load_scene(stepped_inp(tmp_path, sections))
+
+
+def test_thickness_mesh_takes_the_nastran_pshell_cards(tmp_path):
+    mesh = scene(tmp_path).bodies["strip"].mesh
+    root = mesh.nodes[mesh.triangles][:, :, 0].max(axis=1) <= 1.0 + 1e-9
+    lines = ["BEGIN BULK", "PSHELL,1,1,2.-2", "PSHELL,2,1,.01"]   # Nastran's exponent without E
+    lines += [f"GRID,{i + 1},,{x!r},{y!r},{z!r}" for i, (x, y, z) in enumerate(mesh.nodes.tolist())]
+    lines += [f"CTRIA3,{e + 1},{1 if r else 2},{a + 1},{b + 1},{c + 1}"
+              for e, ((a, b, c), r) in enumerate(zip(mesh.triangles.tolist(), root))]
+    (tmp_path / "strip.bdf").write_text("\n".join(lines + ["ENDDATA"]) + "\n")
+    path = stepped_inp(tmp_path, SECTIONS)
+    path.write_text(path.read_text().replace('file = "strip.inp"', 'file = "strip.bdf"'))
+    from_file = load_scene(path)
+    assert from_file.bodies["strip"].mesh.shell_sections == {"property_1": 0.02, "property_2": 0.01}
+    assert solve_static(from_file).probes["tip"] == solve_static(scene(tmp_path)).probes["tip"]

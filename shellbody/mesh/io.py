@@ -12,6 +12,7 @@ import numpy as np
 from ..errors import MeshError
 from .abaqus_input import flat_input
 from .labels import file_labels, file_text
+from .nastran_input import NASTRAN_SUFFIXES, property_set, pshell_thicknesses, refuse_local_grids
 from .quads import split_quads
 from .trimesh import TriMesh
 
@@ -83,12 +84,21 @@ def _block_labels(by_kind: dict[str, np.ndarray] | None, blocks: dict[int, _Bloc
     return per_block
 
 
+def _nastran_labels(m) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The GRID ids and each cell type's element ids, which meshio's Nastran reader keeps."""
+    by_kind: dict[str, list[np.ndarray]] = {}
+    for cell, ids in zip(m.cells, m.cells_id):
+        by_kind.setdefault(cell.type, []).append(np.asarray(ids))
+    return np.asarray(m.points_id), {kind: np.concatenate(ids) for kind, ids in by_kind.items()}
+
+
 def _labels(path: Path, text: str | None, m, blocks: dict[int, _Block],
             n_nodes: int) -> tuple[np.ndarray | None, np.ndarray | None]:
     """The file's labels of the mesh's nodes and triangles, or None: a quad's four triangles take
     its label, and its centre node is "at the centre of element L"."""
     try:
-        node_labels, by_kind = file_labels(path, text, [c.type for c in m.cells])
+        node_labels, by_kind = _nastran_labels(m) if hasattr(m, "points_id") else \
+            file_labels(path, text, [c.type for c in m.cells])
     except (ValueError, IndexError):   # labels we cannot follow: messages fall back to indices
         return None, None
     per_block = _block_labels(by_kind, blocks)
@@ -138,6 +148,9 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
             f"{type(exc).__name__}: {exc}"
         raise MeshError(f"cannot read mesh file '{path}' (meshio: {why}); is it a valid Gmsh, Abaqus .inp or VTU "
                         "file?") from None
+    if path.suffix.lower() in NASTRAN_SUFFIXES:
+        refuse_local_grids(path, m)
+        sections = pshell_thicknesses(path, text if text is not None else path.read_text(errors="replace"))
     blocks, points, tris = _surface_blocks(m, path)
     node_sets: dict[str, np.ndarray] = {k: np.asarray(v) for k, v in m.point_sets.items()}
     element_sets: dict[str, list[np.ndarray]] = {}
@@ -159,12 +172,15 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
         for block, idx in enumerate(per_block):
             if idx is not None and len(idx):
                 add_cells(name, block, np.asarray(idx))
-    phys = m.cell_data.get("gmsh:physical")
-    if phys is not None:
-        names = {int(tag): name for name, (tag, _dim) in m.field_data.items()}
-        for block, tags in enumerate(phys):
-            for tag in np.unique(tags):
-                add_cells(names.get(int(tag), f"physical_{int(tag)}"), block, np.flatnonzero(tags == tag))
+    # Gmsh physical groups and Nastran property ids tag each cell: one set per tag
+    names = {int(tag): name for name, (tag, _dim) in m.field_data.items()}
+    for key, name_of in (("gmsh:physical", lambda tag: names.get(tag, f"physical_{tag}")),
+                         ("nastran:ref", property_set)):
+        tagged = m.cell_data.get(key)
+        if tagged is not None and len(tagged) == len(m.cells):
+            for block, tags in enumerate(tagged):
+                for tag in np.unique(tags):
+                    add_cells(name_of(int(tag)), block, np.flatnonzero(tags == tag))
     node_labels, element_labels = _labels(path, text, m, blocks, len(points))
     mesh = TriMesh(
         nodes=points,

@@ -25,7 +25,7 @@ from .selections import select_nodes
 from .signals import connection, signal_fmu
 from .table import Table, non_negative, one_of, positive
 
-FROM_MESH = "mesh"   # thickness = "mesh": the mesh file's shell sections
+FROM_MESH = "mesh"   # thickness = "mesh": the mesh file's shell sections (Abaqus) or PSHELL cards (Nastran)
 
 REDUCTIONS = ("mean", "max", "min", "maxabs")
 
@@ -217,8 +217,8 @@ def _thickness_from_sections(t: Table, mesh: TriMesh) -> np.ndarray:
     """``thickness = "mesh"``: each element's thickness from the mesh file's shell sections, which
     must give every element one."""
     if not mesh.shell_sections:
-        raise t.error("thickness", f"is \"{FROM_MESH}\", but mesh '{mesh.name}' gives no thickness (only Abaqus "
-                                   "*Shell Section blocks do)")
+        raise t.error("thickness", f"is \"{FROM_MESH}\", but mesh '{mesh.name}' gives no thickness (Abaqus "
+                                   "*Shell Section blocks and Nastran PSHELL cards do)")
     given = _Thicknesses(mesh, np.nan)
     for elset, value in mesh.shell_sections.items():
         error = lambda message: t.error("thickness", f"the shell section of element set '{elset}' {message}")
