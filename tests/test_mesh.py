@@ -595,3 +595,20 @@ def test_nastran_grids_in_a_local_coordinate_system_are_refused(tmp_path):
     path.write_text(NASTRAN_PLATES.replace("\n".join(grids), "\n".join(local)))
     with pytest.raises(MeshError, match=r"GRID 11 is given in coordinate system 5 \(6 grids in local systems\)"):
         read_mesh(path)
+
+
+def test_nastran_shell_cards_with_fields_after_their_grids_are_read(tmp_path):
+    """meshio reads every field after an element's grids as another grid: before, a CTRIA3 with its
+    THETA stopped the read ("invalid literal for int() ... '0.0'"), and large-field CTRIA3* cards
+    were skipped unread."""
+    cards = ("CTRIA3       101       1      11      12      13     0.0     0.0\n"
+             "+                        .01     .01     .01\n"              # corner thicknesses
+             "CTRIA3,102,1,11,13,14,30.\n"                                 # free field, THETA = 30
+             "CTRIA3*              103               1              12              15\n"
+             "*                     16\n")                                 # large field
+    text = NASTRAN_PLATES.split("CTRIA3")[0] + cards + "ENDDATA\n"
+    path = tmp_path / "fields.bdf"
+    path.write_text(text)
+    mesh = read_mesh(path)
+    assert [mesh.element_name(e) for e in range(3)] == ["element 101", "element 102", "element 103"]
+    assert mesh.node_list(mesh.triangles[2]) == [12, 15, 16]

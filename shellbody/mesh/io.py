@@ -12,7 +12,8 @@ import numpy as np
 from ..errors import MeshError
 from .abaqus_input import flat_input
 from .labels import file_labels, file_text
-from .nastran_input import NASTRAN_SUFFIXES, property_set, pshell_thicknesses, refuse_local_grids
+from .nastran_input import (NASTRAN_SUFFIXES, plain_shell_cards, property_set, pshell_thicknesses,
+                            refuse_local_grids)
 from .quads import split_quads
 from .trimesh import TriMesh
 
@@ -138,6 +139,9 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
         if flat.unread_sets:
             LOG.info("%s: read instance '%s'; the assembly's own sets %s (of reference points) are not shell "
                      "nodes and are not read", path, flat.instance, flat.unread_sets)
+    elif path.suffix.lower() in NASTRAN_SUFFIXES:
+        text = path.read_text(errors="replace")
+        source, kind, sections = io.StringIO(plain_shell_cards(text)), "nastran", pshell_thicknesses(path, text)
     try:
         # meshio's numpy overflows on a corrupt count or tag: the validation names what is wrong
         with warnings.catch_warnings(), np.errstate(all="ignore"):
@@ -148,9 +152,8 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
             f"{type(exc).__name__}: {exc}"
         raise MeshError(f"cannot read mesh file '{path}' (meshio: {why}); is it a valid Gmsh, Abaqus .inp or VTU "
                         "file?") from None
-    if path.suffix.lower() in NASTRAN_SUFFIXES:
+    if kind == "nastran":
         refuse_local_grids(path, m)
-        sections = pshell_thicknesses(path, text if text is not None else path.read_text(errors="replace"))
     blocks, points, tris = _surface_blocks(m, path)
     node_sets: dict[str, np.ndarray] = {k: np.asarray(v) for k, v in m.point_sets.items()}
     element_sets: dict[str, list[np.ndarray]] = {}
