@@ -612,3 +612,19 @@ def test_nastran_shell_cards_with_fields_after_their_grids_are_read(tmp_path):
     mesh = read_mesh(path)
     assert [mesh.element_name(e) for e in range(3)] == ["element 101", "element 102", "element 103"]
     assert mesh.node_list(mesh.triangles[2]) == [12, 15, 16]
+
+
+@pytest.mark.parametrize("card,match", [
+    ("*NGEN, NSET=EDGE\n1, 4, 1\n", r"\*NGEN makes or moves nodes or elements, which meshio does not do"),
+    ("*SYSTEM\n0., 0., 1.\n", r"\*SYSTEM makes or moves nodes"),
+    (None, r"'\*NODE, SYSTEM=C' gives its nodes in a cylindrical or spherical system"),
+])
+def test_abaqus_node_generation_and_local_systems_are_refused(tmp_path, card, match):
+    """meshio carries out none of these: the nodes they make were missing, or came in at the wrong
+    place (cylindrical coordinates read as Cartesian), in silence."""
+    path = tmp_path / "generated.inp"
+    text = ABAQUS_ZERO_AREA.replace("*NODE\n", "*NODE, SYSTEM=C\n") if card is None else \
+        ABAQUS_ZERO_AREA.replace("*ELEMENT", card + "*ELEMENT", 1)
+    path.write_text(text)
+    with pytest.raises(MeshError, match=match):
+        read_mesh(path)

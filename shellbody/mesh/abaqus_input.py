@@ -33,6 +33,8 @@ MESH_KEYWORDS = ("node", "element", "nset", "elset", "shell section")   # what a
 # and axisymmetric sections.  meshio's own writer gives every triangle R3D3 and every quad CAX4P, so a
 # file of those alone is a surface mesh; beside shell elements they are another part of the model.
 NOT_SHELLS = {"R3D": "rigid", "R2D": "rigid", "CAX": "axisymmetric", "SAX": "axisymmetric"}
+# keywords that make or move nodes and elements, which meshio does not carry out
+GENERATORS = ("system", "ngen", "nfill", "ncopy", "nmap", "elgen", "elcopy")
 
 
 @dataclass
@@ -193,6 +195,20 @@ def _node_labels(path: Path, lines: list[str]) -> list[str]:
     return labels
 
 
+def _refuse_generators(path: Path, blocks: list[_Block]) -> None:
+    """Refuse what would leave nodes unmade or misplaced: node and element generation, a local
+    system for node coordinates (*System, *Node with a cylindrical or spherical system=)."""
+    made = next((b for b in blocks if b.keyword in GENERATORS), None)
+    if made is not None:
+        raise MeshError(f"mesh file '{path}': *{made.line[1:].split(',')[0].strip()} makes or moves nodes or "
+                        "elements, which meshio does not do: write the mesh out with its nodes and elements listed "
+                        "(Abaqus/CAE writes them so)")
+    local = next((b for b in blocks if b.keyword == "node" and b.options.get("system", "r").lower() != "r"), None)
+    if local is not None:
+        raise MeshError(f"mesh file '{path}': '{local.line}' gives its nodes in a cylindrical or spherical system, "
+                        "which meshio reads as Cartesian coordinates: write them in the global system")
+
+
 def _family(block: _Block) -> str | None:
     kind = block.options.get("type", "").upper()
     return next((name for prefix, name in NOT_SHELLS.items() if kind.startswith(prefix)), None)
@@ -218,6 +234,7 @@ def flat_input(path: Path, text: str, instance: str | None = None) -> FlatInput:
         blocks, instance, unread = _instance_blocks(path, blocks, instance)
     elif instance is not None:
         raise MeshError(f"mesh file '{path}' has no parts and assembly, so no instance '{instance}' to read")
+    _refuse_generators(path, blocks)
     nodes = [b for b in blocks if b.keyword == "node"]
     node_lines = [line for b in nodes for line in b.data]
     labels = _node_labels(path, node_lines)
