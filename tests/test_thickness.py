@@ -8,56 +8,22 @@ from shellbody.analysis.static import solve_static
 from shellbody.errors import SceneError
 from shellbody.reduction.reduced_body import ReducedBody, reduce_shell
 from shellbody.rigid_motion import rigid_body_modes
-from shellbody.scene.loader import load_scene
+from shellbody.scene.loader import load_scene, shipped_scene
 
-E, B, L, T_ROOT, T_TIP, P = 2.0e11, 0.2, 2.0, 0.02, 0.01, 10.0
-STEPPED = """
-[scene]
-name = "stepped cantilever"
-units = "consistent"
-
-[materials.steel]
-E = 2.0e11
-nu = 0.0
-rho = 7850.0
-
-[bodies.strip]
-material = "steel"
-element = "{element}"
-{thickness}
-
-[bodies.strip.mesh]
-generator = "rectangular_plate"
-a = 2.0
-b = 0.2
-N = 20
-M = 2
-
-[bodies.strip.sets]
-root = {{ box = {{ min = [-1.0, -1.0, -1.0], max = [1.0, 1.0, 1.0] }} }}
-
-[[supports]]
-set = "u0"
-fix = "all"
-
-[[loads]]
-type = "point"
-set = "u1"
-force = [0.0, 0.0, {force}]
-
-[probes.tip]
-type = "displacement"
-set = "u1"
-component = "uz"
-"""
+E, B, L, T_ROOT, T_TIP, P = 2.0e11, 0.2, 2.0, 0.02, 0.01, 30.0   # P: three tip nodes of 10 N
+STEPPED = shipped_scene("stepped_cantilever").read_text()
 REGIONS = "[bodies.strip.thickness]\ndefault = 0.01\nroot = 0.02"
 ELEMENTS = ["mitc3", "ecss-mitc3", "dsg3", "ns-fem", "mitc3+", "mitc3+-flat", "ecss-mitc3+"]
 SMOOTHED = {"ecss-mitc3", "ecss-mitc3+"}
 
 
-def scene(tmp_path, element="ecss-mitc3", thickness=REGIONS, force=P / 3):
+def scene_text(element="ecss-mitc3", thickness=REGIONS) -> str:
+    return STEPPED.replace('element = "ecss-mitc3"', f'element = "{element}"').replace(REGIONS, thickness)
+
+
+def scene(tmp_path, element="ecss-mitc3", thickness=REGIONS):
     path = tmp_path / f"{element}.toml"
-    path.write_text(STEPPED.format(element=element, thickness=thickness, force=force))
+    path.write_text(scene_text(element, thickness))
     return load_scene(path)
 
 
@@ -119,8 +85,7 @@ def test_bad_thickness_tables_are_named(tmp_path, table, match):
 
 
 def test_regions_that_give_one_element_two_thicknesses_are_refused(tmp_path):
-    overlap = REGIONS + "\nall_of_it = 0.03\n"
-    text = STEPPED.format(element="mitc3", thickness=overlap, force=1.0).replace(
+    text = scene_text("mitc3", REGIONS + "\nall_of_it = 0.03").replace(
         'root = { box', 'all_of_it = { all = true }\nroot = { box')
     path = tmp_path / "overlap.toml"
     path.write_text(text)
@@ -136,7 +101,7 @@ def test_the_vtu_files_carry_each_elements_thickness(capsys, tmp_path, monkeypat
 
     monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
     path = tmp_path / "stepped.toml"
-    path.write_text(STEPPED.format(element="ecss-mitc3", thickness=REGIONS, force=P / 3))
+    path.write_text(STEPPED)
     code, out, err = run_cli(capsys, "static", str(path), "--out", str(tmp_path / "out"))
     assert code == 0, err
     cells = meshio.read(tmp_path / "out" / "strip_static.vtu").cell_data["thickness"][0]
@@ -157,7 +122,7 @@ def stepped_inp(tmp_path, sections: str):
     path.write_text(path.read_text().replace("R3D3", "S3") + sections)
     edges = "u0 = { plane = { point = [0.0, 0.0, 0.0], normal = [1.0, 0.0, 0.0] } }\n" \
             "u1 = { plane = { point = [2.0, 0.0, 0.0], normal = [1.0, 0.0, 0.0] } }\n"
-    text = STEPPED.format(element="ecss-mitc3", thickness='thickness = "mesh"', force=P / 3)
+    text = scene_text(thickness='thickness = "mesh"')
     text = text[:text.index("[bodies.strip.mesh]")] + '[bodies.strip.mesh]\nfile = "strip.inp"\n\n' \
         "[bodies.strip.sets]\n" + edges + text[text.index("[[supports]]"):]
     (tmp_path / "from_file.toml").write_text(text)
