@@ -89,10 +89,15 @@ def test_corrupted_mesh_files_fail_only_with_mesh_errors(tmp_path, seed):
     rng = random.Random(seed)
     plate = rectangular_plate(N=4)
     originals = {}
-    for name, fmt in (("plate22.msh", "gmsh22"), ("plate41.msh", "gmsh"), ("plate.inp", "abaqus"), ("plate.vtu", "vtu")):
+    for name, fmt in (("plate22.msh", "gmsh22"), ("plate41.msh", "gmsh"), ("plate.inp", "abaqus"), ("plate.vtu", "vtu"),
+                      ("plate.bdf", "nastran")):
         meshio.write_points_cells(tmp_path / name, plate.nodes, [("triangle", plate.triangles)], file_format=fmt,
-                                  **({} if fmt == "abaqus" else {"binary": False}))   # a corrupt binary count: seconds in meshio
+                                  **({} if fmt in ("abaqus", "nastran") else {"binary": False}))   # a corrupt binary count: seconds in meshio
         originals[name] = (tmp_path / name).read_bytes()
+    # the same plate as a placed instance of a part, with a reference point in the assembly
+    originals["assembly.inp"] = (b"*Part, name=P\n" + originals["plate.inp"] + b"*End Part\n*Assembly, name=A\n"
+                                 b"*Instance, name=P-1, part=P\n1., 2., 3.\n0., 0., 0., 0., 0., 1., 30.\n*End Instance\n"
+                                 b"*Node\n1, 0., 0., 5.\n*Nset, nset=RP\n1\n*End Assembly\n")
     for _ in range(1500):
         name = rng.choice(sorted(originals))
         path = tmp_path / f"corrupt_{name}"

@@ -628,3 +628,20 @@ def test_abaqus_node_generation_and_local_systems_are_refused(tmp_path, card, ma
     path.write_text(text)
     with pytest.raises(MeshError, match=match):
         read_mesh(path)
+
+
+@pytest.mark.parametrize("line,changed,match", [
+    (5, "1 25 1 25", r"its \$Nodes section declares 1000000000 entries but holds 52 lines: the count is corrupt"),
+    (7, "1", r"node tag 1000000000 among 25 nodes; meshio maps the tags through an array that long \(7.5 GiB\)"),
+])
+def test_gmsh_counts_and_tags_meshio_would_take_all_memory_for_are_refused(tmp_path, line, changed, match):
+    """meshio sizes its arrays by a file's counts and its largest node tag: before, a count or a tag
+    of 1e9 in a 4.1 file of 25 nodes took 7.8 to 24 GB, and the process was killed."""
+    path, plate = tmp_path / "plate41.msh", generators.rectangular_plate(N=4)
+    meshio.write_points_cells(path, plate.nodes, [("triangle", plate.triangles)], file_format="gmsh", binary=False)
+    lines = path.read_text().splitlines()
+    assert lines[line - 1] == changed
+    lines[line - 1] = changed.replace("25", "1000000000", 1) if line == 5 else "1000000000"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(MeshError, match=match):
+        read_mesh(path)

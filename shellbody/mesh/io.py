@@ -11,6 +11,7 @@ import numpy as np
 
 from ..errors import MeshError
 from .abaqus_input import flat_input
+from .gmsh_input import checked_labels
 from .labels import file_labels, file_text
 from .nastran_input import (NASTRAN_SUFFIXES, plain_shell_cards, property_set, pshell_thicknesses,
                             refuse_local_grids)
@@ -93,13 +94,13 @@ def _nastran_labels(m) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     return np.asarray(m.points_id), {kind: np.concatenate(ids) for kind, ids in by_kind.items()}
 
 
-def _labels(path: Path, text: str | None, m, blocks: dict[int, _Block],
-            n_nodes: int) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """The file's labels of the mesh's nodes and triangles, or None: a quad's four triangles take
-    its label, and its centre node is "at the centre of element L"."""
+def _labels(path: Path, text: str | None, m, blocks: dict[int, _Block], n_nodes: int,
+            read: tuple | None = None) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The file's labels of the mesh's nodes and triangles (``read``: as read before meshio), or None:
+    a quad's four triangles take its label, and its centre node is "at the centre of element L"."""
     try:
-        node_labels, by_kind = _nastran_labels(m) if hasattr(m, "points_id") else \
-            file_labels(path, text, [c.type for c in m.cells])
+        node_labels, by_kind = read if read is not None else _nastran_labels(m) if hasattr(m, "points_id") \
+            else file_labels(path, text, [c.type for c in m.cells])
     except (ValueError, IndexError):   # labels we cannot follow: messages fall back to indices
         return None, None
     per_block = _block_labels(by_kind, blocks)
@@ -130,7 +131,7 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
     if not path.is_file():
         raise MeshError(f"mesh file '{path}' does not exist")
     text = file_text(path)
-    source, kind, sections = path, None, {}
+    source, kind, sections, labels = path, None, {}, None
     if instance is not None and path.suffix.lower() != ".inp":
         raise MeshError(f"mesh file '{path}': only Abaqus .inp files have part instances to choose from")
     if path.suffix.lower() == ".inp":
@@ -139,6 +140,8 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
         if flat.unread_sets:
             LOG.info("%s: read instance '%s'; the assembly's own sets %s (of reference points) are not shell "
                      "nodes and are not read", path, flat.instance, flat.unread_sets)
+    elif path.suffix.lower() == ".msh" and text is not None:
+        labels = checked_labels(path, text)
     elif path.suffix.lower() in NASTRAN_SUFFIXES:
         text = path.read_text(errors="replace")
         source, kind, sections = io.StringIO(plain_shell_cards(text)), "nastran", pshell_thicknesses(path, text)
@@ -184,7 +187,7 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
             for block, tags in enumerate(tagged):
                 for tag in np.unique(tags):
                     add_cells(name_of(int(tag)), block, np.flatnonzero(tags == tag))
-    node_labels, element_labels = _labels(path, text, m, blocks, len(points))
+    node_labels, element_labels = _labels(path, text, m, blocks, len(points), labels)
     mesh = TriMesh(
         nodes=points,
         triangles=tris,

@@ -1,0 +1,60 @@
+"""A check of an ASCII Gmsh file's counts and node tags before meshio reads it.
+
+meshio sizes its arrays by the counts a file declares (the nodes and elements of ``$Nodes`` and
+``$Elements``, and of each entity block in format 4.1) and fills them as it reads: a corrupt count
+of 1e9 in a file of a few hundred lines made it take all the memory there was, and the process was
+killed.  A count larger than the lines its section holds cannot be right, so such a file is refused.
+meshio also maps format 4.1's node tags through an array as long as the largest tag: one tag of
+1e9 among 25 nodes took 7.8 GB.  Tags that sparse are refused, with the way out (renumber).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import MeshError
+from .labels import _gmsh_labels, _gmsh_section
+
+SPARSE_TAGS = 10_000_000   # a largest node tag above this and 10 times the nodes: meshio's map is too long
+
+
+def _declared(lines: list[str], per_item: int, four: bool) -> list[int]:
+    """The counts a ``$Nodes`` (per_item 2 lines in 4.1) or ``$Elements`` (1) section declares, as
+    far as they can be followed (its total, then each entity block's)."""
+    counts = [int(lines[0].split()[1 if four else 0])]
+    if four:
+        i = 1
+        for _ in range(min(int(lines[0].split()[0]), len(lines))):
+            count = int(lines[i].split()[3])
+            counts.append(count)
+            i += 1 + per_item * count
+            if i >= len(lines):
+                break
+    return counts
+
+
+def checked_labels(path: Path, text: str) -> tuple[np.ndarray | None, dict | None]:
+    """The node and element labels of an ASCII Gmsh file (:func:`.labels.file_labels`), after refusing
+    counts it cannot hold and node tags too sparse for meshio (module docstring)."""
+    version = _gmsh_section(text, "MeshFormat")[:1]
+    four = bool(version) and version[0].split()[:1] != [] and version[0].split()[0].startswith("4")
+    for section, per_item in (("Nodes", 2), ("Elements", 1)):
+        lines = [line for line in _gmsh_section(text, section) if line.strip()]
+        try:
+            counts = _declared(lines, per_item, four)
+        except (IndexError, ValueError):   # a structure meshio will name, or not a count
+            continue
+        worst = max(counts)
+        if worst > len(lines):
+            raise MeshError(f"mesh file '{path}': its ${section} section declares {worst} entries but holds "
+                            f"{len(lines)} lines: the count is corrupt")
+    try:
+        nodes, cells = _gmsh_labels(text)
+    except (IndexError, ValueError):   # labels we cannot follow: meshio names what is wrong
+        return None, None
+    if four and nodes is not None and len(nodes) and nodes.max() > max(SPARSE_TAGS, 10 * len(nodes)):
+        raise MeshError(f"mesh file '{path}': node tag {nodes.max()} among {len(nodes)} nodes; meshio maps the "
+                        f"tags through an array that long ({8 * nodes.max() / 2**30:.1f} GiB): renumber the nodes "
+                        "(Gmsh: gmsh.model.mesh.renumberNodes())")
+    return nodes, cells
