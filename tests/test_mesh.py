@@ -645,3 +645,23 @@ def test_gmsh_counts_and_tags_meshio_would_take_all_memory_for_are_refused(tmp_p
     path.write_text("\n".join(lines) + "\n")
     with pytest.raises(MeshError, match=match):
         read_mesh(path)
+
+
+@pytest.mark.parametrize("fmt,where,match", [
+    ("gmsh", "total", r"declares 1000000000 entries of at least 32 bytes but 1931 bytes are left"),
+    ("gmsh", "tag", r"node tag 1000000000 among 25 nodes"),
+    ("gmsh22", "total", r"declares 1000000000 entries of at least 28 bytes but 1519 bytes are left"),
+])
+def test_binary_gmsh_counts_and_tags_meshio_would_take_all_memory_for_are_refused(tmp_path, fmt, where, match):
+    path, plate = tmp_path / "plate.msh", generators.rectangular_plate(N=4)
+    meshio.write_points_cells(path, plate.nodes, [("triangle", plate.triangles)], file_format=fmt, binary=True)
+    data = bytearray(path.read_bytes())
+    start = data.index(b"$Nodes\n") + len(b"$Nodes\n")
+    if fmt == "gmsh22":
+        data = data.replace(b"$Nodes\n25\n", b"$Nodes\n1000000000\n")
+    else:   # the total after the block count; the first tag after the 4 header words and a block header
+        at = start + (8 if where == "total" else 4 * 8 + 12 + 8)
+        data[at:at + 8] = np.array([10**9], "<u8").tobytes()
+    path.write_bytes(bytes(data))
+    with pytest.raises(MeshError, match=match):
+        read_mesh(path)

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..errors import MeshError
 from .abaqus_input import flat_input
-from .gmsh_input import checked_labels
+from .gmsh_input import check_binary, checked_labels
 from .labels import file_labels, file_text
 from .nastran_input import (NASTRAN_SUFFIXES, plain_shell_cards, property_set, pshell_thicknesses,
                             refuse_local_grids)
@@ -140,8 +140,11 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
         if flat.unread_sets:
             LOG.info("%s: read instance '%s'; the assembly's own sets %s (of reference points) are not shell "
                      "nodes and are not read", path, flat.instance, flat.unread_sets)
-    elif path.suffix.lower() == ".msh" and text is not None:
-        labels = checked_labels(path, text)
+    elif path.suffix.lower() == ".msh":
+        if text is None:
+            check_binary(path, path.read_bytes())
+        else:
+            labels = checked_labels(path, text)
     elif path.suffix.lower() in NASTRAN_SUFFIXES:
         text = path.read_text(errors="replace")
         source, kind, sections = io.StringIO(plain_shell_cards(text)), "nastran", pshell_thicknesses(path, text)
