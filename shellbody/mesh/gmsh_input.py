@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MeshError
-from .labels import _gmsh_labels, _gmsh_section
+from .labels import gmsh_labels, gmsh_section
 
 SPARSE_TAGS = 10_000_000   # a largest node tag above this and 10 times the nodes: meshio's map is too long
 
@@ -38,10 +38,10 @@ def _declared(lines: list[str], per_item: int, four: bool) -> list[int]:
 def checked_labels(path: Path, text: str) -> tuple[np.ndarray | None, dict | None]:
     """The node and element labels of an ASCII Gmsh file (:func:`.labels.file_labels`), after refusing
     counts it cannot hold and node tags too sparse for meshio (module docstring)."""
-    version = _gmsh_section(text, "MeshFormat")[:1]
-    four = bool(version) and version[0].split()[:1] != [] and version[0].split()[0].startswith("4")
+    version = (gmsh_section(text, "MeshFormat")[:1] or [""])[0].split()
+    four = bool(version) and version[0].startswith("4")
     for section, per_item in (("Nodes", 2), ("Elements", 1)):
-        lines = [line for line in _gmsh_section(text, section) if line.strip()]
+        lines = [line for line in gmsh_section(text, section) if line.strip()]
         try:
             counts = _declared(lines, per_item, four)
         except (IndexError, ValueError):   # a structure meshio will name, or not a count
@@ -51,7 +51,7 @@ def checked_labels(path: Path, text: str) -> tuple[np.ndarray | None, dict | Non
             raise MeshError(f"mesh file '{path}': its ${section} section declares {worst} entries but holds "
                             f"{len(lines)} lines: the count is corrupt")
     try:
-        nodes, cells = _gmsh_labels(text)
+        nodes, cells = gmsh_labels(text)
     except (IndexError, ValueError):   # labels we cannot follow: meshio names what is wrong
         return None, None
     if four and nodes is not None and len(nodes):

@@ -35,7 +35,7 @@ def file_labels(path: Path, text: str | None,
     if path.suffix.lower() == ".inp":
         return _abaqus_labels(text, cell_types)
     if path.suffix.lower() == ".msh" and "$MeshFormat" in text:
-        return _gmsh_labels(text)
+        return gmsh_labels(text)
     return None, None
 
 
@@ -73,14 +73,16 @@ def _abaqus_labels(text: str, cell_types: list[str]):
     return np.asarray(nodes), _arrays(cells)
 
 
-def _gmsh_section(text: str, name: str) -> list[str]:
+def gmsh_section(text: str, name: str) -> list[str]:
+    """The lines between ``$name`` and ``$Endname`` of an ASCII Gmsh file (none if it has no such section)."""
     start, end = text.find(f"${name}\n"), text.find(f"$End{name}")
     return text[start + len(name) + 2:end].split("\n") if 0 <= start < end else []
 
 
-def _gmsh_labels(text: str):
-    version = _gmsh_section(text, "MeshFormat")[0].split()[0]
-    nodes_lines, element_lines = _gmsh_section(text, "Nodes"), _gmsh_section(text, "Elements")
+def gmsh_labels(text: str) -> tuple[np.ndarray | None, dict[str, np.ndarray] | None]:
+    """The node tags and each surface cell type's element tags of an ASCII Gmsh 2.2 or 4.1 file."""
+    version = gmsh_section(text, "MeshFormat")[0].split()[0]
+    nodes_lines, element_lines = gmsh_section(text, "Nodes"), gmsh_section(text, "Elements")
     if not nodes_lines or not element_lines:
         return None, None
     if version.startswith("2"):
