@@ -593,7 +593,11 @@ def test_nastran_grids_in_a_local_coordinate_system_are_refused(tmp_path):
     grids = [line for line in NASTRAN_PLATES.splitlines() if line.startswith("GRID")]
     local = [f"{'GRID':<8}{line[8:16]}{'5':>8}{line[24:]}" for line in grids]   # CP = 5 in field 3
     path.write_text(NASTRAN_PLATES.replace("\n".join(grids), "\n".join(local)))
-    with pytest.raises(MeshError, match=r"GRID 11 is given in coordinate system 5 \(6 grids in local systems\)"):
+    with pytest.raises(MeshError, match=r"GRID 11 is given in coordinate system 5 \(6 in local systems\)"):
+        read_mesh(path)
+    # only the last grid in a local system: meshio lists one CP, which is not the first grid's
+    path.write_text(NASTRAN_PLATES.replace(grids[-1], local[-1]))
+    with pytest.raises(MeshError, match=r"a GRID is given in coordinate system 5 \(1 in local systems\)"):
         read_mesh(path)
 
 

@@ -31,11 +31,14 @@ def refuse_local_grids(path: Path, m) -> None:
     """Refuse grids whose coordinates are given in a coordinate system other than the basic one."""
     systems = np.asarray(m.point_data.get("nastran:ref", np.zeros(0, int)))
     local = np.flatnonzero(systems != 0)
-    if len(local):
-        grid = m.points_id[local[0]] if hasattr(m, "points_id") else local[0]
-        raise MeshError(f"mesh file '{path}': GRID {grid} is given in coordinate system {systems[local[0]]} "
-                        f"({len(local)} grids in local systems), which meshio reads as basic coordinates: "
-                        "write the grids in the basic system (CP blank or 0)")
+    if not len(local):
+        return
+    # meshio lists the CP of the grids that give one: only where every grid does is the i-th the i-th grid's
+    which = f"GRID {m.points_id[local[0]]} is" if len(systems) == len(m.points) and hasattr(m, "points_id") else \
+        "a GRID is"
+    raise MeshError(f"mesh file '{path}': {which} given in coordinate system {systems[local[0]]} ({len(local)} in "
+                    "local systems), which meshio reads as basic coordinates: write the grids in the basic "
+                    "system (CP blank or 0)")
 
 
 def _number(field: str) -> float:
