@@ -116,6 +116,29 @@ def _labels(path: Path, text: str | None, m, blocks: dict[int, _Block], n_nodes:
     return node_labels, element_labels
 
 
+def _prepared(path: Path, instance: str | None) -> tuple[str | None, Path | io.StringIO, str | None,
+                                                         dict[str, float], tuple | None]:
+    """(the file's text, what meshio reads and its format, the shell sections' thicknesses, the labels
+    read before meshio) of the mesh file ``path``: Abaqus input made flat, Nastran shell cards
+    trimmed, Gmsh counts and tags checked (:mod:`.abaqus_input`, :mod:`.nastran_input`,
+    :mod:`.gmsh_input`); other formats as they are."""
+    suffix, text = path.suffix.lower(), file_text(path)
+    if instance is not None and suffix != ".inp":
+        raise MeshError(f"mesh file '{path}': only Abaqus .inp files have part instances to choose from")
+    if suffix == ".inp":
+        flat = flat_input(path, text if text is not None else path.read_text(errors="replace"), instance)
+        if flat.unread_sets:
+            LOG.info("%s: read instance '%s'; the assembly's own sets %s (of reference points) are not shell "
+                     "nodes and are not read", path, flat.instance, flat.unread_sets)
+        return flat.text, io.StringIO(flat.text), "abaqus", flat.shell_sections, None
+    if suffix in NASTRAN_SUFFIXES:
+        text = path.read_text(errors="replace")
+        return text, io.StringIO(plain_shell_cards(text)), "nastran", pshell_thicknesses(path, text), None
+    if suffix == ".msh" and text is None:
+        check_binary(path, path.read_bytes())
+    return text, path, None, {}, checked_labels(path, text) if suffix == ".msh" and text is not None else None
+
+
 def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
     """Read the linear triangles and quads of a mesh file (each quad as four triangles about its
     centre, :func:`.quads.split_quads`); physical groups and sets become named sets.  Of an Abaqus
@@ -130,24 +153,7 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
     path = Path(path)
     if not path.is_file():
         raise MeshError(f"mesh file '{path}' does not exist")
-    text = file_text(path)
-    source, kind, sections, labels = path, None, {}, None
-    if instance is not None and path.suffix.lower() != ".inp":
-        raise MeshError(f"mesh file '{path}': only Abaqus .inp files have part instances to choose from")
-    if path.suffix.lower() == ".inp":
-        flat = flat_input(path, text if text is not None else path.read_text(errors="replace"), instance)
-        text, source, kind, sections = flat.text, io.StringIO(flat.text), "abaqus", flat.shell_sections
-        if flat.unread_sets:
-            LOG.info("%s: read instance '%s'; the assembly's own sets %s (of reference points) are not shell "
-                     "nodes and are not read", path, flat.instance, flat.unread_sets)
-    elif path.suffix.lower() == ".msh":
-        if text is None:
-            check_binary(path, path.read_bytes())
-        else:
-            labels = checked_labels(path, text)
-    elif path.suffix.lower() in NASTRAN_SUFFIXES:
-        text = path.read_text(errors="replace")
-        source, kind, sections = io.StringIO(plain_shell_cards(text)), "nastran", pshell_thicknesses(path, text)
+    text, source, kind, sections, labels = _prepared(path, instance)
     try:
         # meshio's numpy overflows on a corrupt count or tag: the validation names what is wrong
         with warnings.catch_warnings(), np.errstate(all="ignore"):
@@ -156,7 +162,7 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
     except (Exception, SystemExit) as exc:  # meshio raises many types, and exits on unknown formats
         why = "it could not parse the file" if isinstance(exc, SystemExit) or not str(exc) else \
             f"{type(exc).__name__}: {exc}"
-        raise MeshError(f"cannot read mesh file '{path}' (meshio: {why}); is it a valid Gmsh, Abaqus .inp or VTU "
+        raise MeshError(f"cannot read mesh file '{path}' (meshio: {why}); is it a valid Gmsh, Abaqus .inp, Nastran or VTU "
                         "file?") from None
     if kind == "nastran":
         refuse_local_grids(path, m)

@@ -34,9 +34,7 @@ def file_labels(path: Path, text: str | None,
         return None, None
     if path.suffix.lower() == ".inp":
         return _abaqus_labels(text, cell_types)
-    if path.suffix.lower() == ".msh" and "$MeshFormat" in text:
-        return gmsh_labels(text)
-    return None, None
+    return None, None   # Gmsh's are read before meshio (gmsh_input.checked_labels), Nastran's by meshio
 
 
 def _arrays(cells: dict[str, list[int]]) -> dict[str, np.ndarray]:
