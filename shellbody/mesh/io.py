@@ -162,8 +162,8 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
     except (Exception, SystemExit) as exc:  # meshio raises many types, and exits on unknown formats
         why = "it could not parse the file" if isinstance(exc, SystemExit) or not str(exc) else \
             f"{type(exc).__name__}: {exc}"
-        raise MeshError(f"cannot read mesh file '{path}' (meshio: {why}); is it a valid Gmsh, Abaqus .inp, Nastran or VTU "
-                        "file?") from None
+        raise MeshError(f"cannot read mesh file '{path}' (meshio: {why}); is it a valid Gmsh, Abaqus .inp, Nastran "
+                        "or VTU file?") from None
     if kind == "nastran":
         refuse_local_grids(path, m)
     blocks, points, tris = _surface_blocks(m, path)
