@@ -560,64 +560,6 @@ def test_a_triangle_folded_over_its_neighbour_is_refused_with_its_label():
     validate_mesh(generators.box_beam(1.0, 0.5, 4.0, N=8))   # a real 90-degree fold is not refused
 
 
-NASTRAN_PLATES = """BEGIN BULK
-$ a free-field PSHELL, a small-field one with Nastran's exponent without E, and a large-field one
-PSHELL,1,1,.01
-PSHELL         2       1    2.-2
-PSHELL*                3               1            0.03
-GRID          11              0.      0.      0.
-GRID          12              1.      0.      0.
-GRID          13              1.      1.      0.
-GRID          14              0.      1.      0.
-GRID          15              2.      0.      0.
-GRID          16              2.      1.      0.
-CTRIA3       101       1      11      12      13
-CTRIA3       102       1      11      13      14
-CQUAD4       103       2      12      15      16      13
-ENDDATA
-"""
-
-
-def test_a_nastran_file_keeps_its_ids_its_properties_and_their_thicknesses(tmp_path):
-    path = tmp_path / "plates.bdf"
-    path.write_text(NASTRAN_PLATES)
-    mesh = read_mesh(path)
-    assert mesh.node_name(0) == "node 11" and mesh.element_name(4) == "element 103"   # before: 0-based indices
-    assert mesh.element_sets["property_1"].tolist() == [0, 1] and len(mesh.element_sets["property_2"]) == 4
-    assert mesh.shell_sections == {"property_1": 0.01, "property_2": 0.02, "property_3": 0.03}
-
-
-def test_nastran_grids_in_a_local_coordinate_system_are_refused(tmp_path):
-    """meshio reads a grid's CP field and applies nothing: before, such grids came in at the wrong place."""
-    path = tmp_path / "local.bdf"
-    grids = [line for line in NASTRAN_PLATES.splitlines() if line.startswith("GRID")]
-    local = [f"{'GRID':<8}{line[8:16]}{'5':>8}{line[24:]}" for line in grids]   # CP = 5 in field 3
-    path.write_text(NASTRAN_PLATES.replace("\n".join(grids), "\n".join(local)))
-    with pytest.raises(MeshError, match=r"GRID 11 is given in coordinate system 5 \(6 in local systems\)"):
-        read_mesh(path)
-    # only the last grid in a local system: meshio lists one CP, which is not the first grid's
-    path.write_text(NASTRAN_PLATES.replace(grids[-1], local[-1]))
-    with pytest.raises(MeshError, match=r"a GRID is given in coordinate system 5 \(1 in local systems\)"):
-        read_mesh(path)
-
-
-def test_nastran_shell_cards_with_fields_after_their_grids_are_read(tmp_path):
-    """meshio reads every field after an element's grids as another grid: before, a CTRIA3 with its
-    THETA stopped the read ("invalid literal for int() ... '0.0'"), and large-field CTRIA3* cards
-    were skipped unread."""
-    cards = ("CTRIA3       101       1      11      12      13     0.0     0.0\n"
-             "+                        .01     .01     .01\n"              # corner thicknesses
-             "CTRIA3,102,1,11,13,14,30.\n"                                 # free field, THETA = 30
-             "CTRIA3*              103               1              12              15\n"
-             "*                     16\n")                                 # large field
-    text = NASTRAN_PLATES.split("CTRIA3")[0] + cards + "ENDDATA\n"
-    path = tmp_path / "fields.bdf"
-    path.write_text(text)
-    mesh = read_mesh(path)
-    assert [mesh.element_name(e) for e in range(3)] == ["element 101", "element 102", "element 103"]
-    assert mesh.node_list(mesh.triangles[2]) == [12, 15, 16]
-
-
 @pytest.mark.parametrize("card,match", [
     ("*NGEN, NSET=EDGE\n1, 4, 1\n", r"\*NGEN makes or moves nodes or elements, which meshio does not do"),
     ("*SYSTEM\n0., 0., 1.\n", r"\*SYSTEM makes or moves nodes"),

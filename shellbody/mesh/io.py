@@ -13,8 +13,7 @@ from ..errors import MeshError
 from .abaqus_input import flat_input
 from .gmsh_input import check_binary, checked_labels
 from .labels import file_labels, file_text
-from .nastran_input import (NASTRAN_SUFFIXES, plain_shell_cards, property_set, pshell_thicknesses,
-                            refuse_local_grids)
+from .nastran_input import NASTRAN_SUFFIXES, meshio_bulk, property_set
 from .quads import split_quads
 from .trimesh import TriMesh
 
@@ -119,9 +118,9 @@ def _labels(path: Path, text: str | None, m, blocks: dict[int, _Block], n_nodes:
 def _prepared(path: Path, instance: str | None) -> tuple[str | None, Path | io.StringIO, str | None,
                                                          dict[str, float], tuple | None]:
     """(the file's text, what meshio reads and its format, the shell sections' thicknesses, the labels
-    read before meshio) of the mesh file ``path``: Abaqus input made flat, Nastran shell cards
-    trimmed, Gmsh counts and tags checked (:mod:`.abaqus_input`, :mod:`.nastran_input`,
-    :mod:`.gmsh_input`); other formats as they are."""
+    read before meshio) of the mesh file ``path``: Abaqus input made flat, Nastran bulk data in
+    basic coordinates with its shell cards trimmed, Gmsh counts and tags checked (:mod:`.abaqus_input`,
+    :mod:`.nastran_input`, :mod:`.gmsh_input`); other formats as they are."""
     suffix, text = path.suffix.lower(), file_text(path)
     if instance is not None and suffix != ".inp":
         raise MeshError(f"mesh file '{path}': only Abaqus .inp files have part instances to choose from")
@@ -132,8 +131,8 @@ def _prepared(path: Path, instance: str | None) -> tuple[str | None, Path | io.S
                      "nodes and are not read", path, flat.instance, flat.unread_sets)
         return flat.text, io.StringIO(flat.text), "abaqus", flat.shell_sections, None
     if suffix in NASTRAN_SUFFIXES:
-        text = path.read_text(errors="replace")
-        return text, io.StringIO(plain_shell_cards(text)), "nastran", pshell_thicknesses(path, text), None
+        bulk = meshio_bulk(path, path.read_text(errors="replace"))
+        return bulk.text, io.StringIO(bulk.text), "nastran", bulk.shell_sections, None
     if suffix == ".msh" and text is None:
         check_binary(path, path.read_bytes())
     return text, path, None, {}, checked_labels(path, text) if suffix == ".msh" and text is not None else None
@@ -164,8 +163,6 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
             f"{type(exc).__name__}: {exc}"
         raise MeshError(f"cannot read mesh file '{path}' (meshio: {why}); is it a valid Gmsh, Abaqus .inp, Nastran "
                         "or VTU file?") from None
-    if kind == "nastran":
-        refuse_local_grids(path, m)
     blocks, points, tris = _surface_blocks(m, path)
     node_sets: dict[str, np.ndarray] = {k: np.asarray(v) for k, v in m.point_sets.items()}
     element_sets: dict[str, list[np.ndarray]] = {}

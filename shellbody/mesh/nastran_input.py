@@ -1,103 +1,130 @@
-"""What a Nastran bulk data file holds beyond what meshio makes of it.
+"""What meshio needs to read a Nastran bulk data file right, and what it leaves out.
 
-meshio reads GRID and CTRIA3/CQUAD4 cards, keeps the grid and element ids (``points_id``,
-``cells_id``) and each element's property id (cell data ``nastran:ref``), and reads a grid's
-coordinate system CP (point data ``nastran:ref``) without applying it: a grid given in a local
-system would come in at the wrong place.  It also reads every field of an element card after its
-grids as another grid.  This module cuts the shell cards to their grids before meshio reads them,
-refuses grids in local systems, and reads the thickness of each PSHELL card (free field, small or
-large fixed field), so that a body's ``thickness = "mesh"`` takes it for the elements of that
-property (element set ``property_<PID>``).
+meshio reads GRID cards and element cards, keeping the grid and element ids (``points_id``,
+``cells_id``) and each element's property id (cell data ``nastran:ref``).  Left to itself it reads
+a grid's coordinate system CP and applies nothing, reads every field after an element's grids as
+another grid, skips large-field element cards, lower-case cards and INCLUDE files, and stops
+without ``BEGIN BULK``.  So the cards are read here (:mod:`.nastran_cards`), the grids placed in
+the basic system (:mod:`.nastran_systems`), and meshio given one free-field GRID card a grid and
+one card a shell element cut to its id, property and grids.  Each property id is an element set
+``property_<PID>``, and each PSHELL card's T its thickness, for a body's ``thickness = "mesh"``.
 """
 from __future__ import annotations
 
-import re
+import logging
+from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import MeshError
+from .nastran_cards import Card, bulk_cards
+from .nastran_systems import SYSTEM_CARDS, basic_coordinates
 
+LOG = logging.getLogger(__name__)
 NASTRAN_SUFFIXES = (".bdf", ".nas", ".fem")   # what meshio reads as Nastran
-_EXPONENT = re.compile(r"^([+-]?[0-9.]+)([+-][0-9]+)$")   # Nastran's 1.-2 for 1.e-2
-SHELL_CARDS = {"CTRIA3": 3, "CQUAD4": 4}   # the elements read, and their grids
+SHELL_CARDS = {"CTRIA3": 3, "CTRIAR": 3, "CQUAD4": 4, "CQUADR": 4}   # the elements read, and their grids
+# surface and volume elements that are no linear shells: refused, not dropped
+NOT_SHELLS = ("CTRIA6", "CTRIAX", "CTRIAX6", "CTRAX3", "CTRAX6", "CQUAD8", "CQUAD", "CQUADX", "CQUADX4",
+              "CQUADX8", "CQUAD9", "CSHEAR", "CTETRA", "CPENTA", "CHEXA", "CPYRAM", "CPYRA")
+READ_CARDS = ("GRID", "GRDSET", "PSHELL", *SYSTEM_CARDS, *SHELL_CARDS)
+_TOLERANCE = 1e-9   # relative: corner thicknesses that differ by less are the property's T
+
+
+@dataclass(frozen=True)
+class NastranInput:
+    text: str                          # the free-field bulk data that meshio reads
+    shell_sections: dict[str, float]   # element set -> PSHELL T (NaN: none, or corner thicknesses differ)
 
 
 def property_set(pid: int) -> str:
     return f"property_{pid}"
 
 
-def refuse_local_grids(path: Path, m) -> None:
-    """Refuse grids whose coordinates are given in a coordinate system other than the basic one."""
-    systems = np.asarray(m.point_data.get("nastran:ref", np.zeros(0, int)))
-    local = np.flatnonzero(systems != 0)
-    if not len(local):
-        return
-    # meshio lists the CP of the grids that give one: only where every grid does is the i-th the i-th grid's
-    which = f"GRID {m.points_id[local[0]]} is" if len(systems) == len(m.points) and hasattr(m, "points_id") else \
-        "a GRID is"
-    raise MeshError(f"mesh file '{path}': {which} given in coordinate system {systems[local[0]]} ({len(local)} in "
-                    "local systems), which meshio reads as basic coordinates: write the grids in the basic "
-                    "system (CP blank or 0)")
+def _grid_lines(path: Path, cards: list[Card]) -> tuple[set[int], list[str]]:
+    """The grid ids, and one free-field GRID card a grid at its basic coordinates (CP blank)."""
+    grids = [c for c in cards if c.name == "GRID"]
+    if not grids:
+        return set(), []
+    settings = [c for c in cards if c.name == "GRDSET"]
+    default_cp = settings[-1].integer(1) if settings else 0
+    ids = np.array([c.integer(0) for c in grids])
+    _refuse_repeated(ids, grids, "GRID")
+    systems = np.array([c.integer(1, default_cp) for c in grids])
+    local = np.array([[c.number(k) for k in (2, 3, 4)] for c in grids])
+    basic = basic_coordinates(path, cards, ids, systems, local)
+    return set(ids.tolist()), [f"GRID,{g},,{x!r},{y!r},{z!r}" for g, (x, y, z) in zip(ids.tolist(), basic.tolist())]
 
 
-def _number(field: str) -> float:
-    field = field.strip().upper().replace("D", "E")
-    return float(_EXPONENT.sub(r"\1e\2", field))
+def _refuse_repeated(ids: np.ndarray, cards: list[Card], what: str) -> None:
+    unique, counts = np.unique(ids, return_counts=True)
+    if (counts > 1).any():
+        twice = unique[counts > 1][0]
+        places = [c.where for c, i in zip(cards, ids) if i == twice]
+        raise MeshError(f"{what} {twice} is defined twice, at {places[0]} and at {places[1]} "
+                        f"({int((counts > 1).sum())} ids defined more than once)")
 
 
-def _fields(line: str, large: bool = False) -> list[str]:
-    """A card line's fields: comma-separated (free field), or 8 characters each (small field), or 8
-    then four of 16 (large field: its name ends in '*', and so do its continuation lines)."""
-    line = line.rstrip("\n")
-    if "," in line:
-        return [f.strip() for f in line.split(",")]
-    if large or line[:8].strip().endswith("*"):
-        return [line[:8].strip()] + [line[8 + 16 * k:24 + 16 * k].strip() for k in range(4)]
-    return [line[8 * k:8 * k + 8].strip() for k in range(10)]
+def _pid(card: Card) -> int:
+    return card.integer(1, card.integer(0))   # a blank property id is the element's id
 
 
-def _data(line: str, large: bool) -> list[str]:
-    """A card line's data fields, without its name (or continuation mark) and end mark."""
-    fields = _fields(line, large)
-    return fields[1:] if "," in line else fields[1:5] if large else fields[1:9]
+def _shell_line(card: Card) -> str:
+    """The shell card cut to its id, property and grids; an offset reference plane refused."""
+    n = SHELL_CARDS[card.name]
+    if card.number(n + 3):
+        raise MeshError(f"{card.name} element {card.integer(0)} at {card.where} has the offset ZOFFS = "
+                        f"{card.field(n + 3)} of its reference plane, which shellbody does not model: write the "
+                        "element without it")
+    return ",".join([card.name, card.data[0], str(_pid(card)), *card.data[2:2 + n]])
 
 
-def _continues(line: str) -> bool:
-    return line[:1] in ("+", "*", ",") or (line[:8].strip() == "" and line.strip() != "")
+def _corners_differ(card: Card, thickness: dict[int, float]) -> bool:
+    """Whether the shell card's corner thicknesses T1.. (TFLAG 1: fractions of T; blank: T) are not
+    its property's T."""
+    n = SHELL_CARDS[card.name]
+    if len(card.data) <= 10 or not any(card.data[10:10 + n]):
+        return False
+    t = thickness.get(_pid(card), np.nan)
+    fraction = card.integer(9) == 1   # TFLAG: the second line's field 3, then T1.. in fields 4..
+    corners = [card.number(k) * (t if fraction else 1.0) if card.field(k) else t for k in range(10, 10 + n)]
+    return not all(abs(c - t) <= _TOLERANCE * abs(t) for c in corners)
 
 
-def plain_shell_cards(text: str) -> str:
-    """``text`` with every CTRIA3 and CQUAD4 card cut to its element id, property id and grids, in
-    free field: meshio reads every field after the grids as another grid (THETA, ZOFFS, corner
-    thicknesses, which stopped the read), and skips large-field element cards (CTRIA3*) unread."""
-    lines, out, k = text.splitlines(), [], 0
-    while k < len(lines):
-        line = lines[k]
-        name = line[:8].split(",")[0].strip().upper()
-        k += 1
-        if name.rstrip("*") not in SHELL_CARDS:
-            out.append(line)
-            continue
-        large, data = name.endswith("*"), _data(line, name.endswith("*"))
-        while k < len(lines) and _continues(lines[k]):
-            data += _data(lines[k], large)
-            k += 1
-        out.append(",".join([name.rstrip("*"), *data[:2 + SHELL_CARDS[name.rstrip("*")]]]))
-    return "\n".join(out) + "\n"
+def _thicknesses(cards: list[Card]) -> dict[int, float]:
+    """{PID: T} of the PSHELL cards (T in field 4; NaN where it is blank)."""
+    pshells = [c for c in cards if c.name == "PSHELL"]
+    _refuse_repeated(np.array([c.integer(0) for c in pshells], dtype=int), pshells, "PSHELL")
+    return {c.integer(0): c.number(2, np.nan) for c in pshells}
 
 
-def pshell_thicknesses(path: Path, text: str) -> dict[str, float]:
-    """{property set: T} of the PSHELL cards (PID in field 2, T in field 4; NaN where T is blank)."""
-    thickness = {}
-    for line in text.splitlines():
-        if not line[:8].strip().upper().rstrip("*").startswith("PSHELL"):
-            continue
-        fields = _fields(line)
-        try:
-            pid = int(fields[1])
-            thickness[property_set(pid)] = _number(fields[3]) if len(fields) > 3 and fields[3] else np.nan
-        except (IndexError, ValueError):
-            raise MeshError(f"mesh file '{path}': cannot read the PSHELL card '{line.strip()}' "
-                            "(PID in field 2, T in field 4)") from None
-    return thickness
+def _refuse_missing_grids(path: Path, shells: list[Card], grid_ids: set[int]) -> None:
+    for card in shells:
+        for k in range(2, 2 + SHELL_CARDS[card.name]):
+            if card.integer(k) not in grid_ids:
+                raise MeshError(f"{card.name} element {card.integer(0)} at {card.where} uses "
+                                f"GRID {card.integer(k)}, which the file does not have")
+
+
+def meshio_bulk(path: Path, text: str) -> NastranInput:
+    """The bulk data of the Nastran file ``path`` whose text is ``text``, as meshio reads it right."""
+    cards = bulk_cards(path, text)
+    other = next((c for c in cards if c.name in NOT_SHELLS), None)
+    if other is not None:
+        raise MeshError(f"{other.name} element {other.field(0)} at {other.where} is no linear "
+                        f"shell element ({', '.join(SHELL_CARDS)}), which shellbody cannot use: leave it out of "
+                        "the shell's mesh")
+    grid_ids, grid_lines = _grid_lines(path, cards)
+    shells = [c for c in cards if c.name in SHELL_CARDS]
+    _refuse_repeated(np.array([c.integer(0) for c in shells], dtype=int), shells, "element")
+    _refuse_missing_grids(path, shells, grid_ids)
+    thickness = _thicknesses(cards)
+    corners_differ = {_pid(c) for c in shells if _corners_differ(c, thickness)}
+    shell_lines = [_shell_line(c) for c in shells]
+    unread = Counter(c.name for c in cards if c.name not in READ_CARDS)
+    if unread:
+        LOG.info("%s: cards not read (a mesh takes grids, shell elements, PSHELL thicknesses and coordinate "
+                 "systems): %s", path, ", ".join(f"{name} x{n}" for name, n in sorted(unread.items())))
+    sections = {property_set(pid): np.nan if pid in corners_differ else t for pid, t in thickness.items()}
+    return NastranInput("\n".join(["BEGIN BULK", *grid_lines, *shell_lines, "ENDDATA"]) + "\n", sections)

@@ -225,8 +225,9 @@ def _thickness_from_sections(t: Table, mesh: TriMesh) -> np.ndarray:
         if elset not in mesh.element_sets:
             raise error(f"names no element set of mesh '{mesh.name}' {sorted(mesh.element_sets)}")
         if np.isnan(value):
-            raise error("gives no one thickness (a composite or nodal-thickness section, or no number on its "
-                        "data line): give the thicknesses in a [bodies.NAME.thickness] table")
+            raise error("gives no one thickness (a composite or nodal-thickness section, elements whose corner "
+                        "thicknesses differ from it, or no number on its data line): give the thicknesses in a "
+                        "[bodies.NAME.thickness] table")
         if not value > 0:
             raise error(f"has thickness {value:g}, which must be > 0")
         given.give(np.asarray(mesh.element_sets[elset]), value, elset, error)

@@ -1,0 +1,206 @@
+"""Nastran bulk data read the way Nastran reads it: meshio alone placed grids given in local
+coordinate systems at their local coordinates, dropped INCLUDE files, large-field and lower-case
+cards in silence, and stopped at fields after an element's grids."""
+import logging
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from shellbody.errors import MeshError
+from shellbody.mesh import generators
+from shellbody.mesh.io import read_mesh
+
+NASTRAN_PLATES = """BEGIN BULK
+$ a free-field PSHELL, a small-field one with Nastran's exponent without E, and a large-field one
+PSHELL,1,1,.01
+PSHELL         2       1    2.-2
+PSHELL*                3               1            0.03
+GRID          11              0.      0.      0.
+GRID          12              1.      0.      0.
+GRID          13              1.      1.      0.
+GRID          14              0.      1.      0.
+GRID          15              2.      0.      0.
+GRID          16              2.      1.      0.
+CTRIA3       101       1      11      12      13
+CTRIA3       102       1      11      13      14
+CQUAD4       103       2      12      15      16      13
+ENDDATA
+"""
+
+
+def test_a_nastran_file_keeps_its_ids_its_properties_and_their_thicknesses(tmp_path):
+    path = tmp_path / "plates.bdf"
+    path.write_text(NASTRAN_PLATES)
+    mesh = read_mesh(path)
+    assert mesh.node_name(0) == "node 11" and mesh.element_name(4) == "element 103"   # before: 0-based indices
+    assert mesh.element_sets["property_1"].tolist() == [0, 1] and len(mesh.element_sets["property_2"]) == 4
+    assert mesh.shell_sections == {"property_1": 0.01, "property_2": 0.02, "property_3": 0.03}
+
+
+def test_nastran_shell_cards_with_fields_after_their_grids_are_read(tmp_path):
+    """meshio reads every field after an element's grids as another grid: before, a CTRIA3 with its
+    THETA stopped the read ("invalid literal for int() ... '0.0'"), and large-field CTRIA3* cards
+    were skipped unread."""
+    cards = ("CTRIA3       101       1      11      12      13     0.0     0.0\n"
+             "+                        .01     .01     .01\n"              # corner thicknesses
+             "CTRIA3,102,1,11,13,14,30.\n"                                 # free field, THETA = 30
+             "CTRIA3*              103               1              12              15\n"
+             "*                     16\n")                                 # large field
+    text = NASTRAN_PLATES.split("CTRIA3")[0] + cards + "ENDDATA\n"
+    path = tmp_path / "fields.bdf"
+    path.write_text(text)
+    mesh = read_mesh(path)
+    assert [mesh.element_name(e) for e in range(3)] == ["element 101", "element 102", "element 103"]
+    assert mesh.node_list(mesh.triangles[2]) == [12, 15, 16]
+
+
+def _local(kind: str, x: np.ndarray) -> np.ndarray:
+    """Rectangular coordinates as the system kind's (R, theta, z) or (R, theta, phi), in degrees."""
+    if kind == "R":
+        return x
+    r_xy, r = np.hypot(x[:, 0], x[:, 1]), np.linalg.norm(x, axis=1)
+    phi = np.degrees(np.arctan2(x[:, 1], x[:, 0]))
+    if kind == "C":
+        return np.column_stack([r_xy, phi, x[:, 2]])
+    return np.column_stack([r, np.degrees(np.arccos(x[:, 2] / r)), phi])
+
+
+def _free(name: str, *fields) -> str:
+    """A free-field card, eight data fields a line."""
+    text = [repr(f) if isinstance(f, float) else str(f) for f in fields]
+    lines = [",".join([name if k == 0 else "+", *text[k:k + 8]]) for k in range(0, len(text), 8)]
+    return "\n".join(lines)
+
+
+def test_grids_in_chained_local_systems_are_placed_in_the_basic_system(tmp_path):
+    """Rectangular, cylindrical and spherical CORD2 systems, each given in the one before (the
+    spherical one's points in cylindrical coordinates), a CORD1R through three grids of the
+    cylindrical system, and GRDSET's default CP: every grid lands where the mesh has it, to round-off."""
+    mesh = generators.cylinder_sector(2.0, 3.0, N=6)
+    origins = {1: np.array([0.5, -1.0, 2.0]), 2: np.array([-3.0, 1.0, 0.5]), 3: np.array([1.0, 2.0, -1.0])}
+    axes = {c: Rotation.from_euler("zyx", angles, degrees=True).as_matrix()
+            for c, angles in {1: [30, 20, 10], 2: [-70, 45, 100], 3: [150, -30, 60]}.items()}
+    kinds, reference = {1: "R", 2: "C", 3: "S"}, {1: 0, 2: 1, 3: 2}
+
+    def coordinates(cid: int, x: np.ndarray) -> np.ndarray:   # basic points in system cid's coordinates
+        return np.atleast_2d(x) if cid == 0 else _local(kinds[cid], (np.atleast_2d(x) - origins[cid]) @ axes[cid])
+
+    cards = ["BEGIN BULK", "GRDSET,,2"]
+    for cid in (1, 2, 3):
+        a, b, c = origins[cid], origins[cid] + 2.0 * axes[cid][:, 2], origins[cid] + axes[cid][:, 0] + axes[cid][:, 2]
+        cards.append(_free(f"CORD2{kinds[cid]}", cid, reference[cid],
+                           *coordinates(reference[cid], np.array([a, b, c])).ravel().tolist()))
+    # system 4 through grids 1, 2 and 9: origin grid 1, z towards grid 2, x in the plane of grid 9
+    g = mesh.nodes[[0, 1, 8]]
+    z = (g[1] - g[0]) / np.linalg.norm(g[1] - g[0])
+    y = np.cross(z, g[2] - g[0])
+    y /= np.linalg.norm(y)
+    origins[4], axes[4], kinds[4] = g[0], np.column_stack([np.cross(y, z), y, z]), "R"
+    cards.append(_free("CORD1R", 4, 1, 2, 9))
+    systems = [(0, 1, 2, 3, 4, None)[i % 6] for i in range(len(mesh.nodes))]
+    systems[0] = systems[1] = systems[8] = None   # the grids of system 4 in GRDSET's system 2
+    for i, (x, cp) in enumerate(zip(mesh.nodes, systems)):
+        cards.append(_free("GRID", i + 1, "" if cp is None else cp, *coordinates(2 if cp is None else cp, x)[0].tolist()))
+    cards += [f"CTRIA3,{e + 1},1,{a + 1},{b + 1},{c + 1}" for e, (a, b, c) in enumerate(mesh.triangles.tolist())]
+    path = tmp_path / "local.bdf"
+    path.write_text("\n".join(cards + ["ENDDATA"]) + "\n")
+    read = read_mesh(path)
+    assert set(systems) == {0, 1, 2, 3, 4, None}
+    np.testing.assert_allclose(read.nodes, mesh.nodes, rtol=0, atol=1e-13)
+    assert read.triangles.tolist() == mesh.triangles.tolist()
+
+
+def test_systems_and_grids_in_small_and_large_field(tmp_path):
+    """A large-field CORD2C over three lines and small-field grids in it: the cylindrical system
+    of origin (1, 0, 0) and axis along basic y, x along basic z, puts (R, theta, z) = (2, 90, 3)
+    at basic (1, 3, 0) + 2 y_local, y_local = z x x = (1, 0, 0): basic (3, 3, 0)."""
+    cord = ("CORD2C*                5               0              1.              0.\n"
+            "*                     0.              1.              1.              0.\n"
+            "*                     1.              0.              1.\n")
+    grids = "".join(f"GRID    {i:>8}{5:>8}{r:>8}{t:>8}{z:>8}\n" for i, (r, t, z) in
+                    enumerate([("2.", "90.", "3."), ("2.", "0.", "3."), ("2.", "90.", "4.")], start=1))
+    path = tmp_path / "fixed.bdf"
+    path.write_text("BEGIN BULK\n" + cord + grids + "CTRIA3         1       1       1       2       3\nENDDATA\n")
+    np.testing.assert_allclose(read_mesh(path).nodes, [[3, 3, 0], [1, 3, 2], [3, 4, 0]], atol=1e-15)
+
+
+def test_include_files_bulk_data_alone_lower_case_and_drilling_shell_cards_are_read(tmp_path, caplog):
+    """A deck with executive and case control that INCLUDEs a file of bulk data alone, lower-case
+    cards, and CQUADR and CTRIAR elements with THETA: the mesh of the plain plates' file.  Before,
+    the INCLUDE's elements were lost, and the other files stopped the read."""
+    flat = tmp_path / "plates.bdf"
+    flat.write_text(NASTRAN_PLATES)
+    bulk = [line for line in NASTRAN_PLATES.splitlines()[1:-1]]
+    grids = [line for line in bulk if line.startswith("GRID")]
+    (tmp_path / "grids.bdf").write_text("\n".join(line.lower() for line in grids) + "\n")   # no BEGIN BULK
+    rest = [line for line in bulk if not line.startswith("GRID")]
+    rest = [line.replace("CTRIA3  ", "CTRIAR  ").replace("CQUAD4  ", "CQUADR  ") + ("     30." if line[0] == "C" else "")
+            for line in rest]
+    deck = tmp_path / "deck.dat.bdf"
+    deck.write_text("SOL 101\nCEND\nSUBCASE 1\n  LOAD = 1\nBEGIN BULK\nINCLUDE 'grid\n  s.bdf'\n" + "\n".join(rest)
+                    + "\nMAT1,1,2.1e11,,.3\nFORCE,1,13,,1.,0.,0.,1.\nSPC1,1,123456,11,14\nENDDATA\n")
+    with caplog.at_level(logging.INFO, logger="shellbody.mesh.nastran_input"):
+        read = read_mesh(deck)
+    expected = read_mesh(flat)
+    np.testing.assert_array_equal(read.nodes, expected.nodes)
+    assert read.triangles.tolist() == expected.triangles.tolist()
+    assert read.shell_sections == expected.shell_sections
+    assert read.element_name(4) == "element 103"
+    assert "cards not read (a mesh takes grids, shell elements, PSHELL thicknesses and coordinate systems): " \
+           "FORCE x1, MAT1 x1, SPC1 x1" in caplog.text
+    alone = tmp_path / "alone.bdf"
+    alone.write_text(NASTRAN_PLATES.replace("BEGIN BULK\n", "").replace("ENDDATA\n", ""))
+    np.testing.assert_array_equal(read_mesh(alone).nodes, expected.nodes)
+
+
+def _plates(tmp_path, replace: dict[str, str], add: str = "") -> str:
+    text = NASTRAN_PLATES
+    for old, new in replace.items():
+        assert old in text
+        text = text.replace(old, new)
+    path = tmp_path / "plates.bdf"
+    path.write_text(text.replace("ENDDATA", add + "ENDDATA"))
+    return path
+
+
+GRID_11 = "GRID          11              0.      0.      0."
+
+
+@pytest.mark.parametrize("replace,add,match", [
+    ({GRID_11: "GRID          11       5      0.      0.      0."}, "",
+     r"GRID 11 is given in coordinate system 5, which no CORD1R/C/S or CORD2R/C/S card of the file defines"),
+    ({GRID_11: "GRID          11       7      0.      0.      0."}, "CORD1R,7,11,12,13\n",
+     r"coordinate system 7 is defined through itself \(system 7 -> GRID 11 -> system 7\)"),
+    ({GRID_11: "GRID          11       7      0.      0.      0."}, "CORD2R,7,0,0.,0.,0.,0.,0.,1.\n,0.,0.,2.\n",
+     r"CORD2R card at .* line 15: coordinate system 7's points A, B and C lie on one line"),
+    ({GRID_11: "GRID          11       7      0.      0.      0."},
+     "CORD2R,7,0,0.,0.,0.,0.,0.,1.\n,1.,0.,0.\nCORD2C,7,0,0.,0.,0.,0.,0.,1.\n,1.,0.,0.\n",
+     r"CORD2C card at .* line 17: coordinate system 7 is also defined at .* line 15"),
+    ({}, "GRID,12,,5.,5.,5.\n", r"GRID 12 is defined twice, at .* line 7 and at .* line 15"),
+    ({"CTRIA3       102       1      11      13      14": "CTRIA3       102       1      11      13      99"}, "",
+     r"CTRIA3 element 102 at .* line 13 uses GRID 99, which the file does not have"),
+    ({}, "CSHEAR,104,2,12,15,16,13\n", r"CSHEAR element 104 at .* line 15 is no linear shell element"),
+    ({"CTRIA3       101       1      11      12      13": "CTRIA3       101       1      11      12      13"
+                                                          "      0.    .005"}, "",
+     r"CTRIA3 element 101 at .* line 12 has the offset ZOFFS = .005 of its reference plane"),
+    ({}, "INCLUDE 'missing.bdf'\n", r"the INCLUDE file '.*missing.bdf' at .* line 15 does not exist"),
+    ({"CTRIA3       101": "CTRIA3       1x1"}, "", r"CTRIA3 card at .* line 12: field 2 is '1x1', not an integer"),
+])
+def test_bulk_data_that_would_be_read_wrong_is_refused_naming_the_card(tmp_path, replace, add, match):
+    with pytest.raises(MeshError, match=match):
+        read_mesh(_plates(tmp_path, replace, add))
+
+
+@pytest.mark.parametrize("corners,thickness", [
+    ("+                       .01     .01     .01", 0.01),   # TFLAG blank, each corner T
+    ("+                      1      1.", 0.01),   # TFLAG 1: fractions of T, and blank corners are T
+    ("+                      0     .01     .02     .01", np.nan),   # a tapered element
+])
+def test_corner_thicknesses_keep_the_property_thickness_only_where_they_are_it(tmp_path, corners, thickness):
+    """Before, corner thicknesses were cut away unread, so a tapered element took its property's T."""
+    path = _plates(tmp_path, {"CTRIA3       101       1      11      12      13":
+                              "CTRIA3       101       1      11      12      13\n" + corners})
+    sections = read_mesh(path).shell_sections
+    np.testing.assert_equal(sections["property_1"], thickness)
+    assert sections["property_2"] == 0.02
