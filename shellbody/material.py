@@ -28,10 +28,12 @@ class Material:
 @dataclass(frozen=True, eq=False)
 class Section:
     """A material at a thickness, one for the whole shell or one per element (E,):
-    D_m = t D0, D_b = t^3/12 D0, D_s = kappa t G I (Eq. 78)."""
+    D_m = t D0, D_b = t^3/12 D0, D_s = kappa t G I (Eq. 78).  ``parts`` (E,) labels the parts over
+    which a thickness given at element corners is continuous (None: the elements of one thickness)."""
 
     material: Material
     thickness: float | np.ndarray
+    parts: np.ndarray | None = None
 
     @property
     def uniform(self) -> bool:
@@ -42,7 +44,10 @@ class Section:
         return np.broadcast_to(np.asarray(self.thickness, float), (n_elements,))
 
     def regions(self, n_elements: int) -> np.ndarray | None:
-        """(E,) labels of the elements of one thickness, or None for a uniform section."""
+        """(E,) labels of the parts of one thickness, or of a continuous one (``parts``); None for a
+        uniform section.  Smoothing does not cross from one part to another, where strains jump."""
+        if self.parts is not None:
+            return self.parts
         return None if self.uniform else np.unique(self.element_thickness(n_elements), return_inverse=True)[1]
 
     @property

@@ -85,6 +85,7 @@ def corrupted(text: bytes, rng: random.Random) -> bytes:
 
 
 @pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.filterwarnings("ignore::shellbody.errors.ShellbodyWarning")   # a corrupt card name is warned of
 def test_corrupted_mesh_files_fail_only_with_mesh_errors(tmp_path, seed):
     rng = random.Random(seed)
     plate = rectangular_plate(N=4)

@@ -2,7 +2,7 @@ import meshio
 import numpy as np
 import pytest
 
-from shellbody.errors import MeshError
+from shellbody.errors import MeshError, ShellbodyWarning
 from shellbody.mesh import generators
 from shellbody.mesh.io import read_mesh
 from shellbody.mesh.trimesh import TriMesh
@@ -382,6 +382,33 @@ def test_abaqus_assemblies_that_are_not_one_placed_instance_are_refused(tmp_path
     path.write_text(ABAQUS_ASSEMBLY.format(instances=instances))
     with pytest.raises(MeshError, match=match):
         read_mesh(path)
+
+
+def test_abaqus_plane_stress_elements_beside_shells_are_refused(tmp_path):
+    """meshio reads CPS3 (plane stress) as triangles: before, one beside a shell became a shell element."""
+    path = tmp_path / "plane.inp"
+    path.write_text(ABAQUS_TWO_NODE_BLOCKS.replace("*Element, type=S3\n3, 5, 7, 8", "*Element, type=CPS3\n3, 5, 7, 8"))
+    with pytest.raises(MeshError, match=r"elements of type CPS3 \(from element 3\) are plane stress elements beside"):
+        read_mesh(path)
+
+
+def test_abaqus_beams_beside_shells_are_warned_of_and_offset_sections_refused(tmp_path):
+    """Before, beams (read by meshio as lines) were dropped in silence, and a section whose reference
+    surface is offset from the mid-surface was read as a mid-surface shell."""
+    path = tmp_path / "beams.inp"
+    path.write_text(ABAQUS_ZERO_AREA.replace("9, 101, 102, 105\n", "*ELEMENT, TYPE=B31, ELSET=BEAM\n11, 102, 105\n"))
+    with pytest.warns(ShellbodyWarning, match=r"its 1 line elements \(beams, trusses, springs\) carry stiffness or "
+                                              "mass that the shell's mesh leaves out"):
+        assert read_mesh(path).n_elements == 1
+    for offset, refused in (("SPOS", True), ("0.5", True), ("0.", False)):
+        path.write_text(ABAQUS_ZERO_AREA.replace("9, 101, 102, 105\n", "")
+                        + f"*Shell Section, elset=SHELL, material=STEEL, offset={offset}\n0.01, 5\n")
+        if refused:
+            with pytest.raises(MeshError, match=rf"puts the shell's reference surface off its mid-surface "
+                                                rf"\(offset={offset}\)"):
+                read_mesh(path)
+        else:
+            assert read_mesh(path).shell_sections == {"SHELL": 0.01}
 
 
 @pytest.mark.parametrize("kind,family", [("R3D3", "rigid"), ("CAX4P", "axisymmetric")])

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from shellbody.errors import MeshError
+from shellbody.errors import MeshError, ShellbodyWarning
 from shellbody.mesh import generators
 from shellbody.mesh.io import read_mesh
 
@@ -192,15 +192,56 @@ def test_bulk_data_that_would_be_read_wrong_is_refused_naming_the_card(tmp_path,
         read_mesh(_plates(tmp_path, replace, add))
 
 
-@pytest.mark.parametrize("corners,thickness", [
-    ("+                       .01     .01     .01", 0.01),   # TFLAG blank, each corner T
-    ("+                      1      1.", 0.01),   # TFLAG 1: fractions of T, and blank corners are T
-    ("+                      0     .01     .02     .01", np.nan),   # a tapered element
+def _second_line(fields: dict[int, str]) -> str:
+    """A small-field continuation line with ``fields`` {field number 2..9: text}."""
+    return "+       " + "".join(f"{fields.get(k, ''):>8}" for k in range(2, 10))
+
+
+@pytest.mark.parametrize("corners,expected", [
+    (_second_line({4: ".01", 5: ".02", 6: ".03"}), [0.01, 0.02, 0.03]),   # TFLAG (field 3) blank: thicknesses
+    (_second_line({3: "1", 4: "1.", 6: "2."}), [0.01, 0.01, 0.02]),   # TFLAG 1: fractions of T; blank: T
+    (_second_line({3: "0", 6: ".03"}), [0.01, 0.01, 0.03]),
 ])
-def test_corner_thicknesses_keep_the_property_thickness_only_where_they_are_it(tmp_path, corners, thickness):
+def test_corner_thicknesses_are_read_for_their_element(tmp_path, corners, expected):
     """Before, corner thicknesses were cut away unread, so a tapered element took its property's T."""
     path = _plates(tmp_path, {"CTRIA3       101       1      11      12      13":
                               "CTRIA3       101       1      11      12      13\n" + corners})
-    sections = read_mesh(path).shell_sections
-    np.testing.assert_equal(sections["property_1"], thickness)
-    assert sections["property_2"] == 0.02
+    mesh = read_mesh(path)
+    assert mesh.shell_sections["property_1"] == 0.01
+    np.testing.assert_allclose(mesh.corner_thickness[0], expected, rtol=1e-15)
+    assert np.isnan(mesh.corner_thickness[1:]).all()   # the others give none
+
+
+def test_a_quads_corner_thicknesses_go_to_its_four_triangles(tmp_path):
+    """A thickness linear over the quad, t = 0.01 + 0.002 x + 0.004 y at its corners (1, 0), (2, 0),
+    (2, 1), (1, 1): each triangle has it at its corners (the centre's the mean), and their mean is
+    t at its centroid."""
+    t = lambda x, y: 0.01 + 0.002 * x + 0.004 * y
+    corners = [t(1, 0), t(2, 0), t(2, 1), t(1, 1)]
+    line = _second_line({4 + k: f"{c:.4f}" for k, c in enumerate(corners)})
+    path = _plates(tmp_path, {"CQUAD4       103       2      12      15      16      13":
+                              "CQUAD4       103       2      12      15      16      13\n" + line})
+    mesh = read_mesh(path)
+    at = mesh.nodes[mesh.triangles[2:]]
+    np.testing.assert_allclose(mesh.corner_thickness[2:], t(at[:, :, 0], at[:, :, 1]), rtol=1e-14)
+    centroids = at.mean(axis=1)
+    np.testing.assert_allclose(mesh.corner_thickness[2:].mean(axis=1), t(centroids[:, 0], centroids[:, 1]),
+                               rtol=1e-14)
+
+
+def test_a_corner_thickness_that_is_not_positive_is_refused(tmp_path):
+    path = _plates(tmp_path, {"CTRIA3       101       1      11      12      13":
+                              "CTRIA3       101       1      11      12      13\n"
+                              + _second_line({4: ".01", 5: "-.01", 6: ".01"})})
+    with pytest.raises(MeshError, match=r"CTRIA3 element 101 at .* line 12 has corner thicknesses \[0.01, -0.01, "
+                                        r"0.01\] \(TFLAG 0, its PSHELL's T 0.01\): each must be > 0"):
+        read_mesh(path)
+
+
+def test_cards_that_carry_stiffness_or_mass_left_out_are_warned_of(tmp_path):
+    """Beams, concentrated masses and rigid elements are structure the shell's mesh leaves out;
+    before, they were dropped in silence (materials and loads are logged only)."""
+    path = _plates(tmp_path, {}, "CBAR,201,9,11,12,0.,0.,1.\nCONM2,301,13,,5.\nRBE2,401,11,123456,14\nMAT1,1,2e11,,.3\n")
+    with pytest.warns(ShellbodyWarning, match=r"CBAR x1, CONM2 x1, RBE2 x1 carry stiffness or mass that the "
+                                              r"shell's mesh leaves out"):
+        assert read_mesh(path).n_elements == 6

@@ -1,5 +1,7 @@
 """Thickness per region: [bodies.NAME.thickness] with a default and a thickness per element set or
 node selection, for every element, in statics, mass, rigid motions and reduced bodies."""
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -149,6 +151,13 @@ def test_thickness_mesh_takes_the_abaqus_shell_sections(tmp_path):
      r"the shell section of element set 'TIP' gives no one thickness \(a composite"),
     (SECTIONS.replace("0.01, 5", "-0.01, 5"), r"the shell section of element set 'TIP' has thickness -0.01"),
     ("", r"is \"mesh\", but mesh 'strip.inp' gives no thickness"),
+    (SECTIONS.replace("elset=TIP,", "elset=TIP, nodal thickness,"),
+     r"the shell section of element set 'TIP' gives no one thickness \(a composite section, a nodal-thickness one "
+     r"without a thickness at every node of element \d+"),
+    (SECTIONS.replace("elset=TIP,", "elset=TIP, nodal thickness,") + "*Nodal Thickness\nNOPE, 0.01\n",
+     r"\*Nodal Thickness names 'NOPE', which is no node or node set"),
+    (SECTIONS.replace("elset=TIP,", "elset=TIP, nodal thickness,") + "*Nodal Thickness\n3, -0.01\n",
+     r"\*Nodal Thickness gives '3' the thickness -0.01, which must be > 0"),
 ])
 def test_shell_sections_that_do_not_give_every_element_one_thickness_are_refused(tmp_path, sections, match):
     with pytest.raises(SceneError, match=match):
@@ -168,3 +177,97 @@ def test_thickness_mesh_takes_the_nastran_pshell_cards(tmp_path):
     from_file = load_scene(path)
     assert from_file.bodies["strip"].mesh.shell_sections == {"property_1": 0.02, "property_2": 0.01}
     assert solve_static(from_file).probes["tip"] == solve_static(scene(tmp_path)).probes["tip"]
+
+
+def tapered(x):
+    """The tapered strip's thickness, T_ROOT at the root to T_TIP at the tip."""
+    return T_ROOT + (T_TIP - T_ROOT) * np.asarray(x) / L
+
+
+def tapered_beam_tip() -> float:
+    """Tip deflection of the tapered cantilever by the unit-load method, bending and shear:
+    int_0^L P (L - x)^2 / (E I(x)) + P / (kappa G B t(x)) dx, kappa = 5/6, G = E/2 (nu = 0)."""
+    from scipy.integrate import quad
+
+    integrand = lambda x: P * (L - x) ** 2 / (E * B * tapered(x) ** 3 / 12) + P / (5 / 6 * E / 2 * B * tapered(x))
+    return quad(integrand, 0.0, L, epsabs=0, epsrel=1e-13)[0]
+
+
+def tapered_scene(tmp_path, kind: str, N: int, element: str):
+    """The strip of N x 2 cells tapered by corner thicknesses: Nastran CTRIA3 T1 to T3, or an Abaqus
+    nodal-thickness section with *Nodal Thickness."""
+    import meshio
+
+    path = stepped_inp(tmp_path, "")
+    generated = tmp_path / "generated.toml"
+    generated.write_text(STEPPED.replace("N = 20", f"N = {N}"))
+    mesh = load_scene(generated).bodies["strip"].mesh
+    t = tapered(mesh.nodes[:, 0]).tolist()
+    if kind == "nastran":
+        lines = ["BEGIN BULK", "PSHELL,1,1,.015"]   # T, which every element's corners override
+        lines += [f"GRID,{i + 1},,{x!r},{y!r},{z!r}" for i, (x, y, z) in enumerate(mesh.nodes.tolist())]
+        lines += [f"CTRIA3,{e + 1},1,{a + 1},{b + 1},{c + 1}\n,,0,{t[a]!r},{t[b]!r},{t[c]!r}"
+                  for e, (a, b, c) in enumerate(mesh.triangles.tolist())]
+        name = "strip.bdf"
+        (tmp_path / name).write_text("\n".join(lines + ["ENDDATA"]) + "\n")
+    else:
+        name = "strip.inp"
+        meshio.write(tmp_path / name, meshio.Mesh(mesh.nodes, [("triangle", mesh.triangles)],
+                                                  cell_sets={"STRIP": [np.arange(mesh.n_elements)]}),
+                     file_format="abaqus")
+        nodal = "".join(f"{i + 1}, {v!r}\n" for i, v in enumerate(t))
+        (tmp_path / name).write_text((tmp_path / name).read_text().replace("R3D3", "S3")
+                                     + "*Shell Section, elset=STRIP, material=STEEL, nodal thickness\n0.015, 5\n"
+                                     + "*Nodal Thickness\n" + nodal)
+    path.write_text(path.read_text().replace('file = "strip.inp"', f'file = "{name}"')
+                    .replace('element = "ecss-mitc3"', f'element = "{element}"'))
+    return load_scene(path)
+
+
+@pytest.mark.parametrize("element", ["mitc3", "ecss-mitc3"])
+def test_corner_thicknesses_taper_the_strip_as_the_tapered_beam(tmp_path, element):
+    """A strip tapered from 0.02 to 0.01 by its corner thicknesses: each triangle takes their mean,
+    the thickness is one continuous part (so ECSS smooths across every edge), and the tip
+    deflection converges to the tapered beam's (before, the corners were cut away and every
+    element took the PSHELL's T = 0.015, 1.45 times as flexible).  Measured errors at N = 10, 20,
+    40: MITC3 6.5e-4, 1.5e-4, 1.6e-5; ECSS-MITC3 5.4e-4, 2.1e-4, 9.4e-5.  Nastran corners and
+    Abaqus nodal thickness give one answer."""
+    reference, errors = tapered_beam_tip(), []
+    for N in (10, 20, 40):
+        nastran = tapered_scene(tmp_path, "nastran", N, element)
+        assert np.unique(nastran.bodies["strip"].section.parts).tolist() == [0]
+        tip = solve_static(nastran).probes["tip"]
+        errors.append(abs(tip / reference - 1))
+        if N == 20:
+            abaqus = solve_static(tapered_scene(tmp_path, "abaqus", N, element)).probes["tip"]
+            assert abaqus == pytest.approx(tip, rel=1e-12)
+    assert errors[0] > errors[1] > errors[2] and errors[2] < errors[0] / 4 and errors[2] < 1.5e-4
+
+
+def test_a_step_in_the_corner_thicknesses_splits_the_smoothing_parts():
+    """Corners continuous over x < 1 and over x > 1, with a step of 0.002 at x = 1: two parts."""
+    from shellbody.mesh import generators
+    from shellbody.mesh.corner_thickness import continuous_parts
+
+    mesh = generators.rectangular_plate(2.0, 0.2, N=20, M=2)
+    at = mesh.nodes[mesh.triangles]
+    right = at[:, :, 0].mean(axis=1) > 1.0
+    corners = tapered(at[:, :, 0]) - 0.002 * right[:, None]
+    parts = continuous_parts(mesh, corners)
+    assert len(np.unique(parts)) == 2 and len(np.unique(parts[right])) == 1 and parts[right][0] != parts[0]
+    assert len(np.unique(continuous_parts(mesh, tapered(at[:, :, 0])))) == 1
+
+
+def test_a_tapered_reduced_body_keeps_its_smoothing_parts_through_the_cache(tmp_path):
+    """The parts decide where ECSS smooths, so they are saved with the body and key its cache."""
+    from shellbody.reduction.reduced_body import input_key
+
+    body = tapered_scene(tmp_path, "nastran", 10, "ecss-mitc3").bodies["strip"]
+    section, mesh = body.section, body.mesh
+    red = reduce_shell(mesh, section, "ecss-mitc3", 3, use_cache=False)
+    red.save(tmp_path / "red.npz")
+    back = ReducedBody.load(tmp_path / "red.npz")
+    assert np.array_equal(back.section.parts, section.parts) and np.array_equal(back.omega2, red.omega2)
+    apart = dataclasses.replace(section, parts=np.arange(mesh.n_elements))
+    assert input_key(mesh, apart, "ecss-mitc3", 3, "free", [], red.options) != \
+        input_key(mesh, section, "ecss-mitc3", 3, "free", [], red.options)

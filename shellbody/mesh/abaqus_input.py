@@ -15,6 +15,8 @@ placed), the elements and sets in file order (a ``*Node, nset=`` block's set as 
 the assembly's sets of the instance under their own names; ``*Include`` files are read in place.
 One instance is read: the file's only one, or the one named (``instance`` in the scene's mesh
 table); a mesh of several would be bodies with no shared node (the ties between them are not read).
+The ``*Shell Section`` thicknesses, and the ``*Nodal Thickness`` lines of nodal-thickness sections,
+are read here for a body's ``thickness = "mesh"``.
 """
 from __future__ import annotations
 
@@ -28,11 +30,13 @@ from ..errors import MeshError
 
 WAY_OUT = ("write the input file without parts and an assembly (Abaqus/CAE: Model > Edit Attributes > "
            "'Do not use parts and assemblies in input files'), or export the mesh as one part")
-MESH_KEYWORDS = ("node", "element", "nset", "elset", "shell section")   # what a mesh takes of a part
+MESH_KEYWORDS = ("node", "element", "nset", "elset", "shell section", "nodal thickness")   # what a mesh takes of a part
+NOT_FOR_MESHIO = ("node", "shell section", "nodal thickness")   # read here; "node" is written flat
 # element families that meshio reads as triangles or quads but that are no shells: rigid surfaces
 # and axisymmetric sections.  meshio's own writer gives every triangle R3D3 and every quad CAX4P, so a
 # file of those alone is a surface mesh; beside shell elements they are another part of the model.
-NOT_SHELLS = {"R3D": "rigid", "R2D": "rigid", "CAX": "axisymmetric", "SAX": "axisymmetric"}
+NOT_SHELLS = {"R3D": "rigid", "R2D": "rigid", "CAX": "axisymmetric", "SAX": "axisymmetric", "CPS": "plane stress",
+              "CPE": "plane strain"}
 # keywords that make or move nodes and elements, which meshio does not carry out
 GENERATORS = ("system", "ngen", "nfill", "ncopy", "nmap", "elgen", "elcopy")
 
@@ -55,6 +59,8 @@ class FlatInput:
     instance: str | None   # the instance read, for a file with an assembly
     unread_sets: list[str]   # the assembly's sets of its own nodes (reference points), which are no shell nodes
     shell_sections: dict[str, float]   # element set -> thickness of the *Shell Section blocks (NaN: none)
+    nodal_sections: list[str]          # element sets whose *Shell Section takes its thickness from the nodes
+    nodal_thickness: list[tuple[str, float]]   # (node label or node set, thickness) of *Nodal Thickness
 
 
 def _blocks(path: Path, text: str) -> list[_Block]:
@@ -246,15 +252,40 @@ def flat_input(path: Path, text: str, instance: str | None = None) -> FlatInput:
         first += len(b.data)
     _refuse_non_shells(path, [b for b in blocks if b.keyword == "element"])
     for b in blocks:
-        if b.keyword in MESH_KEYWORDS and b.keyword not in ("node", "shell section"):
+        if b.keyword in MESH_KEYWORDS and b.keyword not in NOT_FOR_MESHIO:
             lines += [b.line, *b.data]
-    sections = dict(_shell_section(b) for b in blocks if b.keyword == "shell section")
-    return FlatInput("\n".join(lines) + "\n", instance, unread, sections)
+    sections = dict(_shell_section(path, b) for b in blocks if b.keyword == "shell section")
+    nodal = [b.options.get("elset", "?") for b in blocks
+             if b.keyword == "shell section" and "nodal thickness" in b.options]
+    thickness = [entry for b in blocks if b.keyword == "nodal thickness" for entry in _nodal_thickness(path, b)]
+    return FlatInput("\n".join(lines) + "\n", instance, unread, sections, nodal, thickness)
 
 
-def _shell_section(block: _Block) -> tuple[str, float]:
+def _nodal_thickness(path: Path, block: _Block) -> list[tuple[str, float]]:
+    """(node label or node set, thickness) of a ``*Nodal Thickness`` block's data lines."""
+    entries = []
+    for line in block.data:
+        fields = [f.strip() for f in line.split(",")]
+        try:
+            entries.append((fields[0], float(fields[1])))
+        except (IndexError, ValueError):
+            raise MeshError(f"mesh file '{path}': the *Nodal Thickness line '{line}' is not a node (or node set) and "
+                            "a thickness") from None
+    return entries
+
+
+def _shell_section(path: Path, block: _Block) -> tuple[str, float]:
     """(element set, thickness) of a ``*Shell Section``: its first data line's first number, NaN for
-    a composite or nodal-thickness section, or one without (no one thickness an element)."""
+    a composite or nodal-thickness section, or one without (no one thickness an element).  An
+    offset of the reference surface from the mid-surface is refused: the nodes are not on it."""
+    offset = block.options.get("offset", "0")
+    try:
+        at_middle = float(offset) == 0.0
+    except ValueError:
+        at_middle = False
+    if not at_middle:
+        raise MeshError(f"mesh file '{path}': '{block.line}' puts the shell's reference surface off its mid-surface "
+                        f"(offset={offset}), which shellbody does not model: the nodes must lie on the mid-surface")
     if "composite" in block.options or "nodal thickness" in block.options:
         return block.options.get("elset", "?"), np.nan
     try:

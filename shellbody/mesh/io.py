@@ -4,13 +4,14 @@ from __future__ import annotations
 import io
 import logging
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import MeshError
+from ..errors import MeshError, ShellbodyWarning
 from .abaqus_input import flat_input
+from .corner_thickness import split_corners
 from .gmsh_input import check_binary, checked_labels
 from .labels import file_labels, file_text
 from .nastran_input import NASTRAN_SUFFIXES, meshio_bulk, property_set
@@ -115,10 +116,22 @@ def _labels(path: Path, text: str | None, m, blocks: dict[int, _Block], n_nodes:
     return node_labels, element_labels
 
 
-def _prepared(path: Path, instance: str | None) -> tuple[str | None, Path | io.StringIO, str | None,
-                                                         dict[str, float], tuple | None]:
-    """(the file's text, what meshio reads and its format, the shell sections' thicknesses, the labels
-    read before meshio) of the mesh file ``path``: Abaqus input made flat, Nastran bulk data in
+@dataclass(frozen=True)
+class _Prepared:
+    """A mesh file made ready for meshio, and what its format gives beyond meshio's mesh."""
+
+    text: str | None                  # the file's text, for its labels
+    source: Path | io.StringIO        # what meshio reads
+    kind: str | None                  # meshio's format name (None: from the suffix)
+    shell_sections: dict[str, float] = field(default_factory=dict)
+    labels: tuple | None = None       # the labels read before meshio (Gmsh)
+    corner_thicknesses: dict[int, list[float]] = field(default_factory=dict)   # Nastran: element id -> corners
+    nodal_sections: list[str] = field(default_factory=list)   # Abaqus: element sets of nodal thickness
+    nodal_thickness: list[tuple[str, float]] = field(default_factory=list)   # Abaqus: (node or node set, t)
+
+
+def _prepared(path: Path, instance: str | None) -> _Prepared:
+    """The mesh file ``path`` made ready for meshio: Abaqus input made flat, Nastran bulk data in
     basic coordinates with its shell cards trimmed, Gmsh counts and tags checked (:mod:`.abaqus_input`,
     :mod:`.nastran_input`, :mod:`.gmsh_input`); other formats as they are."""
     suffix, text = path.suffix.lower(), file_text(path)
@@ -129,13 +142,72 @@ def _prepared(path: Path, instance: str | None) -> tuple[str | None, Path | io.S
         if flat.unread_sets:
             LOG.info("%s: read instance '%s'; the assembly's own sets %s (of reference points) are not shell "
                      "nodes and are not read", path, flat.instance, flat.unread_sets)
-        return flat.text, io.StringIO(flat.text), "abaqus", flat.shell_sections, None
+        return _Prepared(flat.text, io.StringIO(flat.text), "abaqus", flat.shell_sections,
+                         nodal_sections=flat.nodal_sections, nodal_thickness=flat.nodal_thickness)
     if suffix in NASTRAN_SUFFIXES:
         bulk = meshio_bulk(path, path.read_text(errors="replace"))
-        return bulk.text, io.StringIO(bulk.text), "nastran", bulk.shell_sections, None
+        return _Prepared(bulk.text, io.StringIO(bulk.text), "nastran", bulk.shell_sections,
+                         corner_thicknesses=bulk.corner_thicknesses)
     if suffix == ".msh" and text is None:
         check_binary(path, path.read_bytes())
-    return text, path, None, {}, checked_labels(path, text) if suffix == ".msh" and text is not None else None
+    return _Prepared(text, path, None, labels=checked_labels(path, text) if suffix == ".msh" and text is not None
+                     else None)
+
+
+def _node_thickness(path: Path, m, prepared: _Prepared, node_labels: np.ndarray | None) -> np.ndarray:
+    """(points,) thickness of each of meshio's points that Abaqus ``*Nodal Thickness`` gives (NaN: none)."""
+    values = np.full(len(m.points), np.nan)
+    index = {str(label): i for i, label in enumerate(node_labels[:len(m.points)])} if node_labels is not None else {}
+    for node, t in prepared.nodal_thickness:
+        where = m.point_sets.get(node, [index[node]] if node in index else None)
+        if where is None:
+            raise MeshError(f"mesh file '{path}': *Nodal Thickness names '{node}', which is no node or node set")
+        if not t > 0:
+            raise MeshError(f"mesh file '{path}': *Nodal Thickness gives '{node}' the thickness {t:g}, which must "
+                            "be > 0")
+        values[np.asarray(where, dtype=int)] = t
+    return values
+
+
+def _corner_thickness(path: Path, m, blocks: dict[int, "_Block"], prepared: _Prepared,
+                      node_labels: np.ndarray | None, element_sets: dict[str, np.ndarray],
+                      n_triangles: int) -> np.ndarray | None:
+    """(triangles, 3) the thickness a file gives at each triangle's corners (Nastran T1 to T4,
+    Abaqus nodal thickness; a quad's centre takes their mean, :func:`.corner_thickness.split_corners`);
+    NaN where it gives none, None for a file that gives none at all."""
+    if not prepared.corner_thicknesses and not prepared.nodal_sections:
+        return None
+    values = np.full((n_triangles, 3), np.nan)
+    node_t = _node_thickness(path, m, prepared, node_labels) if prepared.nodal_sections else None
+    for b, block in blocks.items():
+        width = block.cells.shape[1]
+        if node_t is not None:
+            corners = node_t[block.cells]
+        else:
+            corners = np.array([prepared.corner_thicknesses.get(int(e), [np.nan] * width) for e in m.cells_id[b]])
+        first = block.first_triangle
+        values[first:first + len(block.cells) * SURFACE_CELLS[block.kind]] = \
+            split_corners(corners.reshape(len(block.cells), width))
+    if node_t is not None:   # nodal thickness is for the elements of nodal-thickness sections alone
+        nodal = np.zeros(n_triangles, bool)
+        for name in prepared.nodal_sections:
+            nodal[element_sets.get(name, np.zeros(0, int))] = True
+        values[~nodal] = np.nan
+    return values
+
+
+def _warn_of_other_elements(path: Path, m) -> None:
+    """An Abaqus file's line and point elements (beams, trusses, springs) are structure that the
+    shell's mesh leaves out: they give only their node sets."""
+    others = {c.type: 0 for c in m.cells if c.type == "vertex" or c.type.startswith("line")}
+    for c in m.cells:
+        if c.type in others:
+            others[c.type] += len(c.data)
+    if any(others.values()):
+        warnings.warn(f"mesh file '{path}': its {', '.join(f'{n} {kind} elements' for kind, n in others.items())} "
+                      "(beams, trusses, springs) carry stiffness or mass that the shell's mesh leaves out (they give "
+                      "only their node sets): model them in the scene or leave them out of the file",
+                      ShellbodyWarning, stacklevel=3)
 
 
 def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
@@ -152,18 +224,20 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
     path = Path(path)
     if not path.is_file():
         raise MeshError(f"mesh file '{path}' does not exist")
-    text, source, kind, sections, labels = _prepared(path, instance)
+    prepared = _prepared(path, instance)
     try:
         # meshio's numpy overflows on a corrupt count or tag: the validation names what is wrong
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore", RuntimeWarning)
-            m = meshio.read(source, file_format=kind)
+            m = meshio.read(prepared.source, file_format=prepared.kind)
     except (Exception, SystemExit) as exc:  # meshio raises many types, and exits on unknown formats
         why = "it could not parse the file" if isinstance(exc, SystemExit) or not str(exc) else \
             f"{type(exc).__name__}: {exc}"
         raise MeshError(f"cannot read mesh file '{path}' (meshio: {why}); is it a valid Gmsh, Abaqus .inp, Nastran "
                         "or VTU file?") from None
     blocks, points, tris = _surface_blocks(m, path)
+    if prepared.kind == "abaqus":
+        _warn_of_other_elements(path, m)
     node_sets: dict[str, np.ndarray] = {k: np.asarray(v) for k, v in m.point_sets.items()}
     element_sets: dict[str, list[np.ndarray]] = {}
 
@@ -193,16 +267,18 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
             for block, tags in enumerate(tagged):
                 for tag in np.unique(tags):
                     add_cells(name_of(int(tag)), block, np.flatnonzero(tags == tag))
-    node_labels, element_labels = _labels(path, text, m, blocks, len(points), labels)
+    node_labels, element_labels = _labels(path, prepared.text, m, blocks, len(points), prepared.labels)
+    element_sets = {k: np.concatenate(v) for k, v in element_sets.items()}
     mesh = TriMesh(
         nodes=points,
         triangles=tris,
         node_sets=node_sets,
-        element_sets={k: np.concatenate(v) for k, v in element_sets.items()},
+        element_sets=element_sets,
         name=path.name,
         node_labels=node_labels,
         element_labels=element_labels if element_labels is not None and len(element_labels) == len(tris) else None,
-        shell_sections=sections,
+        shell_sections=prepared.shell_sections,
+        corner_thickness=_corner_thickness(path, m, blocks, prepared, node_labels, element_sets, len(tris)),
     )
     _refuse_collapsed_quads(mesh, blocks, path)
     return mesh

@@ -29,18 +29,21 @@ class Card:
         return self.data[k] if k < len(self.data) else ""
 
     def integer(self, k: int, default: int = 0) -> int:
-        text = self.field(k)
-        try:
-            return int(text) if text else default
-        except ValueError:
-            raise MeshError(f"{self.name} card at {self.where}: field {k + 2} is '{text}', not an integer") from None
+        return self._value(k, int, default, "an integer")
 
     def number(self, k: int, default: float = 0.0) -> float:
+        return self._value(k, to_float, default, "a number")
+
+    def _value(self, k: int, convert, default, kind: str):
         text = self.field(k)
         try:
-            return to_float(text) if text else default
+            return convert(text) if text else default
         except ValueError:
-            raise MeshError(f"{self.name} card at {self.where}: field {k + 2} is '{text}', not a number") from None
+            raise MeshError(f"{self.name} card at {self.where}: {_field_name(k)} is '{text}', not {kind}") from None
+
+
+def _field_name(k: int) -> str:
+    return f"field {k % 8 + 2}" + (f" of its continuation line {k // 8}" if k >= 8 else "")
 
 
 def to_float(field: str) -> float:

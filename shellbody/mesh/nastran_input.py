@@ -7,18 +7,20 @@ another grid, skips large-field element cards, lower-case cards and INCLUDE file
 without ``BEGIN BULK``.  So the cards are read here (:mod:`.nastran_cards`), the grids placed in
 the basic system (:mod:`.nastran_systems`), and meshio given one free-field GRID card a grid and
 one card a shell element cut to its id, property and grids.  Each property id is an element set
-``property_<PID>``, and each PSHELL card's T its thickness, for a body's ``thickness = "mesh"``.
+``property_<PID>``, and each PSHELL card's T its thickness, for a body's ``thickness = "mesh"``;
+an element's corner thicknesses (T1 to T4), where its card gives them, override its property's.
 """
 from __future__ import annotations
 
 import logging
+import warnings
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import MeshError
+from ..errors import MeshError, ShellbodyWarning
 from .nastran_cards import Card, bulk_cards
 from .nastran_systems import SYSTEM_CARDS, basic_coordinates
 
@@ -29,13 +31,14 @@ SHELL_CARDS = {"CTRIA3": 3, "CTRIAR": 3, "CQUAD4": 4, "CQUADR": 4}   # the eleme
 NOT_SHELLS = ("CTRIA6", "CTRIAX", "CTRIAX6", "CTRAX3", "CTRAX6", "CQUAD8", "CQUAD", "CQUADX", "CQUADX4",
               "CQUADX8", "CQUAD9", "CSHEAR", "CTETRA", "CPENTA", "CHEXA", "CPYRAM", "CPYRA")
 READ_CARDS = ("GRID", "GRDSET", "PSHELL", *SYSTEM_CARDS, *SHELL_CARDS)
-_TOLERANCE = 1e-9   # relative: corner thicknesses that differ by less are the property's T
+RIGID = ("RBE", "RBAR", "RROD", "RTRPLT", "RJOINT", "RSPLINE")   # rigid elements, which tie grids
 
 
 @dataclass(frozen=True)
 class NastranInput:
     text: str                          # the free-field bulk data that meshio reads
-    shell_sections: dict[str, float]   # element set -> PSHELL T (NaN: none, or corner thicknesses differ)
+    shell_sections: dict[str, float]   # element set -> PSHELL T (NaN: none)
+    corner_thicknesses: dict[int, list[float]]   # element id -> its corner thicknesses, where its card gives them
 
 
 def property_set(pid: int) -> str:
@@ -80,16 +83,19 @@ def _shell_line(card: Card) -> str:
     return ",".join([card.name, card.data[0], str(_pid(card)), *card.data[2:2 + n]])
 
 
-def _corners_differ(card: Card, thickness: dict[int, float]) -> bool:
-    """Whether the shell card's corner thicknesses T1.. (TFLAG 1: fractions of T; blank: T) are not
-    its property's T."""
+def _corner_thicknesses(card: Card, thickness: dict[int, float]) -> list[float] | None:
+    """The shell card's corner thicknesses T1.. (TFLAG 1: fractions of its property's T; a blank
+    one is T), or None where it gives none; each must be > 0."""
     n = SHELL_CARDS[card.name]
     if len(card.data) <= 10 or not any(card.data[10:10 + n]):
-        return False
+        return None
     t = thickness.get(_pid(card), np.nan)
     fraction = card.integer(9) == 1   # TFLAG: the second line's field 3, then T1.. in fields 4..
     corners = [card.number(k) * (t if fraction else 1.0) if card.field(k) else t for k in range(10, 10 + n)]
-    return not all(abs(c - t) <= _TOLERANCE * abs(t) for c in corners)
+    if not all(c > 0 for c in corners):
+        raise MeshError(f"{card.name} element {card.integer(0)} at {card.where} has corner thicknesses {corners} "
+                        f"(TFLAG {card.integer(9)}, its PSHELL's T {t:g}): each must be > 0")
+    return corners
 
 
 def _thicknesses(cards: list[Card]) -> dict[int, float]:
@@ -107,6 +113,21 @@ def _refuse_missing_grids(path: Path, shells: list[Card], grid_ids: set[int]) ->
                                 f"GRID {card.integer(k)}, which the file does not have")
 
 
+def _report_unread(path: Path, unread: Counter) -> None:
+    """Warn of the cards not read that carry stiffness or mass (other elements, springs,
+    concentrated masses, rigid elements); log the rest (materials, loads, constraints, ...)."""
+    listed = lambda names: ", ".join(f"{name} x{unread[name]}" for name in sorted(names))
+    structural = [n for n in unread if (n.startswith("C") and not n.startswith("CORD")) or n.startswith(RIGID)]
+    if structural:
+        warnings.warn(f"mesh file '{path}': {listed(structural)} carry stiffness or mass that the shell's mesh leaves "
+                      "out (it reads the shell elements CTRIA3, CQUAD4, CTRIAR and CQUADR): model them in the scene "
+                      "(rigid bodies, joints, loads) or leave them out of the file", ShellbodyWarning, stacklevel=2)
+    rest = [n for n in unread if n not in structural]
+    if rest:
+        LOG.info("%s: cards not read (a mesh takes grids, shell elements, PSHELL thicknesses and coordinate "
+                 "systems): %s", path, listed(rest))
+
+
 def meshio_bulk(path: Path, text: str) -> NastranInput:
     """The bulk data of the Nastran file ``path`` whose text is ``text``, as meshio reads it right."""
     cards = bulk_cards(path, text)
@@ -120,11 +141,8 @@ def meshio_bulk(path: Path, text: str) -> NastranInput:
     _refuse_repeated(np.array([c.integer(0) for c in shells], dtype=int), shells, "element")
     _refuse_missing_grids(path, shells, grid_ids)
     thickness = _thicknesses(cards)
-    corners_differ = {_pid(c) for c in shells if _corners_differ(c, thickness)}
+    corners = {c.integer(0): values for c in shells if (values := _corner_thicknesses(c, thickness)) is not None}
     shell_lines = [_shell_line(c) for c in shells]
-    unread = Counter(c.name for c in cards if c.name not in READ_CARDS)
-    if unread:
-        LOG.info("%s: cards not read (a mesh takes grids, shell elements, PSHELL thicknesses and coordinate "
-                 "systems): %s", path, ", ".join(f"{name} x{n}" for name, n in sorted(unread.items())))
-    sections = {property_set(pid): np.nan if pid in corners_differ else t for pid, t in thickness.items()}
-    return NastranInput("\n".join(["BEGIN BULK", *grid_lines, *shell_lines, "ENDDATA"]) + "\n", sections)
+    _report_unread(path, Counter(c.name for c in cards if c.name not in READ_CARDS))
+    sections = {property_set(pid): t for pid, t in thickness.items()}
+    return NastranInput("\n".join(["BEGIN BULK", *grid_lines, *shell_lines, "ENDDATA"]) + "\n", sections, corners)

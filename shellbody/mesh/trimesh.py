@@ -26,7 +26,8 @@ class TriMesh:
     ``node_labels`` and ``element_labels`` are the file's own numbers of the
     nodes and triangles (:mod:`.labels`), which messages give; without them,
     messages give 0-based indices.  ``shell_sections`` maps element sets to the thickness the file
-    gives them (Abaqus ``*Shell Section``).
+    gives them (Abaqus ``*Shell Section``, Nastran PSHELL); ``corner_thickness`` (E, 3) the thickness
+    it gives at each triangle's corners (NaN: none), which overrides them (:mod:`.corner_thickness`).
     """
 
     nodes: np.ndarray
@@ -37,6 +38,7 @@ class TriMesh:
     node_labels: np.ndarray | None = None
     element_labels: np.ndarray | None = None
     shell_sections: dict[str, float] = field(default_factory=dict)
+    corner_thickness: np.ndarray | None = None
 
     def node_name(self, i: int) -> str:
         return f"node {self.node_labels[i]}" if self.node_labels is not None else f"node {i} (0-based)"

@@ -104,7 +104,9 @@ class ReducedBody:
             ifc[f"ifpos_{name}"], ifc[f"ifmod_{name}"] = f.position, f.modal
         m = self.section.material
         np.savez(path, basis=self.basis, origin=self.origin, nodes=self.mesh.nodes, triangles=self.mesh.triangles,
-                 material=np.array([m.E, m.nu, m.rho]), thickness=self.section.thickness, element=self.element,
+                 material=np.array([m.E, m.nu, m.rho]), thickness=self.section.thickness,
+                 thickness_parts=np.zeros(0, int) if self.section.parts is None else self.section.parts,
+                 element=self.element,
                  options=np.array(self.options.key(), dtype=object).astype(str), held_nodes=self.held_nodes,
                  phi=self.phi,
                  omega2=self.omega2, residual=self.residual, geometric_spin=self.geometric_spin,
@@ -119,7 +121,8 @@ class ReducedBody:
         interfaces = {k[6:]: InterfaceFrame(d[k], d["ifmod_" + k[6:]]) for k in d.files if k.startswith("ifpos_")}
         E, nu, rho = d["material"]
         return ReducedBody(basis=str(d["basis"]), origin=d["origin"], mesh=TriMesh(d["nodes"], d["triangles"]),
-                           section=Section(Material(float(E), float(nu), float(rho)), _thickness(d["thickness"])),
+                           section=Section(Material(float(E), float(nu), float(rho)), _thickness(d["thickness"]),
+                                           _parts(d)),
                            element=str(d["element"]), options=_options(d["options"]), held_nodes=d["held_nodes"],
                            phi=d["phi"], omega2=d["omega2"],
                            invariants=inv, interfaces=interfaces, residual=d["residual"],
@@ -129,6 +132,11 @@ class ReducedBody:
 
 def _thickness(saved: np.ndarray) -> float | np.ndarray:
     return float(saved) if saved.ndim == 0 else saved
+
+
+def _parts(saved) -> np.ndarray | None:
+    parts = saved["thickness_parts"] if "thickness_parts" in saved.files else np.zeros(0, int)
+    return parts if len(parts) else None
 
 
 def _options(saved: np.ndarray) -> ElementOptions:
@@ -149,6 +157,8 @@ def input_key(mesh: TriMesh, section: Section, element: str, n_modes: int, basis
     m = section.material
     h.update(repr((m.E, m.nu, m.rho, element, n_modes, basis, options.key(), geometric, frame or "")).encode())
     h.update(repr(section.thickness).encode() if section.uniform else np.asarray(section.thickness).tobytes())
+    if section.parts is not None:
+        h.update(np.ascontiguousarray(section.parts, dtype=np.int64).tobytes())
     for f in interfaces:
         h.update(repr((f.name, f.kind, np.asarray(f.point, float).tolist())).encode())
         h.update(np.ascontiguousarray(f.nodes, dtype=np.int64).tobytes())

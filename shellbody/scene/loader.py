@@ -14,6 +14,7 @@ from ..elements import get_element
 from ..errors import MeshError, SceneError, ShellbodyWarning
 from ..material import Material, Section
 from ..mesh import generators
+from ..mesh.corner_thickness import continuous_parts
 from ..mesh.io import read_mesh
 from ..mesh.trimesh import TriMesh
 from ..mesh.validate import triangle_areas, validate_mesh
@@ -213,29 +214,38 @@ def _thickness_by_region(t: Table, mesh: TriMesh, selections: dict[str, np.ndarr
     return given.values
 
 
-def _thickness_from_sections(t: Table, mesh: TriMesh) -> np.ndarray:
-    """``thickness = "mesh"``: each element's thickness from the mesh file's shell sections, which
-    must give every element one."""
+def _thickness_from_sections(t: Table, mesh: TriMesh) -> tuple[np.ndarray, np.ndarray | None]:
+    """``thickness = "mesh"``: each element's thickness from the mesh file's shell sections, or the
+    mean of its corner thicknesses where the file gives them, which must give every element one;
+    and, where it gives corners, the parts over which the thickness is continuous."""
     if not mesh.shell_sections:
         raise t.error("thickness", f"is \"{FROM_MESH}\", but mesh '{mesh.name}' gives no thickness (Abaqus "
                                    "*Shell Section blocks and Nastran PSHELL cards do)")
     given = _Thicknesses(mesh, np.nan)
+    corners = mesh.corner_thickness
+    own = np.isfinite(corners).all(axis=1) if corners is not None else np.zeros(mesh.n_elements, bool)
     for elset, value in mesh.shell_sections.items():
         error = lambda message: t.error("thickness", f"the shell section of element set '{elset}' {message}")
         if elset not in mesh.element_sets:
             raise error(f"names no element set of mesh '{mesh.name}' {sorted(mesh.element_sets)}")
+        elements = np.asarray(mesh.element_sets[elset])
         if np.isnan(value):
-            raise error("gives no one thickness (a composite or nodal-thickness section, elements whose corner "
-                        "thicknesses differ from it, or no number on its data line): give the thicknesses in a "
-                        "[bodies.NAME.thickness] table")
+            if own[elements].all():
+                continue   # its elements' corner (nodal) thicknesses give each one
+            raise error("gives no one thickness (a composite section, a nodal-thickness one without a thickness at "
+                        f"every node of {mesh.element_name(elements[~own[elements]][0])}, or no number on its data "
+                        "line): give the thicknesses in a [bodies.NAME.thickness] table")
         if not value > 0:
             raise error(f"has thickness {value:g}, which must be > 0")
-        given.give(np.asarray(mesh.element_sets[elset]), value, elset, error)
-    missing = np.flatnonzero(np.isnan(given.values))
+        given.give(elements, value, elset, error)
+    values = given.values if corners is None else np.where(own, np.mean(corners, axis=1), given.values)
+    missing = np.flatnonzero(np.isnan(values))
     if len(missing):
         raise t.error("thickness", f"is \"{FROM_MESH}\", but no shell section of mesh '{mesh.name}' holds "
                                    f"{mesh.element_name(missing[0])} ({len(missing)} elements without one)")
-    return given.values
+    if corners is None:
+        return values, None
+    return values, continuous_parts(mesh, np.where(own[:, None], corners, values[:, None]))
 
 
 def left_out_densities(generator: str, stated: dict, density: dict[str, float]) -> dict[str, int]:
@@ -288,9 +298,10 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
         for sname in sets.keys():
             selections[sname] = select_nodes(mesh, sets.table(sname), selections)
         sets.finish()
+    parts = None   # where the mesh gives corner thicknesses, the parts over which they are continuous
     if given == FROM_MESH:
         t.get("thickness", str)
-        thickness = _thickness_from_sections(t, mesh)
+        thickness, parts = _thickness_from_sections(t, mesh)
     elif thickness is None:
         thickness = _thickness_by_region(t.table("thickness"), mesh, selections)
     span = np.sqrt(triangle_areas(mesh.nodes, mesh.triangles).sum())
@@ -335,7 +346,7 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
     # generator has one) its density along the second direction; a file's is stated
     stated = frozenset([k for k in ("modes", "basis") if k in t] + ["mesh"] * ("N" in mesh_t or "file" in mesh_t)
                        + ["mesh.M"] * ("M" in mesh_t or "file" in mesh_t or not _has_m(mesh_t)))
-    return ShellBody(name, mesh, Section(materials[mat], thickness), el, options, selections,
+    return ShellBody(name, mesh, Section(materials[mat], thickness, parts), el, options, selections,
                      modes=modes, basis=basis, damping=damping, rayleigh=tuple(rayleigh), interfaces=interfaces,
                      fmu=(base / fmu) if fmu is not None else None, geometric_stiffening=stiffening,
                      frame=None if frame == "mean" else frame, stated=stated)
