@@ -46,7 +46,7 @@ def tapered_scene(folder: Path, N: int, element: str) -> Path:
     """The scene, and its Nastran mesh of N x 2 cells with the taper at the CTRIA3 corners."""
     mesh = generators.rectangular_plate(LENGTH, WIDTH, N=N, M=2)
     t = thickness(mesh.nodes[:, 0]).tolist()
-    cards = ["PSHELL,1,1,.015"] + [f"GRID,{i + 1},,{x!r},{y!r},{z!r}" for i, (x, y, z) in enumerate(mesh.nodes.tolist())]
+    cards = ["PSHELL,1,1,.015,1"] + [f"GRID,{i + 1},,{x!r},{y!r},{z!r}" for i, (x, y, z) in enumerate(mesh.nodes.tolist())]
     cards += [f"CTRIA3,{e + 1},1,{a + 1},{b + 1},{c + 1}\n,,0,{t[a]!r},{t[b]!r},{t[c]!r}"
               for e, (a, b, c) in enumerate(mesh.triangles.tolist())]
     (folder / "strip.bdf").write_text("\n".join(cards) + "\n")

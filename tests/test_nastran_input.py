@@ -12,10 +12,10 @@ from shellbody.mesh import generators
 from shellbody.mesh.io import read_mesh
 
 NASTRAN_PLATES = """BEGIN BULK
-$ a free-field PSHELL, a small-field one with Nastran's exponent without E, and a large-field one
-PSHELL,1,1,.01
-PSHELL         2       1    2.-2
-PSHELL*                3               1            0.03
+$ a free-field PSHELL, a small-field one with Nastran's exponent without E, and a large-field one (MID2 = 1)
+PSHELL,1,1,.01,1
+PSHELL         2       1    2.-2       1
+PSHELL*                3               1            0.03               1
 GRID          11              0.      0.      0.
 GRID          12              1.      0.      0.
 GRID          13              1.      1.      0.
@@ -147,8 +147,8 @@ def test_include_files_bulk_data_alone_lower_case_and_drilling_shell_cards_are_r
     assert read.triangles.tolist() == expected.triangles.tolist()
     assert read.shell_sections == expected.shell_sections
     assert read.element_name(4) == "element 103"
-    assert "cards not read (a mesh takes grids, shell elements, PSHELL thicknesses and coordinate systems): " \
-           "FORCE x1, MAT1 x1, SPC1 x1" in caplog.text
+    assert "cards not read (a mesh takes grids, shell elements, PSHELL thicknesses, MAT1 materials and coordinate " \
+           "systems): FORCE x1, SPC1 x1" in caplog.text
     alone = tmp_path / "alone.bdf"
     alone.write_text(NASTRAN_PLATES.replace("BEGIN BULK\n", "").replace("ENDDATA\n", ""))
     np.testing.assert_array_equal(read_mesh(alone).nodes, expected.nodes)
@@ -245,3 +245,37 @@ def test_cards_that_carry_stiffness_or_mass_left_out_are_warned_of(tmp_path):
     with pytest.warns(ShellbodyWarning, match=r"CBAR x1, CONM2 x1, RBE2 x1 carry stiffness or mass that the "
                                               r"shell's mesh leaves out"):
         assert read_mesh(path).n_elements == 6
+
+
+def test_pshell_cards_that_nastran_models_otherwise_are_warned_of(tmp_path):
+    """A PSHELL without MID2 is a membrane in Nastran; 12I/T^3, TS/T, NSM and MID4 change its
+    bending, shear, mass and coupling; shellbody's shell has none of these."""
+    path = _plates(tmp_path, {"PSHELL,1,1,.01,1": "PSHELL,1,1,.01,,,,,2.5", "PSHELL         2       1    2.-2       1":
+                              "PSHELL         2       1    2.-2       1      .5       1      .7"})
+    with pytest.warns(ShellbodyWarning) as caught:
+        assert read_mesh(path).shell_sections["property_1"] == 0.01
+    message = str(caught[0].message)
+    assert "PSHELL 1 (" in message and "has no MID2, which makes it a membrane in Nastran, adds the non-structural " \
+        "mass NSM = 2.5 per area" in message
+    assert "PSHELL 2 (" in message and "scales its bending stiffness by 12I/T^3 = 0.5, has the shear ratio TS/T = 0.7" \
+        in message and "PSHELL 3" not in message
+    composite = _plates(tmp_path, {}, "PCOMP,4,,,,,,,\n,1,.002,0.\n")
+    assert np.isnan(read_mesh(composite).shell_sections["property_4"])
+
+
+@pytest.mark.parametrize("mat1,expected", [
+    ("MAT1,1,2.1e11,,.3,7850.", (2.1e11, 0.3, 7850.0)),
+    ("MAT1,1,2.6e11,1e11", (2.6e11, 0.3, 0.0)),                  # E and G: NU = E / (2 G) - 1; RHO blank is 0
+    ("MAT1,1,,1e11,.3,2700.", (2.6e11, 0.3, 2700.0)),            # G and NU: E = 2 (1 + NU) G
+    ("MAT1,1,2.1e11", "gives only one of E, G and NU"),
+    ("MAT1,1,2.1e11,1e11,.3", "which do not agree as an isotropic material's"),
+    ("MAT8,1,1.4e11,1e10,.3", "is no isotropic MAT1 material"),
+    ("", "is a material the file does not define"),
+])
+def test_the_material_of_each_property_is_its_mid1s_mat1(tmp_path, mat1, expected):
+    found = read_mesh(_plates(tmp_path, {}, mat1 + "\n" if mat1 else "")).section_materials["property_1"]
+    if isinstance(expected, str):
+        assert expected in found.unusable
+    else:
+        assert not found.unusable and found.name == "MAT1 1"
+        np.testing.assert_allclose((found.E, found.nu, found.rho), expected, rtol=1e-14)

@@ -167,7 +167,7 @@ def test_shell_sections_that_do_not_give_every_element_one_thickness_are_refused
 def test_thickness_mesh_takes_the_nastran_pshell_cards(tmp_path):
     mesh = scene(tmp_path).bodies["strip"].mesh
     root = mesh.nodes[mesh.triangles][:, :, 0].max(axis=1) <= 1.0 + 1e-9
-    lines = ["BEGIN BULK", "PSHELL,1,1,2.-2", "PSHELL,2,1,.01"]   # Nastran's exponent without E
+    lines = ["BEGIN BULK", "PSHELL,1,1,2.-2,1", "PSHELL,2,1,.01,1"]   # Nastran's exponent without E
     lines += [f"GRID,{i + 1},,{x!r},{y!r},{z!r}" for i, (x, y, z) in enumerate(mesh.nodes.tolist())]
     lines += [f"CTRIA3,{e + 1},{1 if r else 2},{a + 1},{b + 1},{c + 1}"
               for e, ((a, b, c), r) in enumerate(zip(mesh.triangles.tolist(), root))]
@@ -204,7 +204,7 @@ def tapered_scene(tmp_path, kind: str, N: int, element: str):
     mesh = load_scene(generated).bodies["strip"].mesh
     t = tapered(mesh.nodes[:, 0]).tolist()
     if kind == "nastran":
-        lines = ["BEGIN BULK", "PSHELL,1,1,.015"]   # T, which every element's corners override
+        lines = ["BEGIN BULK", "PSHELL,1,1,.015,1"]   # T, which every element's corners override
         lines += [f"GRID,{i + 1},,{x!r},{y!r},{z!r}" for i, (x, y, z) in enumerate(mesh.nodes.tolist())]
         lines += [f"CTRIA3,{e + 1},1,{a + 1},{b + 1},{c + 1}\n,,0,{t[a]!r},{t[b]!r},{t[c]!r}"
                   for e, (a, b, c) in enumerate(mesh.triangles.tolist())]
@@ -271,3 +271,14 @@ def test_a_tapered_reduced_body_keeps_its_smoothing_parts_through_the_cache(tmp_
     apart = dataclasses.replace(section, parts=np.arange(mesh.n_elements))
     assert input_key(mesh, apart, "ecss-mitc3", 3, "free", [], red.options) != \
         input_key(mesh, section, "ecss-mitc3", 3, "free", [], red.options)
+
+
+def test_a_nodal_thickness_section_through_a_node_set_gives_the_stepped_strips_answer(tmp_path):
+    """TIP's thickness from *Nodal Thickness on a node set (named in another case, as Abaqus allows)."""
+    path = stepped_inp(tmp_path, "")
+    labels = range(1, scene(tmp_path).bodies["strip"].mesh.n_nodes + 1)   # meshio numbers the nodes from 1
+    nodal = SECTIONS.replace("elset=TIP,", "elset=TIP, nodal thickness,") + "*Nset, nset=TipNodes\n" \
+        + "\n".join(map(str, labels)) + "\n*Nodal Thickness\ntipnodes, 0.01\n"
+    (tmp_path / "strip.inp").write_text((tmp_path / "strip.inp").read_text() + nodal)
+    nodal = solve_static(load_scene(path)).probes["tip"]
+    assert nodal == pytest.approx(solve_static(scene(tmp_path)).probes["tip"], rel=1e-12)

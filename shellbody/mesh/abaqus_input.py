@@ -27,6 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MeshError
+from .abaqus_materials import materials, section_materials
+from .trimesh import FileMaterial
 
 WAY_OUT = ("write the input file without parts and an assembly (Abaqus/CAE: Model > Edit Attributes > "
            "'Do not use parts and assemblies in input files'), or export the mesh as one part")
@@ -61,6 +63,7 @@ class FlatInput:
     shell_sections: dict[str, float]   # element set -> thickness of the *Shell Section blocks (NaN: none)
     nodal_sections: list[str]          # element sets whose *Shell Section takes its thickness from the nodes
     nodal_thickness: list[tuple[str, float]]   # (node label or node set, thickness) of *Nodal Thickness
+    section_materials: dict[str, FileMaterial]   # element set -> the material its *Shell Section names
 
 
 def _blocks(path: Path, text: str) -> list[_Block]:
@@ -235,6 +238,7 @@ def flat_input(path: Path, text: str, instance: str | None = None) -> FlatInput:
     """The Abaqus input ``text`` of ``path`` as one flat mesh that meshio reads right (module
     docstring): the part instance named ``instance``, which a file of several needs."""
     blocks = _blocks(path, text)
+    known = materials(path, blocks)   # before an instance is picked: materials are the model's
     unread: list[str] = []
     if any(b.keyword in ("part", "instance") for b in blocks):
         blocks, instance, unread = _instance_blocks(path, blocks, instance)
@@ -258,7 +262,8 @@ def flat_input(path: Path, text: str, instance: str | None = None) -> FlatInput:
     nodal = [b.options.get("elset", "?") for b in blocks
              if b.keyword == "shell section" and "nodal thickness" in b.options]
     thickness = [entry for b in blocks if b.keyword == "nodal thickness" for entry in _nodal_thickness(path, b)]
-    return FlatInput("\n".join(lines) + "\n", instance, unread, sections, nodal, thickness)
+    return FlatInput("\n".join(lines) + "\n", instance, unread, sections, nodal, thickness,
+                     section_materials(blocks, known))
 
 
 def _nodal_thickness(path: Path, block: _Block) -> list[tuple[str, float]]:

@@ -16,7 +16,7 @@ from .gmsh_input import check_binary, checked_labels
 from .labels import file_labels, file_text
 from .nastran_input import NASTRAN_SUFFIXES, meshio_bulk, property_set
 from .quads import split_quads
-from .trimesh import TriMesh
+from .trimesh import FileMaterial, TriMesh
 
 LOG = logging.getLogger(__name__)
 SURFACE_CELLS = {"triangle": 1, "quad": 4}   # meshio's cell types that become elements: triangles a cell
@@ -128,6 +128,7 @@ class _Prepared:
     corner_thicknesses: dict[int, list[float]] = field(default_factory=dict)   # Nastran: element id -> corners
     nodal_sections: list[str] = field(default_factory=list)   # Abaqus: element sets of nodal thickness
     nodal_thickness: list[tuple[str, float]] = field(default_factory=list)   # Abaqus: (node or node set, t)
+    section_materials: dict[str, FileMaterial] = field(default_factory=dict)
 
 
 def _prepared(path: Path, instance: str | None) -> _Prepared:
@@ -143,11 +144,12 @@ def _prepared(path: Path, instance: str | None) -> _Prepared:
             LOG.info("%s: read instance '%s'; the assembly's own sets %s (of reference points) are not shell "
                      "nodes and are not read", path, flat.instance, flat.unread_sets)
         return _Prepared(flat.text, io.StringIO(flat.text), "abaqus", flat.shell_sections,
-                         nodal_sections=flat.nodal_sections, nodal_thickness=flat.nodal_thickness)
+                         nodal_sections=flat.nodal_sections, nodal_thickness=flat.nodal_thickness,
+                         section_materials=flat.section_materials)
     if suffix in NASTRAN_SUFFIXES:
         bulk = meshio_bulk(path, path.read_text(errors="replace"))
         return _Prepared(bulk.text, io.StringIO(bulk.text), "nastran", bulk.shell_sections,
-                         corner_thicknesses=bulk.corner_thicknesses)
+                         corner_thicknesses=bulk.corner_thicknesses, section_materials=bulk.section_materials)
     if suffix == ".msh" and text is None:
         check_binary(path, path.read_bytes())
     return _Prepared(text, path, None, labels=checked_labels(path, text) if suffix == ".msh" and text is not None
@@ -158,8 +160,9 @@ def _node_thickness(path: Path, m, prepared: _Prepared, node_labels: np.ndarray 
     """(points,) thickness of each of meshio's points that Abaqus ``*Nodal Thickness`` gives (NaN: none)."""
     values = np.full(len(m.points), np.nan)
     index = {str(label): i for i, label in enumerate(node_labels[:len(m.points)])} if node_labels is not None else {}
+    sets = {name.lower(): nodes for name, nodes in m.point_sets.items()}   # Abaqus set names ignore case
     for node, t in prepared.nodal_thickness:
-        where = m.point_sets.get(node, [index[node]] if node in index else None)
+        where = sets.get(node.lower(), [index[node]] if node in index else None)
         if where is None:
             raise MeshError(f"mesh file '{path}': *Nodal Thickness names '{node}', which is no node or node set")
         if not t > 0:
@@ -278,6 +281,7 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
         node_labels=node_labels,
         element_labels=element_labels if element_labels is not None and len(element_labels) == len(tris) else None,
         shell_sections=prepared.shell_sections,
+        section_materials=prepared.section_materials,
         corner_thickness=_corner_thickness(path, m, blocks, prepared, node_labels, element_sets, len(tris)),
     )
     _refuse_collapsed_quads(mesh, blocks, path)

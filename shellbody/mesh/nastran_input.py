@@ -8,7 +8,8 @@ without ``BEGIN BULK``.  So the cards are read here (:mod:`.nastran_cards`), the
 the basic system (:mod:`.nastran_systems`), and meshio given one free-field GRID card a grid and
 one card a shell element cut to its id, property and grids.  Each property id is an element set
 ``property_<PID>``, and each PSHELL card's T its thickness, for a body's ``thickness = "mesh"``;
-an element's corner thicknesses (T1 to T4), where its card gives them, override its property's.
+an element's corner thicknesses (T1 to T4), where its card gives them, override its property's;
+each property's MID1 is its material (:mod:`.nastran_materials`), for ``material = "mesh"``.
 """
 from __future__ import annotations
 
@@ -22,7 +23,9 @@ import numpy as np
 
 from ..errors import MeshError, ShellbodyWarning
 from .nastran_cards import Card, bulk_cards
+from .nastran_materials import section_materials
 from .nastran_systems import SYSTEM_CARDS, basic_coordinates
+from .trimesh import FileMaterial
 
 LOG = logging.getLogger(__name__)
 NASTRAN_SUFFIXES = (".bdf", ".nas", ".fem")   # what meshio reads as Nastran
@@ -30,7 +33,8 @@ SHELL_CARDS = {"CTRIA3": 3, "CTRIAR": 3, "CQUAD4": 4, "CQUADR": 4}   # the eleme
 # surface and volume elements that are no linear shells: refused, not dropped
 NOT_SHELLS = ("CTRIA6", "CTRIAX", "CTRIAX6", "CTRAX3", "CTRAX6", "CQUAD8", "CQUAD", "CQUADX", "CQUADX4",
               "CQUADX8", "CQUAD9", "CSHEAR", "CTETRA", "CPENTA", "CHEXA", "CPYRAM", "CPYRA")
-READ_CARDS = ("GRID", "GRDSET", "PSHELL", *SYSTEM_CARDS, *SHELL_CARDS)
+COMPOSITES = ("PCOMP", "PCOMPG")   # laminate properties: no one thickness
+READ_CARDS = ("GRID", "GRDSET", "PSHELL", "MAT1", *COMPOSITES, *SYSTEM_CARDS, *SHELL_CARDS)
 RIGID = ("RBE", "RBAR", "RROD", "RTRPLT", "RJOINT", "RSPLINE")   # rigid elements, which tie grids
 
 
@@ -39,6 +43,7 @@ class NastranInput:
     text: str                          # the free-field bulk data that meshio reads
     shell_sections: dict[str, float]   # element set -> PSHELL T (NaN: none)
     corner_thicknesses: dict[int, list[float]]   # element id -> its corner thicknesses, where its card gives them
+    section_materials: dict[str, FileMaterial]   # element set -> its PSHELL's MID1
 
 
 def property_set(pid: int) -> str:
@@ -98,11 +103,38 @@ def _corner_thicknesses(card: Card, thickness: dict[int, float]) -> list[float] 
     return corners
 
 
-def _thicknesses(cards: list[Card]) -> dict[int, float]:
-    """{PID: T} of the PSHELL cards (T in field 4; NaN where it is blank)."""
+def _thicknesses(path: Path, cards: list[Card]) -> dict[int, float]:
+    """{PID: T} of the PSHELL cards (T in field 4; NaN where it is blank) and of the composite
+    PCOMP and PCOMPG ones (NaN: no one thickness); what a PSHELL makes Nastran model otherwise than
+    shellbody does is warned of (:func:`_pshell_differences`)."""
     pshells = [c for c in cards if c.name == "PSHELL"]
     _refuse_repeated(np.array([c.integer(0) for c in pshells], dtype=int), pshells, "PSHELL")
-    return {c.integer(0): c.number(2, np.nan) for c in pshells}
+    differences = [f"PSHELL {c.integer(0)} ({c.where}) {', '.join(d)}" for c in pshells if (d := _pshell_differences(c))]
+    if differences:
+        warnings.warn(f"mesh file '{path}': {'; '.join(differences)}; shellbody's shell has its thickness's bending "
+                      "stiffness (12I/T^3 = 1), shear correction 5/6 and mass from its material's density alone",
+                      ShellbodyWarning, stacklevel=3)
+    composites = {c.integer(0): np.nan for c in cards if c.name in COMPOSITES}
+    return composites | {c.integer(0): c.number(2, np.nan) for c in pshells}
+
+
+def _pshell_differences(card: Card) -> list[str]:
+    """What the PSHELL card (PID MID1 T MID2 12I/T^3 MID3 TS/T NSM / Z1 Z2 MID4) has Nastran model
+    otherwise than a homogeneous Reissner-Mindlin shell of thickness T."""
+    out = []
+    if not card.field(3):
+        out.append("has no MID2, which makes it a membrane in Nastran")
+    elif card.integer(3) != card.integer(1):
+        out.append(f"takes its bending from MID2 = {card.integer(3)}, not from MID1 = {card.integer(1)}")
+    if card.number(4, 1.0) != 1.0:
+        out.append(f"scales its bending stiffness by 12I/T^3 = {card.number(4):g}")
+    if abs(card.number(6, 5 / 6) - 5 / 6) > 1e-6:
+        out.append(f"has the shear ratio TS/T = {card.number(6):g}")
+    if card.number(7):
+        out.append(f"adds the non-structural mass NSM = {card.number(7):g} per area")
+    if card.field(10):
+        out.append("couples membrane and bending through MID4")
+    return out
 
 
 def _refuse_missing_grids(path: Path, shells: list[Card], grid_ids: set[int]) -> None:
@@ -124,8 +156,8 @@ def _report_unread(path: Path, unread: Counter) -> None:
                       "(rigid bodies, joints, loads) or leave them out of the file", ShellbodyWarning, stacklevel=2)
     rest = [n for n in unread if n not in structural]
     if rest:
-        LOG.info("%s: cards not read (a mesh takes grids, shell elements, PSHELL thicknesses and coordinate "
-                 "systems): %s", path, listed(rest))
+        LOG.info("%s: cards not read (a mesh takes grids, shell elements, PSHELL thicknesses, MAT1 materials "
+                 "and coordinate systems): %s", path, listed(rest))
 
 
 def meshio_bulk(path: Path, text: str) -> NastranInput:
@@ -140,9 +172,11 @@ def meshio_bulk(path: Path, text: str) -> NastranInput:
     shells = [c for c in cards if c.name in SHELL_CARDS]
     _refuse_repeated(np.array([c.integer(0) for c in shells], dtype=int), shells, "element")
     _refuse_missing_grids(path, shells, grid_ids)
-    thickness = _thicknesses(cards)
+    thickness = _thicknesses(path, cards)
     corners = {c.integer(0): values for c in shells if (values := _corner_thicknesses(c, thickness)) is not None}
     shell_lines = [_shell_line(c) for c in shells]
     _report_unread(path, Counter(c.name for c in cards if c.name not in READ_CARDS))
     sections = {property_set(pid): t for pid, t in thickness.items()}
-    return NastranInput("\n".join(["BEGIN BULK", *grid_lines, *shell_lines, "ENDDATA"]) + "\n", sections, corners)
+    materials = {property_set(pid): m for pid, m in section_materials(cards).items()}
+    return NastranInput("\n".join(["BEGIN BULK", *grid_lines, *shell_lines, "ENDDATA"]) + "\n", sections, corners,
+                        materials)

@@ -17,6 +17,18 @@ def _labelled(labels: np.ndarray | None, indices) -> list[int]:
     return (labels[indices] if labels is not None else indices).tolist()
 
 
+@dataclass(frozen=True)
+class FileMaterial:
+    """The material a mesh file gives an element set: its name there, and E, nu and rho, or why
+    shellbody cannot use it (``unusable``, empty where it can)."""
+
+    name: str
+    E: float = float("nan")
+    nu: float = float("nan")
+    rho: float = 0.0
+    unusable: str = ""
+
+
 @dataclass
 class TriMesh:
     """A triangulated mid-surface.
@@ -27,7 +39,8 @@ class TriMesh:
     nodes and triangles (:mod:`.labels`), which messages give; without them,
     messages give 0-based indices.  ``shell_sections`` maps element sets to the thickness the file
     gives them (Abaqus ``*Shell Section``, Nastran PSHELL); ``corner_thickness`` (E, 3) the thickness
-    it gives at each triangle's corners (NaN: none), which overrides them (:mod:`.corner_thickness`).
+    it gives at each triangle's corners (NaN: none), which overrides them (:mod:`.corner_thickness`);
+    ``section_materials`` maps element sets to the material their section names.
     """
 
     nodes: np.ndarray
@@ -39,6 +52,7 @@ class TriMesh:
     element_labels: np.ndarray | None = None
     shell_sections: dict[str, float] = field(default_factory=dict)
     corner_thickness: np.ndarray | None = None
+    section_materials: dict[str, FileMaterial] = field(default_factory=dict)
 
     def node_name(self, i: int) -> str:
         return f"node {self.node_labels[i]}" if self.node_labels is not None else f"node {i} (0-based)"

@@ -92,7 +92,8 @@ def load_scene(path: str | Path, element: str | None = None, mesh_density: int |
     head.finish()
 
     materials = {}
-    mats = root.table("materials")
+    mats = root.table("materials", None)
+    mats = Table({}, "materials", source) if mats is None else mats   # none where the meshes give them
     for mname in mats.keys():
         m = mats.table(mname)
         nu = m.get("nu", float, check=lambda v: None if -1 < v < 0.5 else f"must be in (-1, 0.5), got {v}")
@@ -248,6 +249,49 @@ def _thickness_from_sections(t: Table, mesh: TriMesh) -> tuple[np.ndarray, np.nd
     return values, continuous_parts(mesh, np.where(own[:, None], corners, values[:, None]))
 
 
+def _material_from_sections(t: Table, mesh: TriMesh) -> Material:
+    """``material = "mesh"``: the one material that the mesh file's shell sections give all elements."""
+    if not mesh.section_materials:
+        raise t.error("material", f"is \"{FROM_MESH}\", but mesh '{mesh.name}' gives no material (Abaqus *Shell "
+                                  "Section material= with *Material, Nastran PSHELL MID1 with MAT1 do)")
+    covered, used = np.zeros(mesh.n_elements, bool), {}
+    for elset, found in mesh.section_materials.items():
+        elements = np.asarray(mesh.element_sets.get(elset, np.zeros(0, int)))
+        if not len(elements):
+            continue   # a section of no element of this mesh (another instance's, an unused property)
+        error = lambda message: t.error("material", f"is \"{FROM_MESH}\", but the material{' ' * bool(found.name)}"
+                                                    f"{found.name} of element set '{elset}' {message}")
+        if found.unusable:
+            raise error(found.unusable)
+        if not found.E > 0 or not -1 < found.nu < 0.5 or not found.rho >= 0:
+            raise error(f"has E = {found.E:g}, nu = {found.nu:g} and rho = {found.rho:g}; shellbody needs E > 0, "
+                        "nu in (-1, 0.5) and rho >= 0")
+        used.setdefault((found.E, found.nu, found.rho), (found.name, elset))
+        covered[elements] = True
+    if not covered.all():
+        missing = np.flatnonzero(~covered)
+        raise t.error("material", f"is \"{FROM_MESH}\", but no shell section of mesh '{mesh.name}' gives "
+                                  f"{mesh.element_name(missing[0])} a material ({len(missing)} elements without one)")
+    if len(used) > 1:
+        names = ", ".join(f"{name} (set '{elset}')" for name, elset in used.values())
+        raise t.error("material", f"is \"{FROM_MESH}\", but mesh '{mesh.name}' gives its elements {len(used)} "
+                                  f"materials, {names}: a shell body has one material; make one body of each")
+    (E, nu, rho), (name, _) = next(iter(used.items()))
+    return Material(E=E, nu=nu, rho=rho, name=name)
+
+
+def _warn_of_other_file_materials(t: Table, mesh: TriMesh, material: Material) -> None:
+    """Warn where the mesh file's sections name materials other than the one the scene gives."""
+    other = sorted({found.name for elset, found in mesh.section_materials.items() if not found.unusable
+                    and len(mesh.element_sets.get(elset, ())) and (found.E, found.nu, found.rho) !=
+                    (material.E, material.nu, material.rho)})
+    if other:
+        warnings.warn(f"{t.source}: '{t.key_path('material')}' gives the whole shell '{material.name}' (E = "
+                      f"{material.E:g}, nu = {material.nu:g}, rho = {material.rho:g}), but mesh '{mesh.name}' "
+                      f"names {', '.join(other)} for some of its elements: is the scene's material, or its units, "
+                      f"the file's? (material = \"{FROM_MESH}\" takes the file's)", ShellbodyWarning, stacklevel=3)
+
+
 def left_out_densities(generator: str, stated: dict, density: dict[str, float]) -> dict[str, int]:
     """The N, and M where the generator has one and ``stated`` (the mesh table's arguments) leaves it
     out, of a generated mesh that leaves N out, each the generator's own times its factor in
@@ -268,8 +312,9 @@ def _has_m(mesh_t: Table) -> bool:
 
 def _body(t: Table, name: str, materials, base: Path, element: str | None, overrides: dict) -> ShellBody:
     mat = t.get("material", str)
-    if mat not in materials:
-        raise t.error("material", f"names an undefined material '{mat}' (defined: {sorted(materials)})")
+    if mat != FROM_MESH and mat not in materials:
+        raise t.error("material", f"names an undefined material '{mat}' (defined: {sorted(materials)}), or "
+                                  f"\"{FROM_MESH}\" takes the mesh file's")
     given = t.data.get("thickness")
     thickness = None if isinstance(given, dict) or given == FROM_MESH else t.get("thickness", float, check=positive)
     el_name = t.get("element", str, "ecss-mitc3")
@@ -346,7 +391,9 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
     # generator has one) its density along the second direction; a file's is stated
     stated = frozenset([k for k in ("modes", "basis") if k in t] + ["mesh"] * ("N" in mesh_t or "file" in mesh_t)
                        + ["mesh.M"] * ("M" in mesh_t or "file" in mesh_t or not _has_m(mesh_t)))
-    return ShellBody(name, mesh, Section(materials[mat], thickness, parts), el, options, selections,
+    material = _material_from_sections(t, mesh) if mat == FROM_MESH else materials[mat]
+    _warn_of_other_file_materials(t, mesh, material)
+    return ShellBody(name, mesh, Section(material, thickness, parts), el, options, selections,
                      modes=modes, basis=basis, damping=damping, rayleigh=tuple(rayleigh), interfaces=interfaces,
                      fmu=(base / fmu) if fmu is not None else None, geometric_stiffening=stiffening,
                      frame=None if frame == "mean" else frame, stated=stated)
