@@ -1,0 +1,131 @@
+"""A shell body's thickness per element and its material: from the scene's regions, or from the
+mesh file's shell sections and element corners (``"mesh"``, docs/scene-format.md)."""
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from ..errors import ShellbodyWarning
+from ..material import Material
+from ..mesh.corner_thickness import continuous_parts
+from ..mesh.trimesh import TriMesh
+from .table import Table, positive
+
+FROM_MESH = "mesh"   # thickness or material = "mesh": what the mesh file's sections give
+
+
+class _Thicknesses:
+    """Each element's thickness as regions give it, refusing two for one element."""
+
+    def __init__(self, mesh: TriMesh, default: float):
+        self.mesh, self.values = mesh, np.full(mesh.n_elements, default)
+        self.owner = np.full(mesh.n_elements, "", dtype=object)
+
+    def give(self, elements: np.ndarray, value: float, region: str, error) -> None:
+        if not len(elements):
+            raise error("holds no whole element (a node selection gives the elements whose three nodes it holds)")
+        twice = elements[(self.owner[elements] != "") & (self.values[elements] != value)]
+        if len(twice):
+            raise error(f"gives {self.mesh.element_name(twice[0])} a thickness {value:g}, and "
+                        f"'{self.owner[twice[0]]}' gives it {self.values[twice[0]]:g}")
+        self.values[elements], self.owner[elements] = value, region
+
+
+def thickness_by_region(t: Table, mesh: TriMesh, selections: dict[str, np.ndarray]) -> np.ndarray:
+    """A thickness per element from ``[bodies.NAME.thickness]``: ``default`` and one thickness per
+    region, an element set of the mesh or a node selection (the elements whose nodes it holds all)."""
+    given = _Thicknesses(mesh, t.get("default", float, check=positive))
+    for region in t.keys():
+        if region == "default":
+            continue
+        value = t.get(region, float, check=positive)
+        if region in mesh.element_sets:
+            elements = np.asarray(mesh.element_sets[region])
+        elif region in selections or region in mesh.node_sets:
+            nodes = np.zeros(mesh.n_nodes, bool)
+            nodes[selections.get(region, mesh.node_sets.get(region))] = True
+            elements = np.flatnonzero(nodes[mesh.triangles].all(axis=1))
+        else:
+            raise t.error(region, f"names no element set of mesh '{mesh.name}' {sorted(mesh.element_sets)} and no "
+                                  f"node selection {sorted(selections) + sorted(mesh.node_sets)}")
+        given.give(elements, value, region, lambda message: t.error(region, message))
+    t.finish()
+    return given.values
+
+
+def thickness_from_sections(t: Table, mesh: TriMesh) -> tuple[np.ndarray, np.ndarray | None]:
+    """``thickness = "mesh"``: each element's thickness from the mesh file's shell sections, or the
+    mean of its corner thicknesses where the file gives them, which must give every element one;
+    and, where it gives corners, the parts over which the thickness is continuous."""
+    if not mesh.shell_sections:
+        raise t.error("thickness", f"is \"{FROM_MESH}\", but mesh '{mesh.name}' gives no thickness (Abaqus "
+                                   "*Shell Section blocks and Nastran PSHELL cards do)")
+    given = _Thicknesses(mesh, np.nan)
+    corners = mesh.corner_thickness
+    own = np.isfinite(corners).all(axis=1) if corners is not None else np.zeros(mesh.n_elements, bool)
+    for elset, value in mesh.shell_sections.items():
+        error = lambda message: t.error("thickness", f"the shell section of element set '{elset}' {message}")
+        if elset not in mesh.element_sets:
+            raise error(f"names no element set of mesh '{mesh.name}' {sorted(mesh.element_sets)}")
+        elements = np.asarray(mesh.element_sets[elset])
+        if np.isnan(value):
+            if own[elements].all():
+                continue   # its elements' corner (nodal) thicknesses give each one
+            raise error("gives no one thickness (a composite section, a nodal-thickness one without a thickness at "
+                        f"every node of {mesh.element_name(elements[~own[elements]][0])}, or no number on its data "
+                        "line): give the thicknesses in a [bodies.NAME.thickness] table")
+        if not value > 0:
+            raise error(f"has thickness {value:g}, which must be > 0")
+        given.give(elements, value, elset, error)
+    values = given.values if corners is None else np.where(own, np.mean(corners, axis=1), given.values)
+    missing = np.flatnonzero(np.isnan(values))
+    if len(missing):
+        raise t.error("thickness", f"is \"{FROM_MESH}\", but no shell section of mesh '{mesh.name}' holds "
+                                   f"{mesh.element_name(missing[0])} ({len(missing)} elements without one)")
+    if corners is None:
+        return values, None
+    return values, continuous_parts(mesh, np.where(own[:, None], corners, values[:, None]))
+
+
+def material_from_sections(t: Table, mesh: TriMesh) -> Material:
+    """``material = "mesh"``: the one material that the mesh file's shell sections give all elements."""
+    if not mesh.section_materials:
+        raise t.error("material", f"is \"{FROM_MESH}\", but mesh '{mesh.name}' gives no material (Abaqus *Shell "
+                                  "Section material= with *Material, Nastran PSHELL MID1 with MAT1 do)")
+    covered, used = np.zeros(mesh.n_elements, bool), {}
+    for elset, found in mesh.section_materials.items():
+        elements = np.asarray(mesh.element_sets.get(elset, np.zeros(0, int)))
+        if not len(elements):
+            continue   # a section of no element of this mesh (another instance's, an unused property)
+        error = lambda message: t.error("material", f"is \"{FROM_MESH}\", but the material{' ' * bool(found.name)}"
+                                                    f"{found.name} of element set '{elset}' {message}")
+        if found.unusable:
+            raise error(found.unusable)
+        if not found.E > 0 or not -1 < found.nu < 0.5 or not found.rho >= 0:
+            raise error(f"has E = {found.E:g}, nu = {found.nu:g} and rho = {found.rho:g}; shellbody needs E > 0, "
+                        "nu in (-1, 0.5) and rho >= 0")
+        used.setdefault((found.E, found.nu, found.rho), (found.name, elset))
+        covered[elements] = True
+    if not covered.all():
+        missing = np.flatnonzero(~covered)
+        raise t.error("material", f"is \"{FROM_MESH}\", but no shell section of mesh '{mesh.name}' gives "
+                                  f"{mesh.element_name(missing[0])} a material ({len(missing)} elements without one)")
+    if len(used) > 1:
+        names = ", ".join(f"{name} (set '{elset}')" for name, elset in used.values())
+        raise t.error("material", f"is \"{FROM_MESH}\", but mesh '{mesh.name}' gives its elements {len(used)} "
+                                  f"materials, {names}: a shell body has one material; make one body of each")
+    (E, nu, rho), (name, _) = next(iter(used.items()))
+    return Material(E=E, nu=nu, rho=rho, name=name)
+
+
+def warn_of_other_file_materials(t: Table, mesh: TriMesh, material: Material) -> None:
+    """Warn where the mesh file's sections name materials other than the one the scene gives."""
+    other = sorted({found.name for elset, found in mesh.section_materials.items() if not found.unusable
+                    and len(mesh.element_sets.get(elset, ())) and (found.E, found.nu, found.rho) !=
+                    (material.E, material.nu, material.rho)})
+    if other:
+        warnings.warn(f"{t.source}: '{t.key_path('material')}' gives the whole shell '{material.name}' (E = "
+                      f"{material.E:g}, nu = {material.nu:g}, rho = {material.rho:g}), but mesh '{mesh.name}' "
+                      f"names {', '.join(other)} for some of its elements: is the scene's material, or its units, "
+                      f"the file's? (material = \"{FROM_MESH}\" takes the file's)", ShellbodyWarning, stacklevel=3)
