@@ -282,3 +282,15 @@ def test_a_nodal_thickness_section_through_a_node_set_gives_the_stepped_strips_a
     (tmp_path / "strip.inp").write_text((tmp_path / "strip.inp").read_text() + nodal)
     nodal = solve_static(load_scene(path)).probes["tip"]
     assert nodal == pytest.approx(solve_static(scene(tmp_path)).probes["tip"], rel=1e-12)
+
+
+def test_the_shipped_nastran_strip_is_the_tapered_strip(tmp_path):
+    """`tapered_strip` brings the taper as a Nastran file would: grids in a cylindrical system,
+    corner thicknesses, a MAT1 steel; it gives the generated tapered strip's deflection."""
+    shipped = load_scene(shipped_scene("tapered_strip"))
+    material = shipped.bodies["strip"].section.material
+    assert (material.E, material.nu, material.rho) == (E, 0.0, 7850.0)
+    tip = solve_static(shipped).probes["tip"]
+    assert tip == pytest.approx(solve_static(tapered_scene(tmp_path, "nastran", 20, "ecss-mitc3")).probes["tip"],
+                                rel=1e-9)
+    assert tip / tapered_beam_tip() == pytest.approx(1.000211, abs=1e-6)   # docs/elements.md, N = 20
