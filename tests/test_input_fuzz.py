@@ -99,6 +99,12 @@ def test_corrupted_mesh_files_fail_only_with_mesh_errors(tmp_path, seed):
     originals["assembly.inp"] = (b"*Part, name=P\n" + originals["plate.inp"] + b"*End Part\n*Assembly, name=A\n"
                                  b"*Instance, name=P-1, part=P\n1., 2., 3.\n0., 0., 0., 0., 0., 1., 30.\n*End Instance\n"
                                  b"*Node\n1, 0., 0., 5.\n*Nset, nset=RP\n1\n*End Assembly\n")
+    # a nodal-thickness section, its material and nodal thicknesses; and a Nastran file with a
+    # cylindrical system, corner thicknesses and a MAT1 material
+    originals["sections.inp"] = originals["plate.inp"] + (
+        b"*Shell Section, elset=ALL, material=STEEL, nodal thickness\n0.01, 5\n*Nodal Thickness\n1, 0.01\n2, 0.02\n"
+        b"*Material, name=STEEL\n*Elastic\n2e11, 0.3\n*Density\n7850.\n")
+    originals["tapered.bdf"] = shipped_scene("tapered_strip").with_suffix(".bdf").read_bytes()
     for _ in range(1500):
         name = rng.choice(sorted(originals))
         path = tmp_path / f"corrupt_{name}"
