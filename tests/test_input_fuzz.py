@@ -45,6 +45,8 @@ def mutated(data, rng: random.Random):
 def test_mutated_scenes_fail_only_with_scene_errors(tmp_path, seed):
     rng = random.Random(seed)
     names = sorted(shipped_scenes())
+    for mesh_file in shipped_scene(names[0]).parent.glob("*.bdf"):   # the mesh files the scenes name
+        (tmp_path / mesh_file.name).write_bytes(mesh_file.read_bytes())
     for _ in range(600):
         source = shipped_scene(rng.choice(names))
         data, what = mutated(tomllib.loads(source.read_text()), rng)
