@@ -14,7 +14,7 @@ from .abaqus_input import flat_input
 from .corner_thickness import split_corners
 from .gmsh_input import check_binary, checked_labels
 from .labels import file_labels, file_text
-from .nastran_input import NASTRAN_SUFFIXES, meshio_bulk, property_set
+from .nastran_input import NASTRAN_SUFFIXES, meshio_mesh, property_set
 from .quads import split_quads
 from .trimesh import FileMaterial, TriMesh
 
@@ -121,7 +121,7 @@ class _Prepared:
     """A mesh file made ready for meshio, and what its format gives beyond meshio's mesh."""
 
     text: str | None                  # the file's text, for its labels
-    source: Path | io.StringIO        # what meshio reads
+    source: Path | io.StringIO | None   # what meshio reads (None: ``mesh``)
     kind: str | None                  # meshio's format name (None: from the suffix)
     shell_sections: dict[str, float] = field(default_factory=dict)
     labels: tuple | None = None       # the labels read before meshio (Gmsh)
@@ -129,12 +129,13 @@ class _Prepared:
     nodal_sections: list[str] = field(default_factory=list)   # Abaqus: element sets of nodal thickness
     nodal_thickness: list[tuple[str, float]] = field(default_factory=list)   # Abaqus: (node or node set, t)
     section_materials: dict[str, FileMaterial] = field(default_factory=dict)
+    mesh: object | None = None        # meshio's Mesh, made here (Nastran)
 
 
 def _prepared(path: Path, instance: str | None) -> _Prepared:
-    """The mesh file ``path`` made ready for meshio: Abaqus input made flat, Nastran bulk data in
-    basic coordinates with its shell cards trimmed, Gmsh counts and tags checked (:mod:`.abaqus_input`,
-    :mod:`.nastran_input`, :mod:`.gmsh_input`); other formats as they are."""
+    """The mesh file ``path`` made ready for meshio: Abaqus input made flat, Gmsh counts and tags
+    checked, a Nastran file's mesh made from its cards (:mod:`.abaqus_input`, :mod:`.gmsh_input`,
+    :mod:`.nastran_input`); other formats as they are."""
     suffix, text = path.suffix.lower(), file_text(path)
     if instance is not None and suffix != ".inp":
         raise MeshError(f"mesh file '{path}': only Abaqus .inp files have part instances to choose from")
@@ -147,9 +148,9 @@ def _prepared(path: Path, instance: str | None) -> _Prepared:
                          nodal_sections=flat.nodal_sections, nodal_thickness=flat.nodal_thickness,
                          section_materials=flat.section_materials)
     if suffix in NASTRAN_SUFFIXES:
-        bulk = meshio_bulk(path, path.read_text(errors="replace"))
-        return _Prepared(bulk.text, io.StringIO(bulk.text), "nastran", bulk.shell_sections,
-                         corner_thicknesses=bulk.corner_thicknesses, section_materials=bulk.section_materials)
+        bulk = meshio_mesh(path, path.read_text(errors="replace"))
+        return _Prepared(None, None, "nastran", bulk.shell_sections, corner_thicknesses=bulk.corner_thicknesses,
+                         section_materials=bulk.section_materials, mesh=bulk.mesh)
     if suffix == ".msh" and text is None:
         check_binary(path, path.read_bytes())
     return _Prepared(text, path, None, labels=checked_labels(path, text) if suffix == ".msh" and text is not None
@@ -213,6 +214,21 @@ def _warn_of_other_elements(path: Path, m) -> None:
                       ShellbodyWarning, stacklevel=3)
 
 
+def _meshio_read(path: Path, prepared: _Prepared):
+    import meshio
+
+    try:
+        # meshio's numpy overflows on a corrupt count or tag: the validation names what is wrong
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return meshio.read(prepared.source, file_format=prepared.kind)
+    except (Exception, SystemExit) as exc:  # meshio raises many types, and exits on unknown formats
+        why = "it could not parse the file" if isinstance(exc, SystemExit) or not str(exc) else \
+            f"{type(exc).__name__}: {exc}"
+        raise MeshError(f"cannot read mesh file '{path}' (meshio: {why}); is it a valid Gmsh, Abaqus .inp or "
+                        "VTU file?") from None
+
+
 def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
     """Read the linear triangles and quads of a mesh file (each quad as four triangles about its
     centre, :func:`.quads.split_quads`); physical groups and sets become named sets.  Of an Abaqus
@@ -222,22 +238,11 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
     set of their nodes, quad centres included); groups on lines or points become
     node sets.  Abaqus and VTU point and cell sets are kept under their own names.
     """
-    import meshio
-
     path = Path(path)
     if not path.is_file():
         raise MeshError(f"mesh file '{path}' does not exist")
     prepared = _prepared(path, instance)
-    try:
-        # meshio's numpy overflows on a corrupt count or tag: the validation names what is wrong
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore", RuntimeWarning)
-            m = meshio.read(prepared.source, file_format=prepared.kind)
-    except (Exception, SystemExit) as exc:  # meshio raises many types, and exits on unknown formats
-        why = "it could not parse the file" if isinstance(exc, SystemExit) or not str(exc) else \
-            f"{type(exc).__name__}: {exc}"
-        raise MeshError(f"cannot read mesh file '{path}' (meshio: {why}); is it a valid Gmsh, Abaqus .inp, Nastran "
-                        "or VTU file?") from None
+    m = prepared.mesh if prepared.mesh is not None else _meshio_read(path, prepared)
     blocks, points, tris = _surface_blocks(m, path)
     if prepared.kind == "abaqus":
         _warn_of_other_elements(path, m)

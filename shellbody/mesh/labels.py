@@ -34,7 +34,7 @@ def file_labels(path: Path, text: str | None,
         return None, None
     if path.suffix.lower() == ".inp":
         return _abaqus_labels(text, cell_types)
-    return None, None   # Gmsh's are read before meshio (gmsh_input.checked_labels), Nastran's by meshio
+    return None, None   # Gmsh's are read before meshio (gmsh_input.checked_labels), Nastran's with its cards
 
 
 def _arrays(cells: dict[str, list[int]]) -> dict[str, np.ndarray]:

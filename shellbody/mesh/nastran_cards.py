@@ -19,11 +19,16 @@ _EXPONENT = re.compile(r"^([+-]?[0-9.]+)([+-][0-9]+)$")   # Nastran's 1.-2 for 1
 _DEPTH = 20   # INCLUDE files within each other: deeper is taken for a loop
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Card:
     name: str          # upper case, without the large field's '*'
     data: list[str]    # the data fields (module docstring), stripped; blank ones are ''
-    where: str         # "'file' line N", for messages
+    path: Path         # the file of its first line, and that line's number
+    line: int
+
+    @property
+    def where(self) -> str:
+        return f"'{self.path}' line {self.line}"
 
     def field(self, k: int) -> str:
         return self.data[k] if k < len(self.data) else ""
@@ -35,7 +40,7 @@ class Card:
         return self._value(k, to_float, default, "a number")
 
     def _value(self, k: int, convert, default, kind: str):
-        text = self.field(k)
+        text = self.data[k] if k < len(self.data) else ""
         try:
             return convert(text) if text else default
         except ValueError:
@@ -67,28 +72,29 @@ def _continues(line: str) -> bool:
     return line[:1] in ("+", "*", ",") or line[:8].strip() == ""
 
 
-def _lines(path: Path, text: str, depth: int = 0) -> list[tuple[str, str]]:
-    """(line, where) of ``text`` with comments and blank lines dropped and INCLUDE files in place."""
-    out: list[tuple[str, str]] = []
+def _lines(path: Path, text: str, depth: int = 0) -> list[tuple[str, Path, int]]:
+    """(line, file, line number) of ``text`` with comments and blank lines dropped and INCLUDE
+    files in place."""
+    out: list[tuple[str, Path, int]] = []
     raw = text.splitlines()
     k = 0
     while k < len(raw):
-        line, where = raw[k].split("$")[0].rstrip(), f"'{path}' line {k + 1}"
+        line = raw[k].split("$")[0].rstrip() if "$" in raw[k] else raw[k].rstrip()
         k += 1
-        if not line.strip():
+        if not line:
             continue
-        if line.strip().upper().startswith("INCLUDE"):
-            name = line.strip()[7:].strip()
+        if line.lstrip()[:7].upper() == "INCLUDE":
+            name, where = line.strip()[7:].strip(), f"'{path}' line {k}"
             while name.count("'") == 1 and k < len(raw):   # a quoted name continued on the next lines
                 name += raw[k].split("$")[0].strip()
                 k += 1
             out += _included(path, name.strip("'\" "), where, depth)
             continue
-        out.append((line, where))
+        out.append((line, path, k))
     return out
 
 
-def _included(path: Path, name: str, where: str, depth: int) -> list[tuple[str, str]]:
+def _included(path: Path, name: str, where: str, depth: int) -> list[tuple[str, Path, int]]:
     included = Path(name) if Path(name).is_absolute() else path.parent / name
     if depth >= _DEPTH:
         raise MeshError(f"mesh file '{path}': the INCLUDE at {where} is {_DEPTH} deep in others: do they include "
@@ -98,9 +104,9 @@ def _included(path: Path, name: str, where: str, depth: int) -> list[tuple[str, 
     return _lines(included, included.read_text(errors="replace"), depth + 1)
 
 
-def _bulk(lines: list[tuple[str, str]]) -> list[tuple[str, str]]:
+def _bulk(lines: list[tuple[str, Path, int]]) -> list[tuple[str, Path, int]]:
     """The bulk data lines: after BEGIN BULK (all, if there is none) and before ENDDATA."""
-    heads = [line.strip().upper() for line, _ in lines]
+    heads = [line.lstrip()[:16].upper() for line, _, _ in lines]
     start = next((k + 1 for k, h in enumerate(heads) if re.match(r"BEGIN\s+BULK", h)), 0)
     end = next((k for k, h in enumerate(heads) if k >= start and h.startswith("ENDDATA")), len(lines))
     return lines[start:end]
@@ -109,11 +115,11 @@ def _bulk(lines: list[tuple[str, str]]) -> list[tuple[str, str]]:
 def bulk_cards(path: Path, text: str) -> list[Card]:
     """The bulk data cards of the Nastran file ``path`` whose text is ``text`` (module docstring)."""
     lines = _bulk(_lines(path, text))
-    continued = [_continues(line) for line, _ in lines[1:]] + [False]
+    continued = [_continues(line) for line, _, _ in lines[1:]] + [False]
     cards: list[Card] = []
     k = 0
     while k < len(lines):
-        line, where = lines[k]
+        line, source, number = lines[k]
         name = (line.split(",", 1)[0] if "," in line else line[:8]).strip().upper()
         large = name.endswith("*")
         data = _line_fields(line, large)
@@ -122,5 +128,5 @@ def bulk_cards(path: Path, text: str) -> list[Card]:
             data += [""] * (-len(data) % (4 if large else 8))   # a line's blank fields up to its width
             data += _line_fields(lines[k][0], large)
             k += 1
-        cards.append(Card(name.rstrip("*"), data, where))
+        cards.append(Card(name.rstrip("*"), data, source, number))
     return cards

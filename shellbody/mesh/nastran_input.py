@@ -1,15 +1,15 @@
-"""What meshio needs to read a Nastran bulk data file right, and what it leaves out.
+"""meshio's mesh of a Nastran bulk data file, made from its cards as Nastran reads them.
 
-meshio reads GRID cards and element cards, keeping the grid and element ids (``points_id``,
-``cells_id``) and each element's property id (cell data ``nastran:ref``).  Left to itself it reads
-a grid's coordinate system CP and applies nothing, reads every field after an element's grids as
-another grid, skips large-field element cards, lower-case cards and INCLUDE files, and stops
-without ``BEGIN BULK``.  So the cards are read here (:mod:`.nastran_cards`), the grids placed in
-the basic system (:mod:`.nastran_systems`), and meshio given one free-field GRID card a grid and
-one card a shell element cut to its id, property and grids.  Each property id is an element set
-``property_<PID>``, and each PSHELL card's T its thickness, for a body's ``thickness = "mesh"``;
-an element's corner thicknesses (T1 to T4), where its card gives them, override its property's;
-each property's MID1 is its material (:mod:`.nastran_materials`), for ``material = "mesh"``.
+meshio's own Nastran reader keeps the grid and element ids (``points_id``, ``cells_id``) and each
+element's property id (cell data ``nastran:ref``), but reads a grid's coordinate system CP and
+applies nothing, reads every field after an element's grids as another grid, skips large-field
+element cards, lower-case cards and INCLUDE files, and stops without ``BEGIN BULK``.  So the
+cards are read here (:mod:`.nastran_cards`), the grids placed in the basic system
+(:mod:`.nastran_systems`), and the mesh made as meshio's reader makes it, with the same ids.
+Each property id is an element set ``property_<PID>``, and each PSHELL card's T its thickness,
+for a body's ``thickness = "mesh"``; an element's corner thicknesses (T1 to T4), where its card
+gives them, override its property's; each property's MID1 is its material
+(:mod:`.nastran_materials`), for ``material = "mesh"``.
 """
 from __future__ import annotations
 
@@ -40,7 +40,7 @@ RIGID = ("RBE", "RBAR", "RROD", "RTRPLT", "RJOINT", "RSPLINE")   # rigid element
 
 @dataclass(frozen=True)
 class NastranInput:
-    text: str                          # the free-field bulk data that meshio reads
+    mesh: object                       # meshio's Mesh of the shell elements
     shell_sections: dict[str, float]   # element set -> PSHELL T (NaN: none)
     corner_thicknesses: dict[int, list[float]]   # element id -> its corner thicknesses, where its card gives them
     section_materials: dict[str, FileMaterial]   # element set -> its PSHELL's MID1
@@ -50,19 +50,16 @@ def property_set(pid: int) -> str:
     return f"property_{pid}"
 
 
-def _grid_lines(path: Path, cards: list[Card]) -> tuple[set[int], list[str]]:
-    """The grid ids, and one free-field GRID card a grid at its basic coordinates (CP blank)."""
+def _grids(path: Path, cards: list[Card]) -> tuple[np.ndarray, np.ndarray]:
+    """(ids, (n, 3) basic coordinates) of the GRID cards."""
     grids = [c for c in cards if c.name == "GRID"]
-    if not grids:
-        return set(), []
     settings = [c for c in cards if c.name == "GRDSET"]
     default_cp = settings[-1].integer(1) if settings else 0
-    ids = np.array([c.integer(0) for c in grids])
+    ids = np.array([c.integer(0) for c in grids], dtype=np.int64)
     _refuse_repeated(ids, grids, "GRID")
-    systems = np.array([c.integer(1, default_cp) for c in grids])
-    local = np.array([[c.number(k) for k in (2, 3, 4)] for c in grids])
-    basic = basic_coordinates(path, cards, ids, systems, local)
-    return set(ids.tolist()), [f"GRID,{g},,{x!r},{y!r},{z!r}" for g, (x, y, z) in zip(ids.tolist(), basic.tolist())]
+    systems = np.array([c.integer(1, default_cp) for c in grids], dtype=np.int64)
+    local = np.array([[c.number(k) for k in (2, 3, 4)] for c in grids]).reshape(-1, 3)
+    return ids, basic_coordinates(path, cards, ids, systems, local)
 
 
 def _refuse_repeated(ids: np.ndarray, cards: list[Card], what: str) -> None:
@@ -78,14 +75,37 @@ def _pid(card: Card) -> int:
     return card.integer(1, card.integer(0))   # a blank property id is the element's id
 
 
-def _shell_line(card: Card) -> str:
-    """The shell card cut to its id, property and grids; an offset reference plane refused."""
+def _refuse_offset(card: Card) -> None:
     n = SHELL_CARDS[card.name]
     if card.number(n + 3):
         raise MeshError(f"{card.name} element {card.integer(0)} at {card.where} has the offset ZOFFS = "
                         f"{card.field(n + 3)} of its reference plane, which shellbody does not model: write the "
                         "element without it")
-    return ",".join([card.name, card.data[0], str(_pid(card)), *card.data[2:2 + n]])
+
+
+def _cells(shells: list[Card], grid_ids: np.ndarray) -> tuple[list, list[np.ndarray], list[np.ndarray]]:
+    """meshio's cell blocks of the shell cards (a block to each run of one cell type, as its reader
+    makes them) as indices of the grids ``grid_ids``, and each block's element and property ids."""
+    index = {g: i for i, g in enumerate(grid_ids.tolist())}
+    runs: list[tuple[str, list, list, list]] = []   # (cell type, rows, element ids, property ids)
+    for card in shells:
+        n = SHELL_CARDS[card.name]
+        eid, grids = card.integer(0), [card.integer(k) for k in range(2, 2 + n)]
+        missing = [g for g in grids if g not in index]
+        if missing:
+            raise MeshError(f"{card.name} element {eid} at {card.where} uses GRID {missing[0]}, which the file does "
+                            "not have")
+        _refuse_offset(card)
+        kind = "triangle" if n == 3 else "quad"
+        if not runs or runs[-1][0] != kind:
+            runs.append((kind, [], [], []))
+        runs[-1][1].append([index[g] for g in grids])
+        runs[-1][2].append(eid)
+        runs[-1][3].append(card.integer(1, eid))   # a blank property id is the element's id
+    cells = [(kind, np.array(rows, dtype=np.int64)) for kind, rows, _, _ in runs]
+    eids = [np.array(e, dtype=np.int64) for _, _, e, _ in runs]
+    pids = [np.array(p, dtype=np.int64) for _, _, _, p in runs]
+    return cells, eids, pids
 
 
 def _corner_thicknesses(card: Card, thickness: dict[int, float]) -> list[float] | None:
@@ -137,14 +157,6 @@ def _pshell_differences(card: Card) -> list[str]:
     return out
 
 
-def _refuse_missing_grids(path: Path, shells: list[Card], grid_ids: set[int]) -> None:
-    for card in shells:
-        for k in range(2, 2 + SHELL_CARDS[card.name]):
-            if card.integer(k) not in grid_ids:
-                raise MeshError(f"{card.name} element {card.integer(0)} at {card.where} uses "
-                                f"GRID {card.integer(k)}, which the file does not have")
-
-
 def _report_unread(path: Path, unread: Counter) -> None:
     """Warn of the cards not read that carry stiffness or mass (other elements, springs,
     concentrated masses, rigid elements); log the rest (materials, loads, constraints, ...)."""
@@ -160,23 +172,26 @@ def _report_unread(path: Path, unread: Counter) -> None:
                  "and coordinate systems): %s", path, listed(rest))
 
 
-def meshio_bulk(path: Path, text: str) -> NastranInput:
-    """The bulk data of the Nastran file ``path`` whose text is ``text``, as meshio reads it right."""
+def meshio_mesh(path: Path, text: str) -> NastranInput:
+    """meshio's mesh of the Nastran file ``path`` whose text is ``text``, made from its cards as
+    Nastran reads them, and what the file gives beyond it (module docstring)."""
+    import meshio
+
     cards = bulk_cards(path, text)
     other = next((c for c in cards if c.name in NOT_SHELLS), None)
     if other is not None:
         raise MeshError(f"{other.name} element {other.field(0)} at {other.where} is no linear "
                         f"shell element ({', '.join(SHELL_CARDS)}), which shellbody cannot use: leave it out of "
                         "the shell's mesh")
-    grid_ids, grid_lines = _grid_lines(path, cards)
+    grid_ids, points = _grids(path, cards)
     shells = [c for c in cards if c.name in SHELL_CARDS]
-    _refuse_repeated(np.array([c.integer(0) for c in shells], dtype=int), shells, "element")
-    _refuse_missing_grids(path, shells, grid_ids)
+    cells, eids, pids = _cells(shells, grid_ids)
+    _refuse_repeated(np.concatenate(eids) if eids else np.zeros(0, np.int64), shells, "element")
     thickness = _thicknesses(path, cards)
     corners = {c.integer(0): values for c in shells if (values := _corner_thicknesses(c, thickness)) is not None}
-    shell_lines = [_shell_line(c) for c in shells]
     _report_unread(path, Counter(c.name for c in cards if c.name not in READ_CARDS))
+    mesh = meshio.Mesh(points, cells, cell_data={"nastran:ref": pids} if cells else None)
+    mesh.points_id, mesh.cells_id = grid_ids, eids   # as meshio's Nastran reader keeps them
     sections = {property_set(pid): t for pid, t in thickness.items()}
     materials = {property_set(pid): m for pid, m in section_materials(cards).items()}
-    return NastranInput("\n".join(["BEGIN BULK", *grid_lines, *shell_lines, "ENDDATA"]) + "\n", sections, corners,
-                        materials)
+    return NastranInput(mesh, sections, corners, materials)
