@@ -159,7 +159,7 @@ def _pshell_differences(card: Card) -> list[str]:
 
 def _report_unread(path: Path, unread: Counter) -> None:
     """Warn of the cards not read that carry stiffness or mass (other elements, springs,
-    concentrated masses, rigid elements); log the rest (materials, loads, constraints, ...)."""
+    concentrated masses, rigid elements); log the rest (loads, constraints, other materials, ...)."""
     listed = lambda names: ", ".join(f"{name} x{unread[name]}" for name in sorted(names))
     structural = [n for n in unread if (n.startswith("C") and not n.startswith("CORD")) or n.startswith(RIGID)]
     if structural:
