@@ -18,7 +18,7 @@ import tempfile
 
 import numpy as np
 
-from report import publish
+from report import publish, table
 
 PROBES = ("shell_angle", "plate_angle")
 PAIRS = [((8, 10), (16, 10)), ((16, 10), (32, 10)), ((32, 10), (64, 10)), ((16, 10), (16, 20)),
@@ -51,11 +51,9 @@ def main() -> None:
     runs = {name: {m: angles(m, opts) for m in meshes} for name, opts in INTEGRATIONS.items()}
     lines = [f"Machine: {os.cpu_count()} cores. `python benchmarks/mesh_share.py`: the largest change of "
              "either joint angle over 1 s (rad) when one density doubles.", "",
-             "| doubled | " + " | ".join(INTEGRATIONS) + " |", "|---|" + "---:|" * len(INTEGRATIONS)]
-    for a, b in PAIRS:
-        label = f"N {a[0]} -> {b[0]} (M = {a[1]})" if a[1] == b[1] else f"M {a[1]} -> {b[1]} (N = {a[0]})"
-        lines.append(f"| {label} | " + " | ".join(f"{change(runs[n][a], runs[n][b]):.2e}" for n in INTEGRATIONS)
-                     + " |")
+             *table(["doubled", *INTEGRATIONS], [
+                 [f"N {a[0]} -> {b[0]} (M = {a[1]})" if a[1] == b[1] else f"M {a[1]} -> {b[1]} (N = {a[0]})",
+                  *(f"{change(runs[n][a], runs[n][b]):.2e}" for n in INTEGRATIONS)] for a, b in PAIRS])]
     publish(lines, args.out, "One mesh density doubled: the double pendulum's joint angles")
 
 

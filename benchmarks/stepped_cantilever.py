@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from report import publish
+from report import publish, table
 
 from shellbody.analysis.static import solve_static
 from shellbody.elements import ELEMENTS
@@ -33,11 +33,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out")
     args = ap.parse_args()
-    rows = [f"| `{el}` | " + " | ".join(f"{ratio(el, s):.5f}" for s in SCALES) + " |" for el in ELEMENTS]
+    rows = [[f"`{el}`", *(f"{ratio(el, s):.5f}" for s in SCALES)] for el in ELEMENTS]
     lines = [f"Machine: {os.cpu_count()} cores. `python benchmarks/stepped_cantilever.py`: the tip deflection of "
              "`stepped_cantilever` over the stepped beam's (shear deformation adds 3e-5).", "",
-             "| element | " + " | ".join(f"N = {20 * s}" for s in SCALES) + " |",
-             "|---|" + "---:|" * len(SCALES), *rows]
+             *table(["element", *(f"N = {20 * s}" for s in SCALES)], rows)]
     publish(lines, args.out, "Stepped cantilever: results")
 
 

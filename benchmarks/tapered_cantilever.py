@@ -19,7 +19,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from report import publish
+from report import publish, table
 from scipy.integrate import quad
 
 from shellbody.analysis.static import solve_static
@@ -77,14 +77,12 @@ def main() -> None:
     args = ap.parse_args()
     rows = []
     for element in ELEMENTS:
-        row = f"| `{element}` | " + " | ".join(f"{r:.6f}" for r in ratios(element, True))
         before = " / ".join(f"{r:.6f}" for r in ratios(element, False)) if element in SMOOTHED else "(no smoothing)"
-        rows.append(row + f" | {before} |")
+        rows.append([f"`{element}`", *(f"{r:.6f}" for r in ratios(element, True)), before])
     lines = [f"Machine: {os.cpu_count()} cores. `python benchmarks/tapered_cantilever.py`: the tip deflection over "
              f"the tapered beam's, bending and shear ({reference():.6e} m).", "",
-             "| element | " + " | ".join(f"N = {N}" for N in CELLS) + " | not across, N = "
-             + " / ".join(str(N) for N in CELLS) + " |",
-             "|---|" + "---:|" * len(CELLS) + "---|", *rows]
+             *table(["element", *(f"N = {N}" for N in CELLS), "not across, N = " + " / ".join(map(str, CELLS))],
+                    rows, "l" + "r" * len(CELLS) + "l")]
     publish(lines, args.out, "Tapered cantilever: results")
 
 

@@ -12,7 +12,7 @@ import argparse
 import os
 
 from convergence_study import ELEMENTS, strain_energy
-from report import publish
+from report import publish, table
 
 from shellbody.errors import ShellbodyError
 
@@ -36,13 +36,12 @@ def main() -> None:
                 cells.append(f"{strain_energy(PROBLEM, el, args.N, t, 0.0) * t**3 / reference:.3f}")
             except ShellbodyError:   # the static solve refuses a matrix too ill-conditioned to trust
                 cells.append("refused")
-        rows.append(f"| {el} | " + " | ".join(cells) + " |")
+        rows.append([el, *cells])
     lines = [f"Machine: {os.cpu_count()} cores. `python benchmarks/thin_limit.py --N {args.N}`: {PROBLEM}, regular "
              f"mesh N = {args.N}, t^3 E(t) over that of the reference (mean of MITC3 and ECSS-MITC3 at N = {N_ref}, "
              f"t/L = {t_ref:g}); 1 is converged, below 1 locks, above 1 is too soft; 'refused': the static solve "
              "refused the stiffness as too ill-conditioned (scaled condition number above 1e15).", "",
-             "| element | " + " | ".join(f"t/L = {t:g}" for t in THICKNESSES) + " |",
-             "|---|" + "---:|" * len(THICKNESSES), *rows]
+             *table(["element", *(f"t/L = {t:g}" for t in THICKNESSES)], rows)]
     publish(lines, args.out, "Thin limit: results")
 
 
