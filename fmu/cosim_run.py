@@ -72,8 +72,8 @@ LIGHT_BODY_RATIO, LIGHT_BODY_SUBSTEPS = 1e-2, 4
 def light_body_substeps(scene: Scene, substeps: int | None) -> int:
     """``substeps``, or by default 1, or LIGHT_BODY_SUBSTEPS where a rigid body is light against a
     flexible body it is jointed to (said in a warning); a light body with 1 substep asked is warned."""
-    flexible = {name: b.section.material.rho * float(b.section.element_thickness(b.mesh.n_elements)
-                                                     @ triangle_areas(b.mesh.nodes, b.mesh.triangles))
+    flexible = {name: float(b.section.element_density(b.mesh.n_elements) @ (
+                    b.section.element_thickness(b.mesh.n_elements) * triangle_areas(b.mesh.nodes, b.mesh.triangles)))
                 for name, b in scene.bodies.items()}
     light = [(r, f, scene.rigid_bodies[r].mass / flexible[f]) for j in scene.joints
              for r, f in ((j.body_a, j.body_b), (j.body_b, j.body_a))

@@ -41,9 +41,22 @@ def shear_factor(mesh: TriMesh, thickness: float | np.ndarray, alpha: float) -> 
 
 
 def _root_weighted(B: sp.csr_matrix, weights: np.ndarray, D: np.ndarray) -> sp.csr_matrix:
-    """L B with L = blockdiag(sqrt(w_p) C^T), D = C C^T, so (L B)^T (L B) = B^T diag(w_p D) B."""
-    root = np.linalg.cholesky(D).T
-    return sp.kron(sp.diags(np.sqrt(weights)), root, format="csr") @ B
+    """L B with L = blockdiag(sqrt(w_p) C_p^T), D_p = C_p C_p^T, so (L B)^T (L B) = B^T diag(w_p D_p) B;
+    D is one matrix (a, a) for every point or one per point (P, a, a)."""
+    return _rooted(B, *_point_roots(weights, D))
+
+
+def _point_roots(weights: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(sqrt(w_p), C_p^T) of :func:`_root_weighted`, C^T (a, a) or (P, a, a)."""
+    return np.sqrt(weights), np.swapaxes(np.linalg.cholesky(D), -1, -2)
+
+
+def _rooted(B: sp.csr_matrix, scale: np.ndarray, root: np.ndarray) -> sp.csr_matrix:
+    """blockdiag(scale_p root_p) B."""
+    if root.ndim == 2:
+        return sp.kron(sp.diags(scale), root, format="csr") @ B
+    index = np.arange(root.shape[1] * len(root)).reshape(len(root), -1)
+    return _blocks(scale[:, None, None] * root, index, index, (index.size, index.size)) @ B
 
 
 def _blocks(values: np.ndarray, rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]) -> sp.csr_matrix:
@@ -131,19 +144,20 @@ class ShellOperators:
         # Drilling penalty gamma_d * int (theta_z - (v_x - u_y)/2)^2 dA with gamma_d = eps_d D / A_e,
         # D = E t^3 / (12 (1 - nu^2)): the element's drilling diagonal is about eps_d D / 6,
         # a fraction eps_d of its bending-rotation diagonal.
-        drill_w = np.repeat(self.options.drilling * ref.flexural_rigidity * r**3 / 3.0, 3)
+        rigidity = ref.flexural_rigidity   # one, or one per element of a shell of several materials
+        drill_w = np.repeat(self.options.drilling * rigidity * r**3 / 3.0, 3)
         if self.element_root is not None:
             element_rows = [self.element_root]
         else:
-            membrane = _root_weighted(sm.S @ self.membrane, sm.weighted(r), ref.D_membrane)
+            membrane = _root_weighted(sm.S @ self.membrane, *self._plane_section(sm.domain, 1))
             if self.bubble is None:
-                element_rows = [membrane, _root_weighted(sm.S @ self.bending, sm.weighted(r**3), ref.D_bending),
+                element_rows = [membrane, _root_weighted(sm.S @ self.bending, *self._plane_section(sm.domain, 3)),
                                 self._shear_rows]
             else:
                 element_rows = [membrane, self._condensed_bubble[0]]
-        spring = [np.sqrt(ref.flexural_rigidity) * sp.diags(np.sqrt(self.director.node_mean(
-            self.mesh, self.geometry, r**3))) @ self.director.drilling_rows(self.mesh, self.geometry)] \
-            if director_spring else []
+        top = np.max(rigidity)   # factored out, so that a one-material shell's rows are what they were
+        spring = [np.sqrt(top) * sp.diags(np.sqrt(self.director.node_mean(self.mesh, self.geometry, r**3 * (
+            rigidity / top)))) @ self.director.drilling_rows(self.mesh, self.geometry)] if director_spring else []
         return sp.vstack([*element_rows, sp.diags(np.sqrt(drill_w)) @ self.drilling_strain, *spring], format="csr")
 
     @property
@@ -153,16 +167,38 @@ class ShellOperators:
 
     @property
     def _thickness_ratio(self) -> tuple[Section, np.ndarray]:
-        """The section at the largest thickness t_ref, and each element's t / t_ref: the energy rows
-        weigh t_ref's section matrices by powers of the ratio, which is 1 for a uniform shell."""
+        """The section at the largest thickness t_ref (of the shell's material, or of each element's),
+        and each element's t / t_ref: the energy rows weigh t_ref's section matrices by powers of the
+        ratio, which is 1 for a uniform shell."""
         ref = Section(self.section.material, self.section.max_thickness)
         return ref, self.thickness / ref.thickness
+
+    def _plane_section(self, domain: sp.csr_matrix, power: int) -> tuple[np.ndarray, np.ndarray]:
+        """Weights and D of :func:`_root_weighted` for sample points that integrate the areas
+        ``domain`` (P, E) of the elements: sum_e domain_pe D_e with the membrane section D_e = t_e D0_e
+        (``power`` 1) or the bending one t_e^3/12 D0_e (3) (Eq. 78).  One material: t_ref's D weighed
+        by domain @ (t / t_ref)^power; several: each point's own sum of its elements' D."""
+        ref, r = self._thickness_ratio
+        D = ref.D_membrane if power == 1 else ref.D_bending
+        if D.ndim == 2:
+            return domain @ r**power, D
+        per_point = domain @ (r[:, None] ** power * D.reshape(len(r), -1))
+        return np.ones(domain.shape[0]), per_point.reshape(-1, 3, 3)
+
+    @property
+    def _shear_section(self) -> tuple[np.ndarray, np.ndarray]:
+        """Weights and D of :func:`_root_weighted` at the shear points: D_s = t kappa G I, its element's
+        t and G."""
+        ref, r = self._thickness_ratio
+        D = ref.D_shear
+        if D.ndim == 3:
+            D = np.repeat(D, self.shear_weights.shape[1], axis=0)
+        return (self.shear_weights * r[:, None]).ravel(), D
 
     @property
     def _shear_rows(self) -> sp.csr_matrix:
         """The shear energy rows: D_s = t kappa G I at each shear point, its element's t."""
-        ref, r = self._thickness_ratio
-        return _root_weighted(self.shear, (self.shear_weights * r[:, None]).ravel(), ref.D_shear)
+        return _root_weighted(self.shear, *self._shear_section)
 
     @cached_property
     def _condensed_bubble(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
@@ -173,15 +209,17 @@ class ShellOperators:
         (static condensation) leaves (I - Q_e Q_e^T) R_e q with G_e = Q_e U_e, and
         beta_e = -U_e^-1 Q_e^T R_e q.
         """
-        bub, sm, (ref, r) = self.bubble, self.smoothing, self._thickness_ratio
+        bub, sm = self.bubble, self.smoothing
         n_el, n_q = self.mesh.n_elements, len(bub.weights)
         at_points = sp.kron(sp.identity(n_el), sp.kron(shape_values(bub.points), np.eye(3)), format="csr")
-        bend_w = (self.geometry.area[:, None] * bub.weights * (r**3)[:, None]).ravel()
-        rows = sp.vstack([_root_weighted(at_points @ sm.corners @ sm.S @ self.bending, bend_w, ref.D_bending),
-                          self._shear_rows], format="csr")
-        g_bend = np.sqrt(bend_w).reshape(n_el, n_q, 1, 1) * (np.linalg.cholesky(ref.D_bending).T @ bub.curvature)
-        g_shear = np.sqrt(self.shear_weights * r[:, None]).reshape(n_el, n_q, 1, 1) * \
-            (np.linalg.cholesky(ref.D_shear).T @ bub.shear)
+        areas = sp.csr_matrix(((self.geometry.area[:, None] * bub.weights).ravel(),
+                               (np.arange(n_el * n_q), np.repeat(np.arange(n_el), n_q))), shape=(n_el * n_q, n_el))
+        bend, shear = _point_roots(*self._plane_section(areas, 3)), _point_roots(*self._shear_section)
+        rows = sp.vstack([_rooted(at_points @ sm.corners @ sm.S @ self.bending, *bend),
+                          _rooted(self.shear, *shear)], format="csr")
+        at_quadrature = lambda root: root.reshape((n_el, n_q) + root.shape[1:]) if root.ndim == 3 else root
+        g_bend, g_shear = (scale.reshape(n_el, n_q, 1, 1) * (at_quadrature(root) @ strain)
+                           for (scale, root), strain in ((bend, bub.curvature), (shear, bub.shear)))
         g = np.concatenate([g_bend.reshape(n_el, 3 * n_q, 2), g_shear.reshape(n_el, 2 * n_q, 2)], axis=1)
         q, u = np.linalg.qr(g)                                               # (E, 5Q, 2), (E, 2, 2)
         e = np.arange(n_el)[:, None]
@@ -247,7 +285,8 @@ def mass_parts(mesh: TriMesh, section: Section, lumped: bool = False,
     third on its nodes, giving a block-diagonal matrix.
     """
     geom = ElementGeometry.of(mesh)
-    rho, t = section.material.rho, section.element_thickness(mesh.n_elements)[:, None, None]
+    rho = np.asarray(section.material.rho)[..., None, None]   # one, or one per element
+    t = section.element_thickness(mesh.n_elements)[:, None, None]
     pair = np.eye(3) / 3.0 if lumped else (np.ones((3, 3)) + np.eye(3)) / 12.0
     a = geom.area[:, None, None] * pair                       # (E, 3, 3) int N_l N_m dA
     tris, n_nodes = mesh.triangles, mesh.n_nodes

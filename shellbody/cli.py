@@ -77,8 +77,7 @@ def cmd_static(args) -> int:
         result, scene, chosen = solve_accurate_static(scene, out, args.mesh)
     else:
         result = solve_static(scene)
-    files = [str(write_static(out / f"{name}_static.vtu", s.body.mesh, s.displacement, s.stress,
-                                   s.body.section.element_thickness(s.body.mesh.n_elements)))
+    files = [str(write_static(out / f"{name}_static.vtu", s.body.mesh, s.displacement, s.stress, s.body.section))
              for name, s in result.bodies.items()]
     summary = {"strain_energy": result.strain_energy, "probes": result.probes, "dofs": result.dofs,
                "seconds": result.seconds, "bodies": element_settings(scene), **({"chosen": chosen} if chosen else {})}
@@ -115,8 +114,7 @@ def cmd_modes(args) -> int:
     report, settings, lines = {}, element_settings(scene), element_lines(scene)
     for name, body in scene.bodies.items():
         r = solve_modes(scene, body, args.count, lumped=args.lumped)
-        path = write_modes(out / f"{name}_modes.vtu", body.mesh, r.shapes, r.frequencies,
-                           body.section.element_thickness(body.mesh.n_elements))
+        path = write_modes(out / f"{name}_modes.vtu", body.mesh, r.shapes, r.frequencies, body.section)
         report[name] = {"frequencies_hz": r.frequencies.tolist(), "rigid_modes": r.rigid_modes,
                         "elastic_frequencies_hz": r.frequencies[r.rigid_modes:].tolist(),
                         "dofs": r.operators.n_dof, "seconds": r.seconds, "vtu": str(path),

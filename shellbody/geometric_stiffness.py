@@ -23,7 +23,7 @@ def membrane_resultants(ops: ShellOperators, u: np.ndarray) -> np.ndarray:
     """(E, 2, 2) membrane stress resultants N = t D0 eps of the displacement u, element frames
     (the mean of the element's corner strains)."""
     eps = ops.corner_membrane_strains(u).mean(axis=1)                  # (E, 3): eps_x, eps_y, gamma_xy
-    n = ops.thickness[:, None] * eps @ ops.section.material.plane_stress().T
+    n = ops.section.material.stress(ops.thickness[:, None] * eps)
     return np.stack([np.stack([n[:, 0], n[:, 2]], -1), np.stack([n[:, 2], n[:, 1]], -1)], -2)
 
 

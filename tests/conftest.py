@@ -27,6 +27,18 @@ def section() -> Section:
     return Section(Material(E=1.0e6, nu=0.3, rho=1.0), thickness=0.05)
 
 
+def check_mass_and_rigid_modes(ops, mass: float, label: str = "") -> None:
+    """The shell's translational mass along x is ``mass`` (1e-12), and its stiffness holds the six
+    rigid-body modes (1e-9 of its largest entry)."""
+    from shellbody.rigid_motion import rigid_body_modes
+
+    x = np.zeros(ops.n_dof)
+    x[0::6] = 1.0
+    assert x @ ops.mass_parts()[0] @ x == pytest.approx(mass, rel=1e-12), label
+    K, R = ops.stiffness(), rigid_body_modes(ops.mesh.nodes)
+    assert np.abs(K @ R).max() < 1e-9 * abs(K).max(), label
+
+
 def distorted_patch_nodes(rng: np.random.Generator, n: int = 5) -> np.ndarray:
     """Interior nodes of an n x n unit-square grid moved at random by up to 0.3 cells."""
     x, y = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n), indexing="ij")

@@ -5,10 +5,13 @@ import pytest
 
 from shellbody.analysis.static import solve_static
 from shellbody.errors import SceneError, ShellbodyWarning
+from shellbody.material import MaterialMap
 from shellbody.scene.loader import load_scene
-from test_thickness import SECTIONS, scene, stepped_inp
+from test_thickness import SECTIONS, scene, scene_text, stepped_inp
 
 STEEL = "*Material, name=Steel\n*Elastic\n2.0e11, 0.0\n*Density\n7850.\n"
+ALU = "*Material, name=Alu\n*Elastic\n7.0e10, 0.33\n*Density\n2700.\n"
+STEEL_AND_ALU = SECTIONS.replace("elset=TIP, material=STEEL", "elset=TIP, material=ALU") + STEEL + ALU
 
 
 def from_mesh(tmp_path, sections: str):
@@ -45,15 +48,30 @@ def test_material_mesh_takes_the_nastran_mat1_of_the_pshell_cards(tmp_path):
     assert solve_static(load_scene(path)).probes["tip"] == solve_static(scene(tmp_path)).probes["tip"]
 
 
+def test_material_mesh_takes_a_material_per_section_as_a_scene_table_gives_them(tmp_path):
+    """Steel on the root's section, aluminium on the tip's: each element its section's material, and
+    the numbers of the scene's [bodies.strip.material] table of the same two."""
+    body = load_scene(from_mesh(tmp_path, STEEL_AND_ALU)).bodies["strip"]
+    material = body.section.material
+    assert isinstance(material, MaterialMap) and [m.name for m in material.materials] == ["Steel", "Alu"]
+    root = body.mesh.nodes[body.mesh.triangles][:, :, 0].max(axis=1) <= 1.0 + 1e-9
+    assert np.array_equal(material.E, np.where(root, 2e11, 7e10))
+    assert np.array_equal(material.nu, np.where(root, 0.0, 0.33))
+    text = scene_text().replace('material = "steel"\n', "").replace(
+        "[bodies.strip]", "[materials.alu]\nE = 7.0e10\nnu = 0.33\nrho = 2700.0\n\n[bodies.strip]").replace(
+        "[bodies.strip.thickness]",
+        '[bodies.strip.material]\ndefault = "alu"\nroot = "steel"\n\n[bodies.strip.thickness]')
+    (tmp_path / "table.toml").write_text(text)
+    assert solve_static(load_scene(tmp_path / "table.toml")).probes["tip"] == \
+        pytest.approx(solve_static(load_scene(from_mesh(tmp_path, STEEL_AND_ALU))).probes["tip"], rel=1e-12)
+
+
 @pytest.mark.parametrize("sections,match", [
     (SECTIONS, r"is \"mesh\", but the material STEEL of element set 'ROOT' is a material the file does not define"),
     (SECTIONS + STEEL.replace("*Elastic", "*Elastic, type=ENGINEERING CONSTANTS"),
      r"the material Steel of element set 'ROOT' is elastic of type engineering constants, not isotropic"),
     (SECTIONS + STEEL.replace("2.0e11, 0.0\n", "2.0e11, 0.0, 20.\n2.1e11, 0.0, 100.\n"),
      r"is given at several temperatures"),
-    (SECTIONS.replace("elset=TIP, material=STEEL", "elset=TIP, material=ALU") + STEEL
-     + "*Material, name=Alu\n*Elastic\n7.0e10, 0.33\n*Density\n2700.\n",
-     r"gives its elements 2 materials, Steel \(set 'ROOT'\), Alu \(set 'TIP'\): a shell body has one material"),
     (SECTIONS + STEEL.replace("2.0e11, 0.0", "2.0e11, 0.6"), r"has E = 2e\+11, nu = 0.6 and rho = 7850"),
     (SECTIONS.replace(", material=STEEL", "") + STEEL,
      r"the material of element set 'ROOT' is not given: its \*Shell Section has no material="),
@@ -72,8 +90,7 @@ def test_material_mesh_needs_a_file_that_gives_one(tmp_path):
 
 def test_a_scene_material_other_than_the_files_is_warned_of(tmp_path):
     """The file names aluminium for the tip; the scene gives the whole shell its steel."""
-    alu = SECTIONS.replace("elset=TIP, material=STEEL", "elset=TIP, material=ALU") + STEEL \
-        + "*Material, name=Alu\n*Elastic\n7.0e10, 0.33\n*Density\n2700.\n"
+    alu = STEEL_AND_ALU
     with pytest.warns(ShellbodyWarning, match=r"'bodies.strip.material' gives the whole shell 'steel' \(E = 2e\+11, "
                                               r"nu = 0, rho = 7850\), but mesh 'strip.inp' names Alu for some"):
         load_scene(stepped_inp(tmp_path, alu))

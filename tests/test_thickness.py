@@ -9,8 +9,9 @@ from shellbody.analysis.discretize import body_operators
 from shellbody.analysis.static import solve_static
 from shellbody.errors import SceneError
 from shellbody.reduction.reduced_body import ReducedBody, reduce_shell
-from shellbody.rigid_motion import rigid_body_modes
 from shellbody.scene.loader import load_scene, shipped_scene
+
+from conftest import check_mass_and_rigid_modes
 
 E, B, L, T_ROOT, T_TIP, P = 2.0e11, 0.2, 2.0, 0.02, 0.01, 30.0   # P: three tip nodes of 10 N
 STEPPED = shipped_scene("stepped_cantilever").read_text()
@@ -53,13 +54,8 @@ def test_mass_and_rigid_motions_of_a_shell_of_two_thicknesses(tmp_path):
     thickness = body.section.element_thickness(body.mesh.n_elements)
     assert sorted(np.unique(thickness)) == [T_TIP, T_ROOT] and np.sum(thickness == T_ROOT) == 40
     for element in ELEMENTS:
-        ops = body_operators(scene(tmp_path, element).bodies["strip"])
-        translation = ops.mass_parts()[0]
-        x = np.zeros(ops.n_dof)
-        x[0::6] = 1.0
-        assert x @ translation @ x == pytest.approx(7850.0 * B * (T_ROOT + T_TIP), rel=1e-12)
-        K, R = ops.stiffness(), rigid_body_modes(ops.mesh.nodes)
-        assert np.abs(K @ R).max() < 1e-9 * abs(K).max(), element
+        check_mass_and_rigid_modes(body_operators(scene(tmp_path, element).bodies["strip"]),
+                                   7850.0 * B * (T_ROOT + T_TIP), element)
 
 
 def test_a_reduced_body_of_two_thicknesses_comes_back_from_the_cache(tmp_path):
@@ -92,7 +88,7 @@ def test_regions_that_give_one_element_two_thicknesses_are_refused(tmp_path):
     path = tmp_path / "overlap.toml"
     path.write_text(text)
     with pytest.raises(SceneError, match=r"'bodies.strip.thickness.all_of_it' gives element \d+ \(0-based\) a "
-                                         r"thickness 0.03, and 'root' gives it 0.02"):
+                                         r"thickness 0.03, and 'root' gives it a thickness 0.02"):
         load_scene(path)
 
 

@@ -39,8 +39,9 @@ def solve_modes(scene: Scene, body: ShellBody, count: int, lumped: bool = False)
     """The lowest ``count`` modes of one body; rigid modes are included in the count."""
     start = time.perf_counter()
     ops = body_operators(body, scene.supports)
-    if body.section.material.rho <= 0:
-        raise SolveError(f"body '{body.name}': modes need a density rho > 0 in material '{body.section.material.name}'")
+    for m in body.section.materials:
+        if m.rho <= 0:
+            raise SolveError(f"body '{body.name}': modes need a density rho > 0 in material '{m.name}'")
     fixed = prescribed_dofs(body, scene.supports)
     free = fixed.free(ops.n_dof)
     if count < 1 or count >= len(free) // 2:

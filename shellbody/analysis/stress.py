@@ -50,14 +50,15 @@ def surface_stresses(ops: ShellOperators, u: np.ndarray, eps: np.ndarray, kap: n
     """Stress components (sx, sy, txy, txz, tyz) per surface, shape (E, P, 5), element frames, from
     strains eps, kap of shape (E, P, 3) at P points per element; the shear stress is on the middle only."""
     sec = ops.section
-    D0, t = sec.material.plane_stress(), ops.thickness[:, None, None]
+    t = ops.thickness[:, None, None]
     w = ops.shear_weights
     gamma = np.einsum("ep,epa->ea", w / w.sum(axis=1, keepdims=True), ops.shear_strains(u))
-    tau = 1.5 * SHEAR_CORRECTION * sec.material.G * ops.shear_factor[:, None] * gamma
+    G = np.asarray(sec.material.G)[..., None]   # one, or one per element
+    tau = 1.5 * SHEAR_CORRECTION * G * ops.shear_factor[:, None] * gamma
     out = {}
     for name, zeta in SURFACES.items():
         s = np.zeros(eps.shape[:2] + (5,))
-        s[..., :3] = (eps + zeta * t * kap) @ D0.T
+        s[..., :3] = sec.material.stress(eps + zeta * t * kap)
         if name == "middle":
             s[..., 3:] = tau[:, None, :]
         out[name] = s

@@ -129,12 +129,13 @@ class _Element:
         return voigt, np.linalg.det(g)
 
 
-def _material(section: Section, shear_factor: np.ndarray) -> np.ndarray:
-    """(E, 5, 5) plane stress in the director frame, kappa G on the shears times the stabilisation factor."""
-    m = section.material
-    C = np.zeros((len(shear_factor), 5, 5))
-    C[:, :3, :3] = m.plane_stress()
-    C[:, 3, 3] = C[:, 4, 4] = section.shear_modulus * shear_factor
+def _material(section: Section, shear_factor: np.ndarray, elements: np.ndarray) -> np.ndarray:
+    """(e, 5, 5) plane stress of ``elements`` in the director frame, kappa G on the shears times the
+    stabilisation factor (E,)."""
+    n = len(shear_factor)
+    C = np.zeros((len(elements), 5, 5))
+    C[:, :3, :3] = section.element_plane_stress(n)[elements]
+    C[:, 3, 3] = C[:, 4, 4] = section.element_shear_modulus(n)[elements] * shear_factor[elements]
     return C
 
 
@@ -163,7 +164,7 @@ def curved_operators(mesh: TriMesh, geom: ElementGeometry, section: Section, she
         order.append(sl)
         el = _Element(mesh.nodes[mesh.triangles[sl]], V[sl], geom.frames[sl, :, 0], float(t))
         eps, det = el.local_strains(QUADRATURE_POINTS, THICKNESS_POINTS, tied=True)
-        root = np.linalg.cholesky(_material(section, shear_factor[sl])).swapaxes(1, 2)   # C = L L^T -> L^T
+        root = np.linalg.cholesky(_material(section, shear_factor, sl)).swapaxes(1, 2)   # C = L L^T -> L^T
         rows = np.sqrt(det * weights)[..., None, None] * np.einsum("eab,epzbq->epzaq", root, eps)
         energy, bubble = _condensed_root(rows.reshape(len(eps), -1, 20))
         centre, _ = el.local_strains(np.array([[1 / 3, 1 / 3]]), np.array([-1.0, 0.0, 1.0]), tied=False)

@@ -24,7 +24,7 @@ from ..elements import get_element
 from ..elements.options import ElementOptions
 from ..errors import SceneError, SolveError
 from ..linalg import column_nodes
-from ..material import Material, Section
+from ..material import Material, MaterialMap, Section
 from ..mesh.trimesh import TriMesh
 from ..rigid_motion import rigid_link
 from .interfaces import Interface, average_operator, rigid_tie
@@ -104,7 +104,9 @@ class ReducedBody:
             ifc[f"ifpos_{name}"], ifc[f"ifmod_{name}"] = f.position, f.modal
         m = self.section.material
         np.savez(path, basis=self.basis, origin=self.origin, nodes=self.mesh.nodes, triangles=self.mesh.triangles,
-                 material=np.array([m.E, m.nu, m.rho]), thickness=self.section.thickness,
+                 material=np.array([[mat.E, mat.nu, mat.rho] for mat in self.section.materials]),
+                 material_of=m.of_element if isinstance(m, MaterialMap) else np.zeros(0, int),
+                 thickness=self.section.thickness,
                  thickness_parts=np.zeros(0, int) if self.section.parts is None else self.section.parts,
                  element=self.element,
                  options=np.array(self.options.key(), dtype=object).astype(str), held_nodes=self.held_nodes,
@@ -119,15 +121,19 @@ class ReducedBody:
         inv = InertiaInvariants(**{k[4:]: (float(d[k]) if k == "inv_mass" else d[k]) for k in d.files
                                    if k.startswith("inv_")})
         interfaces = {k[6:]: InterfaceFrame(d[k], d["ifmod_" + k[6:]]) for k in d.files if k.startswith("ifpos_")}
-        E, nu, rho = d["material"]
         return ReducedBody(basis=str(d["basis"]), origin=d["origin"], mesh=TriMesh(d["nodes"], d["triangles"]),
-                           section=Section(Material(float(E), float(nu), float(rho)), _thickness(d["thickness"]),
-                                           _parts(d)),
+                           section=Section(_material(d), _thickness(d["thickness"]), _parts(d)),
                            element=str(d["element"]), options=_options(d["options"]), held_nodes=d["held_nodes"],
                            phi=d["phi"], omega2=d["omega2"],
                            invariants=inv, interfaces=interfaces, residual=d["residual"],
                            geometric_spin=d["geometric_spin"], geometric_loads=d["geometric_loads"],
                            geometric_accel=d["geometric_accel"], frame=str(d["frame"]), key=str(d["key"]))
+
+
+def _material(saved) -> Material | MaterialMap:
+    materials = tuple(Material(float(E), float(nu), float(rho)) for E, nu, rho in np.atleast_2d(saved["material"]))
+    of = saved["material_of"] if "material_of" in saved.files else np.zeros(0, int)
+    return MaterialMap(materials, of) if len(of) else materials[0]
 
 
 def _thickness(saved: np.ndarray) -> float | np.ndarray:
@@ -154,8 +160,11 @@ def input_key(mesh: TriMesh, section: Section, element: str, n_modes: int, basis
     h = hashlib.sha256(CACHE_VERSION.encode())
     for a in (mesh.nodes, mesh.triangles):
         h.update(np.ascontiguousarray(a).tobytes())
-    m = section.material
+    m, *others = section.materials
     h.update(repr((m.E, m.nu, m.rho, element, n_modes, basis, options.key(), geometric, frame or "")).encode())
+    if isinstance(section.material, MaterialMap):
+        h.update(repr([(o.E, o.nu, o.rho) for o in others]).encode())
+        h.update(np.ascontiguousarray(section.material.of_element, dtype=np.int64).tobytes())
     h.update(repr(section.thickness).encode() if section.uniform else np.asarray(section.thickness).tobytes())
     if section.parts is not None:
         h.update(np.ascontiguousarray(section.parts, dtype=np.int64).tobytes())
@@ -173,8 +182,9 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
     ``geometric``, also the modes' geometric stiffness under unit preloads (geometric stiffening)."""
     if basis not in BASES:
         raise SceneError(f"unknown modal basis '{basis}', expected one of {list(BASES)}")
-    if section.material.rho <= 0:
-        raise SceneError(f"a flexible body needs a density rho > 0 (material '{section.material.name}')")
+    for m in section.materials:
+        if m.rho <= 0:
+            raise SceneError(f"a flexible body needs a density rho > 0 (material '{m.name}')")
     if mesh.parts[0] > 1:   # its parts would move apart in modes of zero frequency, which no basis has
         raise SolveError(f"its mesh '{mesh.name}' falls into {mesh.parts[0]} parts that share no node "
                          f"({'; '.join(mesh.part_names())}): a flexible body is one connected shell; make each "

@@ -21,8 +21,8 @@ from .expressions import number_or_expression
 from .expressions import Expression
 from .model import (DOF_NAMES, Accuracy, ControllerSpec, FrameLoad, InterfaceSpec, JointSpec, Load, Probe,
                     RigidBody, Scene, ShellBody, Simulation, Support)
-from .sections import (FROM_MESH, material_from_sections, thickness_by_region, thickness_from_sections,
-                       warn_of_other_file_materials)
+from .sections import (FROM_MESH, material_by_region, material_from_sections, thickness_by_region,
+                       thickness_from_sections, warn_of_other_file_materials)
 from .selections import select_nodes
 from .signals import connection, signal_fmu
 from .table import Table, non_negative, one_of, positive
@@ -195,8 +195,9 @@ def _has_m(mesh_t: Table) -> bool:
 
 
 def _body(t: Table, name: str, materials, base: Path, element: str | None, overrides: dict) -> ShellBody:
-    mat = t.get("material", str)
-    if mat != FROM_MESH and mat not in materials:
+    by_region = t.table("material") if isinstance(t.data.get("material"), dict) else None
+    mat = None if by_region is not None else t.get("material", str)
+    if by_region is None and mat != FROM_MESH and mat not in materials:
         raise t.error("material", f"names an undefined material '{mat}' (defined: {sorted(materials)}), or "
                                   f"\"{FROM_MESH}\" takes the mesh file's")
     given = t.data.get("thickness")
@@ -275,7 +276,10 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
     # generator has one) its density along the second direction; a file's is stated
     stated = frozenset([k for k in ("modes", "basis") if k in t] + ["mesh"] * ("N" in mesh_t or "file" in mesh_t)
                        + ["mesh.M"] * ("M" in mesh_t or "file" in mesh_t or not _has_m(mesh_t)))
-    material = material_from_sections(t, mesh) if mat == FROM_MESH else materials[mat]
+    if by_region is not None:
+        material = material_by_region(by_region, mesh, selections, materials)
+    else:
+        material = material_from_sections(t, mesh) if mat == FROM_MESH else materials[mat]
     warn_of_other_file_materials(t, mesh, material)
     return ShellBody(name, mesh, Section(material, thickness, parts), el, options, selections,
                      modes=modes, basis=basis, damping=damping, rayleigh=tuple(rayleigh), interfaces=interfaces,
@@ -551,8 +555,9 @@ def _load(t: Table, bodies) -> Load:
         load = Load(body.name, kind, t.path, value=t.vector("force", default=[0.0] * 3),
                     moment=t.vector("moment", default=[0.0] * 3), nodes=nodes)
     elif kind == "gravity":
-        if body.section.material.rho <= 0:
-            raise t.error("type", f"'gravity' needs a density rho > 0 in material '{body.section.material.name}'")
+        for m in body.section.materials:
+            if m.rho <= 0:
+                raise t.error("type", f"'gravity' needs a density rho > 0 in material '{m.name}'")
         load = Load(body.name, kind, t.path, value=t.vector("value"))
     elif kind == "surface":
         load = Load(body.name, kind, t.path, value=t.vector("value"))
