@@ -20,7 +20,6 @@ from ..analysis.load_sampling import warn_if_step_misses_loads
 from ..analysis.probes import AngleUnwrap, column_units
 from ..dynamics.generalized_alpha import next_stop, step_toward
 from ..errors import SceneError, ShellbodyWarning
-from ..mesh.validate import triangle_areas
 from ..scene.model import Scene, check_step_count
 from .constraint_coupling import NEWTON_TOLERANCE, ConstraintCoupling
 from .coupling import PROBE_KINDS, Coupling, CosimStep
@@ -72,9 +71,7 @@ LIGHT_BODY_RATIO, LIGHT_BODY_SUBSTEPS = 1e-2, 4
 def light_body_substeps(scene: Scene, substeps: int | None) -> int:
     """``substeps``, or by default 1, or LIGHT_BODY_SUBSTEPS where a rigid body is light against a
     flexible body it is jointed to (said in a warning); a light body with 1 substep asked is warned."""
-    flexible = {name: float(b.section.element_density(b.mesh.n_elements) @ (
-                    b.section.element_thickness(b.mesh.n_elements) * triangle_areas(b.mesh.nodes, b.mesh.triangles)))
-                for name, b in scene.bodies.items()}
+    flexible = {name: b.mass for name, b in scene.bodies.items()}
     light = [(r, f, scene.rigid_bodies[r].mass / flexible[f]) for j in scene.joints
              for r, f in ((j.body_a, j.body_b), (j.body_b, j.body_a))
              if r in scene.rigid_bodies and f in flexible and scene.rigid_bodies[r].mass < LIGHT_BODY_RATIO * flexible[f]]

@@ -24,6 +24,7 @@ from .elements.operators import (EDGE_CENTRES, bending_local, drilling_local, me
                                  operator_matrix, shape_values, to_global)
 from .material import Section
 from .mesh.trimesh import TriMesh
+from .point_masses import PointMass, point_mass_matrix
 
 LOG = logging.getLogger(__name__)
 
@@ -85,6 +86,7 @@ class ShellOperators:
     director: NodalDirector   # the nodes with five DOFs and what each facet sees of them
     bubble: RotationBubble | None  # the element's own rotations, for bubble-enriched elements
     element_root: sp.csr_matrix | None = None  # a curved element's own energy rows (E*18, ndof)
+    masses: tuple[PointMass, ...] = ()   # point masses the shell carries (in its mass only)
 
     @property
     def n_dof(self) -> int:
@@ -92,9 +94,11 @@ class ShellOperators:
 
     @staticmethod
     def build(mesh: TriMesh, section: Section, element: ShellElement, options: ElementOptions = ElementOptions(),
-              symmetry_planes: Sequence[Plane] = (), held_nodes: np.ndarray | None = None) -> "ShellOperators":
+              symmetry_planes: Sequence[Plane] = (), held_nodes: np.ndarray | None = None,
+              masses: Sequence[PointMass] = ()) -> "ShellOperators":
         """``held_nodes`` (interfaces, rotation supports) keep six DOFs; with ``options.nodal_director``
-        the smooth nodes have five (:mod:`.elements.nodal_director`), else every node has six."""
+        the smooth nodes have five (:mod:`.elements.nodal_director`), else every node has six.
+        ``masses``: point masses the shell carries."""
         LOG.info("element operators: %s on %d triangles", element.name, mesh.n_elements)
         geom = ElementGeometry.of(mesh)
         director = NodalDirector.build(mesh, geom, held_nodes, options.nodal_director, symmetry_planes)
@@ -127,6 +131,7 @@ class ShellOperators:
             director=director,
             bubble=element.bubble(geom) if element.bubble else None,
             element_root=element_root,
+            masses=tuple(masses),
         )
 
     def energy_operator(self, director_spring: bool = True) -> sp.csr_matrix:
@@ -256,7 +261,7 @@ class ShellOperators:
     def mass_parts(self, lumped: bool = False) -> tuple[sp.csr_matrix, sp.csr_matrix]:
         """:func:`mass_parts` with these operators' nodal directors."""
         LOG.info("mass matrix: %d DOFs", self.n_dof)
-        return mass_parts(self.mesh, self.section, lumped, self.director)
+        return mass_parts(self.mesh, self.section, lumped, self.director, self.masses)
 
     def mass_matrix(self, lumped: bool = False) -> sp.csr_matrix:
         translation, rotary = self.mass_parts(lumped)
@@ -270,8 +275,8 @@ def mass_matrix(mesh: TriMesh, section: Section, lumped: bool = False,
     return (translation + rotary).tocsr()
 
 
-def mass_parts(mesh: TriMesh, section: Section, lumped: bool = False,
-               director: NodalDirector | None = None) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+def mass_parts(mesh: TriMesh, section: Section, lumped: bool = False, director: NodalDirector | None = None,
+               masses: Sequence[PointMass] = ()) -> tuple[sp.csr_matrix, sp.csr_matrix]:
     """Consistent (or nodal-lumped) mass: rho t N_i N_j on translations, rho t^3/12 on theta_x, theta_y.
 
     Returned as the translational (membrane, rho t) and rotary (bending,
@@ -282,7 +287,8 @@ def mass_parts(mesh: TriMesh, section: Section, lumped: bool = False,
     rotation; the drilling rotation carries no mass.  With nodal directors the
     facet's rotation is the one its stiffness sees (:class:`NodalDirector`;
     without, every node keeps six DOFs).  Lumped mass puts each element's
-    third on its nodes, giving a block-diagonal matrix.
+    third on its nodes, giving a block-diagonal matrix.  Point masses (:mod:`.point_masses`) act
+    on the translations of the nodes that carry them and join the translational part.
     """
     geom = ElementGeometry.of(mesh)
     rho = np.asarray(section.material.rho)[..., None, None]   # one, or one per element
@@ -299,4 +305,6 @@ def mass_parts(mesh: TriMesh, section: Section, lumped: bool = False,
     dofs = ((6 * tris)[:, :, None] + np.arange(6)).reshape(-1, 18)
     rotary = _blocks(element, dofs, dofs, (6 * n_nodes, 6 * n_nodes))
     rotary.eliminate_zeros()
+    if masses:
+        translation = (translation + point_mass_matrix(tuple(masses), mesh.nodes)).tocsr()
     return translation, rotary

@@ -56,7 +56,7 @@ def reduce_body(b: ShellBody, modes: int | None = None, basis: str | None = None
     try:
         return reduce_shell(b.mesh, b.section, b.element.name, b.modes if modes is None else modes, basis or b.basis,
                             [Interface(i.name, i.nodes, i.point, i.kind) for i in b.interfaces.values()],
-                            b.options, geometric=b.geometric_stiffening, frame=b.frame)
+                            b.options, geometric=b.geometric_stiffening, frame=b.frame, masses=b.masses)
     except SolveError as exc:   # the reduction's own messages do not know the body
         raise SolveError(f"body '{b.name}': {exc}") from None
 

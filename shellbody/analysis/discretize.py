@@ -15,7 +15,7 @@ def held_nodes(body: ShellBody, supports: list[Support] = ()) -> np.ndarray:
 
 def body_operators(body: ShellBody, supports: list[Support] = ()) -> ShellOperators:
     return ShellOperators.build(body.mesh, body.section, body.element, body.options, body.symmetry_planes,
-                                held_nodes(body, supports))
+                                held_nodes(body, supports), body.masses)
 
 
 def free_tangent_basis(ops: ShellOperators, free: np.ndarray) -> sp.csr_matrix:

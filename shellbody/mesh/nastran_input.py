@@ -165,7 +165,8 @@ def _report_unread(path: Path, unread: Counter) -> None:
     if structural:
         warnings.warn(f"mesh file '{path}': {listed(structural)} carry stiffness or mass that the shell's mesh leaves "
                       "out (it reads the shell elements CTRIA3, CQUAD4, CTRIAR and CQUADR): model them in the scene "
-                      "(rigid bodies, joints, loads) or leave them out of the file", ShellbodyWarning, stacklevel=2)
+                      "(rigid bodies, joints, point masses, loads) or leave them out of the file", ShellbodyWarning,
+                      stacklevel=2)
     rest = [n for n in unread if n not in structural]
     if rest:
         LOG.info("%s: cards not read (a mesh takes grids, shell elements, PSHELL thicknesses, MAT1 materials "

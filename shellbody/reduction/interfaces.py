@@ -22,7 +22,7 @@ import scipy.sparse as sp
 
 from ..errors import SceneError
 from ..linalg import column_nodes
-from ..rigid_motion import rigid_link
+from ..rigid_motion import rigid_fit, rigid_link
 
 
 @dataclass(frozen=True)
@@ -35,22 +35,14 @@ class Interface:
 
 def average_operator(nodes_xyz: np.ndarray, point: np.ndarray, index: np.ndarray, n_nodes: int,
                      name: str) -> sp.csr_matrix:
-    """(6, 6n) frame motion as the least-squares rigid fit to the nodes' translations.
-
-    Solves min sum_n |u_n - (u_f + theta_f x d_n)|^2 over (u_f, theta_f); a
-    selection on one line cannot define the rotation about that line, so
-    that case is an error naming the interface.
-    """
-    L = rigid_link(nodes_xyz, point).reshape(len(index), 6, 6)[:, :3, :]   # (k, 3, 6)
-    A = L.reshape(-1, 6)
-    gram = A.T @ A
-    if np.linalg.matrix_rank(gram, tol=1e-10 * np.abs(gram).max()) < 6:
+    """(6, 6n) frame motion as the least-squares rigid fit to the nodes' translations
+    (:func:`rigid_fit`); a selection on one line cannot define the rotation about that line, so that
+    case is an error naming the interface."""
+    fit, undefined = rigid_fit(nodes_xyz, point, index, n_nodes)
+    if undefined.size:
         raise SceneError(f"interface '{name}': an 'average' interface needs nodes that are not all on one "
                          "line; use kind = 'rigid' or select more nodes")
-    fit = np.linalg.solve(gram, A.T)                                          # (6, 3k)
-    cols = (6 * index[:, None] + np.arange(3)).ravel()
-    rows = np.repeat(np.arange(6)[:, None], len(cols), axis=1)
-    return sp.csr_matrix((fit.ravel(), (rows.ravel(), np.tile(cols, 6))), shape=(6, 6 * n_nodes))
+    return fit
 
 
 def rigid_tie(nodes: np.ndarray, interfaces: list[Interface],

@@ -14,6 +14,7 @@ import logging
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -26,6 +27,7 @@ from ..errors import SceneError, SolveError
 from ..linalg import column_nodes
 from ..material import Material, MaterialMap, Section
 from ..mesh.trimesh import TriMesh
+from ..point_masses import PointMass, point_mass_matrix
 from ..rigid_motion import rigid_link
 from .interfaces import Interface, average_operator, rigid_tie
 from .invariants import InertiaInvariants, inertia_invariants
@@ -130,6 +132,15 @@ class ReducedBody:
                            geometric_accel=d["geometric_accel"], frame=str(d["frame"]), key=str(d["key"]))
 
 
+def _centre_of_mass(ops: ShellOperators, M_t: sp.csr_matrix) -> np.ndarray:
+    """The frame origin: the centre of mass of the shell's translational (all of its) mass, from its
+    row sums (exact for linear triangles), and of its point masses."""
+    shell = M_t - point_mass_matrix(ops.masses, ops.mesh.nodes) if ops.masses else M_t
+    weights = np.asarray(shell.sum(axis=1)).ravel().reshape(-1, 6)[:, 0]
+    carried = sum(m.mass * m.point for m in ops.masses)
+    return (weights @ ops.mesh.nodes + carried) / (weights.sum() + sum(m.mass for m in ops.masses))
+
+
 def _material(saved) -> Material | MaterialMap:
     materials = tuple(Material(float(E), float(nu), float(rho)) for E, nu, rho in np.atleast_2d(saved["material"]))
     of = saved["material_of"] if "material_of" in saved.files else np.zeros(0, int)
@@ -156,7 +167,7 @@ def cache_dir() -> Path:
 
 def input_key(mesh: TriMesh, section: Section, element: str, n_modes: int, basis: str,
               interfaces: list[Interface], options: ElementOptions, geometric: bool = False,
-              frame: str | None = None) -> str:
+              frame: str | None = None, masses: Sequence[PointMass] = ()) -> str:
     h = hashlib.sha256(CACHE_VERSION.encode())
     for a in (mesh.nodes, mesh.triangles):
         h.update(np.ascontiguousarray(a).tobytes())
@@ -171,15 +182,18 @@ def input_key(mesh: TriMesh, section: Section, element: str, n_modes: int, basis
     for f in interfaces:
         h.update(repr((f.name, f.kind, np.asarray(f.point, float).tolist())).encode())
         h.update(np.ascontiguousarray(f.nodes, dtype=np.int64).tobytes())
+    for m in masses:
+        h.update(m.key())
     return h.hexdigest()[:32]
 
 
 def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, basis: str = "free",
                  interfaces: list[Interface] = (), options: ElementOptions = ElementOptions(), use_cache: bool = True,
-                 geometric: bool = False, frame: str | None = None) -> ReducedBody:
+                 geometric: bool = False, frame: str | None = None, masses: Sequence[PointMass] = ()) -> ReducedBody:
     """Reduce a shell to ``n_modes`` modes (see :mod:`.modal_basis` for what M means per basis), its
     floating frame on mean axes or, with ``frame``, attached to that rigid interface; with
-    ``geometric``, also the modes' geometric stiffness under unit preloads (geometric stiffening)."""
+    ``geometric``, also the modes' geometric stiffness under unit preloads (geometric stiffening);
+    ``masses``: the point masses it carries."""
     if basis not in BASES:
         raise SceneError(f"unknown modal basis '{basis}', expected one of {list(BASES)}")
     for m in section.materials:
@@ -196,7 +210,7 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
     if frame is not None and frame not in [f.name for f in rigid_ifc]:
         raise SceneError(f"the floating frame can be attached to a rigid interface only, got '{frame}' "
                          f"(rigid interfaces: {sorted(f.name for f in rigid_ifc)})")
-    key = input_key(mesh, section, element, n_modes, basis, interfaces, options, geometric, frame)
+    key = input_key(mesh, section, element, n_modes, basis, interfaces, options, geometric, frame, masses)
     path = cache_dir() / f"{key}.npz"
     if use_cache and path.exists():
         LOG.info("reduced body: %d %s modes of %d triangles, from the cache (%s)", n_modes, basis,
@@ -209,12 +223,10 @@ def reduce_shell(mesh: TriMesh, section: Section, element: str, n_modes: int, ba
     if n_modes < 0 or n_modes > max_modes:
         raise SceneError(f"modes must be between 0 and {max_modes} for this mesh ({n_dof} DOFs), got {n_modes}")
     held_nodes = np.unique(np.concatenate([np.asarray(f.nodes, int) for f in interfaces] or [np.zeros(0, int)]))
-    ops = ShellOperators.build(mesh, section, get_element(element), options, (), held_nodes)
+    ops = ShellOperators.build(mesh, section, get_element(element), options, (), held_nodes, masses)
     M_t, M_r = ops.mass_parts()
     M = (M_t + M_r).tocsr()
-    # The frame origin is the centre of mass of the translational (all of the) mass.
-    weights = np.asarray(M_t.sum(axis=1)).ravel().reshape(-1, 6)[:, 0]
-    origin = weights @ mesh.nodes / weights.sum()
+    origin = _centre_of_mass(ops, M_t)
 
     # Solved on five DOFs at the director nodes, without the spring on their normal rotation, which
     # then G restores (NodalDirector.tangent_basis): the same answers from a smaller, sparser system.

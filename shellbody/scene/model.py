@@ -11,6 +11,8 @@ from ..elements.options import ElementOptions
 from ..errors import SceneError
 from ..material import Material, Section
 from ..mesh.trimesh import TriMesh
+from ..mesh.validate import triangle_areas
+from ..point_masses import PointMass
 from .expressions import Expression
 
 DOF_NAMES = ("ux", "uy", "uz", "rx", "ry", "rz")
@@ -45,6 +47,14 @@ class ShellBody:
     geometric_stiffening: bool = False   # the modes' geometric stiffness under spin and joint loads
     frame: str | None = None     # the rigid interface the floating frame is attached to (None: mean axes)
     stated: frozenset[str] = frozenset({"modes", "basis", "mesh"})   # of these, those the scene gives
+    masses: list[PointMass] = field(default_factory=list)   # point masses the shell carries
+
+    @property
+    def mass(self) -> float:
+        """The shell's mass and that of the point masses it carries."""
+        n = self.mesh.n_elements
+        areal = self.section.element_density(n) * self.section.element_thickness(n)
+        return float(areal @ triangle_areas(self.mesh.nodes, self.mesh.triangles)) + sum(m.mass for m in self.masses)
 
 
 @dataclass
