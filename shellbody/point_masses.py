@@ -2,7 +2,7 @@
 an Abaqus *Mass on a distributing coupling models).
 
 A mass m with inertia J (about its point p, global axes) moves as the least-squares rigid fit of
-the translations of the nodes that carry it (RBE3-like, :func:`~shellbody.rigid_motion.rigid_fit`):
+the translations of the nodes that carry it (RBE3-like, :func:`~shellbody.rigid_fit.rigid_fit`):
 its kinetic energy is v^T W^T diag(m I, J) W v / 2 with W (6, 6n) the fit.  The shell's stiffness
 is unchanged, and a rigid motion of the shell moves the mass rigidly, so the body's mass, centre of
 mass and inertia tensor include it exactly.  One node, or nodes on one line, carry a mass on
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from .rigid_motion import rigid_fit
+from .rigid_fit import rigid_fit
 
 
 @dataclass(frozen=True, eq=False)

@@ -14,7 +14,8 @@ import tomli_w
 from shellbody.errors import ShellbodyError
 from shellbody.mesh.generators import rectangular_plate
 from shellbody.mesh.io import read_mesh
-from shellbody.mesh.validate import triangle_areas, validate_mesh
+from shellbody.mesh.trimesh import triangle_areas
+from shellbody.mesh.validate import validate_mesh
 from shellbody.scene.loader import load_scene, shipped_scene, shipped_scenes
 
 JUNK = [-1, 0, 1e308, -1e-300, "x", "", [], [1], [1, 2, 3, 4], {"a": 1}, True, 10**30, [float("nan")], [[1, 2], [3]]]
@@ -107,6 +108,14 @@ def test_corrupted_mesh_files_fail_only_with_mesh_errors(tmp_path, seed):
         b"*Shell Section, elset=ALL, material=STEEL, nodal thickness\n0.01, 5\n*Nodal Thickness\n1, 0.01\n2, 0.02\n"
         b"*Material, name=STEEL\n*Elastic\n2e11, 0.3\n*Density\n7850.\n")
     originals["tapered.bdf"] = shipped_scene("tapered_strip").with_suffix(".bdf").read_bytes()
+    originals["masses.inp"] = originals["plate.inp"] + (
+        b"*Element, type=MASS, elset=PM\n9001, 13\n*Element, type=ROTARYI, elset=PR\n9002, 13\n*Mass, elset=PM\n12.0,\n"
+        b"*Rotary Inertia, elset=PR\n0.1, 0.2, 0.3, 0.01, 0., 0.\n*Elset, elset=PG, generate\n9001, 9002, 1\n")
+    # point masses: a CONM2 on an RBE3 off the shell, one in a cylindrical system, one at a basic point
+    originals["masses.bdf"] = originals["plate.bdf"].replace(b"ENDDATA", b"GRID,900,,0.5,0.5,0.\nRBE3,7,,900,123,1.0,"
+                                                             b"123,1,2\n,3,4\nCONM2,5,900,,2.0,0.,0.,0.1\n,0.1,,0.1,,,0.1\n"
+                                                             b"CORD2C,3,0,0.,0.,0.,0.,0.,1.\n,1.,0.,0.\nCONM2,6,7,3,1.0\n"
+                                                             b"CONM2,8,9,-1,1.0,0.,0.,0.\nENDDATA")
     for _ in range(1500):
         name = rng.choice(sorted(originals))
         path = tmp_path / f"corrupt_{name}"

@@ -5,8 +5,8 @@ import pytest
 from shellbody.errors import MeshError, ShellbodyWarning
 from shellbody.mesh import generators
 from shellbody.mesh.io import read_mesh
-from shellbody.mesh.trimesh import TriMesh
-from shellbody.mesh.validate import triangle_areas, validate_mesh
+from shellbody.mesh.trimesh import TriMesh, triangle_areas
+from shellbody.mesh.validate import validate_mesh
 
 
 @pytest.mark.parametrize("name,kwargs", [

@@ -178,6 +178,7 @@ GRID_11 = "GRID          11              0.      0.      0."
      "CORD2R,7,0,0.,0.,0.,0.,0.,1.\n,1.,0.,0.\nCORD2C,7,0,0.,0.,0.,0.,0.,1.\n,1.,0.,0.\n",
      r"CORD2C card at .* line 17: coordinate system 7 is also defined at .* line 15"),
     ({}, "GRID,12,,5.,5.,5.\n", r"GRID 12 is defined twice, at .* line 7 and at .* line 15"),
+    ({GRID_11: "GRID,11,,1.e999,0.,0."}, "", r"GRID card at .* line 6: field 4 is '1.e999', not a finite number"),
     ({"CTRIA3       102       1      11      13      14": "CTRIA3       102       1      11      13      99"}, "",
      r"CTRIA3 element 102 at .* line 13 uses GRID 99, which the file does not have"),
     ({}, "CSHEAR,104,2,12,15,16,13\n", r"CSHEAR element 104 at .* line 15 is no linear shell element"),
@@ -239,12 +240,14 @@ def test_a_corner_thickness_that_is_not_positive_is_refused(tmp_path):
 
 
 def test_cards_that_carry_stiffness_or_mass_left_out_are_warned_of(tmp_path):
-    """Beams, concentrated masses and rigid elements are structure the shell's mesh leaves out;
-    before, they were dropped in silence (materials and loads are logged only)."""
+    """Beams and rigid elements are structure the shell's mesh leaves out; before, they were dropped
+    in silence (materials and loads are logged only).  A CONM2 is read, a point mass."""
     path = _plates(tmp_path, {}, "CBAR,201,9,11,12,0.,0.,1.\nCONM2,301,13,,5.\nRBE2,401,11,123456,14\nMAT1,1,2e11,,.3\n")
-    with pytest.warns(ShellbodyWarning, match=r"CBAR x1, CONM2 x1, RBE2 x1 carry stiffness or mass that the "
+    with pytest.warns(ShellbodyWarning, match=r"CBAR x1, RBE2 x1 carry stiffness or mass that the "
                                               r"shell's mesh leaves out"):
-        assert read_mesh(path).n_elements == 6
+        mesh = read_mesh(path)
+    assert mesh.n_elements == 6
+    assert [(m.name, mesh.node_list(m.nodes), m.mass) for m in mesh.point_masses] == [("CONM2 301", [13], 5.0)]
 
 
 def test_pshell_cards_that_nastran_models_otherwise_are_warned_of(tmp_path):

@@ -7,7 +7,7 @@ from scipy.optimize import brentq
 from shellbody.analysis.discretize import body_operators
 from shellbody.analysis.modes import solve_modes
 from shellbody.analysis.static import solve_static
-from shellbody.errors import SceneError
+from shellbody.errors import SceneError, ShellbodyWarning
 from shellbody.reduction.reduced_body import reduce_shell
 from shellbody.rigid_motion import rigid_body_modes, skew
 from shellbody.scene.loader import load_scene, shipped_scene
@@ -122,3 +122,171 @@ def test_the_shipped_tip_mass_strip_reports_its_mass_and_the_beams_frequency(cap
     assert first == pytest.approx(beam, rel=1e-4)   # measured 2e-5 below it at the scene's N = 20
     code, out, err = run_cli(capsys, "modes", "tip_mass_strip", "--out", str(tmp_path / "out"))
     assert "carries 31.4 kg in 1 point mass" in out
+
+
+def strip_bdf(tmp_path, cards: str, masses: str = 'masses = "mesh"\n'):
+    """The strip as a Nastran file (grid ids 1.., CTRIA3, a PSHELL and MAT1) with ``cards`` added,
+    and its scene with ``masses`` in the body table."""
+    mesh = scene(tmp_path, "", "bare.toml").bodies["strip"].mesh
+    lines = ["BEGIN BULK", "PSHELL,1,1,.01,1", "MAT1,1,2.0e11,,0.,7850."]
+    lines += [f"GRID,{i + 1},,{x!r},{y!r},{z!r}" for i, (x, y, z) in enumerate(mesh.nodes.tolist())]
+    lines += [f"CTRIA3,{e + 1},1,{a + 1},{b + 1},{c + 1}" for e, (a, b, c) in enumerate(mesh.triangles.tolist())]
+    (tmp_path / "strip.bdf").write_text("\n".join(lines) + "\n" + cards + "ENDDATA\n")
+    edges = "u0 = { plane = { point = [0.0, 0.0, 0.0], normal = [1.0, 0.0, 0.0] } }\n" \
+            "u1 = { plane = { point = [2.0, 0.0, 0.0], normal = [1.0, 0.0, 0.0] } }\n"
+    assert 'thickness = 0.01\n' in STRIP and 'material = "steel"' in STRIP
+    text = STRIP.replace('thickness = 0.01\n', 'thickness = "mesh"\n' + masses).replace('material = "steel"',
+                                                                                     'material = "mesh"')
+    text = text[:text.index("[bodies.strip.mesh]")] + '[bodies.strip.mesh]\nfile = "strip.bdf"\n\n' \
+        "[bodies.strip.sets]\n" + edges + text[text.index("[[supports]]"):]
+    (tmp_path / "from_file.toml").write_text(text)
+    return tmp_path / "from_file.toml", mesh
+
+
+def free_field(name: str, fields: list) -> str:
+    """A free-field card, eight data fields a line (the tenth field of a line marks its continuation)."""
+    text = [str(f) for f in fields]
+    return "\n".join((name if k == 0 else "") + "," + ",".join(text[k:k + 8]) for k in range(0, len(text), 8)) + "\n"
+
+
+def tip_grids(mesh) -> list[int]:
+    return [int(i) + 1 for i in np.flatnonzero(np.isclose(mesh.nodes[:, 0], 2.0))]
+
+
+def test_a_conm2_on_an_rbe3_is_the_scenes_point_mass_of_the_same_numbers(tmp_path):
+    """CONM2 on grid 900 off the shell, offset (0.1, 0.05, 0.3) and the inertia's negative products,
+    carried by an RBE3 of weight 1 on components 123 over the nodes of the last 0.4 m: the mass
+    matrix of the scene's own mass of those numbers, and grid 900 is no node of the mesh."""
+    _, mesh = strip_bdf(tmp_path, "")
+    nodes = [int(i) + 1 for i in np.flatnonzero(mesh.nodes[:, 0] >= 1.6 - 1e-9)]
+    rbe3 = free_field("RBE3", [7, "", 900, 123, "1.0", 123, *nodes])
+    conm2 = "CONM2,5,900,,5.0,0.1,0.05,0.3\n,0.4,-0.05,0.3,0.,-0.02,0.2\n"
+    path, _ = strip_bdf(tmp_path, "GRID,900,,1.8,0.1,0.0\n" + rbe3 + conm2)
+    from_file = load_scene(path).bodies["strip"]
+    box = OFFSET.replace("min = [0.9, -1.0, -1.0], max = [1.3, 1.0, 1.0]", "min = [1.6, -1.0, -1.0], max = [2.1, 1.0, 1.0]") \
+        .replace("point = [1.1, 0.05, 0.3]", "point = [1.9, 0.15, 0.3]")
+    own = scene(tmp_path, box).bodies["strip"]
+    assert from_file.mesh.n_nodes == own.mesh.n_nodes and [m.name for m in from_file.masses] == ["CONM2 5"]
+    a, b = body_operators(from_file).mass_matrix(), body_operators(own).mass_matrix()
+    assert abs(a - b).max() < 1e-12 * abs(b).max()
+
+
+def test_conm2_offsets_in_a_cylindrical_system_and_the_basic_one(tmp_path):
+    """CID = 3, a cylindrical system about the global z axis: the offset (0.1, 0, 0) is along the
+    radius through the grid (2.0, 0.1, 0.0); CID = -1: X1 to X3 are the point itself; CID = 8, a
+    rectangular system turned 90 degrees about z, turns the offset and the inertia.  On one grid,
+    the offset one is refused when the scene takes it."""
+    _, mesh = strip_bdf(tmp_path, "")
+    tip = tip_grids(mesh)[1]                                           # (2.0, 0.1, 0.0)
+    cards = "CORD2C,3,0,0.,0.,0.,0.,0.,1.\n,1.,0.,0.\n" + f"CONM2,5,{tip},3,2.0,0.1,0.,0.\nCONM2,6,{tip},-1,3.0,2.0,0.1,0.\n" \
+        + "CORD2R,8,0,0.,0.,0.,0.,0.,1.\n,0.,1.,0.\n" + f"CONM2,7,{tip},8,1.0,0.1,0.,0.\n,0.4,,0.3,,,0.2\n"
+    path, _ = strip_bdf(tmp_path, cards)
+    masses = read_mesh_masses(tmp_path / "strip.bdf")
+    radial = np.array([2.0, 0.1, 0.0]) / np.hypot(2.0, 0.1)
+    np.testing.assert_allclose(masses["CONM2 5"].point, np.array([2.0, 0.1, 0.0]) + 0.1 * radial, atol=1e-14)
+    np.testing.assert_allclose(masses["CONM2 6"].point, [2.0, 0.1, 0.0], atol=1e-14)
+    np.testing.assert_allclose(masses["CONM2 7"].point, [2.0, 0.2, 0.0], atol=1e-14)   # system 8's x is y
+    np.testing.assert_allclose(masses["CONM2 7"].inertia, np.diag([0.3, 0.4, 0.2]), atol=1e-14)
+    with pytest.raises(SceneError, match=r"'bodies.strip.masses' is \"mesh\", but CONM2 5 at .* carried on GRID "
+                                         rf"{tip}, is carried by one node or by nodes on one line"):
+        load_scene(path)
+
+
+def read_mesh_masses(path) -> dict:
+    from shellbody.mesh.io import read_mesh
+
+    return {m.name: m for m in read_mesh(path).point_masses}
+
+
+def test_a_files_masses_left_out_of_the_scene_are_warned_of(tmp_path):
+    _, mesh = strip_bdf(tmp_path, "")
+    path, _ = strip_bdf(tmp_path, f"CONM2,5,{tip_grids(mesh)[0]},,2.0\n", masses="")
+    with pytest.warns(ShellbodyWarning, match=r"mesh 'strip.bdf' gives 1 point masses \(CONM2 5; 2 in all\) that "
+                                              r"'bodies.strip.masses' leaves out: masses = \"mesh\" takes them"):
+        load_scene(path)
+
+
+def test_rigid_elements_carried_otherwise_than_an_rbe3_of_equal_weights_are_warned_of(tmp_path):
+    _, mesh = strip_bdf(tmp_path, "")
+    tip = tip_grids(mesh)
+    cards = "GRID,900,,2.0,0.1,0.0\nGRID,901,,2.0,0.1,0.0\n" \
+            f"RBE2,8,900,123456,{tip[0]},{tip[1]},{tip[2]}\nCONM2,5,900,,2.0\n" \
+            f"RBE3,9,,901,123,1.0,123,{tip[0]},{tip[1]}\n,2.0,123,{tip[2]}\nCONM2,6,901,,1.0\n"
+    path, _ = strip_bdf(tmp_path, cards)
+    with pytest.warns(ShellbodyWarning, match=r"RBE2 8 \(.*\) ties its grids rigidly, which also stiffens the shell "
+                                              r"there; RBE3 9 \(.*\) has weights \[1.0, 2.0\]"):
+        body = load_scene(path).bodies["strip"]
+    assert [(m.name, len(m.nodes)) for m in body.masses] == [("CONM2 5", 3), ("CONM2 6", 3)]
+
+
+@pytest.mark.parametrize("cards,match", [
+    ("GRID,900,,2.5,0.1,0.0\nCONM2,5,900,,2.0\n",
+     r"CONM2 5 at .* is on GRID 900, which is on no shell element, and no RBE3 or RBE2 ties it to shell grids"),
+    ("GRID,900,,2.5,0.1,0.0\nGRID,901,,2.6,0.1,0.0\nRBE3,9,,900,123,1.0,123,901,1,2\nCONM2,5,900,,2.0\n",
+     r"CONM2 5 at .* is carried through RBE3 9 by GRID 901, which is on no shell element"),
+    ("CONM2,5,1,,-2.0\n", r"CONM2 5 at .* has mass -2: it must be > 0 \(or 0 with an inertia\)"),
+    ("CONM2,5,1,4,2.0\n", r"CONM2 5 \(.*\) is given in coordinate system 4, which no CORD1R/C/S or CORD2R/C/S card"),
+])
+def test_conm2_cards_shellbody_cannot_carry_are_refused(tmp_path, cards, match):
+    path, _ = strip_bdf(tmp_path, cards)
+    with pytest.raises(SceneError, match=match):
+        load_scene(path)
+
+
+def strip_inp(tmp_path, cards: str):
+    """The strip as an Abaqus input (node labels 1..) with ``cards`` added, and its scene taking
+    the file's masses."""
+    import meshio
+
+    mesh = scene(tmp_path, "", "bare.toml").bodies["strip"].mesh
+    meshio.write(tmp_path / "strip.inp", meshio.Mesh(mesh.nodes, [("triangle", mesh.triangles)]), file_format="abaqus")
+    (tmp_path / "strip.inp").write_text((tmp_path / "strip.inp").read_text().replace("R3D3", "S3") + cards)
+    bdf, _ = strip_bdf(tmp_path, "")
+    text = bdf.read_text().replace('file = "strip.bdf"', 'file = "strip.inp"')
+    text = text.replace('material = "mesh"', 'material = "steel"').replace('thickness = "mesh"', "thickness = 0.01")
+    path = tmp_path / "from_inp.toml"
+    path.write_text(text)
+    return path, mesh
+
+
+def test_abaqus_mass_elements_are_the_scenes_point_masses_on_their_nodes(tmp_path):
+    """A MASS element of 10 kg on each tip node (one set, and one by an *Elset) gives the scene's
+    masses of 10 kg at those nodes, to the bit."""
+    _, mesh = strip_inp(tmp_path, "")
+    tip = tip_grids(mesh)
+    cards = (f"*Element, type=MASS, elset=TIPS\n9001, {tip[0]}\n9002, {tip[1]}\n*Element, type=MASS\n9003, {tip[2]}\n"
+             "*Elset, elset=LAST\n9003\n*Mass, elset=TIPS\n10.,\n*Mass, elset=LAST\n10.\n")
+    path, _ = strip_inp(tmp_path, cards)
+    from_file = load_scene(path).bodies["strip"]
+    own = "".join(f"[bodies.strip.masses.m{g}]\nnear = {mesh.nodes[g - 1].tolist()}\nmass = 10.0\n" for g in tip)
+    scene_body = scene(tmp_path, own).bodies["strip"]
+    assert sorted(m.name for m in from_file.masses) == [f"mass on node {g}" for g in sorted(tip)]
+    a, b = body_operators(from_file).mass_matrix(), body_operators(scene_body).mass_matrix()
+    assert abs(a - b).max() == 0.0
+
+
+@pytest.mark.parametrize("cards,match", [
+    ("*Element, type=ROTARYI, elset=R\n9001, 5\n*Rotary Inertia, elset=R\n0.1, 0.1, 0.1\n",
+     r"'bodies.strip.masses' is \"mesh\", but mass on node 5 at .*ROTARYI element 9001\), carried on node 5, is "
+     r"carried by one node"),
+    ("*Element, type=MASS, elset=M\n9001, 5\n*Mass, elset=M, type=ANISOTROPIC\n1., 2., 3.\n",
+     r"gives element set 'M' an anisotropic mass or a local orientation"),
+    ("*Element, type=MASS, elset=M\n9001, 999\n*Mass, elset=M\n1.\n",
+     r"MASS element 9001 is on node 999, which is no node of the shell's mesh"),
+    ("*Mass, elset=NONE\n1.\n", r"names element set 'NONE', which holds no MASS element"),
+    ("", r"'bodies.strip.masses' is \"mesh\", but mesh 'strip.inp' gives no point mass"),
+])
+def test_abaqus_masses_shellbody_cannot_carry_are_refused(tmp_path, cards, match):
+    path, _ = strip_inp(tmp_path, cards)
+    with pytest.raises(SceneError, match=match):
+        load_scene(path)
+
+
+def test_a_files_mass_of_an_indefinite_inertia_is_refused(tmp_path):
+    _, mesh = strip_bdf(tmp_path, "")
+    nodes = [int(i) + 1 for i in np.flatnonzero(mesh.nodes[:, 0] >= 1.6 - 1e-9)]
+    cards = "GRID,900,,1.8,0.1,0.0\n" + free_field("RBE3", [7, "", 900, 123, "1.0", 123, *nodes]) \
+        + "CONM2,5,900,,5.0\n,0.1,0.5,0.1,,,0.1\n"   # I21 = 0.5 > I11, I22: not an inertia
+    path, _ = strip_bdf(tmp_path, cards)
+    with pytest.raises(SceneError, match=r"but CONM2 5 at .* has the inertia .* which is not positive semi-definite"):
+        load_scene(path)

@@ -16,7 +16,8 @@ the assembly's sets of the instance under their own names; ``*Include`` files ar
 One instance is read: the file's only one, or the one named (``instance`` in the scene's mesh
 table); a mesh of several would be bodies with no shared node (the ties between them are not read).
 The ``*Shell Section`` thicknesses, and the ``*Nodal Thickness`` lines of nodal-thickness sections,
-are read here for a body's ``thickness = "mesh"``.
+are read here for a body's ``thickness = "mesh"``, and the MASS and ROTARYI elements for its
+``masses = "mesh"`` (:mod:`.abaqus_masses`).
 """
 from __future__ import annotations
 
@@ -27,13 +28,15 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MeshError
+from .abaqus_masses import NodeMass, is_mass_element, node_masses
 from .abaqus_materials import materials, section_materials
 from .trimesh import FileMaterial
 
 WAY_OUT = ("write the input file without parts and an assembly (Abaqus/CAE: Model > Edit Attributes > "
            "'Do not use parts and assemblies in input files'), or export the mesh as one part")
-MESH_KEYWORDS = ("node", "element", "nset", "elset", "shell section", "nodal thickness")   # what a mesh takes of a part
-NOT_FOR_MESHIO = ("node", "shell section", "nodal thickness")   # read here; "node" is written flat
+MESH_KEYWORDS = ("node", "element", "nset", "elset", "shell section", "nodal thickness", "mass",
+                 "rotary inertia")   # what a mesh takes of a part
+NOT_FOR_MESHIO = ("node", "shell section", "nodal thickness", "mass", "rotary inertia")   # read here; "node" is written flat
 # element families that meshio reads as triangles or quads but that are no shells: rigid surfaces
 # and axisymmetric sections.  meshio's own writer gives every triangle R3D3 and every quad CAX4P, so a
 # file of those alone is a surface mesh; beside shell elements they are another part of the model.
@@ -64,6 +67,7 @@ class FlatInput:
     nodal_sections: list[str]          # element sets whose *Shell Section takes its thickness from the nodes
     nodal_thickness: list[tuple[str, float]]   # (node label or node set, thickness) of *Nodal Thickness
     section_materials: dict[str, FileMaterial]   # element set -> the material its *Shell Section names
+    node_masses: list[NodeMass]        # point masses of MASS and ROTARYI elements
 
 
 def _blocks(path: Path, text: str) -> list[_Block]:
@@ -256,14 +260,14 @@ def flat_input(path: Path, text: str, instance: str | None = None) -> FlatInput:
         first += len(b.data)
     _refuse_non_shells(path, [b for b in blocks if b.keyword == "element"])
     for b in blocks:
-        if b.keyword in MESH_KEYWORDS and b.keyword not in NOT_FOR_MESHIO:
+        if b.keyword in MESH_KEYWORDS and b.keyword not in NOT_FOR_MESHIO and not is_mass_element(b):
             lines += [b.line, *b.data]
     sections = dict(_shell_section(path, b) for b in blocks if b.keyword == "shell section")
     nodal = [b.options.get("elset", "?") for b in blocks
              if b.keyword == "shell section" and "nodal thickness" in b.options]
     thickness = [entry for b in blocks if b.keyword == "nodal thickness" for entry in _nodal_thickness(path, b)]
     return FlatInput("\n".join(lines) + "\n", instance, unread, sections, nodal, thickness,
-                     section_materials(blocks, known))
+                     section_materials(blocks, known), node_masses(path, blocks))
 
 
 def _nodal_thickness(path: Path, block: _Block) -> list[tuple[str, float]]:

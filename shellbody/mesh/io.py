@@ -16,7 +16,8 @@ from .gmsh_input import check_binary, checked_labels
 from .labels import file_labels, file_text
 from .nastran_input import NASTRAN_SUFFIXES, meshio_mesh, property_set
 from .quads import split_quads
-from .trimesh import FileMaterial, TriMesh
+from .abaqus_masses import NodeMass
+from .trimesh import FileMass, FileMaterial, TriMesh
 
 LOG = logging.getLogger(__name__)
 SURFACE_CELLS = {"triangle": 1, "quad": 4}   # meshio's cell types that become elements: triangles a cell
@@ -130,6 +131,8 @@ class _Prepared:
     nodal_thickness: list[tuple[str, float]] = field(default_factory=list)   # Abaqus: (node or node set, t)
     section_materials: dict[str, FileMaterial] = field(default_factory=dict)
     mesh: object | None = None        # meshio's Mesh, made here (Nastran)
+    point_masses: list[FileMass] = field(default_factory=list)   # Nastran CONM2
+    node_masses: list[NodeMass] = field(default_factory=list)     # Abaqus MASS and ROTARYI elements
 
 
 def _prepared(path: Path, instance: str | None) -> _Prepared:
@@ -146,11 +149,11 @@ def _prepared(path: Path, instance: str | None) -> _Prepared:
                      "nodes and are not read", path, flat.instance, flat.unread_sets)
         return _Prepared(flat.text, io.StringIO(flat.text), "abaqus", flat.shell_sections,
                          nodal_sections=flat.nodal_sections, nodal_thickness=flat.nodal_thickness,
-                         section_materials=flat.section_materials)
+                         section_materials=flat.section_materials, node_masses=flat.node_masses)
     if suffix in NASTRAN_SUFFIXES:
         bulk = meshio_mesh(path, path.read_text(errors="replace"))
         return _Prepared(None, None, "nastran", bulk.shell_sections, corner_thicknesses=bulk.corner_thicknesses,
-                         section_materials=bulk.section_materials, mesh=bulk.mesh)
+                         section_materials=bulk.section_materials, mesh=bulk.mesh, point_masses=bulk.point_masses)
     if suffix == ".msh" and text is None:
         check_binary(path, path.read_bytes())
     return _Prepared(text, path, None, labels=checked_labels(path, text) if suffix == ".msh" and text is not None
@@ -198,6 +201,21 @@ def _corner_thickness(path: Path, m, blocks: dict[int, "_Block"], prepared: _Pre
             nodal[element_sets.get(name, np.zeros(0, int))] = True
         values[~nodal] = np.nan
     return values
+
+
+def _node_masses(path: Path, masses: list[NodeMass], points: np.ndarray,
+                 node_labels: np.ndarray | None) -> list[FileMass]:
+    """The Abaqus point masses on their nodes; one on a node the mesh does not have is refused."""
+    index = {str(label): i for i, label in enumerate(node_labels)} if node_labels is not None else {}
+    out = []
+    for m in masses:
+        if m.label not in index:
+            raise MeshError(f"mesh file '{path}': {m.elements} is on node {m.label}, which is no node of the shell's "
+                            "mesh (a reference point's coupling is not read): give the mass in the scene")
+        i = index[m.label]
+        out.append(FileMass(f"mass on node {m.label}", np.array([i]), points[i], m.mass, m.inertia,
+                            f"'{path}' ({m.elements})", f"on node {m.label}"))
+    return out
 
 
 def _warn_of_other_elements(path: Path, m) -> None:
@@ -288,6 +306,7 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
         shell_sections=prepared.shell_sections,
         section_materials=prepared.section_materials,
         corner_thickness=_corner_thickness(path, m, blocks, prepared, node_labels, element_sets, len(tris)),
+        point_masses=prepared.point_masses + _node_masses(path, prepared.node_masses, points, node_labels),
     )
     _refuse_collapsed_quads(mesh, blocks, path)
     return mesh

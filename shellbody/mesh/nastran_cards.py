@@ -9,6 +9,7 @@ file of bulk data alone) to ``ENDDATA`` (or the end).  Text after a ``$`` is a c
 """
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,7 +38,7 @@ class Card:
         return self._value(k, int, default, "an integer")
 
     def number(self, k: int, default: float = 0.0) -> float:
-        return self._value(k, to_float, default, "a number")
+        return self._value(k, to_finite, default, "a finite number")
 
     def _value(self, k: int, convert, default, kind: str):
         text = self.data[k] if k < len(self.data) else ""
@@ -49,6 +50,14 @@ class Card:
 
 def _field_name(k: int) -> str:
     return f"field {k % 8 + 2}" + (f" of its continuation line {k // 8}" if k >= 8 else "")
+
+
+def to_finite(field: str) -> float:
+    """A field's number, refused (ValueError) where it overflows to inf or is NaN."""
+    value = to_float(field)
+    if not math.isfinite(value):
+        raise ValueError(field)
+    return value
 
 
 def to_float(field: str) -> float:

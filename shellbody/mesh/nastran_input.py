@@ -9,23 +9,25 @@ cards are read here (:mod:`.nastran_cards`), the grids placed in the basic syste
 Each property id is an element set ``property_<PID>``, and each PSHELL card's T its thickness,
 for a body's ``thickness = "mesh"``; an element's corner thicknesses (T1 to T4), where its card
 gives them, override its property's; each property's MID1 is its material
-(:mod:`.nastran_materials`), for ``material = "mesh"``.
+(:mod:`.nastran_materials`), for ``material = "mesh"``; CONM2 cards are point masses
+(:mod:`.nastran_masses`), for ``masses = "mesh"``.
 """
 from __future__ import annotations
 
 import logging
 import warnings
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import MeshError, ShellbodyWarning
 from .nastran_cards import Card, bulk_cards
+from .nastran_masses import MASS_CARDS, point_masses
 from .nastran_materials import section_materials
-from .nastran_systems import SYSTEM_CARDS, basic_coordinates
-from .trimesh import FileMaterial
+from .nastran_systems import SYSTEM_CARDS, Systems, basic_coordinates, coordinate_systems
+from .trimesh import FileMass, FileMaterial
 
 LOG = logging.getLogger(__name__)
 NASTRAN_SUFFIXES = (".bdf", ".nas", ".fem")   # what meshio reads as Nastran
@@ -34,7 +36,7 @@ SHELL_CARDS = {"CTRIA3": 3, "CTRIAR": 3, "CQUAD4": 4, "CQUADR": 4}   # the eleme
 NOT_SHELLS = ("CTRIA6", "CTRIAX", "CTRIAX6", "CTRAX3", "CTRAX6", "CQUAD8", "CQUAD", "CQUADX", "CQUADX4",
               "CQUADX8", "CQUAD9", "CSHEAR", "CTETRA", "CPENTA", "CHEXA", "CPYRAM", "CPYRA")
 COMPOSITES = ("PCOMP", "PCOMPG")   # laminate properties: no one thickness
-READ_CARDS = ("GRID", "GRDSET", "PSHELL", "MAT1", *COMPOSITES, *SYSTEM_CARDS, *SHELL_CARDS)
+READ_CARDS = ("GRID", "GRDSET", "PSHELL", "MAT1", *COMPOSITES, *SYSTEM_CARDS, *SHELL_CARDS, *MASS_CARDS)
 RIGID = ("RBE", "RBAR", "RROD", "RTRPLT", "RJOINT", "RSPLINE")   # rigid elements, which tie grids
 
 
@@ -44,14 +46,15 @@ class NastranInput:
     shell_sections: dict[str, float]   # element set -> PSHELL T (NaN: none)
     corner_thicknesses: dict[int, list[float]]   # element id -> its corner thicknesses, where its card gives them
     section_materials: dict[str, FileMaterial]   # element set -> its PSHELL's MID1
+    point_masses: list[FileMass]                 # the CONM2 masses, their nodes indices of the mesh's points
 
 
 def property_set(pid: int) -> str:
     return f"property_{pid}"
 
 
-def _grids(path: Path, cards: list[Card]) -> tuple[np.ndarray, np.ndarray]:
-    """(ids, (n, 3) basic coordinates) of the GRID cards."""
+def _grids(path: Path, cards: list[Card]) -> tuple[np.ndarray, np.ndarray, Systems]:
+    """(ids, (n, 3) basic coordinates) of the GRID cards, and the file's coordinate systems."""
     grids = [c for c in cards if c.name == "GRID"]
     settings = [c for c in cards if c.name == "GRDSET"]
     default_cp = settings[-1].integer(1) if settings else 0
@@ -59,7 +62,8 @@ def _grids(path: Path, cards: list[Card]) -> tuple[np.ndarray, np.ndarray]:
     _refuse_repeated(ids, grids, "GRID")
     systems = np.array([c.integer(1, default_cp) for c in grids], dtype=np.int64)
     local = np.array([[c.number(k) for k in (2, 3, 4)] for c in grids]).reshape(-1, 3)
-    return ids, basic_coordinates(path, cards, ids, systems, local)
+    found = coordinate_systems(path, cards, ids, systems, local)
+    return ids, basic_coordinates(found, ids, systems, local), found
 
 
 def _refuse_repeated(ids: np.ndarray, cards: list[Card], what: str) -> None:
@@ -69,6 +73,10 @@ def _refuse_repeated(ids: np.ndarray, cards: list[Card], what: str) -> None:
         places = [c.where for c, i in zip(cards, ids) if i == twice]
         raise MeshError(f"{what} {twice} is defined twice, at {places[0]} and at {places[1]} "
                         f"({int((counts > 1).sum())} ids defined more than once)")
+
+
+def _element_grids(card: Card) -> list[int]:
+    return [card.integer(k) for k in range(2, 2 + SHELL_CARDS[card.name])]
 
 
 def _pid(card: Card) -> int:
@@ -90,7 +98,7 @@ def _cells(shells: list[Card], grid_ids: np.ndarray) -> tuple[list, list[np.ndar
     runs: list[tuple[str, list, list, list]] = []   # (cell type, rows, element ids, property ids)
     for card in shells:
         n = SHELL_CARDS[card.name]
-        eid, grids = card.integer(0), [card.integer(k) for k in range(2, 2 + n)]
+        eid, grids = card.integer(0), _element_grids(card)
         missing = [g for g in grids if g not in index]
         if missing:
             raise MeshError(f"{card.name} element {eid} at {card.where} uses GRID {missing[0]}, which the file does "
@@ -184,15 +192,23 @@ def meshio_mesh(path: Path, text: str) -> NastranInput:
         raise MeshError(f"{other.name} element {other.field(0)} at {other.where} is no linear "
                         f"shell element ({', '.join(SHELL_CARDS)}), which shellbody cannot use: leave it out of "
                         "the shell's mesh")
-    grid_ids, points = _grids(path, cards)
+    grid_ids, points, systems = _grids(path, cards)
     shells = [c for c in cards if c.name in SHELL_CARDS]
+    has_masses = any(c.name in MASS_CARDS for c in cards)   # the shell grids cost a pass over every element
+    on_shells = {g for c in shells for g in _element_grids(c)} if has_masses else set()
+    masses, off_shell, carriers = point_masses(path, cards, systems, on_shells)
+    kept = ~np.isin(grid_ids, list(off_shell))   # a mass's own grid is no node of the shell
+    grid_ids, points = grid_ids[kept], points[kept]
     cells, eids, pids = _cells(shells, grid_ids)
     _refuse_repeated(np.concatenate(eids) if eids else np.zeros(0, np.int64), shells, "element")
     thickness = _thicknesses(path, cards)
     corners = {c.integer(0): values for c in shells if (values := _corner_thicknesses(c, thickness)) is not None}
-    _report_unread(path, Counter(c.name for c in cards if c.name not in READ_CARDS))
+    read = {id(c) for c in carriers}
+    _report_unread(path, Counter(c.name for c in cards if c.name not in READ_CARDS and id(c) not in read))
     mesh = meshio.Mesh(points, cells, cell_data={"nastran:ref": pids} if cells else None)
     mesh.points_id, mesh.cells_id = grid_ids, eids   # as meshio's Nastran reader keeps them
     sections = {property_set(pid): t for pid, t in thickness.items()}
     materials = {property_set(pid): m for pid, m in section_materials(cards).items()}
-    return NastranInput(mesh, sections, corners, materials)
+    index = {g: i for i, g in enumerate(grid_ids.tolist())}
+    carried = [replace(mass, nodes=np.array([index[g] for g in grids], dtype=np.int64)) for mass, grids in masses]
+    return NastranInput(mesh, sections, corners, materials, carried)

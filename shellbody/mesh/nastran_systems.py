@@ -38,6 +38,23 @@ class System:
                                  r * np.cos(theta)])
         return self.origin + x @ self.axes.T
 
+    def local_axes(self, point: np.ndarray) -> np.ndarray:
+        """(3, 3) the columns the unit directions of this system's coordinates at ``point`` (basic):
+        its axes, or (r, theta, z), or (r, theta, phi) there, as Nastran takes a displacement system
+        (and a CONM2's offsets) at a grid."""
+        if self.kind == "R":
+            return self.axes
+        d = self.axes.T @ (np.asarray(point, float) - self.origin)
+        phi = np.arctan2(d[1], d[0])
+        c, s = np.cos(phi), np.sin(phi)
+        if self.kind == "C":
+            local = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        else:
+            theta = np.arctan2(np.hypot(d[0], d[1]), d[2])
+            ct, st = np.cos(theta), np.sin(theta)
+            local = np.array([[st * c, ct * c, -s], [st * s, ct * s, c], [ct, -st, 0.0]])
+        return self.axes @ local
+
 
 BASIC = System("R", np.zeros(3), np.eye(3))
 
@@ -54,7 +71,7 @@ def _through(kind: str, a: np.ndarray, b: np.ndarray, c: np.ndarray, card: Card,
     return System(kind, a, np.column_stack([np.cross(y, z), y, z]))
 
 
-class _Resolver:
+class Systems:
     """The systems and grids of a file, each placed in the basic system when first asked for."""
 
     def __init__(self, path: Path, cards: list[Card], grids: dict[int, tuple[int, np.ndarray]]):
@@ -111,15 +128,19 @@ class _Resolver:
         return self.placed[gid]
 
 
-def basic_coordinates(path: Path, cards: list[Card], ids: np.ndarray, systems: np.ndarray,
-                      local: np.ndarray) -> np.ndarray:
-    """(n, 3) basic coordinates of the grids ``ids`` given at ``local`` in the systems ``systems``
-    (0: basic), the coordinate systems defined by ``cards``."""
-    resolver = _Resolver(path, cards, {int(g): (int(cp), x) for g, cp, x in zip(ids, systems, local)})
+def coordinate_systems(path: Path, cards: list[Card], ids: np.ndarray, systems: np.ndarray,
+                       local: np.ndarray) -> Systems:
+    """The coordinate systems that ``cards`` define, and the grids ``ids`` given at ``local`` in the
+    systems ``systems`` (0: basic)."""
+    return Systems(path, cards, {int(g): (int(cp), x) for g, cp, x in zip(ids, systems, local)})
+
+
+def basic_coordinates(found: Systems, ids: np.ndarray, systems: np.ndarray, local: np.ndarray) -> np.ndarray:
+    """(n, 3) basic coordinates of the grids ``ids`` given at ``local`` in the systems ``systems``."""
     out = np.array(local, dtype=float)
     for cp in np.unique(systems):
         if cp == 0:
             continue
         rows = np.flatnonzero(systems == cp)
-        out[rows] = resolver.system(int(cp), f"GRID {ids[rows[0]]}").to_basic(local[rows])
+        out[rows] = found.system(int(cp), f"GRID {ids[rows[0]]}").to_basic(local[rows])
     return out

@@ -12,6 +12,12 @@ import scipy.sparse as sp
 LOCAL_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
 
 
+def triangle_areas(nodes: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Area of each triangle (half the norm of the edge cross product)."""
+    p = nodes[triangles]
+    return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+
+
 def _labelled(labels: np.ndarray | None, indices) -> list[int]:
     indices = np.asarray(indices, dtype=np.int64)
     return (labels[indices] if labels is not None else indices).tolist()
@@ -29,6 +35,21 @@ class FileMaterial:
     unusable: str = ""
 
 
+@dataclass(frozen=True, eq=False)
+class FileMass:
+    """A point mass a mesh file gives (a Nastran CONM2): the nodes that carry it (indices), its
+    centre of mass, mass and inertia about it (global axes), its name and place in the file, and
+    how the file carries it (on a grid, or through a rigid element)."""
+
+    name: str
+    nodes: np.ndarray
+    point: np.ndarray
+    mass: float
+    inertia: np.ndarray
+    where: str
+    carrier: str
+
+
 @dataclass
 class TriMesh:
     """A triangulated mid-surface.
@@ -40,7 +61,8 @@ class TriMesh:
     messages give 0-based indices.  ``shell_sections`` maps element sets to the thickness the file
     gives them (Abaqus ``*Shell Section``, Nastran PSHELL); ``corner_thickness`` (E, 3) the thickness
     it gives at each triangle's corners (NaN: none), which overrides them (:mod:`.corner_thickness`);
-    ``section_materials`` maps element sets to the material their section names.
+    ``section_materials`` maps element sets to the material their section names; ``point_masses``
+    are the point masses it gives.
     """
 
     nodes: np.ndarray
@@ -53,6 +75,7 @@ class TriMesh:
     shell_sections: dict[str, float] = field(default_factory=dict)
     corner_thickness: np.ndarray | None = None
     section_materials: dict[str, FileMaterial] = field(default_factory=dict)
+    point_masses: list[FileMass] = field(default_factory=list)
 
     def node_name(self, i: int) -> str:
         return f"node {self.node_labels[i]}" if self.node_labels is not None else f"node {i} (0-based)"

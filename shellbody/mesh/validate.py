@@ -7,13 +7,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import MeshError
 from ..limits import MAX_MAGNITUDE, TOO_LARGE
-from .trimesh import TriMesh
-
-
-def triangle_areas(nodes: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """Area of each triangle (half the norm of the edge cross product)."""
-    p = nodes[triangles]
-    return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+from .trimesh import TriMesh, triangle_areas
 
 
 # neighbours whose normals differ by more than 150 degrees overlap: a real fold (a box beam's

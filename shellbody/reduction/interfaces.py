@@ -22,7 +22,8 @@ import scipy.sparse as sp
 
 from ..errors import SceneError
 from ..linalg import column_nodes
-from ..rigid_motion import rigid_fit, rigid_link
+from ..rigid_fit import rigid_fit
+from ..rigid_motion import rigid_link
 
 
 @dataclass(frozen=True)

@@ -15,16 +15,16 @@ from ..errors import MeshError, SceneError, ShellbodyWarning
 from ..material import Material, Section
 from ..mesh import generators
 from ..mesh.io import read_mesh
-from ..mesh.trimesh import TriMesh
-from ..mesh.validate import triangle_areas, validate_mesh
-from ..point_masses import PointMass
+from ..mesh.trimesh import TriMesh, triangle_areas
+from ..mesh.validate import validate_mesh
 from .expressions import number_or_expression
 from .expressions import Expression
 from .model import (DOF_NAMES, Accuracy, ControllerSpec, FrameLoad, InterfaceSpec, JointSpec, Load, Probe,
                     RigidBody, Scene, ShellBody, Simulation, Support)
 from .sections import (FROM_MESH, material_by_region, material_from_sections, thickness_by_region,
                        thickness_from_sections, warn_of_other_file_materials)
-from .selections import select_nodes
+from .masses import body_masses, inertia_matrix
+from .selections import check_lever, select_nodes
 from .signals import connection, signal_fmu
 from .table import Table, non_negative, one_of, positive
 
@@ -266,9 +266,9 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
             point = np.asarray(it.vector("point"))
             kind = it.get("kind", str, "rigid", one_of("rigid", "average"))
             interfaces[iname] = InterfaceSpec(iname, select_nodes(mesh, it, selections), point, kind)
-            _check_lever(it, interfaces[iname].nodes, point, mesh, "interface's")
+            check_lever(it, interfaces[iname].nodes, point, mesh, "interface's")
         ti.finish()
-    masses = _point_masses(t.table("masses", None), mesh, selections)
+    masses = body_masses(t, mesh, selections)
     frame = t.get("frame", str, "mean")
     if frame != "mean" and (frame not in interfaces or interfaces[frame].kind != "rigid"):
         raise t.error("frame", f"must be 'mean' (mean axes) or a rigid interface of the body "
@@ -308,7 +308,7 @@ def _rigid_body(t: Table, name: str, materials) -> RigidBody:
         inertia = mass / 12.0 * np.diag([sq[1] + sq[2], sq[0] + sq[2], sq[0] + sq[1]])
     else:
         mass = t.get("mass", float, check=positive)
-        inertia = _inertia(t, positive=True)
+        inertia = inertia_matrix(t, definite=True)
         centre = np.asarray(t.vector("centre"))
     frames = {"centre": centre}
     tf = t.table("frames", None)
@@ -318,48 +318,6 @@ def _rigid_body(t: Table, name: str, materials) -> RigidBody:
         tf.finish()
     t.finish()
     return RigidBody(name, mass, inertia, centre, frames)
-
-
-def _inertia(t: Table, positive: bool) -> np.ndarray:
-    """``inertia``: three principal moments or a symmetric 3x3 matrix, positive definite, or with
-    ``positive`` false semi-definite (a point mass's may be zero)."""
-    try:
-        inertia = np.asarray(t.get("inertia", list), float)
-    except (TypeError, ValueError):   # strings, ragged rows
-        inertia = None
-    if inertia is not None and inertia.shape == (3,):
-        inertia = np.diag(inertia)
-    shaped = inertia is not None and inertia.shape == (3, 3) and np.isfinite(inertia).all() \
-        and np.allclose(inertia, inertia.T)
-    lowest = np.linalg.eigvalsh(inertia).min() if shaped else np.nan
-    if not shaped or (lowest <= 0 if positive else lowest < -1e-12 * np.abs(inertia).max()):
-        kind = "positive" if positive else "non-negative"
-        raise t.error("inertia", f"must be three {kind} principal moments or a symmetric {kind} "
-                                 f"{'' if positive else 'semi-'}definite 3x3 matrix")
-    return inertia
-
-
-def _point_masses(t: Table | None, mesh: TriMesh, selections: dict[str, np.ndarray]) -> list[PointMass]:
-    """``[bodies.NAME.masses.MASS]``: a mass, its ``point`` (default: its nodes' centroid), its
-    ``inertia`` about the point (default none), and one selection form of [sets] for the nodes that
-    carry it (:mod:`shellbody.point_masses`)."""
-    if t is None:
-        return []
-    masses = []
-    for name in t.keys():
-        mt = t.table(name)
-        mass = mt.get("mass", float, check=positive)
-        inertia = _inertia(mt, positive=False) if "inertia" in mt else np.zeros((3, 3))
-        point = np.asarray(mt.vector("point")) if "point" in mt else None
-        nodes = select_nodes(mesh, mt, selections)
-        point = mesh.nodes[nodes].mean(axis=0) if point is None else point
-        _check_lever(mt, nodes, point, mesh, "mass's")
-        masses.append(PointMass(name, nodes, point, mass, inertia))
-        problem = masses[-1].problem(mesh.nodes)
-        if problem:
-            raise SceneError(f"{mt.source}: the point mass [{mt.path}] {problem}")
-    t.finish()
-    return masses
 
 
 def _frame_ref(t: Table, key: str, frames: dict[str, set], ground_ok: bool):
@@ -405,21 +363,6 @@ def _check_set_points(scene: Scene) -> None:
                              f"'{sources[0]}'; give one")
         if len(sources) > 1:
             raise SceneError(f"{scene.path}: the set-point of driven joint '{j.name}' is fed twice ({sources})")
-
-
-MAX_LEVER = 50   # body sizes from an interface point to its nearest node
-
-
-def _check_lever(t: Table, nodes: np.ndarray, point: np.ndarray, mesh: TriMesh, whose: str) -> None:
-    """A rigid lever that long makes the reduction lose the body's modes to round-off: on the double
-    pendulum's shell (0.5 m) a tip point 25 m away ran, one 50 m away had its free-free modes
-    refused as inaccurate, and 5e6 m made the mass matrix lose its positivity."""
-    size = float(np.ptp(mesh.nodes, axis=0).max())
-    lever = float(np.linalg.norm(mesh.nodes[nodes] - point, axis=1).min())
-    if lever > MAX_LEVER * size:
-        raise t.error("point", f"is {lever:.3g} from the {whose} nearest node, {lever / size:.0f} times the body's "
-                               f"size ({size:.3g}); beyond {MAX_LEVER} sizes the reduction loses the body's modes to "
-                               "round-off: put the point on the body, or make the lever a rigid body")
 
 
 ASSEMBLY_GAP = 1e-6   # of the larger body's size: room for the rounding of a scene's coordinates

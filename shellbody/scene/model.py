@@ -10,8 +10,7 @@ from ..elements.base import Plane, ShellElement
 from ..elements.options import ElementOptions
 from ..errors import SceneError
 from ..material import Material, Section
-from ..mesh.trimesh import TriMesh
-from ..mesh.validate import triangle_areas
+from ..mesh.trimesh import TriMesh, triangle_areas
 from ..point_masses import PointMass
 from .expressions import Expression
 

@@ -14,6 +14,20 @@ from .table import Table, positive
 
 KINDS = ("set", "box", "plane", "cylinder", "near", "union", "intersection", "all")
 
+MAX_LEVER = 50   # body sizes from an interface's or a point mass's point to its nearest node
+
+
+def check_lever(t: Table, nodes: np.ndarray, point: np.ndarray, mesh: TriMesh, whose: str) -> None:
+    """A rigid lever that long makes the reduction lose the body's modes to round-off: on the double
+    pendulum's shell (0.5 m) a tip point 25 m away ran, one 50 m away had its free-free modes
+    refused as inaccurate, and 5e6 m made the mass matrix lose its positivity."""
+    size = float(np.ptp(mesh.nodes, axis=0).max())
+    lever = float(np.linalg.norm(mesh.nodes[nodes] - point, axis=1).min())
+    if lever > MAX_LEVER * size:
+        raise t.error("point", f"is {lever:.3g} from the {whose} nearest node, {lever / size:.0f} times the body's "
+                               f"size ({size:.3g}); beyond {MAX_LEVER} sizes the reduction loses the body's modes to "
+                               "round-off: put the point on the body, or make the lever a rigid body")
+
 
 def _unit(t: Table, key: str) -> np.ndarray:
     v = np.asarray(t.vector(key))

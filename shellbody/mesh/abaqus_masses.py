@@ -1,0 +1,92 @@
+"""The point masses of an Abaqus input: MASS and ROTARYI elements on shell nodes, with the ``*Mass``
+and ``*Rotary Inertia`` of their element sets.
+
+A MASS element (one node) carries the isotropic mass of its set's ``*Mass`` line; a ROTARYI element
+the inertia I11, I22, I33, I12, I13, I23 of its set's ``*Rotary Inertia`` about its node, in global
+axes.  A node's MASS and ROTARYI elements make one point mass on it.  meshio reads neither (it
+stops on them), so they are taken out of the text meshio reads here; anisotropic masses and local
+orientations are refused, naming the set.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import MeshError
+
+MASS_TYPES = ("MASS", "ROTARYI")
+
+
+@dataclass(frozen=True)
+class NodeMass:
+    """A point mass on the node ``label``: its mass and inertia, and the elements that give them."""
+
+    label: str
+    mass: float
+    inertia: np.ndarray
+    elements: str
+
+
+def is_mass_element(block) -> bool:
+    return block.keyword == "element" and block.options.get("type", "").upper() in MASS_TYPES
+
+
+def _labels(path: Path, block) -> list[str]:
+    """The element labels of an ``*Elset`` block (``generate``: first, last, step)."""
+    values = [v.strip() for line in block.data for v in line.split(",") if v.strip()]
+    if "generate" not in block.options:
+        return values
+    try:
+        first, last, step = (int(v) for v in (values + ["1"])[:3])
+    except ValueError:
+        raise MeshError(f"mesh file '{path}': '{block.line}' generates no labels from {values}") from None
+    return [str(k) for k in range(first, last + 1, step)]
+
+
+def _first_numbers(path: Path, block, count: int) -> list[float]:
+    values = [v.strip() for line in block.data for v in line.split(",") if v.strip()]
+    try:
+        numbers = [float(v) for v in values[:count]]
+    except ValueError:
+        numbers = []
+    if not numbers:
+        raise MeshError(f"mesh file '{path}': '{block.line}' has no number on its data line")
+    return numbers + [0.0] * (count - len(numbers))
+
+
+def node_masses(path: Path, blocks: list) -> list[NodeMass]:
+    """The point masses of the MASS and ROTARYI elements of ``blocks`` (module docstring)."""
+    node_of: dict[str, tuple[str, str]] = {}   # element label -> (its node, its type)
+    sets: dict[str, list[str]] = {}
+    for b in blocks:
+        if is_mass_element(b):
+            for line in b.data:
+                label, node, *_ = [f.strip() for f in line.split(",")] + [""]
+                node_of[label] = (node, b.options["type"].upper())
+                if b.options.get("elset"):
+                    sets.setdefault(b.options["elset"].lower(), []).append(label)
+        elif b.keyword == "elset":
+            sets.setdefault(b.options.get("elset", "").lower(), []).extend(_labels(path, b))
+    per_node: dict[str, list] = {}
+    for b in blocks:
+        if b.keyword not in ("mass", "rotary inertia"):
+            continue
+        elset = b.options.get("elset", "")
+        if "orientation" in b.options or b.options.get("type", "isotropic").lower() != "isotropic":
+            raise MeshError(f"mesh file '{path}': '{b.line}' gives element set '{elset}' an anisotropic mass or a "
+                            "local orientation, which shellbody does not read: give it in global axes")
+        kind = "MASS" if b.keyword == "mass" else "ROTARYI"
+        elements = [e for e in sets.get(elset.lower(), []) if node_of.get(e, ("", ""))[1] == kind]
+        if not elements:
+            raise MeshError(f"mesh file '{path}': '{b.line}' names element set '{elset}', which holds no {kind} element")
+        if kind == "MASS":
+            value, inertia = _first_numbers(path, b, 1)[0], np.zeros((3, 3))
+        else:
+            i11, i22, i33, i12, i13, i23 = _first_numbers(path, b, 6)
+            value, inertia = 0.0, np.array([[i11, i12, i13], [i12, i22, i23], [i13, i23, i33]])
+        for e in elements:
+            per_node.setdefault(node_of[e][0], []).append((value, inertia, f"{kind} element {e}"))
+    return [NodeMass(node, sum(v for v, _, _ in parts), sum(i for _, i, _ in parts),
+                     " and ".join(w for _, _, w in parts)) for node, parts in per_node.items()]
