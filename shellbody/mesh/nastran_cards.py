@@ -53,18 +53,15 @@ def _field_name(k: int) -> str:
 
 
 def to_finite(field: str) -> float:
-    """A field's number, refused (ValueError) where it overflows to inf or is NaN."""
-    value = to_float(field)
+    """A field's number (Nastran's 1.-2 and 1.D-2 too), refused (ValueError) where it overflows to
+    inf or is NaN."""
+    try:
+        value = float(field)
+    except ValueError:
+        value = float(_EXPONENT.sub(r"\1e\2", field.strip().upper().replace("D", "E")))
     if not math.isfinite(value):
         raise ValueError(field)
     return value
-
-
-def to_float(field: str) -> float:
-    try:
-        return float(field)
-    except ValueError:   # Nastran's 1.-2 and 1.D-2
-        return float(_EXPONENT.sub(r"\1e\2", field.strip().upper().replace("D", "E")))
 
 
 def _line_fields(line: str, large: bool) -> list[str]:

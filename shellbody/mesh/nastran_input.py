@@ -194,17 +194,20 @@ def meshio_mesh(path: Path, text: str) -> NastranInput:
                         "the shell's mesh")
     grid_ids, points, systems = _grids(path, cards)
     shells = [c for c in cards if c.name in SHELL_CARDS]
-    has_masses = any(c.name in MASS_CARDS for c in cards)   # the shell grids cost a pass over every element
-    on_shells = {g for c in shells for g in _element_grids(c)} if has_masses else set()
-    masses, off_shell, carriers = point_masses(path, cards, systems, on_shells)
-    kept = ~np.isin(grid_ids, list(off_shell))   # a mass's own grid is no node of the shell
-    grid_ids, points = grid_ids[kept], points[kept]
+    names = Counter(c.name for c in cards)
+    masses, off_shell, carriers = [], set(), []
+    if any(names[m] for m in MASS_CARDS):   # the shell grids cost a pass over every element
+        on_shells = {g for c in shells for g in _element_grids(c)}
+        masses, off_shell, carriers = point_masses(path, cards, systems, on_shells)
+        kept = ~np.isin(grid_ids, list(off_shell))   # a mass's own grid is no node of the shell
+        grid_ids, points = grid_ids[kept], points[kept]
     cells, eids, pids = _cells(shells, grid_ids)
     _refuse_repeated(np.concatenate(eids) if eids else np.zeros(0, np.int64), shells, "element")
     thickness = _thicknesses(path, cards)
     corners = {c.integer(0): values for c in shells if (values := _corner_thicknesses(c, thickness)) is not None}
-    read = {id(c) for c in carriers}
-    _report_unread(path, Counter(c.name for c in cards if c.name not in READ_CARDS and id(c) not in read))
+    unread = Counter({name: n for name, n in names.items() if name not in READ_CARDS})
+    unread.subtract(c.name for c in carriers)   # the rigid elements read as masses' carriers
+    _report_unread(path, +unread)
     mesh = meshio.Mesh(points, cells, cell_data={"nastran:ref": pids} if cells else None)
     mesh.points_id, mesh.cells_id = grid_ids, eids   # as meshio's Nastran reader keeps them
     sections = {property_set(pid): t for pid, t in thickness.items()}
