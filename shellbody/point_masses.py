@@ -6,7 +6,7 @@ the translations of the nodes that carry it (RBE3-like, :func:`~shellbody.rigid_
 its kinetic energy is v^T W^T diag(m I, J) W v / 2 with W (6, 6n) the fit.  The shell's stiffness
 is unchanged, and a rigid motion of the shell moves the mass rigidly, so the body's mass, centre of
 mass and inertia tensor include it exactly.  One node, or nodes on one line, carry a mass on
-them only, with no inertia about them.
+them only, with no inertia about them (the scene then spreads it over their neighbours too).
 """
 from __future__ import annotations
 
@@ -31,16 +31,13 @@ class PointMass:
         """(6, 6) its mass in its own (u, theta): diag(m I, J)."""
         return np.block([[self.mass * np.eye(3), np.zeros((3, 3))], [np.zeros((3, 3)), self.inertia]])
 
-    def problem(self, nodes_xyz: np.ndarray) -> str | None:
-        """Why its nodes cannot carry it, or None: a motion they cannot tell from rest (:func:`rigid_fit`)
-        must move none of its mass, so one node or nodes on one line carry a mass on them only, with
-        no inertia about them."""
+    def carried(self, nodes_xyz: np.ndarray) -> bool:
+        """Whether its nodes can carry it: a motion they cannot tell from rest (:func:`rigid_fit`) must
+        move none of its mass, so one node or nodes on one line carry a mass on them only, with no
+        inertia about them."""
         _, undefined = rigid_fit(nodes_xyz[self.nodes], self.point, self.nodes, len(nodes_xyz))
-        moved = self._local() @ undefined
-        if undefined.size and np.abs(moved).max() > 1e-9 * max(self.mass, np.abs(self.inertia).max()):
-            return ("is carried by one node or by nodes on one line, which hold a mass on them only, without an "
-                    "inertia about them: an offset point or an inertia needs three or more nodes not on one line")
-        return None
+        return not undefined.size or \
+            np.abs(self._local() @ undefined).max() <= 1e-9 * max(self.mass, np.abs(self.inertia).max())
 
     def matrix(self, nodes_xyz: np.ndarray) -> sp.csr_matrix:
         """(6n, 6n) W^T diag(m I, J) W, W the rigid fit of the carrying nodes' translations."""

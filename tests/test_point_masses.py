@@ -1,5 +1,7 @@
 """Point masses a shell carries ([bodies.NAME.masses.MASS]): their rigid-body inertia, gravity, modes
 against a beam with a tip mass, reduced bodies, and the scenes that are refused."""
+import re
+
 import numpy as np
 import pytest
 from scipy.optimize import brentq
@@ -49,6 +51,26 @@ def test_a_point_mass_moves_rigidly_with_the_shell(tmp_path):
     assert np.abs(added - exact).max() < 1e-12 * np.abs(exact).max()
 
 
+@pytest.mark.parametrize("extra,carriers", [
+    ('[bodies.strip.masses.m]\nnear = [2.0, 0.0, 0.0]\nmass = 1.0\ninertia = [0.1, 0.2, 0.3]', "(1 node, 4 with"),
+    ('[bodies.strip.masses.m]\nnear = [2.0, 0.0, 0.0]\nmass = 1.0\npoint = [2.0, 0.0, 0.1]', "(1 node, 4 with"),
+    ('[bodies.strip.masses.m]\nset = "u1"\nmass = 1.0\npoint = [2.0, 0.1, 0.1]', "(3 nodes, 6 with"),
+])
+def test_a_mass_its_nodes_cannot_turn_is_spread_over_their_neighbours_and_moves_rigidly(tmp_path, extra, carriers):
+    """One node, or the tip edge's line of nodes, cannot carry an inertia or an offset point: the mass
+    is carried by them and their neighbours, warned of, and a rigid motion still moves it rigidly."""
+    with pytest.warns(ShellbodyWarning, match=r"'bodies.strip.masses': m " + re.escape(carriers)):
+        body = scene(tmp_path, extra).bodies["strip"]
+    bare = scene(tmp_path, "", "bare.toml").bodies["strip"]
+    (m,) = body.masses
+    R = rigid_body_modes(body.mesh.nodes, np.zeros(3))
+    added = R.T @ body_operators(body).mass_matrix() @ R - R.T @ body_operators(bare).mass_matrix() @ R
+    d = m.point
+    exact = np.block([[m.mass * np.eye(3), -m.mass * skew(d)],
+                      [m.mass * skew(d), m.inertia + m.mass * (d @ d * np.eye(3) - np.outer(d, d))]])
+    assert np.abs(added - exact).max() < 1e-12 * np.abs(exact).max()
+
+
 def test_gravity_on_a_tip_mass_is_its_weight_spread_over_the_nodes_that_carry_it(tmp_path):
     """The mass at its nodes' centroid: its weight m g on the three tip nodes, a third each."""
     gravity = '[[loads]]\ntype = "gravity"\nvalue = [0.0, 0.0, -9.81]\n'
@@ -91,12 +113,6 @@ def test_a_reduced_body_carries_its_point_masses(tmp_path):
 
 
 @pytest.mark.parametrize("extra,match", [
-    ('[bodies.strip.masses.m]\nnear = [2.0, 0.0, 0.0]\nmass = 1.0\ninertia = [0.1, 0.1, 0.1]',
-     r"the point mass \[bodies.strip.masses.m\] is carried by one node or by nodes on one line, which hold"),
-    ('[bodies.strip.masses.m]\nnear = [2.0, 0.0, 0.0]\nmass = 1.0\npoint = [2.0, 0.0, 0.1]',
-     r"is carried by one node or by nodes on one line, which hold a mass on them only"),
-    ('[bodies.strip.masses.m]\nset = "u1"\nmass = 1.0\npoint = [2.0, 0.1, 0.1]',
-     r"an offset point or an inertia needs three or more nodes not on one line"),
     ('[bodies.strip.masses.m]\nset = "u1"\nmass = -1.0', r"'bodies.strip.masses.m.mass' must be > 0"),
     ('[bodies.strip.masses.m]\nset = "u1"\nmass = 1.0\ninertia = [1.0, -1.0, 1.0]',
      r"'bodies.strip.masses.m.inertia' must be three non-negative principal moments"),
@@ -104,7 +120,7 @@ def test_a_reduced_body_carries_its_point_masses(tmp_path):
      'point = [1000.0, 0.0, 0.0]', r"'bodies.strip.masses.m.point' is 999 from the mass's nearest node"),
     ('[bodies.strip.masses.m]\nmass = 1.0', r"selection 'bodies.strip.masses.m' needs exactly one of"),
 ])
-def test_point_masses_their_nodes_cannot_carry_are_refused(tmp_path, extra, match):
+def test_bad_point_masses_are_refused_naming_the_key(tmp_path, extra, match):
     with pytest.raises(SceneError, match=match):
         scene(tmp_path, extra)
 
@@ -175,7 +191,7 @@ def test_conm2_offsets_in_a_cylindrical_system_and_the_basic_one(tmp_path):
     """CID = 3, a cylindrical system about the global z axis: the offset (0.1, 0, 0) is along the
     radius through the grid (2.0, 0.1, 0.0); CID = -1: X1 to X3 are the point itself; CID = 8, a
     rectangular system turned 90 degrees about z, turns the offset and the inertia.  On one grid,
-    the offset one is refused when the scene takes it."""
+    the offset ones are spread over it and its neighbours, and said."""
     _, mesh = strip_bdf(tmp_path, "")
     tip = tip_grids(mesh)[1]                                           # (2.0, 0.1, 0.0)
     cards = "CORD2C,3,0,0.,0.,0.,0.,0.,1.\n,1.,0.,0.\n" + f"CONM2,5,{tip},3,2.0,0.1,0.,0.\nCONM2,6,{tip},-1,3.0,2.0,0.1,0.\n" \
@@ -187,9 +203,11 @@ def test_conm2_offsets_in_a_cylindrical_system_and_the_basic_one(tmp_path):
     np.testing.assert_allclose(masses["CONM2 6"].point, [2.0, 0.1, 0.0], atol=1e-14)
     np.testing.assert_allclose(masses["CONM2 7"].point, [2.0, 0.2, 0.0], atol=1e-14)   # system 8's x is y
     np.testing.assert_allclose(masses["CONM2 7"].inertia, np.diag([0.3, 0.4, 0.2]), atol=1e-14)
-    with pytest.raises(SceneError, match=r"'bodies.strip.masses' is \"mesh\", but CONM2 5 at .* carried on GRID "
-                                         rf"{tip}, is carried by one node or by nodes on one line"):
-        load_scene(path)
+    with pytest.warns(ShellbodyWarning, match=r"'bodies.strip.masses': CONM2 5 \(1 node, 4 with their neighbours\), "
+                                              r"CONM2 7 \(1 node, 4 with their neighbours\): these point masses have an "
+                                              r"offset point or an inertia"):
+        body = load_scene(path).bodies["strip"]
+    assert [len(m.nodes) for m in body.masses] == [4, 1, 4]   # CONM2 6 has neither
 
 
 def read_mesh_masses(path) -> dict:
@@ -266,9 +284,6 @@ def test_abaqus_mass_elements_are_the_scenes_point_masses_on_their_nodes(tmp_pat
 
 
 @pytest.mark.parametrize("cards,match", [
-    ("*Element, type=ROTARYI, elset=R\n9001, 5\n*Rotary Inertia, elset=R\n0.1, 0.1, 0.1\n",
-     r"'bodies.strip.masses' is \"mesh\", but mass on node 5 at .*ROTARYI element 9001\), carried on node 5, is "
-     r"carried by one node"),
     ("*Element, type=MASS, elset=M\n9001, 5\n*Mass, elset=M, type=ANISOTROPIC\n1., 2., 3.\n",
      r"gives element set 'M' an anisotropic mass or a local orientation"),
     ("*Element, type=MASS, elset=M\n9001, 999\n*Mass, elset=M\n1.\n",

@@ -7,7 +7,7 @@ import warnings
 
 import numpy as np
 
-from ..errors import SceneError, ShellbodyWarning
+from ..errors import ShellbodyWarning
 from ..mesh.trimesh import TriMesh
 from ..point_masses import PointMass
 from .sections import FROM_MESH
@@ -34,15 +34,35 @@ def _file_masses(t: Table, mesh: TriMesh) -> list[PointMass]:
     if not mesh.point_masses:
         raise t.error("masses", f"is \"{FROM_MESH}\", but mesh '{mesh.name}' gives no point mass (Nastran CONM2 "
                                 "cards and Abaqus MASS elements do)")
-    masses = []
+    masses, spread = [], []
     for found in mesh.point_masses:
-        masses.append(PointMass(found.name, found.nodes, found.point, found.mass, found.inertia))
-        problem = masses[-1].problem(mesh.nodes) if semi_definite(found.inertia) else \
-            f"has the inertia {found.inertia.tolist()}, which is not positive semi-definite"
-        if problem:
-            raise t.error("masses", f"is \"{FROM_MESH}\", but {found.name} at {found.where}, carried "
-                                    f"{found.carrier}, {problem}")
+        if not semi_definite(found.inertia):
+            raise t.error("masses", f"is \"{FROM_MESH}\", but {found.name} at {found.where} has the inertia "
+                                    f"{found.inertia.tolist()}, which is not positive semi-definite")
+        masses.append(_carried(PointMass(found.name, found.nodes, found.point, found.mass, found.inertia), mesh,
+                               spread))
+    _warn_of_spread(t.source, t.key_path("masses"), spread)
     return masses
+
+
+def _carried(mass: PointMass, mesh: TriMesh, spread: list[str]) -> PointMass:
+    """The mass on its nodes, or where they cannot carry it (one node, or nodes on one line, under an
+    offset point or an inertia: :meth:`PointMass.carried`) on them and their neighbours, which
+    ``spread`` notes.  The neighbours take in a whole triangle, so they can."""
+    if mass.carried(mesh.nodes):
+        return mass
+    ring = np.unique(mesh.triangles[np.isin(mesh.triangles, mass.nodes).any(axis=1)])
+    spread.append(f"{mass.name} ({len(mass.nodes)} node{'s' * (len(mass.nodes) > 1)}, {len(ring)} with their "
+                  "neighbours)")
+    return PointMass(mass.name, ring, mass.point, mass.mass, mass.inertia)
+
+
+def _warn_of_spread(source: str, key: str, spread: list[str]) -> None:
+    if spread:
+        warnings.warn(f"{source}: '{key}': {', '.join(spread)}: these point masses have an "
+                      "offset point or an inertia that one node, or nodes on one line, cannot carry, so each is "
+                      "carried by its nodes and their neighbours (their least-squares rigid fit), the rotation of "
+                      "the patch around it", ShellbodyWarning, stacklevel=5)
 
 
 def semi_definite(inertia: np.ndarray) -> bool:
@@ -73,7 +93,7 @@ def _scene_masses(t: Table | None, mesh: TriMesh, selections: dict[str, np.ndarr
     carry it (:mod:`shellbody.point_masses`)."""
     if t is None:
         return []
-    masses = []
+    masses, spread = [], []
     for name in t.keys():
         mt = t.table(name)
         mass = mt.get("mass", float, check=positive)
@@ -82,9 +102,7 @@ def _scene_masses(t: Table | None, mesh: TriMesh, selections: dict[str, np.ndarr
         nodes = select_nodes(mesh, mt, selections)
         point = mesh.nodes[nodes].mean(axis=0) if point is None else point
         check_lever(mt, nodes, point, mesh, "mass's")
-        masses.append(PointMass(name, nodes, point, mass, inertia))
-        problem = masses[-1].problem(mesh.nodes)
-        if problem:
-            raise SceneError(f"{mt.source}: the point mass [{mt.path}] {problem}")
+        masses.append(_carried(PointMass(name, nodes, point, mass, inertia), mesh, spread))
     t.finish()
+    _warn_of_spread(t.source, t.path, spread)
     return masses
