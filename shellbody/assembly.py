@@ -277,7 +277,8 @@ def mass_matrix(mesh: TriMesh, section: Section, lumped: bool = False,
 
 def mass_parts(mesh: TriMesh, section: Section, lumped: bool = False, director: NodalDirector | None = None,
                masses: Sequence[PointMass] = ()) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-    """Consistent (or nodal-lumped) mass: rho t N_i N_j on translations, rho t^3/12 on theta_x, theta_y.
+    """Consistent (or nodal-lumped) mass: (rho t + nsm) N_i N_j on translations, nsm the section's
+    non-structural mass per area, rho t^3/12 on theta_x, theta_y.
 
     Returned as the translational (membrane, rho t) and rotary (bending,
     rho t^3/12) parts, which the flexible-body inertia keeps apart.
@@ -296,7 +297,8 @@ def mass_parts(mesh: TriMesh, section: Section, lumped: bool = False, director: 
     pair = np.eye(3) / 3.0 if lumped else (np.ones((3, 3)) + np.eye(3)) / 12.0
     a = geom.area[:, None, None] * pair                       # (E, 3, 3) int N_l N_m dA
     tris, n_nodes = mesh.triangles, mesh.n_nodes
-    scalar = _blocks(rho * t * a, tris, tris, (n_nodes, n_nodes))
+    areal = rho * t + np.asarray(section.nonstructural)[..., None, None] if np.any(section.nonstructural) else rho * t
+    scalar = _blocks(areal * a, tris, tris, (n_nodes, n_nodes))
     translation = sp.kron(scalar, sp.diags([1.0, 1, 1, 0, 0, 0]), format="csr")
     n = geom.normals
     proj = np.eye(3) - n[:, :, None] * n[:, None, :]          # (E, 3, 3)

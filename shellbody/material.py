@@ -66,11 +66,14 @@ class MaterialMap:
 class Section:
     """A material at a thickness, each one for the whole shell or one per element (E,):
     D_m = t D0, D_b = t^3/12 D0, D_s = kappa t G I (Eq. 78).  ``parts`` (E,) labels the parts over
-    which a thickness given at element corners is continuous (None: the elements of one thickness)."""
+    which a thickness given at element corners is continuous (None: the elements of one thickness);
+    ``nonstructural`` is a mass per area that adds no stiffness (paint, insulation, fuel: Nastran's
+    PSHELL NSM), one or one per element."""
 
     material: Material | MaterialMap
     thickness: float | np.ndarray
     parts: np.ndarray | None = None
+    nonstructural: float | np.ndarray = 0.0
 
     @property
     def uniform(self) -> bool:
@@ -97,6 +100,10 @@ class Section:
     def element_density(self, n_elements: int) -> np.ndarray:
         """(E,) each element's density rho."""
         return np.broadcast_to(np.asarray(self.material.rho, float), (n_elements,))
+
+    def areal_mass(self, n_elements: int) -> np.ndarray:
+        """(E,) each element's mass per area: rho t and its non-structural mass."""
+        return self.element_density(n_elements) * self.element_thickness(n_elements) + self.nonstructural
 
     def regions(self, n_elements: int) -> np.ndarray | None:
         """(E,) labels of the parts of one thickness (or of a continuous one, ``parts``) and one

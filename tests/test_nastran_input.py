@@ -251,15 +251,16 @@ def test_cards_that_carry_stiffness_or_mass_left_out_are_warned_of(tmp_path):
 
 
 def test_pshell_cards_that_nastran_models_otherwise_are_warned_of(tmp_path):
-    """A PSHELL without MID2 is a membrane in Nastran; 12I/T^3, TS/T, NSM and MID4 change its
-    bending, shear, mass and coupling; shellbody's shell has none of these."""
+    """A PSHELL without MID2 is a membrane in Nastran; 12I/T^3, TS/T and MID4 change its bending,
+    shear and coupling; shellbody's shell has none of these.  Its NSM is read."""
     path = _plates(tmp_path, {"PSHELL,1,1,.01,1": "PSHELL,1,1,.01,,,,,2.5", "PSHELL         2       1    2.-2       1":
                               "PSHELL         2       1    2.-2       1      .5       1      .7"})
     with pytest.warns(ShellbodyWarning) as caught:
-        assert read_mesh(path).shell_sections["property_1"] == 0.01
+        mesh = read_mesh(path)
+    assert mesh.shell_sections["property_1"] == 0.01 and mesh.section_nonstructural == {"property_1": 2.5}
     message = str(caught[0].message)
-    assert "PSHELL 1 (" in message and "has no MID2, which makes it a membrane in Nastran, adds the non-structural " \
-        "mass NSM = 2.5 per area" in message
+    assert "PSHELL 1 (" in message and "has no MID2, which makes it a membrane in Nastran" in message
+    assert "NSM" not in message   # read: nonstructural_mass = "mesh" takes it
     assert "PSHELL 2 (" in message and "scales its bending stiffness by 12I/T^3 = 0.5, has the shear ratio TS/T = 0.7" \
         in message and "PSHELL 3" not in message
     composite = _plates(tmp_path, {}, "PCOMP,4,,,,,,,\n,1,.002,0.\n")

@@ -251,15 +251,15 @@ def test_conm2_cards_shellbody_cannot_carry_are_refused(tmp_path, cards, match):
         load_scene(path)
 
 
-def strip_inp(tmp_path, cards: str):
-    """The strip as an Abaqus input (node labels 1..) with ``cards`` added, and its scene taking
-    the file's masses."""
+def strip_inp(tmp_path, cards: str, masses: str = 'masses = "mesh"\n'):
+    """The strip as an Abaqus input (node labels 1..) with ``cards`` added, and its scene with
+    ``masses`` in the body table."""
     import meshio
 
     mesh = scene(tmp_path, "", "bare.toml").bodies["strip"].mesh
     meshio.write(tmp_path / "strip.inp", meshio.Mesh(mesh.nodes, [("triangle", mesh.triangles)]), file_format="abaqus")
     (tmp_path / "strip.inp").write_text((tmp_path / "strip.inp").read_text().replace("R3D3", "S3") + cards)
-    bdf, _ = strip_bdf(tmp_path, "")
+    bdf, _ = strip_bdf(tmp_path, "", masses)
     text = bdf.read_text().replace('file = "strip.bdf"', 'file = "strip.inp"')
     text = text.replace('material = "mesh"', 'material = "steel"').replace('thickness = "mesh"', "thickness = 0.01")
     path = tmp_path / "from_inp.toml"

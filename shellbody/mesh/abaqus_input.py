@@ -35,8 +35,9 @@ from .trimesh import FileMaterial
 WAY_OUT = ("write the input file without parts and an assembly (Abaqus/CAE: Model > Edit Attributes > "
            "'Do not use parts and assemblies in input files'), or export the mesh as one part")
 MESH_KEYWORDS = ("node", "element", "nset", "elset", "shell section", "nodal thickness", "mass",
-                 "rotary inertia")   # what a mesh takes of a part
-NOT_FOR_MESHIO = ("node", "shell section", "nodal thickness", "mass", "rotary inertia")   # read here; "node" is written flat
+                 "rotary inertia", "nonstructural mass")   # what a mesh takes of a part
+NOT_FOR_MESHIO = ("node", "shell section", "nodal thickness", "mass", "rotary inertia",
+                  "nonstructural mass")   # read here; "node" is written flat
 # element families that meshio reads as triangles or quads but that are no shells: rigid surfaces
 # and axisymmetric sections.  meshio's own writer gives every triangle R3D3 and every quad CAX4P, so a
 # file of those alone is a surface mesh; beside shell elements they are another part of the model.
@@ -68,6 +69,7 @@ class FlatInput:
     nodal_thickness: list[tuple[str, float]]   # (node label or node set, thickness) of *Nodal Thickness
     section_materials: dict[str, FileMaterial]   # element set -> the material its *Shell Section names
     node_masses: list[NodeMass]        # point masses of MASS and ROTARYI elements
+    nonstructural: list[tuple[str, str, float]]   # (element set, units, value) of *Nonstructural Mass
 
 
 def _blocks(path: Path, text: str) -> list[_Block]:
@@ -267,7 +269,24 @@ def flat_input(path: Path, text: str, instance: str | None = None) -> FlatInput:
              if b.keyword == "shell section" and "nodal thickness" in b.options]
     thickness = [entry for b in blocks if b.keyword == "nodal thickness" for entry in _nodal_thickness(path, b)]
     return FlatInput("\n".join(lines) + "\n", instance, unread, sections, nodal, thickness,
-                     section_materials(blocks, known), node_masses(path, blocks))
+                     section_materials(blocks, known), node_masses(path, blocks),
+                     [_nonstructural_mass(path, b) for b in blocks if b.keyword == "nonstructural mass"])
+
+
+def _nonstructural_mass(path: Path, block: _Block) -> tuple[str, str, float]:
+    """(element set, units, value) of a ``*Nonstructural Mass``: units ``mass per unit area`` or
+    ``total mass`` (spread over the set by area), the two a shell's mass can take."""
+    units = block.options.get("units", "").lower()
+    if units not in ("mass per unit area", "total mass"):
+        raise MeshError(f"mesh file '{path}': '{block.line}' gives a non-structural mass in units '{units}'; "
+                        "shellbody reads 'mass per unit area' and 'total mass' on shells")
+    try:
+        value = float(block.data[0].split(",")[0])
+    except (IndexError, ValueError):
+        raise MeshError(f"mesh file '{path}': '{block.line}' has no number on its data line") from None
+    if not value >= 0:
+        raise MeshError(f"mesh file '{path}': '{block.line}' gives the non-structural mass {value:g}, which must be >= 0")
+    return block.options.get("elset", "?"), units, value
 
 
 def _nodal_thickness(path: Path, block: _Block) -> list[tuple[str, float]]:

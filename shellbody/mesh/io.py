@@ -17,7 +17,7 @@ from .labels import file_labels, file_text
 from .nastran_input import NASTRAN_SUFFIXES, meshio_mesh, property_set
 from .quads import split_quads
 from .abaqus_masses import NodeMass
-from .trimesh import FileMass, FileMaterial, TriMesh
+from .trimesh import FileMass, FileMaterial, TriMesh, triangle_areas
 
 LOG = logging.getLogger(__name__)
 SURFACE_CELLS = {"triangle": 1, "quad": 4}   # meshio's cell types that become elements: triangles a cell
@@ -133,6 +133,8 @@ class _Prepared:
     mesh: object | None = None        # meshio's Mesh, made here (Nastran)
     point_masses: list[FileMass] = field(default_factory=list)   # Nastran CONM2
     node_masses: list[NodeMass] = field(default_factory=list)     # Abaqus MASS and ROTARYI elements
+    nonstructural: dict[str, float] = field(default_factory=dict)   # Nastran: element set -> NSM
+    nonstructural_by_units: list[tuple[str, str, float]] = field(default_factory=list)   # Abaqus
 
 
 def _prepared(path: Path, instance: str | None) -> _Prepared:
@@ -149,11 +151,13 @@ def _prepared(path: Path, instance: str | None) -> _Prepared:
                      "nodes and are not read", path, flat.instance, flat.unread_sets)
         return _Prepared(flat.text, io.StringIO(flat.text), "abaqus", flat.shell_sections,
                          nodal_sections=flat.nodal_sections, nodal_thickness=flat.nodal_thickness,
-                         section_materials=flat.section_materials, node_masses=flat.node_masses)
+                         section_materials=flat.section_materials, node_masses=flat.node_masses,
+                         nonstructural_by_units=flat.nonstructural)
     if suffix in NASTRAN_SUFFIXES:
         bulk = meshio_mesh(path, path.read_text(errors="replace"))
         return _Prepared(None, None, "nastran", bulk.shell_sections, corner_thicknesses=bulk.corner_thicknesses,
-                         section_materials=bulk.section_materials, mesh=bulk.mesh, point_masses=bulk.point_masses)
+                         section_materials=bulk.section_materials, mesh=bulk.mesh, point_masses=bulk.point_masses,
+                         nonstructural=bulk.section_nonstructural)
     if suffix == ".msh" and text is None:
         check_binary(path, path.read_bytes())
     return _Prepared(text, path, None, labels=checked_labels(path, text) if suffix == ".msh" and text is not None
@@ -201,6 +205,23 @@ def _corner_thickness(path: Path, m, blocks: dict[int, "_Block"], prepared: _Pre
             nodal[element_sets.get(name, np.zeros(0, int))] = True
         values[~nodal] = np.nan
     return values
+
+
+def _per_area(path: Path, given: list[tuple[str, str, float]], points: np.ndarray, tris: np.ndarray,
+              element_sets: dict[str, np.ndarray]) -> dict[str, float]:
+    """{element set: non-structural mass per area} of Abaqus ``*Nonstructural Mass`` lines, a total
+    mass spread over its set by area."""
+    sets = {name.lower(): elements for name, elements in element_sets.items()}   # Abaqus names ignore case
+    out = {}
+    for elset, units, value in given:
+        elements = sets.get(elset.lower())
+        if elements is None or not len(elements):
+            raise MeshError(f"mesh file '{path}': *Nonstructural Mass names element set '{elset}', which holds no "
+                            "shell element")
+        area = triangle_areas(points, tris[elements]).sum()
+        out[next(k for k in element_sets if k.lower() == elset.lower())] = value / area if units == "total mass" \
+            else value
+    return out
 
 
 def _node_masses(path: Path, masses: list[NodeMass], points: np.ndarray,
@@ -307,6 +328,8 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
         section_materials=prepared.section_materials,
         corner_thickness=_corner_thickness(path, m, blocks, prepared, node_labels, element_sets, len(tris)),
         point_masses=prepared.point_masses + _node_masses(path, prepared.node_masses, points, node_labels),
+        section_nonstructural=prepared.nonstructural | _per_area(path, prepared.nonstructural_by_units, points, tris,
+                                                                 element_sets),
     )
     _refuse_collapsed_quads(mesh, blocks, path)
     return mesh

@@ -47,6 +47,7 @@ class NastranInput:
     corner_thicknesses: dict[int, list[float]]   # element id -> its corner thicknesses, where its card gives them
     section_materials: dict[str, FileMaterial]   # element set -> its PSHELL's MID1
     point_masses: list[FileMass]                 # the CONM2 masses, their nodes indices of the mesh's points
+    section_nonstructural: dict[str, float]      # element set -> its PSHELL's NSM (where not 0)
 
 
 def property_set(pid: int) -> str:
@@ -140,7 +141,7 @@ def _thicknesses(path: Path, cards: list[Card]) -> dict[int, float]:
     differences = [f"PSHELL {c.integer(0)} ({c.where}) {', '.join(d)}" for c in pshells if (d := _pshell_differences(c))]
     if differences:
         warnings.warn(f"mesh file '{path}': {'; '.join(differences)}; shellbody's shell has its thickness's bending "
-                      "stiffness (12I/T^3 = 1), shear correction 5/6 and mass from its material's density alone",
+                      "stiffness (12I/T^3 = 1) and shear correction 5/6",
                       ShellbodyWarning, stacklevel=3)
     composites = {c.integer(0): np.nan for c in cards if c.name in COMPOSITES}
     return composites | {c.integer(0): c.number(2, np.nan) for c in pshells}
@@ -148,7 +149,8 @@ def _thicknesses(path: Path, cards: list[Card]) -> dict[int, float]:
 
 def _pshell_differences(card: Card) -> list[str]:
     """What the PSHELL card (PID MID1 T MID2 12I/T^3 MID3 TS/T NSM / Z1 Z2 MID4) has Nastran model
-    otherwise than a homogeneous Reissner-Mindlin shell of thickness T."""
+    otherwise than a homogeneous Reissner-Mindlin shell of thickness T (its NSM is read,
+    ``NastranInput.section_nonstructural``)."""
     out = []
     if not card.field(3):
         out.append("has no MID2, which makes it a membrane in Nastran")
@@ -158,8 +160,6 @@ def _pshell_differences(card: Card) -> list[str]:
         out.append(f"scales its bending stiffness by 12I/T^3 = {card.number(4):g}")
     if abs(card.number(6, 5 / 6) - 5 / 6) > 1e-6:
         out.append(f"has the shear ratio TS/T = {card.number(6):g}")
-    if card.number(7):
-        out.append(f"adds the non-structural mass NSM = {card.number(7):g} per area")
     if card.field(10):
         out.append("couples membrane and bending through MID4")
     return out
@@ -214,4 +214,5 @@ def meshio_mesh(path: Path, text: str) -> NastranInput:
     materials = {property_set(pid): m for pid, m in section_materials(cards).items()}
     index = {g: i for i, g in enumerate(grid_ids.tolist())}
     carried = [replace(mass, nodes=np.array([index[g] for g in grids], dtype=np.int64)) for mass, grids in masses]
-    return NastranInput(mesh, sections, corners, materials, carried)
+    nonstructural = {property_set(c.integer(0)): c.number(7) for c in cards if c.name == "PSHELL" and c.number(7)}
+    return NastranInput(mesh, sections, corners, materials, carried, nonstructural)

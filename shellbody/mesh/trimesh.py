@@ -62,7 +62,8 @@ class TriMesh:
     gives them (Abaqus ``*Shell Section``, Nastran PSHELL); ``corner_thickness`` (E, 3) the thickness
     it gives at each triangle's corners (NaN: none), which overrides them (:mod:`.corner_thickness`);
     ``section_materials`` maps element sets to the material their section names; ``point_masses``
-    are the point masses it gives.
+    are the point masses it gives; ``section_nonstructural`` maps element sets to the non-structural
+    mass per area their sections add.
     """
 
     nodes: np.ndarray
@@ -76,6 +77,7 @@ class TriMesh:
     corner_thickness: np.ndarray | None = None
     section_materials: dict[str, FileMaterial] = field(default_factory=dict)
     point_masses: list[FileMass] = field(default_factory=list)
+    section_nonstructural: dict[str, float] = field(default_factory=dict)   # element set -> mass per area
 
     def node_name(self, i: int) -> str:
         return f"node {self.node_labels[i]}" if self.node_labels is not None else f"node {i} (0-based)"

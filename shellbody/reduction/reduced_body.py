@@ -108,7 +108,7 @@ class ReducedBody:
         np.savez(path, basis=self.basis, origin=self.origin, nodes=self.mesh.nodes, triangles=self.mesh.triangles,
                  material=np.array([[mat.E, mat.nu, mat.rho] for mat in self.section.materials]),
                  material_of=m.of_element if isinstance(m, MaterialMap) else np.zeros(0, int),
-                 thickness=self.section.thickness,
+                 thickness=self.section.thickness, nonstructural=self.section.nonstructural,
                  thickness_parts=np.zeros(0, int) if self.section.parts is None else self.section.parts,
                  element=self.element,
                  options=np.array(self.options.key(), dtype=object).astype(str), held_nodes=self.held_nodes,
@@ -124,7 +124,8 @@ class ReducedBody:
                                    if k.startswith("inv_")})
         interfaces = {k[6:]: InterfaceFrame(d[k], d["ifmod_" + k[6:]]) for k in d.files if k.startswith("ifpos_")}
         return ReducedBody(basis=str(d["basis"]), origin=d["origin"], mesh=TriMesh(d["nodes"], d["triangles"]),
-                           section=Section(_material(d), _thickness(d["thickness"]), _parts(d)),
+                           section=Section(_material(d), _one_or_each(d["thickness"]), _parts(d),
+                                           _one_or_each(d["nonstructural"]) if "nonstructural" in d.files else 0.0),
                            element=str(d["element"]), options=_options(d["options"]), held_nodes=d["held_nodes"],
                            phi=d["phi"], omega2=d["omega2"],
                            invariants=inv, interfaces=interfaces, residual=d["residual"],
@@ -147,7 +148,7 @@ def _material(saved) -> Material | MaterialMap:
     return MaterialMap(materials, of) if len(of) else materials[0]
 
 
-def _thickness(saved: np.ndarray) -> float | np.ndarray:
+def _one_or_each(saved: np.ndarray) -> float | np.ndarray:
     return float(saved) if saved.ndim == 0 else saved
 
 
@@ -179,6 +180,8 @@ def input_key(mesh: TriMesh, section: Section, element: str, n_modes: int, basis
     h.update(repr(section.thickness).encode() if section.uniform else np.asarray(section.thickness).tobytes())
     if section.parts is not None:
         h.update(np.ascontiguousarray(section.parts, dtype=np.int64).tobytes())
+    if np.any(section.nonstructural):
+        h.update(b"nsm" + np.ascontiguousarray(section.nonstructural, dtype=float).tobytes())
     for f in interfaces:
         h.update(repr((f.name, f.kind, np.asarray(f.point, float).tolist())).encode())
         h.update(np.ascontiguousarray(f.nodes, dtype=np.int64).tobytes())

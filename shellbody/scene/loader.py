@@ -21,8 +21,8 @@ from .expressions import number_or_expression
 from .expressions import Expression
 from .model import (DOF_NAMES, Accuracy, ControllerSpec, FrameLoad, InterfaceSpec, JointSpec, Load, Probe,
                     RigidBody, Scene, ShellBody, Simulation, Support)
-from .sections import (FROM_MESH, material_by_region, material_from_sections, thickness_by_region,
-                       thickness_from_sections, warn_of_other_file_materials)
+from .sections import (FROM_MESH, material_by_region, material_from_sections, nonstructural_mass,
+                       thickness_by_region, thickness_from_sections, warn_of_other_file_materials)
 from .masses import body_masses, inertia_matrix
 from .selections import check_lever, select_nodes
 from .signals import connection, signal_fmu
@@ -235,6 +235,7 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
         thickness, parts = thickness_from_sections(t, mesh)
     elif thickness is None:
         thickness = thickness_by_region(t.table("thickness"), mesh, selections)
+    nonstructural = nonstructural_mass(t, mesh, selections)
     span = np.sqrt(triangle_areas(mesh.nodes, mesh.triangles).sum())
     thickest = float(np.max(thickness))
     if thickest > 0.5 * span:
@@ -283,7 +284,7 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
     else:
         material = material_from_sections(t, mesh) if mat == FROM_MESH else materials[mat]
     warn_of_other_file_materials(t, mesh, material)
-    return ShellBody(name, mesh, Section(material, thickness, parts), el, options, selections,
+    return ShellBody(name, mesh, Section(material, thickness, parts, nonstructural), el, options, selections,
                      modes=modes, basis=basis, damping=damping, rayleigh=tuple(rayleigh), interfaces=interfaces,
                      fmu=(base / fmu) if fmu is not None else None, geometric_stiffening=stiffening,
                      frame=None if frame == "mean" else frame, stated=stated, masses=masses)

@@ -51,8 +51,7 @@ class ShellBody:
     @property
     def mass(self) -> float:
         """The shell's mass and that of the point masses it carries."""
-        n = self.mesh.n_elements
-        areal = self.section.element_density(n) * self.section.element_thickness(n)
+        areal = self.section.areal_mass(self.mesh.n_elements)
         return float(areal @ triangle_areas(self.mesh.nodes, self.mesh.triangles)) + sum(m.mass for m in self.masses)
 
 

@@ -10,7 +10,7 @@ from ..errors import ShellbodyWarning
 from ..material import Material, MaterialMap
 from ..mesh.corner_thickness import continuous_parts
 from ..mesh.trimesh import TriMesh
-from .table import Table, positive
+from .table import Table, non_negative, positive
 
 FROM_MESH = "mesh"   # thickness or material = "mesh": what the mesh file's sections give
 
@@ -46,16 +46,47 @@ def _region_elements(t: Table, region: str, mesh: TriMesh, selections: dict[str,
                           f"node selection {sorted(selections) + sorted(mesh.node_sets)}")
 
 
-def thickness_by_region(t: Table, mesh: TriMesh, selections: dict[str, np.ndarray]) -> np.ndarray:
-    """A thickness per element from ``[bodies.NAME.thickness]``: ``default`` and one thickness per
-    region (:func:`_region_elements`)."""
-    given = _ByRegion(mesh, t.get("default", float, check=positive))
+def thickness_by_region(t: Table, mesh: TriMesh, selections: dict[str, np.ndarray], check=positive,
+                        what: str = "a thickness") -> np.ndarray:
+    """A thickness (or, with ``check`` and ``what``, another number) per element from a region table
+    such as ``[bodies.NAME.thickness]``: ``default`` and one value per region (:func:`_region_elements`)."""
+    given = _ByRegion(mesh, t.get("default", float, check=check), lambda value: f"{what} {value:g}")
     for region in t.keys():
         if region != "default":
-            value = t.get(region, float, check=positive)
+            value = t.get(region, float, check=check)
             given.give(_region_elements(t, region, mesh, selections), value, region,
                        lambda message: t.error(region, message))
     t.finish()
+    return given.values
+
+
+def nonstructural_mass(t: Table, mesh: TriMesh, selections: dict[str, np.ndarray]) -> float | np.ndarray:
+    """``nonstructural_mass``: a mass per area that adds no stiffness, one (default 0), a region table,
+    or ``"mesh"``, the file's (Nastran PSHELL NSM, Abaqus ``*Nonstructural Mass``); a file's the scene
+    leaves out is warned of."""
+    given = t.data.get("nonstructural_mass")
+    if given == FROM_MESH:
+        t.get("nonstructural_mass", str)
+        return _nonstructural_from_sections(t, mesh)
+    if mesh.section_nonstructural:
+        warnings.warn(f"{t.source}: mesh '{mesh.name}' gives a non-structural mass per area to element sets "
+                      f"{sorted(mesh.section_nonstructural)} that '{t.key_path('nonstructural_mass')}' leaves out: "
+                      f"nonstructural_mass = \"{FROM_MESH}\" takes it", ShellbodyWarning, stacklevel=4)
+    if isinstance(given, dict):
+        return thickness_by_region(t.table("nonstructural_mass"), mesh, selections, non_negative,
+                                   "a non-structural mass")
+    return t.get("nonstructural_mass", float, 0.0, non_negative)
+
+
+def _nonstructural_from_sections(t: Table, mesh: TriMesh) -> np.ndarray:
+    if not mesh.section_nonstructural:
+        raise t.error("nonstructural_mass", f"is \"{FROM_MESH}\", but mesh '{mesh.name}' gives none (Nastran "
+                                            "PSHELL NSM and Abaqus *Nonstructural Mass do)")
+    given = _ByRegion(mesh, 0.0, lambda value: f"a non-structural mass {value:g}")
+    for elset, value in mesh.section_nonstructural.items():
+        given.give(np.asarray(mesh.element_sets.get(elset, np.zeros(0, int))), value, elset,
+                   lambda message: t.error("nonstructural_mass", f"is \"{FROM_MESH}\", but element set '{elset}' "
+                                                                 f"{message}"))
     return given.values
 
 
