@@ -305,3 +305,61 @@ def test_a_files_mass_of_an_indefinite_inertia_is_refused(tmp_path):
     path, _ = strip_bdf(tmp_path, cards)
     with pytest.raises(SceneError, match=r"but CONM2 5 at .* has the inertia .* which is not positive semi-definite"):
         load_scene(path)
+
+
+def strip_assembly(tmp_path, assembly: str):
+    """The strip as Abaqus/CAE writes it: a part, one instance of it, and ``assembly`` added to the
+    assembly (reference points, couplings, masses); its scene takes the file's masses."""
+    path, mesh = strip_inp(tmp_path, "")
+    text = (tmp_path / "strip.inp").read_text()
+    (tmp_path / "strip.inp").write_text("*Part, name=STRIP\n" + text + "*End Part\n*Assembly, name=A\n"
+                                        "*Instance, name=STRIP-1, part=STRIP\n*End Instance\n" + assembly
+                                        + "*End Assembly\n")
+    return path, mesh
+
+
+def test_a_cae_point_mass_on_a_coupled_reference_point_is_the_scenes(tmp_path):
+    """Abaqus/CAE's point mass: a MASS and a ROTARYI element on a reference point that a distributing
+    coupling ties to a node set of the last 0.4 m; the scene's mass of those numbers, to round-off."""
+    _, mesh = strip_inp(tmp_path, "")
+    nodes = [int(i) + 1 for i in np.flatnonzero(mesh.nodes[:, 0] >= 1.6 - 1e-9)]
+    assembly = ("*Node\n1, 1.9, 0.15, 0.3\n*Nset, nset=RP\n1,\n*Nset, nset=PAD, instance=STRIP-1\n"
+                + ", ".join(map(str, nodes)) + "\n*Surface, type=NODE, name=PAD_CNS_, internal\nPAD, 1.\n"
+                "*Coupling, constraint name=MOUNT, ref node=RP, surface=PAD_CNS_\n*Distributing, weighting "
+                "method=UNIFORM\n*Element, type=MASS, elset=PM\n2, 1\n*Mass, elset=PM\n5.,\n*Element, type=ROTARYI, "
+                "elset=PR\n3, 1\n*Rotary Inertia, elset=PR\n0.4, 0.3, 0.2, 0.05, 0., 0.02\n")
+    path, _ = strip_assembly(tmp_path, assembly)
+    from_file = load_scene(path).bodies["strip"]
+    box = OFFSET.replace("min = [0.9, -1.0, -1.0], max = [1.3, 1.0, 1.0]", "min = [1.6, -1.0, -1.0], max = [2.1, 1.0, 1.0]") \
+        .replace("point = [1.1, 0.05, 0.3]", "point = [1.9, 0.15, 0.3]")
+    own = scene(tmp_path, box).bodies["strip"]
+    assert [m.name for m in from_file.masses] == ["mass of coupling MOUNT"]
+    a, b = body_operators(from_file).mass_matrix(), body_operators(own).mass_matrix()
+    assert abs(a - b).max() < 1e-12 * abs(b).max()
+
+
+@pytest.mark.parametrize("assembly,match", [
+    ("*Node\n1, 1.9, 0.15, 0.3\n*Element, type=MASS, elset=PM\n2, 1\n*Mass, elset=PM\n5.,\n",
+     r"MASS element 2 is on the reference point 1, which no \*Coupling ties to the shell"),
+    ("*Node\n1, 1.9, 0.15, 0.3\n*Surface, name=S\nE, SPOS\n*Coupling, constraint name=C, ref node=1, surface=S\n"
+     "*Distributing\n*Element, type=MASS, elset=PM\n2, 1\n*Mass, elset=PM\n5.,\n",
+     r"coupling 'C' ties its reference node to the element-based surface of '\*Surface, name=S'"),
+    ("*Element, type=MASS, elset=PM\n2, 77\n*Mass, elset=PM\n5.,\n",
+     r"MASS element 2 is on node 77, which is neither a node of instance 'STRIP-1' nor a reference point"),
+])
+def test_cae_masses_shellbody_cannot_carry_are_refused(tmp_path, assembly, match):
+    path, _ = strip_assembly(tmp_path, assembly)
+    with pytest.raises(SceneError, match=match):
+        load_scene(path)
+
+
+def test_a_cae_point_mass_on_a_shell_node_and_a_kinematic_coupling(tmp_path):
+    """A MASS element of the assembly on the instance's node (STRIP-1.5); a kinematic coupling is
+    carried as a distributing one and warned of."""
+    assembly = ("*Node\n1, 2.0, 0.1, 0.0\n*Nset, nset=TIP, instance=STRIP-1\n61, 62, 63\n*Surface, type=NODE, "
+                "name=T\nTIP, 1.\n*Coupling, constraint name=K, ref node=1, surface=T\n*Kinematic\n"
+                "*Element, type=MASS, elset=PM\n2, 1\n3, STRIP-1.5\n*Mass, elset=PM\n5.,\n")
+    path, _ = strip_assembly(tmp_path, assembly)
+    with pytest.warns(ShellbodyWarning, match=r"kinematic couplings \['K'\] tie their reference points rigidly"):
+        masses = load_scene(path).bodies["strip"].masses
+    assert sorted((m.name, len(m.nodes)) for m in masses) == [("mass of coupling K", 3), ("mass on node 5", 1)]

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MeshError
-from .abaqus_masses import NodeMass, is_mass_element, node_masses
+from .abaqus_masses import CoupledMass, NodeMass, coupled_masses, is_mass_element, node_masses
 from .abaqus_materials import materials, section_materials
 from .trimesh import FileMaterial
 
@@ -69,6 +69,7 @@ class FlatInput:
     nodal_thickness: list[tuple[str, float]]   # (node label or node set, thickness) of *Nodal Thickness
     section_materials: dict[str, FileMaterial]   # element set -> the material its *Shell Section names
     node_masses: list[NodeMass]        # point masses of MASS and ROTARYI elements
+    coupled_masses: list[CoupledMass]  # point masses on the assembly's reference points, by their couplings
     nonstructural: list[tuple[str, str, float]]   # (element set, units, value) of *Nonstructural Mass
 
 
@@ -156,10 +157,11 @@ def _sections(blocks: list[_Block]):
     return parts, instances, assembly
 
 
-def _instance_blocks(path: Path, blocks: list[_Block], instance: str | None) -> tuple[list[_Block], str, list[str]]:
+def _instance_blocks(path: Path, blocks: list[_Block],
+                     instance: str | None) -> tuple[list[_Block], str, list[str], list[_Block]]:
     """The mesh blocks of the file's instance named ``instance``, or of its one instance (its nodes
-    placed, the assembly's sets of it without ``instance=``), its name, and the names of the
-    assembly's sets of its own nodes (module docstring)."""
+    placed, the assembly's sets of it without ``instance=``), its name, the names of the
+    assembly's sets of its own nodes (module docstring), and the assembly's blocks."""
     parts, instances, assembly = _sections(blocks)
     names = [name for name, *_ in instances]
     if instance is not None:
@@ -191,7 +193,7 @@ def _instance_blocks(path: Path, blocks: list[_Block], instance: str | None) -> 
         keyword = "Nset" if block.keyword == "nset" else "Elset"
         mesh.append(_Block(f"*{keyword}, " + ", ".join(f"{k}={v}" if v else k for k, v in options.items()),
                            block.keyword, options, block.data))
-    return mesh, name, unread
+    return mesh, name, unread, assembly
 
 
 def _node_labels(path: Path, lines: list[str]) -> list[str]:
@@ -246,8 +248,10 @@ def flat_input(path: Path, text: str, instance: str | None = None) -> FlatInput:
     blocks = _blocks(path, text)
     known = materials(path, blocks)   # before an instance is picked: materials are the model's
     unread: list[str] = []
+    coupled, on_shell = [], []
     if any(b.keyword in ("part", "instance") for b in blocks):
-        blocks, instance, unread = _instance_blocks(path, blocks, instance)
+        blocks, instance, unread, assembly = _instance_blocks(path, blocks, instance)
+        coupled, on_shell = coupled_masses(path, assembly, instance)
     elif instance is not None:
         raise MeshError(f"mesh file '{path}' has no parts and assembly, so no instance '{instance}' to read")
     _refuse_generators(path, blocks)
@@ -269,7 +273,7 @@ def flat_input(path: Path, text: str, instance: str | None = None) -> FlatInput:
              if b.keyword == "shell section" and "nodal thickness" in b.options]
     thickness = [entry for b in blocks if b.keyword == "nodal thickness" for entry in _nodal_thickness(path, b)]
     return FlatInput("\n".join(lines) + "\n", instance, unread, sections, nodal, thickness,
-                     section_materials(blocks, known), node_masses(path, blocks),
+                     section_materials(blocks, known), node_masses(path, blocks) + on_shell, coupled,
                      [_nonstructural_mass(path, b) for b in blocks if b.keyword == "nonstructural mass"])
 
 

@@ -1,11 +1,15 @@
 """The point masses of an Abaqus input: MASS and ROTARYI elements on shell nodes, with the ``*Mass``
-and ``*Rotary Inertia`` of their element sets.
+and ``*Rotary Inertia`` of their element sets; and, in an assembly, those on a reference point that
+a ``*Coupling`` ties to shell nodes (Abaqus/CAE's point mass on a reference point).
 
 A MASS element (one node) carries the isotropic mass of its set's ``*Mass`` line; a ROTARYI element
 the inertia I11, I22, I33, I12, I13, I23 of its set's ``*Rotary Inertia`` about its node, in global
 axes.  A node's MASS and ROTARYI elements make one point mass on it.  meshio reads neither (it
 stops on them), so they are taken out of the text meshio reads here; anisotropic masses and local
-orientations are refused, naming the set.
+orientations are refused, naming the set.  A reference point's mass is carried by the nodes of the
+coupling's node-based surface (``*Surface, type=NODE``: node sets and labels of the instance); a
+``*Distributing`` coupling is what shellbody's point masses do, a ``*Kinematic`` one also stiffens
+the shell there, which a warning says.
 """
 from __future__ import annotations
 
@@ -90,3 +94,81 @@ def node_masses(path: Path, blocks: list) -> list[NodeMass]:
             per_node.setdefault(node_of[e][0], []).append((value, inertia, f"{kind} element {e}"))
     return [NodeMass(node, sum(v for v, _, _ in parts), sum(i for _, i, _ in parts),
                      " and ".join(w for _, _, w in parts)) for node, parts in per_node.items()]
+
+
+@dataclass(frozen=True)
+class CoupledMass:
+    """A point mass on a reference point: the point, its mass and inertia, the elements that give
+    them, the shell nodes (node sets and labels) its coupling ties to it, and the coupling."""
+
+    point: np.ndarray
+    mass: float
+    inertia: np.ndarray
+    elements: str
+    carriers: list[str]
+    coupling: str
+    kinematic: bool
+
+
+def _own_nodes(path: Path, assembly: list) -> tuple[dict[str, np.ndarray], dict[str, list[str]]]:
+    """The assembly's own nodes (label -> coordinates) and node sets (name, lower case -> labels)."""
+    points, sets = {}, {}
+    for b in assembly:
+        if b.keyword == "node":
+            for line in b.data:
+                label, *x = [f.strip() for f in line.rstrip(",").split(",")]
+                try:
+                    points[label] = np.array([float(v) for v in x] + [0.0] * (3 - len(x)))[:3]
+                except ValueError:
+                    raise MeshError(f"mesh file '{path}': the assembly's *Node line '{line}' is not a label and "
+                                    "coordinates") from None
+        elif b.keyword == "nset" and "instance" not in b.options:
+            sets.setdefault(b.options.get("nset", "").lower(), []).extend(_labels(path, b))
+    return points, sets
+
+
+def _couplings(path: Path, assembly: list) -> list[tuple[str, str, bool, list[str]]]:
+    """(name, reference node or set, kinematic, the surface's entries) of each ``*Coupling``."""
+    surfaces = {}
+    for b in assembly:
+        if b.keyword == "surface":
+            entries = [line.split(",")[0].strip() for line in b.data]
+            surfaces[b.options.get("name", "").lower()] = (b.options.get("type", "element").lower(), entries, b.line)
+    out = []
+    for k, b in enumerate(assembly):
+        if b.keyword != "coupling":
+            continue
+        name, surface = b.options.get("constraint name", "?"), b.options.get("surface", "").lower()
+        kind, entries, line = surfaces.get(surface, ("", [], ""))
+        if kind != "node":
+            raise MeshError(f"mesh file '{path}': coupling '{name}' ties its reference node to "
+                            + (f"the element-based surface of '{line}'" if line else f"surface '{surface}', which the "
+                               "file does not define") + "; shellbody reads couplings to node-based surfaces "
+                            "(*Surface, type=NODE)")
+        following = assembly[k + 1].keyword if k + 1 < len(assembly) else ""
+        out.append((name, b.options.get("ref node", ""), following == "kinematic", entries))
+    return out
+
+
+def coupled_masses(path: Path, assembly: list, instance: str) -> tuple[list[CoupledMass], list[NodeMass]]:
+    """The masses of the assembly's MASS and ROTARYI elements: on a reference point that a coupling
+    ties to the shell, and on the instance's own nodes (``instance.label``)."""
+    own_points, own_sets = _own_nodes(path, assembly)
+    couplings = _couplings(path, assembly)
+    prefix = instance.lower() + "."
+    coupled, on_shell = [], []
+    for m in node_masses(path, assembly):
+        if m.label.lower().startswith(prefix):
+            on_shell.append(NodeMass(m.label[len(prefix):], m.mass, m.inertia, m.elements))
+            continue
+        if m.label not in own_points:
+            raise MeshError(f"mesh file '{path}': {m.elements} is on node {m.label}, which is neither a node of "
+                            f"instance '{instance}' nor a reference point of the assembly")
+        tied = [c for c in couplings if c[1] == m.label or m.label in own_sets.get(c[1].lower(), [])]
+        if not tied:
+            raise MeshError(f"mesh file '{path}': {m.elements} is on the reference point {m.label}, which no "
+                            "*Coupling ties to the shell: shellbody carries a mass on shell nodes only")
+        name, _, kinematic, entries = tied[0]
+        carriers = [e[len(prefix):] if e.lower().startswith(prefix) else e for e in entries]
+        coupled.append(CoupledMass(own_points[m.label], m.mass, m.inertia, m.elements, carriers, name, kinematic))
+    return coupled, on_shell

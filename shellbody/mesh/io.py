@@ -16,7 +16,7 @@ from .gmsh_input import check_binary, checked_labels
 from .labels import file_labels, file_text
 from .nastran_input import NASTRAN_SUFFIXES, meshio_mesh, property_set
 from .quads import split_quads
-from .abaqus_masses import NodeMass
+from .abaqus_masses import CoupledMass, NodeMass
 from .trimesh import FileMass, FileMaterial, TriMesh, triangle_areas
 
 LOG = logging.getLogger(__name__)
@@ -133,6 +133,7 @@ class _Prepared:
     mesh: object | None = None        # meshio's Mesh, made here (Nastran)
     point_masses: list[FileMass] = field(default_factory=list)   # Nastran CONM2
     node_masses: list[NodeMass] = field(default_factory=list)     # Abaqus MASS and ROTARYI elements
+    coupled_masses: list[CoupledMass] = field(default_factory=list)   # Abaqus: on coupled reference points
     nonstructural: dict[str, float] = field(default_factory=dict)   # Nastran: element set -> NSM
     nonstructural_by_units: list[tuple[str, str, float]] = field(default_factory=list)   # Abaqus
 
@@ -152,6 +153,7 @@ def _prepared(path: Path, instance: str | None) -> _Prepared:
         return _Prepared(flat.text, io.StringIO(flat.text), "abaqus", flat.shell_sections,
                          nodal_sections=flat.nodal_sections, nodal_thickness=flat.nodal_thickness,
                          section_materials=flat.section_materials, node_masses=flat.node_masses,
+                         coupled_masses=flat.coupled_masses,
                          nonstructural_by_units=flat.nonstructural)
     if suffix in NASTRAN_SUFFIXES:
         bulk = meshio_mesh(path, path.read_text(errors="replace"))
@@ -236,6 +238,31 @@ def _node_masses(path: Path, masses: list[NodeMass], points: np.ndarray,
         i = index[m.label]
         out.append(FileMass(f"mass on node {m.label}", np.array([i]), points[i], m.mass, m.inertia,
                             f"'{path}' ({m.elements})", f"on node {m.label}"))
+    return out
+
+
+def _coupled_masses(path: Path, masses: list[CoupledMass], m, node_labels: np.ndarray | None) -> list[FileMass]:
+    """The Abaqus reference points' masses on the shell nodes their couplings tie them to; a
+    kinematic coupling, which also stiffens the shell there, is warned of."""
+    index = {str(label): i for i, label in enumerate(node_labels)} if node_labels is not None else {}
+    sets = {name.lower(): nodes for name, nodes in m.point_sets.items()}   # Abaqus set names ignore case
+    out = []
+    for mass in masses:
+        nodes = []
+        for entry in mass.carriers:
+            found = sets.get(entry.lower(), [index[entry]] if entry in index else None)
+            if found is None:
+                raise MeshError(f"mesh file '{path}': coupling '{mass.coupling}' ties {mass.elements} to '{entry}', "
+                                "which is no node set or node of the shell")
+            nodes.extend(np.asarray(found, dtype=int).tolist())
+        out.append(FileMass(f"mass of coupling {mass.coupling}", np.unique(nodes), mass.point, mass.mass, mass.inertia,
+                            f"'{path}' ({mass.elements})", f"by coupling {mass.coupling}"))
+    kinematic = [mass.coupling for mass in masses if mass.kinematic]
+    if kinematic:
+        warnings.warn(f"mesh file '{path}': kinematic couplings {kinematic} tie their reference points rigidly, which "
+                      "also stiffens the shell there: shellbody carries each one's mass by the least-squares rigid "
+                      "fit of its nodes, as a distributing coupling of uniform weights does, and adds no stiffness",
+                      ShellbodyWarning, stacklevel=3)
     return out
 
 
@@ -327,7 +354,8 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
         shell_sections=prepared.shell_sections,
         section_materials=prepared.section_materials,
         corner_thickness=_corner_thickness(path, m, blocks, prepared, node_labels, element_sets, len(tris)),
-        point_masses=prepared.point_masses + _node_masses(path, prepared.node_masses, points, node_labels),
+        point_masses=prepared.point_masses + _node_masses(path, prepared.node_masses, points, node_labels)
+        + _coupled_masses(path, prepared.coupled_masses, m, node_labels),
         section_nonstructural=prepared.nonstructural | _per_area(path, prepared.nonstructural_by_units, points, tris,
                                                                  element_sets),
     )
