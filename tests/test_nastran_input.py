@@ -240,14 +240,15 @@ def test_a_corner_thickness_that_is_not_positive_is_refused(tmp_path):
 
 
 def test_cards_that_carry_stiffness_or_mass_left_out_are_warned_of(tmp_path):
-    """Beams and rigid elements are structure the shell's mesh leaves out; before, they were dropped
-    in silence (materials and loads are logged only).  A CONM2 is read, a point mass."""
+    """Beams are structure the shell's mesh leaves out; before, they were dropped in silence
+    (materials and loads are logged only).  A CONM2 is read, a point mass, and an RBE2 a connector."""
     path = _plates(tmp_path, {}, "CBAR,201,9,11,12,0.,0.,1.\nCONM2,301,13,,5.\nRBE2,401,11,123456,14\nMAT1,1,2e11,,.3\n")
-    with pytest.warns(ShellbodyWarning, match=r"CBAR x1, RBE2 x1 carry stiffness or mass that the "
-                                              r"shell's mesh leaves out"):
+    with pytest.warns(ShellbodyWarning, match=r"CBAR x1 carry stiffness or mass that the shell's mesh leaves out"):
         mesh = read_mesh(path)
     assert mesh.n_elements == 6
     assert [(m.name, mesh.node_list(m.nodes), m.mass) for m in mesh.point_masses] == [("CONM2 301", [13], 5.0)]
+    tie = mesh.connectors["RBE2 401"]
+    assert (mesh.node_list(tie.nodes), tie.point.tolist(), tie.kind) == ([14], [0.0, 0.0, 0.0], "rigid")
 
 
 def test_pshell_cards_that_nastran_models_otherwise_are_warned_of(tmp_path):

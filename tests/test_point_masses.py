@@ -169,6 +169,12 @@ def tip_grids(mesh) -> list[int]:
     return [int(i) + 1 for i in np.flatnonzero(np.isclose(mesh.nodes[:, 0], 2.0))]
 
 
+def strip_with_tip_cards(tmp_path, cards_of, masses: str = 'masses = "mesh"\n'):
+    """:func:`strip_bdf` with the cards ``cards_of`` makes of the tip grids' ids."""
+    _, mesh = strip_bdf(tmp_path, "")
+    return strip_bdf(tmp_path, cards_of(tip_grids(mesh)), masses)[0]
+
+
 def test_a_conm2_on_an_rbe3_is_the_scenes_point_mass_of_the_same_numbers(tmp_path):
     """CONM2 on grid 900 off the shell, offset (0.1, 0.05, 0.3) and the inertia's negative products,
     carried by an RBE3 of weight 1 on components 123 over the nodes of the last 0.4 m: the mass
@@ -217,20 +223,16 @@ def read_mesh_masses(path) -> dict:
 
 
 def test_a_files_masses_left_out_of_the_scene_are_warned_of(tmp_path):
-    _, mesh = strip_bdf(tmp_path, "")
-    path, _ = strip_bdf(tmp_path, f"CONM2,5,{tip_grids(mesh)[0]},,2.0\n", masses="")
+    path = strip_with_tip_cards(tmp_path, lambda tip: f"CONM2,5,{tip[0]},,2.0\n", masses="")
     with pytest.warns(ShellbodyWarning, match=r"mesh 'strip.bdf' gives 1 point masses \(CONM2 5; 2 in all\) that "
                                               r"'bodies.strip.masses' leaves out: masses = \"mesh\" takes them"):
         load_scene(path)
 
 
 def test_rigid_elements_carried_otherwise_than_an_rbe3_of_equal_weights_are_warned_of(tmp_path):
-    _, mesh = strip_bdf(tmp_path, "")
-    tip = tip_grids(mesh)
-    cards = "GRID,900,,2.0,0.1,0.0\nGRID,901,,2.0,0.1,0.0\n" \
-            f"RBE2,8,900,123456,{tip[0]},{tip[1]},{tip[2]}\nCONM2,5,900,,2.0\n" \
-            f"RBE3,9,,901,123,1.0,123,{tip[0]},{tip[1]}\n,2.0,123,{tip[2]}\nCONM2,6,901,,1.0\n"
-    path, _ = strip_bdf(tmp_path, cards)
+    path = strip_with_tip_cards(tmp_path, lambda tip: "GRID,900,,2.0,0.1,0.0\nGRID,901,,2.0,0.1,0.0\n"
+                                f"RBE2,8,900,123456,{tip[0]},{tip[1]},{tip[2]}\nCONM2,5,900,,2.0\n"
+                                f"RBE3,9,,901,123,1.0,123,{tip[0]},{tip[1]}\n,2.0,123,{tip[2]}\nCONM2,6,901,,1.0\n")
     with pytest.warns(ShellbodyWarning, match=r"RBE2 8 \(.*\) ties its grids rigidly, which also stiffens the shell "
                                               r"there; RBE3 9 \(.*\) has weights \[1.0, 2.0\]"):
         body = load_scene(path).bodies["strip"]
@@ -343,7 +345,7 @@ def test_a_cae_point_mass_on_a_coupled_reference_point_is_the_scenes(tmp_path):
      r"MASS element 2 is on the reference point 1, which no \*Coupling ties to the shell"),
     ("*Node\n1, 1.9, 0.15, 0.3\n*Surface, name=S\nE, SPOS\n*Coupling, constraint name=C, ref node=1, surface=S\n"
      "*Distributing\n*Element, type=MASS, elset=PM\n2, 1\n*Mass, elset=PM\n5.,\n",
-     r"coupling 'C' ties its reference node to the element-based surface of '\*Surface, name=S'"),
+     r"coupling 'C' of MASS element 2 ties its reference node to the element-based surface of '\*Surface, name=S'"),
     ("*Element, type=MASS, elset=PM\n2, 77\n*Mass, elset=PM\n5.,\n",
      r"MASS element 2 is on node 77, which is neither a node of instance 'STRIP-1' nor a reference point"),
 ])

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MeshError
-from .abaqus_masses import CoupledMass, NodeMass, coupled_masses, is_mass_element, node_masses
+from .abaqus_masses import CoupledMass, Coupling, NodeMass, coupled_masses, couplings, is_mass_element, node_masses
 from .abaqus_materials import materials, section_materials
 from .trimesh import FileMaterial
 
@@ -70,6 +70,7 @@ class FlatInput:
     section_materials: dict[str, FileMaterial]   # element set -> the material its *Shell Section names
     node_masses: list[NodeMass]        # point masses of MASS and ROTARYI elements
     coupled_masses: list[CoupledMass]  # point masses on the assembly's reference points, by their couplings
+    couplings: list[Coupling]          # the assembly's couplings
     nonstructural: list[tuple[str, str, float]]   # (element set, units, value) of *Nonstructural Mass
 
 
@@ -248,10 +249,11 @@ def flat_input(path: Path, text: str, instance: str | None = None) -> FlatInput:
     blocks = _blocks(path, text)
     known = materials(path, blocks)   # before an instance is picked: materials are the model's
     unread: list[str] = []
-    coupled, on_shell = [], []
+    ties, coupled, on_shell = [], [], []
     if any(b.keyword in ("part", "instance") for b in blocks):
         blocks, instance, unread, assembly = _instance_blocks(path, blocks, instance)
-        coupled, on_shell = coupled_masses(path, assembly, instance)
+        ties, refs = couplings(path, assembly, instance)
+        coupled, on_shell = coupled_masses(path, assembly, instance, ties, refs)
     elif instance is not None:
         raise MeshError(f"mesh file '{path}' has no parts and assembly, so no instance '{instance}' to read")
     _refuse_generators(path, blocks)
@@ -273,7 +275,7 @@ def flat_input(path: Path, text: str, instance: str | None = None) -> FlatInput:
              if b.keyword == "shell section" and "nodal thickness" in b.options]
     thickness = [entry for b in blocks if b.keyword == "nodal thickness" for entry in _nodal_thickness(path, b)]
     return FlatInput("\n".join(lines) + "\n", instance, unread, sections, nodal, thickness,
-                     section_materials(blocks, known), node_masses(path, blocks) + on_shell, coupled,
+                     section_materials(blocks, known), node_masses(path, blocks) + on_shell, coupled, ties,
                      [_nonstructural_mass(path, b) for b in blocks if b.keyword == "nonstructural mass"])
 
 

@@ -97,17 +97,28 @@ def node_masses(path: Path, blocks: list) -> list[NodeMass]:
 
 
 @dataclass(frozen=True)
-class CoupledMass:
-    """A point mass on a reference point: the point, its mass and inertia, the elements that give
-    them, the shell nodes (node sets and labels) its coupling ties to it, and the coupling."""
+class Coupling:
+    """A ``*Coupling`` of the assembly: its name, its reference node's point, whether it is kinematic
+    (else distributing), the entries of its node-based surface (node sets and labels of the
+    instance), its keyword line, and why shellbody cannot take it ('' where it can)."""
 
+    name: str
     point: np.ndarray
+    kinematic: bool
+    carriers: list[str]
+    line: str
+    unusable: str = ""
+
+
+@dataclass(frozen=True)
+class CoupledMass:
+    """A point mass on a reference point: its mass and inertia, the elements that give them, and the
+    coupling that ties the point to the shell."""
+
     mass: float
     inertia: np.ndarray
     elements: str
-    carriers: list[str]
-    coupling: str
-    kinematic: bool
+    coupling: Coupling
 
 
 def _own_nodes(path: Path, assembly: list) -> tuple[dict[str, np.ndarray], dict[str, list[str]]]:
@@ -127,34 +138,41 @@ def _own_nodes(path: Path, assembly: list) -> tuple[dict[str, np.ndarray], dict[
     return points, sets
 
 
-def _couplings(path: Path, assembly: list) -> list[tuple[str, str, bool, list[str]]]:
-    """(name, reference node or set, kinematic, the surface's entries) of each ``*Coupling``."""
+def couplings(path: Path, assembly: list, instance: str) -> tuple[list[Coupling], dict[str, list[str]]]:
+    """Each ``*Coupling`` of the assembly, and the labels of the reference nodes it names (by name)."""
+    own_points, own_sets = _own_nodes(path, assembly)
+    prefix = instance.lower() + "."
     surfaces = {}
     for b in assembly:
         if b.keyword == "surface":
             entries = [line.split(",")[0].strip() for line in b.data]
             surfaces[b.options.get("name", "").lower()] = (b.options.get("type", "element").lower(), entries, b.line)
-    out = []
+    out, refs = [], {}
     for k, b in enumerate(assembly):
         if b.keyword != "coupling":
             continue
-        name, surface = b.options.get("constraint name", "?"), b.options.get("surface", "").lower()
+        name, surface, ref = b.options.get("constraint name", "?"), b.options.get("surface", "").lower(), \
+            b.options.get("ref node", "")
+        labels = own_sets.get(ref.lower(), [ref])
         kind, entries, line = surfaces.get(surface, ("", [], ""))
-        if kind != "node":
-            raise MeshError(f"mesh file '{path}': coupling '{name}' ties its reference node to "
-                            + (f"the element-based surface of '{line}'" if line else f"surface '{surface}', which the "
-                               "file does not define") + "; shellbody reads couplings to node-based surfaces "
-                            "(*Surface, type=NODE)")
+        unusable = "" if kind == "node" else (
+            f"ties its reference node to the element-based surface of '{line}'" if line else
+            f"ties its reference node to surface '{surface}', which the file does not define")
+        if not unusable and (len(labels) != 1 or labels[0] not in own_points):
+            unusable = f"has the reference node '{ref}', which is no one node of the assembly"
         following = assembly[k + 1].keyword if k + 1 < len(assembly) else ""
-        out.append((name, b.options.get("ref node", ""), following == "kinematic", entries))
-    return out
+        point = own_points.get(labels[0], np.full(3, np.nan))
+        carriers = [e[len(prefix):] if e.lower().startswith(prefix) else e for e in entries]
+        out.append(Coupling(name, point, following == "kinematic", carriers, b.line, unusable))
+        refs[name] = labels
+    return out, refs
 
 
-def coupled_masses(path: Path, assembly: list, instance: str) -> tuple[list[CoupledMass], list[NodeMass]]:
-    """The masses of the assembly's MASS and ROTARYI elements: on a reference point that a coupling
-    ties to the shell, and on the instance's own nodes (``instance.label``)."""
-    own_points, own_sets = _own_nodes(path, assembly)
-    couplings = _couplings(path, assembly)
+def coupled_masses(path: Path, assembly: list, instance: str,
+                   found: list[Coupling], refs: dict[str, list[str]]) -> tuple[list[CoupledMass], list[NodeMass]]:
+    """The masses of the assembly's MASS and ROTARYI elements: on a reference point that one of the
+    couplings ``found`` ties to the shell, and on the instance's own nodes (``instance.label``)."""
+    own_points, _ = _own_nodes(path, assembly)
     prefix = instance.lower() + "."
     coupled, on_shell = [], []
     for m in node_masses(path, assembly):
@@ -164,11 +182,12 @@ def coupled_masses(path: Path, assembly: list, instance: str) -> tuple[list[Coup
         if m.label not in own_points:
             raise MeshError(f"mesh file '{path}': {m.elements} is on node {m.label}, which is neither a node of "
                             f"instance '{instance}' nor a reference point of the assembly")
-        tied = [c for c in couplings if c[1] == m.label or m.label in own_sets.get(c[1].lower(), [])]
+        tied = [c for c in found if m.label in refs[c.name]]
         if not tied:
             raise MeshError(f"mesh file '{path}': {m.elements} is on the reference point {m.label}, which no "
                             "*Coupling ties to the shell: shellbody carries a mass on shell nodes only")
-        name, _, kinematic, entries = tied[0]
-        carriers = [e[len(prefix):] if e.lower().startswith(prefix) else e for e in entries]
-        coupled.append(CoupledMass(own_points[m.label], m.mass, m.inertia, m.elements, carriers, name, kinematic))
+        if tied[0].unusable:
+            raise MeshError(f"mesh file '{path}': coupling '{tied[0].name}' of {m.elements} {tied[0].unusable}; "
+                            "shellbody reads couplings to node-based surfaces (*Surface, type=NODE)")
+        coupled.append(CoupledMass(m.mass, m.inertia, m.elements, tied[0]))
     return coupled, on_shell

@@ -16,8 +16,8 @@ from .gmsh_input import check_binary, checked_labels
 from .labels import file_labels, file_text
 from .nastran_input import NASTRAN_SUFFIXES, meshio_mesh, property_set
 from .quads import split_quads
-from .abaqus_masses import CoupledMass, NodeMass
-from .trimesh import FileMass, FileMaterial, TriMesh, triangle_areas
+from .abaqus_masses import CoupledMass, Coupling, NodeMass
+from .trimesh import FileConnector, FileMass, FileMaterial, TriMesh, triangle_areas
 
 LOG = logging.getLogger(__name__)
 SURFACE_CELLS = {"triangle": 1, "quad": 4}   # meshio's cell types that become elements: triangles a cell
@@ -134,7 +134,9 @@ class _Prepared:
     point_masses: list[FileMass] = field(default_factory=list)   # Nastran CONM2
     node_masses: list[NodeMass] = field(default_factory=list)     # Abaqus MASS and ROTARYI elements
     coupled_masses: list[CoupledMass] = field(default_factory=list)   # Abaqus: on coupled reference points
+    couplings: list[Coupling] = field(default_factory=list)           # Abaqus: the assembly's couplings
     nonstructural: dict[str, float] = field(default_factory=dict)   # Nastran: element set -> NSM
+    connectors: dict[str, FileConnector] = field(default_factory=dict)   # Nastran RBE2 and RBE3
     nonstructural_by_units: list[tuple[str, str, float]] = field(default_factory=list)   # Abaqus
 
 
@@ -153,13 +155,13 @@ def _prepared(path: Path, instance: str | None) -> _Prepared:
         return _Prepared(flat.text, io.StringIO(flat.text), "abaqus", flat.shell_sections,
                          nodal_sections=flat.nodal_sections, nodal_thickness=flat.nodal_thickness,
                          section_materials=flat.section_materials, node_masses=flat.node_masses,
-                         coupled_masses=flat.coupled_masses,
+                         coupled_masses=flat.coupled_masses, couplings=flat.couplings,
                          nonstructural_by_units=flat.nonstructural)
     if suffix in NASTRAN_SUFFIXES:
         bulk = meshio_mesh(path, path.read_text(errors="replace"))
         return _Prepared(None, None, "nastran", bulk.shell_sections, corner_thicknesses=bulk.corner_thicknesses,
                          section_materials=bulk.section_materials, mesh=bulk.mesh, point_masses=bulk.point_masses,
-                         nonstructural=bulk.section_nonstructural)
+                         nonstructural=bulk.section_nonstructural, connectors=bulk.connectors)
     if suffix == ".msh" and text is None:
         check_binary(path, path.read_bytes())
     return _Prepared(text, path, None, labels=checked_labels(path, text) if suffix == ".msh" and text is not None
@@ -241,23 +243,37 @@ def _node_masses(path: Path, masses: list[NodeMass], points: np.ndarray,
     return out
 
 
-def _coupled_masses(path: Path, masses: list[CoupledMass], m, node_labels: np.ndarray | None) -> list[FileMass]:
-    """The Abaqus reference points' masses on the shell nodes their couplings tie them to; a
-    kinematic coupling, which also stiffens the shell there, is warned of."""
+def _coupling_connectors(path: Path, found: list[Coupling], m, node_labels: np.ndarray | None) -> dict:
+    """The Abaqus couplings as connectors on the shell nodes of their node sets and labels; one that
+    names something else is unusable."""
     index = {str(label): i for i, label in enumerate(node_labels)} if node_labels is not None else {}
     sets = {name.lower(): nodes for name, nodes in m.point_sets.items()}   # Abaqus set names ignore case
+    out = {}
+    for c in found:
+        nodes, unusable = [], c.unusable
+        for entry in c.carriers:
+            found_nodes = sets.get(entry.lower(), [index[entry]] if entry in index else None)
+            if found_nodes is None:
+                unusable = unusable or f"ties its reference node to '{entry}', which is no node set or node of the shell"
+            else:
+                nodes.extend(np.asarray(found_nodes, dtype=int).tolist())
+        name = f"coupling {c.name}"
+        out[name] = FileConnector(name, np.unique(np.asarray(nodes, dtype=np.int64)), c.point,
+                                  "rigid" if c.kinematic else "average", f"'{path}' ({c.line})", unusable=unusable)
+    return out
+
+
+def _coupled_masses(path: Path, masses: list[CoupledMass], connectors: dict) -> list[FileMass]:
+    """The Abaqus reference points' masses on the shell nodes their couplings tie them to; a
+    kinematic coupling, which also stiffens the shell there, is warned of."""
     out = []
     for mass in masses:
-        nodes = []
-        for entry in mass.carriers:
-            found = sets.get(entry.lower(), [index[entry]] if entry in index else None)
-            if found is None:
-                raise MeshError(f"mesh file '{path}': coupling '{mass.coupling}' ties {mass.elements} to '{entry}', "
-                                "which is no node set or node of the shell")
-            nodes.extend(np.asarray(found, dtype=int).tolist())
-        out.append(FileMass(f"mass of coupling {mass.coupling}", np.unique(nodes), mass.point, mass.mass, mass.inertia,
-                            f"'{path}' ({mass.elements})", f"by coupling {mass.coupling}"))
-    kinematic = [mass.coupling for mass in masses if mass.kinematic]
+        tie = connectors[f"coupling {mass.coupling.name}"]
+        if tie.unusable:
+            raise MeshError(f"mesh file '{path}': {tie.name}, which carries {mass.elements}, {tie.unusable}")
+        out.append(FileMass(f"mass of {tie.name}", tie.nodes, tie.point, mass.mass, mass.inertia,
+                            f"'{path}' ({mass.elements})", f"by {tie.name}", tie.name))
+    kinematic = sorted({mass.coupling.name for mass in masses if mass.coupling.kinematic})
     if kinematic:
         warnings.warn(f"mesh file '{path}': kinematic couplings {kinematic} tie their reference points rigidly, which "
                       "also stiffens the shell there: shellbody carries each one's mass by the least-squares rigid "
@@ -343,6 +359,7 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
                     add_cells(name_of(int(tag)), block, np.flatnonzero(tags == tag))
     node_labels, element_labels = _labels(path, prepared.text, m, blocks, len(points), prepared.labels)
     element_sets = {k: np.concatenate(v) for k, v in element_sets.items()}
+    couplings = _coupling_connectors(path, prepared.couplings, m, node_labels)
     mesh = TriMesh(
         nodes=points,
         triangles=tris,
@@ -355,9 +372,10 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
         section_materials=prepared.section_materials,
         corner_thickness=_corner_thickness(path, m, blocks, prepared, node_labels, element_sets, len(tris)),
         point_masses=prepared.point_masses + _node_masses(path, prepared.node_masses, points, node_labels)
-        + _coupled_masses(path, prepared.coupled_masses, m, node_labels),
+        + _coupled_masses(path, prepared.coupled_masses, couplings),
         section_nonstructural=prepared.nonstructural | _per_area(path, prepared.nonstructural_by_units, points, tris,
                                                                  element_sets),
+        connectors=prepared.connectors | couplings,
     )
     _refuse_collapsed_quads(mesh, blocks, path)
     return mesh

@@ -24,10 +24,11 @@ import numpy as np
 
 from ..errors import MeshError, ShellbodyWarning
 from .nastran_cards import Card, bulk_cards
+from .nastran_connectors import CONNECTOR_CARDS, Connector, connectors
 from .nastran_masses import MASS_CARDS, point_masses
 from .nastran_materials import section_materials
 from .nastran_systems import SYSTEM_CARDS, Systems, basic_coordinates, coordinate_systems
-from .trimesh import FileMass, FileMaterial
+from .trimesh import FileConnector, FileMass, FileMaterial
 
 LOG = logging.getLogger(__name__)
 NASTRAN_SUFFIXES = (".bdf", ".nas", ".fem")   # what meshio reads as Nastran
@@ -36,7 +37,8 @@ SHELL_CARDS = {"CTRIA3": 3, "CTRIAR": 3, "CQUAD4": 4, "CQUADR": 4}   # the eleme
 NOT_SHELLS = ("CTRIA6", "CTRIAX", "CTRIAX6", "CTRAX3", "CTRAX6", "CQUAD8", "CQUAD", "CQUADX", "CQUADX4",
               "CQUADX8", "CQUAD9", "CSHEAR", "CTETRA", "CPENTA", "CHEXA", "CPYRAM", "CPYRA")
 COMPOSITES = ("PCOMP", "PCOMPG")   # laminate properties: no one thickness
-READ_CARDS = ("GRID", "GRDSET", "PSHELL", "MAT1", *COMPOSITES, *SYSTEM_CARDS, *SHELL_CARDS, *MASS_CARDS)
+READ_CARDS = ("GRID", "GRDSET", "PSHELL", "MAT1", *COMPOSITES, *SYSTEM_CARDS, *SHELL_CARDS, *MASS_CARDS,
+              *CONNECTOR_CARDS)
 RIGID = ("RBE", "RBAR", "RROD", "RTRPLT", "RJOINT", "RSPLINE")   # rigid elements, which tie grids
 
 
@@ -48,6 +50,7 @@ class NastranInput:
     section_materials: dict[str, FileMaterial]   # element set -> its PSHELL's MID1
     point_masses: list[FileMass]                 # the CONM2 masses, their nodes indices of the mesh's points
     section_nonstructural: dict[str, float]      # element set -> its PSHELL's NSM (where not 0)
+    connectors: dict[str, FileConnector]         # the RBE2 and RBE3 elements, as interfaces
 
 
 def property_set(pid: int) -> str:
@@ -181,6 +184,17 @@ def _report_unread(path: Path, unread: Counter) -> None:
                  "and coordinate systems): %s", path, listed(rest))
 
 
+def _file_connector(found: Connector, systems: Systems, index: dict[int, int], on_shells: set[int]) -> FileConnector:
+    """A rigid element as an interface: its shell grids (indices of the mesh's points) and its own
+    grid's point; unusable where it reaches a grid on no shell element."""
+    off = [g for g in found.grids if g not in on_shells]
+    unusable = f"reaches GRID {off[0]}, which is on no shell element" if off else \
+        "reaches no grid" if not found.grids else ""
+    nodes = np.array([index[g] for g in found.grids if g in on_shells], dtype=np.int64)
+    return FileConnector(found.name, nodes, systems.grid(found.centre, f"{found.name} ({found.card.where})"),
+                         found.kind, found.card.where, found.otherwise, unusable)
+
+
 def meshio_mesh(path: Path, text: str) -> NastranInput:
     """meshio's mesh of the Nastran file ``path`` whose text is ``text``, made from its cards as
     Nastran reads them, and what the file gives beyond it (module docstring)."""
@@ -195,19 +209,19 @@ def meshio_mesh(path: Path, text: str) -> NastranInput:
     grid_ids, points, systems = _grids(path, cards)
     shells = [c for c in cards if c.name in SHELL_CARDS]
     names = Counter(c.name for c in cards)
-    masses, off_shell, carriers = [], set(), []
-    if any(names[m] for m in MASS_CARDS):   # the shell grids cost a pass over every element
+    masses, found, on_shells = [], [], set()
+    if any(names[m] for m in MASS_CARDS + CONNECTOR_CARDS):   # the shell grids cost a pass over every element
         on_shells = {g for c in shells for g in _element_grids(c)}
-        masses, off_shell, carriers = point_masses(path, cards, systems, on_shells)
-        kept = ~np.isin(grid_ids, list(off_shell))   # a mass's own grid is no node of the shell
+        found = connectors(cards)
+        masses, off_shell = point_masses(path, cards, systems, on_shells, found)
+        off_shell |= {c.centre for c in found if c.centre not in on_shells}
+        kept = ~np.isin(grid_ids, list(off_shell))   # a mass's or a rigid element's own grid is no shell node
         grid_ids, points = grid_ids[kept], points[kept]
     cells, eids, pids = _cells(shells, grid_ids)
     _refuse_repeated(np.concatenate(eids) if eids else np.zeros(0, np.int64), shells, "element")
     thickness = _thicknesses(path, cards)
     corners = {c.integer(0): values for c in shells if (values := _corner_thicknesses(c, thickness)) is not None}
-    unread = Counter({name: n for name, n in names.items() if name not in READ_CARDS})
-    unread.subtract(c.name for c in carriers)   # the rigid elements read as masses' carriers
-    _report_unread(path, +unread)
+    _report_unread(path, Counter({name: n for name, n in names.items() if name not in READ_CARDS}))
     mesh = meshio.Mesh(points, cells, cell_data={"nastran:ref": pids} if cells else None)
     mesh.points_id, mesh.cells_id = grid_ids, eids   # as meshio's Nastran reader keeps them
     sections = {property_set(pid): t for pid, t in thickness.items()}
@@ -215,4 +229,5 @@ def meshio_mesh(path: Path, text: str) -> NastranInput:
     index = {g: i for i, g in enumerate(grid_ids.tolist())}
     carried = [replace(mass, nodes=np.array([index[g] for g in grids], dtype=np.int64)) for mass, grids in masses]
     nonstructural = {property_set(c.integer(0)): c.number(7) for c in cards if c.name == "PSHELL" and c.number(7)}
-    return NastranInput(mesh, sections, corners, materials, carried, nonstructural)
+    ties = {c.name: _file_connector(c, systems, index, on_shells) for c in found}
+    return NastranInput(mesh, sections, corners, materials, carried, nonstructural, ties)

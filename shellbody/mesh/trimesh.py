@@ -39,7 +39,7 @@ class FileMaterial:
 class FileMass:
     """A point mass a mesh file gives (a Nastran CONM2): the nodes that carry it (indices), its
     centre of mass, mass and inertia about it (global axes), its name and place in the file, and
-    how the file carries it (on a grid, or through a rigid element)."""
+    how the file carries it (on a grid, or through a rigid element, ``connector``)."""
 
     name: str
     nodes: np.ndarray
@@ -48,6 +48,23 @@ class FileMass:
     inertia: np.ndarray
     where: str
     carrier: str
+    connector: str = ""   # the name of the rigid element that carries it, if one does
+
+
+@dataclass(frozen=True, eq=False)
+class FileConnector:
+    """A rigid element a mesh file gives (a Nastran RBE2 or RBE3, an Abaqus coupling), where a model
+    attaches joints and masses: the shell nodes it ties (indices), the point it ties them to, its
+    interface kind ('rigid' or 'average'), its place in the file, what shellbody does otherwise than
+    it ('' for nothing), and why it cannot be an interface ('' where it can)."""
+
+    name: str
+    nodes: np.ndarray
+    point: np.ndarray
+    kind: str
+    where: str
+    otherwise: str = ""
+    unusable: str = ""
 
 
 @dataclass
@@ -63,7 +80,7 @@ class TriMesh:
     it gives at each triangle's corners (NaN: none), which overrides them (:mod:`.corner_thickness`);
     ``section_materials`` maps element sets to the material their section names; ``point_masses``
     are the point masses it gives; ``section_nonstructural`` maps element sets to the non-structural
-    mass per area their sections add.
+    mass per area their sections add; ``connectors`` are its rigid elements by name.
     """
 
     nodes: np.ndarray
@@ -78,6 +95,7 @@ class TriMesh:
     section_materials: dict[str, FileMaterial] = field(default_factory=dict)
     point_masses: list[FileMass] = field(default_factory=list)
     section_nonstructural: dict[str, float] = field(default_factory=dict)   # element set -> mass per area
+    connectors: dict[str, FileConnector] = field(default_factory=dict)
 
     def node_name(self, i: int) -> str:
         return f"node {self.node_labels[i]}" if self.node_labels is not None else f"node {i} (0-based)"

@@ -19,12 +19,13 @@ from ..mesh.trimesh import TriMesh, triangle_areas
 from ..mesh.validate import validate_mesh
 from .expressions import number_or_expression
 from .expressions import Expression
-from .model import (DOF_NAMES, Accuracy, ControllerSpec, FrameLoad, InterfaceSpec, JointSpec, Load, Probe,
+from .model import (DOF_NAMES, Accuracy, ControllerSpec, FrameLoad, JointSpec, Load, Probe,
                     RigidBody, Scene, ShellBody, Simulation, Support)
 from .sections import (FROM_MESH, material_by_region, material_from_sections, nonstructural_mass,
                        thickness_by_region, thickness_from_sections, warn_of_other_file_materials)
+from .interfaces import body_interfaces, warn_of_unused_connectors
 from .masses import body_masses, inertia_matrix
-from .selections import check_lever, select_nodes
+from .selections import select_nodes
 from .signals import connection, signal_fmu
 from .table import Table, non_negative, one_of, positive
 
@@ -259,17 +260,9 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
     rayleigh = t.vector("rayleigh", 2, [0.0, 0.0])
     if min(rayleigh) < 0:
         raise t.error("rayleigh", f"must be two coefficients [a, b] >= 0 of C = a M + b K, got {rayleigh}")
-    interfaces = {}
-    ti = t.table("interfaces", None)
-    if ti is not None:
-        for iname in ti.keys():
-            it = ti.table(iname)
-            point = np.asarray(it.vector("point"))
-            kind = it.get("kind", str, "rigid", one_of("rigid", "average"))
-            interfaces[iname] = InterfaceSpec(iname, select_nodes(mesh, it, selections), point, kind)
-            check_lever(it, interfaces[iname].nodes, point, mesh, "interface's")
-        ti.finish()
+    interfaces = body_interfaces(t.table("interfaces", None), mesh, selections)
     masses = body_masses(t, mesh, selections)
+    warn_of_unused_connectors(t, mesh, interfaces, masses)
     frame = t.get("frame", str, "mean")
     if frame != "mean" and (frame not in interfaces or interfaces[frame].kind != "rigid"):
         raise t.error("frame", f"must be 'mean' (mean axes) or a rigid interface of the body "
