@@ -80,3 +80,27 @@ def test_rigid_elements_an_interface_cannot_take_are_refused(tmp_path, cards, ta
     with_interface(path, "[bodies.strip.interfaces]\n" + table + "\n")
     with pytest.raises(SceneError, match=match):
         load_scene(path)
+
+
+def test_the_shipped_nastran_panel_takes_everything_its_file_gives(capsys, tmp_path, monkeypatch):
+    """Material, thickness, paint (NSM), the instrument (CONM2 on an RBE3) and the hinge (RBE2) all
+    from the file, with no warning of anything left out; it runs."""
+    import json
+    import warnings
+
+    from shellbody.scene.loader import shipped_scene
+
+    from conftest import run_cli
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ShellbodyWarning)
+        body = load_scene(shipped_scene("nastran_panel")).bodies["panel"]
+    assert body.mass == pytest.approx((2700.0 * 0.003 + 0.5) * 0.6 * 0.4 + 2.0, rel=1e-12)
+    hinge = body.interfaces["hinge"]
+    assert (len(hinge.nodes), hinge.point.tolist(), hinge.kind) == (9, [0.0, 0.2, 0.0], "rigid")
+    assert [(m.name, len(m.nodes)) for m in body.masses] == [("CONM2 1", 9)]
+    monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
+    code, out, err = run_cli(capsys, "run", "nastran_panel", "--end", "0.05", "--out", str(tmp_path / "out"), "--json")
+    assert code == 0, err
+    result = json.loads(out)
+    assert result["energy_drift"] < 1e-3 and result["probes_final"]["angle"] > 0
