@@ -104,3 +104,19 @@ def test_the_shipped_nastran_panel_takes_everything_its_file_gives(capsys, tmp_p
     assert code == 0, err
     result = json.loads(out)
     assert result["energy_drift"] < 1e-3 and result["probes_final"]["angle"] > 0
+
+
+def test_a_coupling_of_no_one_reference_node_is_refused_only_where_it_is_taken(tmp_path):
+    """Its reference node set is empty (found by the fuzz test: an IndexError while reading)."""
+    _, mesh = strip_bdf(tmp_path, "")
+    assembly = ("*Nset, nset=EMPTY\n*Nset, nset=TIP, instance=STRIP-1\n" + ", ".join(map(str, tip_grids(mesh)))
+                + "\n*Surface, type=NODE, name=T\nTIP, 1.\n*Coupling, constraint name=C, ref node=EMPTY, surface=T\n"
+                "*Distributing\n")
+    path, _ = strip_assembly(tmp_path, assembly)
+    path.write_text(path.read_text().replace('masses = "mesh"\n', ""))
+    with pytest.warns(ShellbodyWarning, match=r"ties nodes by coupling C, which no interface"):
+        load_scene(path)
+    with_interface(path, '[bodies.strip.interfaces]\ntip = { connector = "coupling C" }\n')
+    with pytest.raises(SceneError, match=r"names coupling C \(.*\), which has the reference node 'EMPTY', which is no "
+                                         r"one node of the assembly"):
+        load_scene(path)

@@ -158,10 +158,11 @@ def couplings(path: Path, assembly: list, instance: str) -> tuple[list[Coupling]
         unusable = "" if kind == "node" else (
             f"ties its reference node to the element-based surface of '{line}'" if line else
             f"ties its reference node to surface '{surface}', which the file does not define")
-        if not unusable and (len(labels) != 1 or labels[0] not in own_points):
+        one = labels[0] if len(labels) == 1 and labels[0] in own_points else None
+        if not unusable and one is None:
             unusable = f"has the reference node '{ref}', which is no one node of the assembly"
         following = assembly[k + 1].keyword if k + 1 < len(assembly) else ""
-        point = own_points.get(labels[0], np.full(3, np.nan))
+        point = own_points[one] if one is not None else np.full(3, np.nan)
         carriers = [e[len(prefix):] if e.lower().startswith(prefix) else e for e in entries]
         out.append(Coupling(name, point, following == "kinematic", carriers, b.line, unusable))
         refs[name] = labels
