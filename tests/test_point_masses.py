@@ -175,6 +175,17 @@ def strip_with_tip_cards(tmp_path, cards_of, masses: str = 'masses = "mesh"\n'):
     return strip_bdf(tmp_path, cards_of(tip_grids(mesh)), masses)[0]
 
 
+def assert_the_scenes_pad_mass(tmp_path, from_file, name: str) -> None:
+    """``from_file`` carries one mass, ``name``, which is the scene's 5 kg at (1.9, 0.15, 0.3) with
+    OFFSET's inertia, carried by the nodes of the last 0.4 m: the same mesh and mass matrix."""
+    box = OFFSET.replace("min = [0.9, -1.0, -1.0], max = [1.3, 1.0, 1.0]", "min = [1.6, -1.0, -1.0], max = [2.1, 1.0, 1.0]") \
+        .replace("point = [1.1, 0.05, 0.3]", "point = [1.9, 0.15, 0.3]")
+    own = scene(tmp_path, box).bodies["strip"]
+    assert from_file.mesh.n_nodes == own.mesh.n_nodes and [m.name for m in from_file.masses] == [name]
+    a, b = body_operators(from_file).mass_matrix(), body_operators(own).mass_matrix()
+    assert abs(a - b).max() < 1e-12 * abs(b).max()
+
+
 def test_a_conm2_on_an_rbe3_is_the_scenes_point_mass_of_the_same_numbers(tmp_path):
     """CONM2 on grid 900 off the shell, offset (0.1, 0.05, 0.3) and the inertia's negative products,
     carried by an RBE3 of weight 1 on components 123 over the nodes of the last 0.4 m: the mass
@@ -184,13 +195,7 @@ def test_a_conm2_on_an_rbe3_is_the_scenes_point_mass_of_the_same_numbers(tmp_pat
     rbe3 = free_field("RBE3", [7, "", 900, 123, "1.0", 123, *nodes])
     conm2 = "CONM2,5,900,,5.0,0.1,0.05,0.3\n,0.4,-0.05,0.3,0.,-0.02,0.2\n"
     path, _ = strip_bdf(tmp_path, "GRID,900,,1.8,0.1,0.0\n" + rbe3 + conm2)
-    from_file = load_scene(path).bodies["strip"]
-    box = OFFSET.replace("min = [0.9, -1.0, -1.0], max = [1.3, 1.0, 1.0]", "min = [1.6, -1.0, -1.0], max = [2.1, 1.0, 1.0]") \
-        .replace("point = [1.1, 0.05, 0.3]", "point = [1.9, 0.15, 0.3]")
-    own = scene(tmp_path, box).bodies["strip"]
-    assert from_file.mesh.n_nodes == own.mesh.n_nodes and [m.name for m in from_file.masses] == ["CONM2 5"]
-    a, b = body_operators(from_file).mass_matrix(), body_operators(own).mass_matrix()
-    assert abs(a - b).max() < 1e-12 * abs(b).max()
+    assert_the_scenes_pad_mass(tmp_path, load_scene(path).bodies["strip"], "CONM2 5")
 
 
 def test_conm2_offsets_in_a_cylindrical_system_and_the_basic_one(tmp_path):
@@ -331,13 +336,7 @@ def test_a_cae_point_mass_on_a_coupled_reference_point_is_the_scenes(tmp_path):
                 "method=UNIFORM\n*Element, type=MASS, elset=PM\n2, 1\n*Mass, elset=PM\n5.,\n*Element, type=ROTARYI, "
                 "elset=PR\n3, 1\n*Rotary Inertia, elset=PR\n0.4, 0.3, 0.2, 0.05, 0., 0.02\n")
     path, _ = strip_assembly(tmp_path, assembly)
-    from_file = load_scene(path).bodies["strip"]
-    box = OFFSET.replace("min = [0.9, -1.0, -1.0], max = [1.3, 1.0, 1.0]", "min = [1.6, -1.0, -1.0], max = [2.1, 1.0, 1.0]") \
-        .replace("point = [1.1, 0.05, 0.3]", "point = [1.9, 0.15, 0.3]")
-    own = scene(tmp_path, box).bodies["strip"]
-    assert [m.name for m in from_file.masses] == ["mass of coupling MOUNT"]
-    a, b = body_operators(from_file).mass_matrix(), body_operators(own).mass_matrix()
-    assert abs(a - b).max() < 1e-12 * abs(b).max()
+    assert_the_scenes_pad_mass(tmp_path, load_scene(path).bodies["strip"], "mass of coupling MOUNT")
 
 
 @pytest.mark.parametrize("assembly,match", [
@@ -365,3 +364,17 @@ def test_a_cae_point_mass_on_a_shell_node_and_a_kinematic_coupling(tmp_path):
     with pytest.warns(ShellbodyWarning, match=r"kinematic couplings \['K'\] tie their reference points rigidly"):
         masses = load_scene(path).bodies["strip"].masses
     assert sorted((m.name, len(m.nodes)) for m in masses) == [("mass of coupling K", 3), ("mass on node 5", 1)]
+
+
+def test_a_flat_files_point_mass_on_a_coupled_reference_node_is_the_scenes(tmp_path):
+    """The input written without parts and assembly (what Abaqus/CAE's 'Do not use parts and
+    assemblies' writes): the reference node is among the file's nodes and is no node of the mesh."""
+    _, mesh = strip_inp(tmp_path, "")
+    nodes = [int(i) + 1 for i in np.flatnonzero(mesh.nodes[:, 0] >= 1.6 - 1e-9)]
+    cards = ("*Node\n9001, 1.9, 0.15, 0.3\n*Nset, nset=RP\n9001\n*Nset, nset=PAD\n" + ", ".join(map(str, nodes))
+             + "\n*Surface, type=NODE, name=S\nPAD, 1.\n*Coupling, constraint name=MOUNT, ref node=RP, surface=S\n"
+             "*Distributing, weighting method=UNIFORM\n*Element, type=MASS, elset=PM\n9002, 9001\n*Mass, elset=PM\n"
+             "5.,\n*Element, type=ROTARYI, elset=PR\n9003, 9001\n*Rotary Inertia, elset=PR\n"
+             "0.4, 0.3, 0.2, 0.05, 0., 0.02\n")
+    path, _ = strip_inp(tmp_path, cards)
+    assert_the_scenes_pad_mass(tmp_path, load_scene(path).bodies["strip"], "mass of coupling MOUNT")

@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MeshError
-from .abaqus_masses import CoupledMass, Coupling, NodeMass, coupled_masses, couplings, is_mass_element, node_masses
+from .abaqus_masses import (CoupledMass, Coupling, NodeMass, coupled_masses, couplings, is_mass_element,
+                            node_masses, reference_labels, set_labels)
 from .abaqus_materials import materials, section_materials
 from .trimesh import FileMaterial
 
@@ -249,13 +250,18 @@ def flat_input(path: Path, text: str, instance: str | None = None) -> FlatInput:
     blocks = _blocks(path, text)
     known = materials(path, blocks)   # before an instance is picked: materials are the model's
     unread: list[str] = []
-    ties, coupled, on_shell = [], [], []
     if any(b.keyword in ("part", "instance") for b in blocks):
         blocks, instance, unread, assembly = _instance_blocks(path, blocks, instance)
         ties, refs = couplings(path, assembly, instance)
         coupled, on_shell = coupled_masses(path, assembly, instance, ties, refs)
+        masses, references = node_masses(path, blocks) + on_shell, set()
     elif instance is not None:
         raise MeshError(f"mesh file '{path}' has no parts and assembly, so no instance '{instance}' to read")
+    else:   # a flat file's reference nodes are among its nodes: they are no shell nodes
+        ties, refs = couplings(path, blocks, None)
+        coupled, masses = coupled_masses(path, blocks, None, ties, refs)
+        references = reference_labels(refs)
+        blocks = [_without_nodes(path, b, references) for b in blocks]
     _refuse_generators(path, blocks)
     nodes = [b for b in blocks if b.keyword == "node"]
     node_lines = [line for b in nodes for line in b.data]
@@ -275,8 +281,22 @@ def flat_input(path: Path, text: str, instance: str | None = None) -> FlatInput:
              if b.keyword == "shell section" and "nodal thickness" in b.options]
     thickness = [entry for b in blocks if b.keyword == "nodal thickness" for entry in _nodal_thickness(path, b)]
     return FlatInput("\n".join(lines) + "\n", instance, unread, sections, nodal, thickness,
-                     section_materials(blocks, known), node_masses(path, blocks) + on_shell, coupled, ties,
+                     section_materials(blocks, known), masses, coupled, ties,
                      [_nonstructural_mass(path, b) for b in blocks if b.keyword == "nonstructural mass"])
+
+
+def _without_nodes(path: Path, block: _Block, labels: set[str]) -> _Block:
+    """A ``*Node`` or ``*Nset`` block without the nodes ``labels`` (an ``*Nset``'s labels listed)."""
+    if not labels:
+        return block
+    if block.keyword == "node":
+        return dataclasses.replace(block, data=[line for line in block.data if line.split(",")[0].strip() not in labels])
+    if block.keyword == "nset":
+        kept = [label for label in set_labels(path, block) if label not in labels]
+        options = {k: v for k, v in block.options.items() if k != "generate"}
+        line = "*Nset, " + ", ".join(f"{k}={v}" if v else k for k, v in options.items())
+        return _Block(line, "nset", options, [", ".join(kept[k:k + 16]) for k in range(0, len(kept), 16)])
+    return block
 
 
 def _nonstructural_mass(path: Path, block: _Block) -> tuple[str, str, float]:

@@ -37,7 +37,7 @@ def is_mass_element(block) -> bool:
     return block.keyword == "element" and block.options.get("type", "").upper() in MASS_TYPES
 
 
-def _labels(path: Path, block) -> list[str]:
+def set_labels(path: Path, block) -> list[str]:
     """The element labels of an ``*Elset`` block (``generate``: first, last, step)."""
     values = [v.strip() for line in block.data for v in line.split(",") if v.strip()]
     if "generate" not in block.options:
@@ -72,7 +72,7 @@ def node_masses(path: Path, blocks: list) -> list[NodeMass]:
                 if b.options.get("elset"):
                     sets.setdefault(b.options["elset"].lower(), []).append(label)
         elif b.keyword == "elset":
-            sets.setdefault(b.options.get("elset", "").lower(), []).extend(_labels(path, b))
+            sets.setdefault(b.options.get("elset", "").lower(), []).extend(set_labels(path, b))
     per_node: dict[str, list] = {}
     for b in blocks:
         if b.keyword not in ("mass", "rotary inertia"):
@@ -134,14 +134,15 @@ def _own_nodes(path: Path, assembly: list) -> tuple[dict[str, np.ndarray], dict[
                     raise MeshError(f"mesh file '{path}': the assembly's *Node line '{line}' is not a label and "
                                     "coordinates") from None
         elif b.keyword == "nset" and "instance" not in b.options:
-            sets.setdefault(b.options.get("nset", "").lower(), []).extend(_labels(path, b))
+            sets.setdefault(b.options.get("nset", "").lower(), []).extend(set_labels(path, b))
     return points, sets
 
 
-def couplings(path: Path, assembly: list, instance: str) -> tuple[list[Coupling], dict[str, list[str]]]:
-    """Each ``*Coupling`` of the assembly, and the labels of the reference nodes it names (by name)."""
+def couplings(path: Path, assembly: list, instance: str | None) -> tuple[list[Coupling], dict[str, list[str]]]:
+    """Each ``*Coupling`` of an assembly (of a flat file, with ``instance`` None), and the labels of
+    the reference nodes it names (by name)."""
     own_points, own_sets = _own_nodes(path, assembly)
-    prefix = instance.lower() + "."
+    prefix = f"{instance.lower()}." if instance else None
     surfaces = {}
     for b in assembly:
         if b.keyword == "surface":
@@ -163,32 +164,41 @@ def couplings(path: Path, assembly: list, instance: str) -> tuple[list[Coupling]
             unusable = f"has the reference node '{ref}', which is no one node of the assembly"
         following = assembly[k + 1].keyword if k + 1 < len(assembly) else ""
         point = own_points[one] if one is not None else np.full(3, np.nan)
-        carriers = [e[len(prefix):] if e.lower().startswith(prefix) else e for e in entries]
+        carriers = [e[len(prefix):] if prefix and e.lower().startswith(prefix) else e for e in entries]
         out.append(Coupling(name, point, following == "kinematic", carriers, b.line, unusable))
         refs[name] = labels
     return out, refs
 
 
-def coupled_masses(path: Path, assembly: list, instance: str,
+def coupled_masses(path: Path, blocks: list, instance: str | None,
                    found: list[Coupling], refs: dict[str, list[str]]) -> tuple[list[CoupledMass], list[NodeMass]]:
-    """The masses of the assembly's MASS and ROTARYI elements: on a reference point that one of the
-    couplings ``found`` ties to the shell, and on the instance's own nodes (``instance.label``)."""
-    own_points, _ = _own_nodes(path, assembly)
-    prefix = instance.lower() + "."
+    """The masses of the MASS and ROTARYI elements of ``blocks`` (an assembly's, or with
+    ``instance`` None a flat file's): on a reference node that one of the couplings ``found`` ties
+    to the shell, and on the shell's nodes (an assembly's as ``instance.label``)."""
+    own_points, _ = _own_nodes(path, blocks)
+    prefix = f"{instance.lower()}." if instance is not None else None
     coupled, on_shell = [], []
-    for m in node_masses(path, assembly):
-        if m.label.lower().startswith(prefix):
+    for m in node_masses(path, blocks):
+        if prefix is not None and m.label.lower().startswith(prefix):
             on_shell.append(NodeMass(m.label[len(prefix):], m.mass, m.inertia, m.elements))
             continue
-        if m.label not in own_points:
-            raise MeshError(f"mesh file '{path}': {m.elements} is on node {m.label}, which is neither a node of "
-                            f"instance '{instance}' nor a reference point of the assembly")
         tied = [c for c in found if m.label in refs[c.name]]
+        if not tied and prefix is None:   # a flat file's node that is no reference node: a shell node
+            on_shell.append(m)
+            continue
         if not tied:
-            raise MeshError(f"mesh file '{path}': {m.elements} is on the reference point {m.label}, which no "
+            raise MeshError(f"mesh file '{path}': {m.elements} is on node {m.label}, which is neither a node of "
+                            f"instance '{instance}' nor a reference point that a *Coupling ties to the shell"
+                            if m.label not in own_points else
+                            f"mesh file '{path}': {m.elements} is on the reference point {m.label}, which no "
                             "*Coupling ties to the shell: shellbody carries a mass on shell nodes only")
         if tied[0].unusable:
             raise MeshError(f"mesh file '{path}': coupling '{tied[0].name}' of {m.elements} {tied[0].unusable}; "
                             "shellbody reads couplings to node-based surfaces (*Surface, type=NODE)")
         coupled.append(CoupledMass(m.mass, m.inertia, m.elements, tied[0]))
     return coupled, on_shell
+
+
+def reference_labels(refs: dict[str, list[str]]) -> set[str]:
+    """The labels of the couplings' reference nodes, which are no shell nodes."""
+    return {label for labels in refs.values() for label in labels}
