@@ -102,6 +102,11 @@ def test_corrupted_mesh_files_fail_only_with_mesh_errors(tmp_path, seed):
     originals["assembly.inp"] = (b"*Part, name=P\n" + originals["plate.inp"] + b"*End Part\n*Assembly, name=A\n"
                                  b"*Instance, name=P-1, part=P\n1., 2., 3.\n0., 0., 0., 0., 0., 1., 30.\n*End Instance\n"
                                  b"*Node\n1, 0., 0., 5.\n*Nset, nset=RP\n1\n*End Assembly\n")
+    # a flat file's point mass on a reference node coupled to a node set
+    originals["coupled.inp"] = originals["plate.inp"].replace(b"*ELEMENT", b"*Node\n1001, 0.5, 0.5, 0.2\n*ELEMENT", 1) + (
+        b"*Nset, nset=RP\n1001\n*Nset, nset=PAD, generate\n1, 6, 1\n*Surface, type=NODE, name=S\nPAD, 1.\n*Coupling, "
+        b"constraint name=C, ref node=RP, surface=S\n*Distributing\n*Element, type=MASS, elset=M\n9, 1001\n*Mass, "
+        b"elset=M\n5.,\n")
     # Abaqus/CAE's point mass: on a reference point coupled to a node set of the instance
     originals["cae_mass.inp"] = originals["assembly.inp"].replace(b"*End Assembly\n", (
         b"*Nset, nset=PAD, instance=P-1\n1, 2, 3, 6\n*Surface, type=NODE, name=S\nPAD, 1.\n*Coupling, constraint "

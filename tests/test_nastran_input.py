@@ -178,7 +178,7 @@ GRID_11 = "GRID          11              0.      0.      0."
      "CORD2R,7,0,0.,0.,0.,0.,0.,1.\n,1.,0.,0.\nCORD2C,7,0,0.,0.,0.,0.,0.,1.\n,1.,0.,0.\n",
      r"CORD2C card at .* line 17: coordinate system 7 is also defined at .* line 15"),
     ({}, "GRID,12,,5.,5.,5.\n", r"GRID 12 is defined twice, at .* line 7 and at .* line 15"),
-    ({GRID_11: "GRID,11,,1.e999,0.,0."}, "", r"GRID card at .* line 6: field 4 is '1.e999', not a finite number"),
+    ({GRID_11: "GRID,11,,1.e999,0.,0."}, "", r"GRID card at .* line 6: field 4 is '1.e999', not a finite number of magnitude at most 1e\+50"),
     ({"CTRIA3       102       1      11      13      14": "CTRIA3       102       1      11      13      99"}, "",
      r"CTRIA3 element 102 at .* line 13 uses GRID 99, which the file does not have"),
     ({}, "CSHEAR,104,2,12,15,16,13\n", r"CSHEAR element 104 at .* line 15 is no linear shell element"),

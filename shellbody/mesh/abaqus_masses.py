@@ -21,6 +21,7 @@ import numpy as np
 from ..errors import MeshError
 
 MASS_TYPES = ("MASS", "ROTARYI")
+MAX_GENERATED = 10**7   # labels of a generated set: a corrupt range would fill the memory
 
 
 @dataclass(frozen=True)
@@ -45,7 +46,10 @@ def set_labels(path: Path, block) -> list[str]:
     try:
         first, last, step = (int(v) for v in (values + ["1"])[:3])
     except ValueError:
-        raise MeshError(f"mesh file '{path}': '{block.line}' generates no labels from {values}") from None
+        first, last, step = 0, 0, 0
+    if step <= 0 or not 0 <= last - first <= MAX_GENERATED * step:
+        raise MeshError(f"mesh file '{path}': '{block.line}' generates no labels from {values} (first, last and a "
+                        f"step > 0, at most {MAX_GENERATED} labels)")
     return [str(k) for k in range(first, last + 1, step)]
 
 

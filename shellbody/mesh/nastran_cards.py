@@ -9,12 +9,12 @@ file of bulk data alone) to ``ENDDATA`` (or the end).  Text after a ``$`` is a c
 """
 from __future__ import annotations
 
-import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import MeshError
+from ..limits import MAX_MAGNITUDE
 
 _EXPONENT = re.compile(r"^([+-]?[0-9.]+)([+-][0-9]+)$")   # Nastran's 1.-2 for 1.e-2
 _DEPTH = 20   # INCLUDE files within each other: deeper is taken for a loop
@@ -38,7 +38,7 @@ class Card:
         return self._value(k, int, default, "an integer")
 
     def number(self, k: int, default: float = 0.0) -> float:
-        return self._value(k, to_finite, default, "a finite number")
+        return self._value(k, to_finite, default, f"a finite number of magnitude at most {MAX_MAGNITUDE:g}")
 
     def _value(self, k: int, convert, default, kind: str):
         text = self.data[k] if k < len(self.data) else ""
@@ -53,13 +53,13 @@ def _field_name(k: int) -> str:
 
 
 def to_finite(field: str) -> float:
-    """A field's number (Nastran's 1.-2 and 1.D-2 too), refused (ValueError) where it overflows to
-    inf or is NaN."""
+    """A field's number (Nastran's 1.-2 and 1.D-2 too), refused (ValueError) where it is NaN or
+    beyond MAX_MAGNITUDE, whose powers overflow (:mod:`shellbody.limits`)."""
     try:
         value = float(field)
     except ValueError:
         value = float(_EXPONENT.sub(r"\1e\2", field.strip().upper().replace("D", "E")))
-    if not math.isfinite(value):
+    if not abs(value) <= MAX_MAGNITUDE:
         raise ValueError(field)
     return value
 
