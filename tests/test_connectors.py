@@ -37,13 +37,20 @@ def test_an_rbe2_and_an_rbe3_are_the_scenes_own_interfaces(tmp_path):
         assert (sorted(a.nodes), a.point.tolist(), a.kind) == (sorted(b.nodes), b.point.tolist(), b.kind)
 
 
-def test_a_cae_coupling_is_an_interface(tmp_path):
+def tip_coupling(tmp_path, reference: str, name: str, ref: str):
+    """The strip as a CAE assembly with ``reference`` (its reference node's lines) and a distributing
+    coupling ``name`` of ``ref`` to the tip nodes; its scene takes no masses."""
     _, mesh = strip_bdf(tmp_path, "")
-    assembly = ("*Node\n1, 2.1, 0.1, 0.0\n*Nset, nset=TIP, instance=STRIP-1\n" + ", ".join(map(str, tip_grids(mesh)))
-                + "\n*Surface, type=NODE, name=T\nTIP, 1.\n*Coupling, constraint name=HUB, ref node=1, surface=T\n"
-                "*Distributing, weighting method=UNIFORM\n")
+    assembly = (reference + "*Nset, nset=TIP, instance=STRIP-1\n" + ", ".join(map(str, tip_grids(mesh)))
+                + f"\n*Surface, type=NODE, name=T\nTIP, 1.\n*Coupling, constraint name={name}, ref node={ref}, "
+                "surface=T\n*Distributing, weighting method=UNIFORM\n")
     path, _ = strip_assembly(tmp_path, assembly)
     path.write_text(path.read_text().replace('masses = "mesh"\n', ""))
+    return path
+
+
+def test_a_cae_coupling_is_an_interface(tmp_path):
+    path = tip_coupling(tmp_path, "*Node\n1, 2.1, 0.1, 0.0\n", "HUB", "1")
     with_interface(path, '[bodies.strip.interfaces]\ntip = { connector = "coupling HUB", kind = "rigid" }\n')
     tie = load_scene(path).bodies["strip"].interfaces["tip"]
     assert (len(tie.nodes), tie.point.tolist(), tie.kind) == (3, [2.1, 0.1, 0.0], "rigid")   # kind as the scene says
@@ -108,12 +115,7 @@ def test_the_shipped_nastran_panel_takes_everything_its_file_gives(capsys, tmp_p
 
 def test_a_coupling_of_no_one_reference_node_is_refused_only_where_it_is_taken(tmp_path):
     """Its reference node set is empty (found by the fuzz test: an IndexError while reading)."""
-    _, mesh = strip_bdf(tmp_path, "")
-    assembly = ("*Nset, nset=EMPTY\n*Nset, nset=TIP, instance=STRIP-1\n" + ", ".join(map(str, tip_grids(mesh)))
-                + "\n*Surface, type=NODE, name=T\nTIP, 1.\n*Coupling, constraint name=C, ref node=EMPTY, surface=T\n"
-                "*Distributing\n")
-    path, _ = strip_assembly(tmp_path, assembly)
-    path.write_text(path.read_text().replace('masses = "mesh"\n', ""))
+    path = tip_coupling(tmp_path, "*Nset, nset=EMPTY\n", "C", "EMPTY")
     with pytest.warns(ShellbodyWarning, match=r"ties nodes by coupling C, which no interface"):
         load_scene(path)
     with_interface(path, '[bodies.strip.interfaces]\ntip = { connector = "coupling C" }\n')
