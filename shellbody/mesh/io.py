@@ -17,7 +17,8 @@ from .labels import file_labels, file_text
 from .nastran_input import NASTRAN_SUFFIXES, meshio_mesh, property_set
 from .quads import split_quads
 from .abaqus_masses import CoupledMass, Coupling, NodeMass
-from .trimesh import FileConnector, FileMass, FileMaterial, TriMesh, triangle_areas
+from .abaqus_on_mesh import coupled_masses, coupling_connectors, node_masses, per_area
+from .trimesh import FileConnector, FileMass, FileMaterial, TriMesh
 
 LOG = logging.getLogger(__name__)
 SURFACE_CELLS = {"triangle": 1, "quad": 4}   # meshio's cell types that become elements: triangles a cell
@@ -211,77 +212,6 @@ def _corner_thickness(path: Path, m, blocks: dict[int, "_Block"], prepared: _Pre
     return values
 
 
-def _per_area(path: Path, given: list[tuple[str, str, float]], points: np.ndarray, tris: np.ndarray,
-              element_sets: dict[str, np.ndarray]) -> dict[str, float]:
-    """{element set: non-structural mass per area} of Abaqus ``*Nonstructural Mass`` lines, a total
-    mass spread over its set by area."""
-    sets = {name.lower(): elements for name, elements in element_sets.items()}   # Abaqus names ignore case
-    out = {}
-    for elset, units, value in given:
-        elements = sets.get(elset.lower())
-        if elements is None or not len(elements):
-            raise MeshError(f"mesh file '{path}': *Nonstructural Mass names element set '{elset}', which holds no "
-                            "shell element")
-        area = triangle_areas(points, tris[elements]).sum()
-        out[next(k for k in element_sets if k.lower() == elset.lower())] = value / area if units == "total mass" \
-            else value
-    return out
-
-
-def _node_masses(path: Path, masses: list[NodeMass], points: np.ndarray,
-                 node_labels: np.ndarray | None) -> list[FileMass]:
-    """The Abaqus point masses on their nodes; one on a node the mesh does not have is refused."""
-    index = {str(label): i for i, label in enumerate(node_labels)} if node_labels is not None else {}
-    out = []
-    for m in masses:
-        if m.label not in index:
-            raise MeshError(f"mesh file '{path}': {m.elements} is on node {m.label}, which is no node of the shell's "
-                            "mesh (a reference point's coupling is not read): give the mass in the scene")
-        i = index[m.label]
-        out.append(FileMass(f"mass on node {m.label}", np.array([i]), points[i], m.mass, m.inertia,
-                            f"'{path}' ({m.elements})", f"on node {m.label}"))
-    return out
-
-
-def _coupling_connectors(path: Path, found: list[Coupling], m, node_labels: np.ndarray | None) -> dict:
-    """The Abaqus couplings as connectors on the shell nodes of their node sets and labels; one that
-    names something else is unusable."""
-    index = {str(label): i for i, label in enumerate(node_labels)} if node_labels is not None else {}
-    sets = {name.lower(): nodes for name, nodes in m.point_sets.items()}   # Abaqus set names ignore case
-    out = {}
-    for c in found:
-        nodes, unusable = [], c.unusable
-        for entry in c.carriers:
-            found_nodes = sets.get(entry.lower(), [index[entry]] if entry in index else None)
-            if found_nodes is None:
-                unusable = unusable or f"ties its reference node to '{entry}', which is no node set or node of the shell"
-            else:
-                nodes.extend(np.asarray(found_nodes, dtype=int).tolist())
-        name = f"coupling {c.name}"
-        out[name] = FileConnector(name, np.unique(np.asarray(nodes, dtype=np.int64)), c.point,
-                                  "rigid" if c.kinematic else "average", f"'{path}' ({c.line})", unusable=unusable)
-    return out
-
-
-def _coupled_masses(path: Path, masses: list[CoupledMass], connectors: dict) -> list[FileMass]:
-    """The Abaqus reference points' masses on the shell nodes their couplings tie them to; a
-    kinematic coupling, which also stiffens the shell there, is warned of."""
-    out = []
-    for mass in masses:
-        tie = connectors[f"coupling {mass.coupling.name}"]
-        if tie.unusable:
-            raise MeshError(f"mesh file '{path}': {tie.name}, which carries {mass.elements}, {tie.unusable}")
-        out.append(FileMass(f"mass of {tie.name}", tie.nodes, tie.point, mass.mass, mass.inertia,
-                            f"'{path}' ({mass.elements})", f"by {tie.name}", tie.name))
-    kinematic = sorted({mass.coupling.name for mass in masses if mass.coupling.kinematic})
-    if kinematic:
-        warnings.warn(f"mesh file '{path}': kinematic couplings {kinematic} tie their reference points rigidly, which "
-                      "also stiffens the shell there: shellbody carries each one's mass by the least-squares rigid "
-                      "fit of its nodes, as a distributing coupling of uniform weights does, and adds no stiffness",
-                      ShellbodyWarning, stacklevel=3)
-    return out
-
-
 def _warn_of_other_elements(path: Path, m) -> None:
     """An Abaqus file's line and point elements (beams, trusses, springs) are structure that the
     shell's mesh leaves out: they give only their node sets."""
@@ -359,7 +289,7 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
                     add_cells(name_of(int(tag)), block, np.flatnonzero(tags == tag))
     node_labels, element_labels = _labels(path, prepared.text, m, blocks, len(points), prepared.labels)
     element_sets = {k: np.concatenate(v) for k, v in element_sets.items()}
-    couplings = _coupling_connectors(path, prepared.couplings, m, node_labels)
+    couplings = coupling_connectors(path, prepared.couplings, m, node_labels)
     mesh = TriMesh(
         nodes=points,
         triangles=tris,
@@ -371,9 +301,9 @@ def read_mesh(path: str | Path, instance: str | None = None) -> TriMesh:
         shell_sections=prepared.shell_sections,
         section_materials=prepared.section_materials,
         corner_thickness=_corner_thickness(path, m, blocks, prepared, node_labels, element_sets, len(tris)),
-        point_masses=prepared.point_masses + _node_masses(path, prepared.node_masses, points, node_labels)
-        + _coupled_masses(path, prepared.coupled_masses, couplings),
-        section_nonstructural=prepared.nonstructural | _per_area(path, prepared.nonstructural_by_units, points, tris,
+        point_masses=prepared.point_masses + node_masses(path, prepared.node_masses, points, node_labels)
+        + coupled_masses(path, prepared.coupled_masses, couplings),
+        section_nonstructural=prepared.nonstructural | per_area(path, prepared.nonstructural_by_units, points, tris,
                                                                  element_sets),
         connectors=prepared.connectors | couplings,
     )

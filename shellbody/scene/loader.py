@@ -19,12 +19,12 @@ from ..mesh.trimesh import TriMesh, triangle_areas
 from ..mesh.validate import validate_mesh
 from .expressions import number_or_expression
 from .expressions import Expression
+from .interfaces import body_interfaces, warn_of_unused_connectors
+from .masses import body_masses, inertia_matrix
 from .model import (DOF_NAMES, Accuracy, ControllerSpec, FrameLoad, JointSpec, Load, Probe,
                     RigidBody, Scene, ShellBody, Simulation, Support)
 from .sections import (FROM_MESH, material_by_region, material_from_sections, nonstructural_mass,
                        thickness_by_region, thickness_from_sections, warn_of_other_file_materials)
-from .interfaces import body_interfaces, warn_of_unused_connectors
-from .masses import body_masses, inertia_matrix
 from .selections import select_nodes
 from .signals import connection, signal_fmu
 from .table import Table, non_negative, one_of, positive
