@@ -64,6 +64,7 @@ def _print_summary(title: str, summary: dict, lines: list[str]) -> None:
 def cmd_static(args) -> int:
     from .analysis.static import solve_static
     from .output.element_settings import element_lines, element_settings
+    from .output.mass_summary import mass_line, mass_summary
     from .output.vtu import write_static
     from .scene.loader import load_scene
 
@@ -79,14 +80,17 @@ def cmd_static(args) -> int:
         result = solve_static(scene)
     files = [str(write_static(out / f"{name}_static.vtu", s.body.mesh, s.displacement, s.stress, s.body.section))
              for name, s in result.bodies.items()]
+    masses = {name: mass_summary(b) for name, b in scene.bodies.items()}
     summary = {"strain_energy": result.strain_energy, "probes": result.probes, "dofs": result.dofs,
-               "seconds": result.seconds, "bodies": element_settings(scene), **({"chosen": chosen} if chosen else {})}
+               "seconds": result.seconds, "bodies": element_settings(scene), "masses": masses,
+               **({"chosen": chosen} if chosen else {})}
     if args.json:
         print(json.dumps(summary), file=args.summary_out)
         return 0
     print(f"{scene.name} -- static, {result.dofs} DOFs, {result.seconds:.2f} s")
-    for line in element_lines(scene).values():
+    for name, line in element_lines(scene).items():
         print(f"  {line}")
+        print(f"  {mass_line(name, masses[name])}")
     print(f"  strain energy  {result.strain_energy:.6e}")
     for k, v in result.probes.items():
         print(f"  {k:<24s} {v: .6e}")
@@ -99,6 +103,7 @@ def cmd_static(args) -> int:
 def cmd_modes(args) -> int:
     from .analysis.modes import solve_modes
     from .output.element_settings import element_lines, element_settings
+    from .output.mass_summary import mass_line, mass_summary
     from .output.vtu import write_modes
     from .scene.loader import load_scene
 
@@ -118,13 +123,14 @@ def cmd_modes(args) -> int:
         report[name] = {"frequencies_hz": r.frequencies.tolist(), "rigid_modes": r.rigid_modes,
                         "elastic_frequencies_hz": r.frequencies[r.rigid_modes:].tolist(),
                         "dofs": r.operators.n_dof, "seconds": r.seconds, "vtu": str(path),
-                        "element": settings[name]}
+                        "element": settings[name], "mass": mass_summary(body)}
     if args.json:
         print(json.dumps(report if len(report) > 1 else next(iter(report.values()))), file=args.summary_out)
         return 0
     for name, r in report.items():
         print(f"{scene.name} -- body '{name}': {r['rigid_modes']} rigid modes, {r['dofs']} DOFs, {r['seconds']:.2f} s")
         print(f"  {lines[name]}")
+        print(f"  {mass_line(name, r['mass'])}")
         for k, f in enumerate(r["frequencies_hz"], 1):
             tag = "  (rigid)" if k <= r["rigid_modes"] else ""
             print(f"  mode {k:3d}  {f:12.6g} Hz{tag}")
@@ -166,12 +172,15 @@ def cmd_run(args) -> int:
 
 
 def _run_elements(scene, summary: dict) -> list[str]:
-    """The shell bodies' element settings put in a run's summary, and as lines to print; without
-    triangle counts where an [accuracy] table chose the mesh (its chosen lines state it)."""
+    """The shell bodies' element settings and masses put in a run's summary, and as lines to print;
+    without triangle counts where an [accuracy] table chose the mesh (its chosen lines state it)."""
     from .output.element_settings import element_lines, element_settings
+    from .output.mass_summary import mass_line, mass_summary
 
     summary["bodies"] = element_settings(scene, triangles=scene.accuracy is None)
-    return list(element_lines(scene, triangles=scene.accuracy is None).values())
+    summary["masses"] = {name: mass_summary(b) for name, b in scene.bodies.items()}
+    return [line for name, element in element_lines(scene, triangles=scene.accuracy is None).items()
+            for line in (element, mass_line(name, summary["masses"][name]))]
 
 
 def _override_bodies(scene, modes: int | None = None, basis: str | None = None, mesh: bool = False) -> None:

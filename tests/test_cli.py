@@ -19,7 +19,8 @@ def test_static_json_and_vtu(capsys, tmp_path):
                        "--out", str(tmp_path))
     assert code == 0
     res = json.loads(out)
-    assert set(res) == {"strain_energy", "probes", "dofs", "seconds", "bodies"}
+    assert set(res) == {"strain_energy", "probes", "dofs", "seconds", "bodies", "masses"}
+    assert set(res["masses"]["roof"]) == {"shell", "nonstructural", "point_masses", "total", "centre_of_mass"}
     assert res["dofs"] == 6 * 81
     assert res["probes"]["energy"] == pytest.approx(res["strain_energy"])
     vtu = meshio.read(tmp_path / "roof_static.vtu")

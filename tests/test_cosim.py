@@ -40,7 +40,7 @@ def test_cosim_command_writes_results_and_a_summary(capsys, tmp_path):
     assert code == 0, err
     summary = json.loads(out)
     assert set(summary) == {"probes_final", "constraint_drift", "energy_drift", "macro_steps", "split_macro_steps",
-                            "fmu_calls", "seconds", "bodies"}
+                            "fmu_calls", "seconds", "bodies", "masses"}
     assert summary["bodies"]["shell"]["shear_stabilization"] == 0.0
     assert summary["macro_steps"] == 20 and summary["constraint_drift"] <= 1e-6
     assert summary["energy_drift"] is not None and summary["energy_drift"] < 1e-2

@@ -133,11 +133,13 @@ def test_the_shipped_tip_mass_strip_reports_its_mass_and_the_beams_frequency(cap
     monkeypatch.setenv("SHELLBODY_CACHE", str(tmp_path / "cache"))
     code, out, err = run_cli(capsys, "modes", "tip_mass_strip", "--out", str(tmp_path / "out"), "--json")
     assert code == 0, err
-    first = json.loads(out)["frequencies_hz"][0]
+    first, mass = json.loads(out)["frequencies_hz"][0], json.loads(out)["mass"]
+    assert mass["total"] == pytest.approx(62.8, rel=1e-12) and mass["point_masses"] == 31.4
+    assert mass["centre_of_mass"] == pytest.approx([1.5, 0.1, 0.0], abs=1e-12)
     beam = cantilever_with_tip_mass(31.4 / (RHO * B * T * L)) ** 2 / (2 * np.pi * L**2) * np.sqrt(E * T**2 / 12 / RHO)
     assert first == pytest.approx(beam, rel=1e-4)   # measured 2e-5 below it at the scene's N = 20
     code, out, err = run_cli(capsys, "modes", "tip_mass_strip", "--out", str(tmp_path / "out"))
-    assert "carries 31.4 kg in 1 point mass" in out
+    assert "body 'strip': mass 62.8 kg (shell 31.4, point masses 31.4), centre of mass (1.5, 0.1, 0)" in out
 
 
 def strip_bdf(tmp_path, cards: str, masses: str = 'masses = "mesh"\n'):

@@ -23,7 +23,7 @@ def test_run_writes_timeseries_snapshots_plot_and_json(capsys, tmp_path):
     assert code == 0, err
     summary = json.loads(out)
     assert set(summary) == {"probes_final", "energy_drift", "constraint_drift", "steps", "seconds",
-                            "reduction_seconds", "bodies"}
+                            "reduction_seconds", "bodies", "masses"}
     assert summary["bodies"]["shell"]["element"] == "ecss-mitc3" and summary["bodies"]["shell"]["triangles"] == 780
     assert summary["steps"] == 260 and summary["constraint_drift"] <= 1e-8
     assert summary["energy_drift"] < 1e-3

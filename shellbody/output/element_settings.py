@@ -29,13 +29,6 @@ def element_lines(scene: Scene, triangles: bool = True) -> dict[str, str]:
     """Per shell body, a line with :func:`element_settings` in words."""
     return {name: f"body '{name}': a ready FMU, {b.fmu.name} (its own element settings)" if b.fmu is not None else
             f"body '{name}': {b.element.name}" + (f" on {b.mesh.n_elements} triangles" if triangles else "")
-            + f"; {b.options.describe(_smoothed(b))}" + _carried(b)
+            + f"; {b.options.describe(_smoothed(b))}"
             for name, b in scene.bodies.items()}
 
-
-def _carried(body: ShellBody) -> str:
-    """The point masses a body carries, in words ('' for none)."""
-    if not body.masses:
-        return ""
-    total = sum(m.mass for m in body.masses)
-    return f"; carries {total:g} kg in {len(body.masses)} point mass{'es' * (len(body.masses) > 1)}"
