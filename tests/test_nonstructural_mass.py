@@ -9,7 +9,7 @@ from shellbody.errors import SceneError, ShellbodyWarning
 from shellbody.reduction.reduced_body import reduce_shell
 from shellbody.scene.loader import load_scene
 
-from test_point_masses import RHO, STRIP, T, scene, strip_bdf, strip_inp
+from test_point_masses import RHO, T, scene, strip_bdf, strip_inp
 
 AREA = 2.0 * 0.2
 
