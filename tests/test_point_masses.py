@@ -380,3 +380,12 @@ def test_a_flat_files_point_mass_on_a_coupled_reference_node_is_the_scenes(tmp_p
              "0.4, 0.3, 0.2, 0.05, 0., 0.02\n")
     path, _ = strip_inp(tmp_path, cards)
     assert_the_scenes_pad_mass(tmp_path, load_scene(path).bodies["strip"], "mass of coupling MOUNT")
+
+
+def test_a_point_mass_on_too_many_nodes_is_refused(tmp_path):
+    """A mass matrix that couples more than 1000 nodes' translations (a mass over 2000 nodes of a
+    3721-node plate had 3.6e7 nonzeros against the shell's 1.3e5) is refused, with the way out."""
+    extra = "[bodies.strip.masses.m]\nall = true\nmass = 1.0\n"
+    with pytest.raises(SceneError, match=r"'bodies.strip.masses.m.mass' is carried by 1284 nodes, more than 1000: "
+                                         r"its mass matrix would couple all their translations"):
+        scene(tmp_path, extra, edit=lambda text: text.replace("N = 20", "N = 320").replace("M = 2", "M = 3"))

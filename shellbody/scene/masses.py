@@ -41,8 +41,22 @@ def _file_masses(t: Table, mesh: TriMesh) -> list[PointMass]:
                                     f"{found.inertia.tolist()}, which is not positive semi-definite")
         masses.append(_carried(PointMass(found.name, found.nodes, found.point, found.mass, found.inertia), mesh,
                                spread))
+        _check_carriers(masses[-1], lambda message: t.error("masses", f"is \"{FROM_MESH}\", but {found.name} at "
+                                                                      f"{found.where} {message}"))
     _warn_of_spread(t.source, t.key_path("masses"), spread)
     return masses
+
+
+# nodes that may carry one point mass: its mass matrix couples all their translations, (3k)^2
+# entries (a mass over 2000 nodes of a 3721-node plate gave 3.6e7 nonzeros against the shell's 1.3e5)
+MAX_CARRIERS = 1000
+
+
+def _check_carriers(mass: PointMass, error) -> None:
+    if len(mass.nodes) > MAX_CARRIERS:
+        raise error(f"is carried by {len(mass.nodes)} nodes, more than {MAX_CARRIERS}: its mass matrix would couple "
+                    f"all their translations ({(3 * len(mass.nodes)) ** 2:.2g} entries); carry it by the nodes it is "
+                    "fastened to, or give a mass spread over the shell as nonstructural_mass")
 
 
 def _carried(mass: PointMass, mesh: TriMesh, spread: list[str]) -> PointMass:
@@ -103,6 +117,7 @@ def _scene_masses(t: Table | None, mesh: TriMesh, selections: dict[str, np.ndarr
         point = mesh.nodes[nodes].mean(axis=0) if point is None else point
         check_lever(mt, nodes, point, mesh, "mass's")
         masses.append(_carried(PointMass(name, nodes, point, mass, inertia), mesh, spread))
+        _check_carriers(masses[-1], lambda message: mt.error("mass", message))
     t.finish()
     _warn_of_spread(t.source, t.path, spread)
     return masses
