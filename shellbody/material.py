@@ -129,7 +129,8 @@ class Section:
 
     @property
     def D_membrane(self) -> np.ndarray:
-        """Of a uniform section of one material, as all the D_ below."""
+        """Of a uniform section: (a, a), or (E, a, a) one per element of several materials, as all
+        the D_ below."""
         return self.thickness * self.material.plane_stress()
 
     @property

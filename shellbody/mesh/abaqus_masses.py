@@ -145,6 +145,8 @@ def _own_nodes(path: Path, assembly: list) -> tuple[dict[str, np.ndarray], dict[
 def couplings(path: Path, assembly: list, instance: str | None) -> tuple[list[Coupling], dict[str, list[str]]]:
     """Each ``*Coupling`` of an assembly (of a flat file, with ``instance`` None), and the labels of
     the reference nodes it names (by name)."""
+    if not any(b.keyword == "coupling" for b in assembly):   # a flat file's nodes are not parsed twice
+        return [], {}
     own_points, own_sets = _own_nodes(path, assembly)
     prefix = f"{instance.lower()}." if instance else None
     surfaces = {}
@@ -179,7 +181,6 @@ def coupled_masses(path: Path, blocks: list, instance: str | None,
     """The masses of the MASS and ROTARYI elements of ``blocks`` (an assembly's, or with
     ``instance`` None a flat file's): on a reference node that one of the couplings ``found`` ties
     to the shell, and on the shell's nodes (an assembly's as ``instance.label``)."""
-    own_points, _ = _own_nodes(path, blocks)
     prefix = f"{instance.lower()}." if instance is not None else None
     coupled, on_shell = [], []
     for m in node_masses(path, blocks):
@@ -193,7 +194,7 @@ def coupled_masses(path: Path, blocks: list, instance: str | None,
         if not tied:
             raise MeshError(f"mesh file '{path}': {m.elements} is on node {m.label}, which is neither a node of "
                             f"instance '{instance}' nor a reference point that a *Coupling ties to the shell"
-                            if m.label not in own_points else
+                            if m.label not in _own_nodes(path, blocks)[0] else
                             f"mesh file '{path}': {m.elements} is on the reference point {m.label}, which no "
                             "*Coupling ties to the shell: shellbody carries a mass on shell nodes only")
         if tied[0].unusable:

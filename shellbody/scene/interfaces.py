@@ -51,7 +51,7 @@ def _from_connector(it: Table, name: str, mesh: TriMesh) -> InterfaceSpec:
                       "shellbody's average interface weighs the translations of its nodes equally",
                       ShellbodyWarning, stacklevel=4)
     check_lever(it, tie.nodes, point, mesh, "interface's")
-    return InterfaceSpec(name, tie.nodes, point, kind)
+    return InterfaceSpec(name, tie.nodes, point, kind, tie_name)
 
 
 def warn_of_unused_connectors(t: Table, mesh: TriMesh, interfaces: dict[str, InterfaceSpec],
@@ -59,14 +59,10 @@ def warn_of_unused_connectors(t: Table, mesh: TriMesh, interfaces: dict[str, Int
     """Warn of the mesh file's rigid elements that no interface and no point mass of the body takes:
     what they tie is left out."""
     carriers = {found.connector for found in mesh.point_masses if found.name in {m.name for m in masses}}
-    taken = {it.data.get("connector") for it in _interface_tables(t)} | carriers
+    taken = {spec.connector for spec in interfaces.values()} | carriers
     left = sorted(name for name in mesh.connectors if name not in taken)
     if left:
         warnings.warn(f"{t.source}: mesh '{mesh.name}' ties nodes by {', '.join(left[:5])}"
                       f"{', ...' * (len(left) > 5)}, which no interface of '{t.path}' takes: what they tie is left "
                       "out (connector = \"NAME\" in an interface takes one)", ShellbodyWarning, stacklevel=3)
 
-
-def _interface_tables(t: Table) -> list[Table]:
-    tables = t.data.get("interfaces")
-    return [Table(v, "", t.source) for v in tables.values() if isinstance(v, dict)] if isinstance(tables, dict) else []

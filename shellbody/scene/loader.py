@@ -197,9 +197,9 @@ def _has_m(mesh_t: Table) -> bool:
 
 
 def _body(t: Table, name: str, materials, base: Path, element: str | None, overrides: dict) -> ShellBody:
-    by_region = t.table("material") if isinstance(t.data.get("material"), dict) else None
-    mat = None if by_region is not None else t.get("material", str)
-    if by_region is None and mat != FROM_MESH and mat not in materials:
+    material_table = t.table("material") if isinstance(t.data.get("material"), dict) else None
+    mat = None if material_table is not None else t.get("material", str)
+    if material_table is None and mat != FROM_MESH and mat not in materials:
         raise t.error("material", f"names an undefined material '{mat}' (defined: {sorted(materials)}), or "
                                   f"\"{FROM_MESH}\" takes the mesh file's")
     given = t.data.get("thickness")
@@ -272,8 +272,8 @@ def _body(t: Table, name: str, materials, base: Path, element: str | None, overr
     # generator has one) its density along the second direction; a file's is stated
     stated = frozenset([k for k in ("modes", "basis") if k in t] + ["mesh"] * ("N" in mesh_t or "file" in mesh_t)
                        + ["mesh.M"] * ("M" in mesh_t or "file" in mesh_t or not _has_m(mesh_t)))
-    if by_region is not None:
-        material = material_by_region(by_region, mesh, selections, materials)
+    if material_table is not None:
+        material = material_by_region(material_table, mesh, selections, materials)
     else:
         material = material_from_sections(t, mesh) if mat == FROM_MESH else materials[mat]
     warn_of_other_file_materials(t, mesh, material)

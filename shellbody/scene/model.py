@@ -25,6 +25,7 @@ class InterfaceSpec:
     nodes: np.ndarray
     point: np.ndarray
     kind: str
+    connector: str = ""   # the mesh file's rigid element it takes, if it takes one
 
 
 @dataclass
